@@ -1,0 +1,414 @@
+//! The sections of `igrasp.toml`. Field names carry their unit; ranges are checked in `check`.
+
+use crate::check::Checker;
+use crate::error::ConfigError;
+use serde::{Deserialize, Serialize};
+
+/// Joints of the Panda arm.
+pub const N_JOINTS: usize = 7;
+
+/// Robot limits and poses (REFERENCE.md section 3).
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+#[serde(deny_unknown_fields)]
+pub struct RobotConfig {
+    /// Lower joint limits, rad.
+    pub q_min_rad: [f64; N_JOINTS],
+    /// Upper joint limits, rad.
+    pub q_max_rad: [f64; N_JOINTS],
+    /// Joint velocity limits, rad/s.
+    pub dq_max_rad_per_s: [f64; N_JOINTS],
+    /// Joint acceleration limits, rad/s^2.
+    pub ddq_max_rad_per_s2: [f64; N_JOINTS],
+    /// Joint jerk limits, rad/s^3.
+    pub jerk_max_rad_per_s3: [f64; N_JOINTS],
+    /// Joint torque limits, Nm.
+    pub tau_max_nm: [f64; N_JOINTS],
+    /// Largest change of a commanded torque, Nm/s.
+    pub torque_rate_max_nm_per_s: f64,
+    /// The home (ready) configuration, rad.
+    pub home_q_rad: [f64; N_JOINTS],
+}
+
+impl RobotConfig {
+    fn check(&self, c: &Checker) -> Result<(), ConfigError> {
+        c.each(
+            "robot.q_min_rad",
+            &self.q_min_rad,
+            -std::f64::consts::TAU,
+            std::f64::consts::TAU,
+        )?;
+        c.each(
+            "robot.q_max_rad",
+            &self.q_max_rad,
+            -std::f64::consts::TAU,
+            std::f64::consts::TAU,
+        )?;
+        for i in 0..N_JOINTS {
+            c.holds(
+                &format!("robot.q_max_rad[{i}]"),
+                self.q_max_rad[i] > self.q_min_rad[i],
+                || {
+                    format!(
+                        "upper limit {} is not above lower limit {}",
+                        self.q_max_rad[i], self.q_min_rad[i]
+                    )
+                },
+            )?;
+            c.range(
+                &format!("robot.home_q_rad[{i}]"),
+                self.home_q_rad[i],
+                self.q_min_rad[i],
+                self.q_max_rad[i],
+            )?;
+        }
+        c.each_above("robot.dq_max_rad_per_s", &self.dq_max_rad_per_s, 0.0, 10.0)?;
+        c.each_above(
+            "robot.ddq_max_rad_per_s2",
+            &self.ddq_max_rad_per_s2,
+            0.0,
+            100.0,
+        )?;
+        c.each_above(
+            "robot.jerk_max_rad_per_s3",
+            &self.jerk_max_rad_per_s3,
+            0.0,
+            1e5,
+        )?;
+        c.each_above("robot.tau_max_nm", &self.tau_max_nm, 0.0, 500.0)?;
+        c.above(
+            "robot.torque_rate_max_nm_per_s",
+            self.torque_rate_max_nm_per_s,
+            0.0,
+            1e5,
+        )
+    }
+}
+
+/// The 1 kHz joint-impedance controller.
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+#[serde(deny_unknown_fields)]
+pub struct ControllerConfig {
+    /// Control rate, Hz (the arm's state rate).
+    pub rate_hz: u32,
+    /// Joint stiffness K, Nm/rad.
+    pub stiffness_nm_per_rad: [f64; N_JOINTS],
+    /// Joint damping D, Nm s/rad.
+    pub damping_nms_per_rad: [f64; N_JOINTS],
+    /// Cut-off of the first-order low-pass on commanded torques, Hz.
+    pub lowpass_cutoff_hz: f64,
+    /// Consecutive lost commands after which the arm stops.
+    pub max_lost_commands: u32,
+}
+
+impl ControllerConfig {
+    fn check(&self, c: &Checker) -> Result<(), ConfigError> {
+        c.range("controller.rate_hz", self.rate_hz, 100, 10_000)?;
+        c.each(
+            "controller.stiffness_nm_per_rad",
+            &self.stiffness_nm_per_rad,
+            0.0,
+            5000.0,
+        )?;
+        c.each(
+            "controller.damping_nms_per_rad",
+            &self.damping_nms_per_rad,
+            0.0,
+            500.0,
+        )?;
+        c.above(
+            "controller.lowpass_cutoff_hz",
+            self.lowpass_cutoff_hz,
+            0.0,
+            f64::from(self.rate_hz) / 2.0,
+        )?;
+        c.range(
+            "controller.max_lost_commands",
+            self.max_lost_commands,
+            1,
+            1000,
+        )
+    }
+}
+
+/// The Attr-POMDP planner.
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+#[serde(deny_unknown_fields)]
+pub struct PlannerConfig {
+    /// Search depth, questions before the forced grasp.
+    pub depth: u32,
+    /// Most questions per query before the robot grasps its best guess.
+    pub question_cap: u32,
+    /// Reward of an attribute question.
+    pub ask_attribute_reward: f64,
+    /// Reward of a pointing question.
+    pub ask_point_reward: f64,
+    /// Reward of grasping the target.
+    pub grasp_correct_reward: f64,
+    /// Reward of grasping another object.
+    pub grasp_wrong_reward: f64,
+    /// Scale of the location softmax, per normalised image distance.
+    pub location_lambda: f64,
+    /// Attribute answer noise eps.
+    pub attribute_noise: f64,
+    /// p(yes | pointed object is the target).
+    pub point_yes_probability: f64,
+}
+
+impl PlannerConfig {
+    fn check(&self, c: &Checker) -> Result<(), ConfigError> {
+        c.range("planner.depth", self.depth, 1, 6)?;
+        c.range("planner.question_cap", self.question_cap, 0, 100)?;
+        c.range(
+            "planner.ask_attribute_reward",
+            self.ask_attribute_reward,
+            -10.0,
+            0.0,
+        )?;
+        c.range(
+            "planner.ask_point_reward",
+            self.ask_point_reward,
+            -10.0,
+            0.0,
+        )?;
+        c.range(
+            "planner.grasp_correct_reward",
+            self.grasp_correct_reward,
+            0.0,
+            100.0,
+        )?;
+        c.range(
+            "planner.grasp_wrong_reward",
+            self.grasp_wrong_reward,
+            -100.0,
+            0.0,
+        )?;
+        c.above("planner.location_lambda", self.location_lambda, 0.0, 1000.0)?;
+        c.range("planner.attribute_noise", self.attribute_noise, 0.0, 1.0)?;
+        c.range(
+            "planner.point_yes_probability",
+            self.point_yes_probability,
+            0.5,
+            1.0,
+        )
+    }
+}
+
+/// A pose in a parent frame: `p_parent = R(rotation_xyzw) p_child + translation_m`.
+#[derive(Debug, Clone, Copy, PartialEq, Serialize, Deserialize)]
+#[serde(deny_unknown_fields)]
+pub struct PoseConfig {
+    /// Translation, m.
+    pub translation_m: [f64; 3],
+    /// Unit quaternion (x, y, z, w).
+    pub rotation_xyzw: [f64; 4],
+}
+
+impl PoseConfig {
+    fn check(&self, c: &Checker, key: &str) -> Result<(), ConfigError> {
+        c.each(
+            &format!("{key}.translation_m"),
+            &self.translation_m,
+            -100.0,
+            100.0,
+        )?;
+        c.each(
+            &format!("{key}.rotation_xyzw"),
+            &self.rotation_xyzw,
+            -1.0,
+            1.0,
+        )?;
+        let norm = self.rotation_xyzw.iter().map(|v| v * v).sum::<f64>().sqrt();
+        c.holds(
+            &format!("{key}.rotation_xyzw"),
+            (norm - 1.0).abs() <= 1e-6,
+            || format!("is not a unit quaternion (norm {norm})"),
+        )
+    }
+}
+
+/// The RGB-D camera.
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+#[serde(deny_unknown_fields)]
+pub struct CameraConfig {
+    /// Image width, pixels.
+    pub width_px: u32,
+    /// Image height, pixels.
+    pub height_px: u32,
+    /// Focal length along u, pixels.
+    pub fx_px: f64,
+    /// Focal length along v, pixels.
+    pub fy_px: f64,
+    /// Principal point u, pixels.
+    pub cx_px: f64,
+    /// Principal point v, pixels.
+    pub cy_px: f64,
+    /// Metres per depth unit.
+    pub depth_scale_m: f64,
+    /// Frame rate, Hz.
+    pub fps: f64,
+    /// Camera optical frame in the robot base frame.
+    pub camera_in_base: PoseConfig,
+}
+
+impl CameraConfig {
+    fn check(&self, c: &Checker) -> Result<(), ConfigError> {
+        c.range("camera.width_px", self.width_px, 16, 4096)?;
+        c.range("camera.height_px", self.height_px, 16, 4096)?;
+        c.above("camera.fx_px", self.fx_px, 0.0, 1e5)?;
+        c.above("camera.fy_px", self.fy_px, 0.0, 1e5)?;
+        c.range("camera.cx_px", self.cx_px, 0.0, f64::from(self.width_px))?;
+        c.range("camera.cy_px", self.cy_px, 0.0, f64::from(self.height_px))?;
+        c.above("camera.depth_scale_m", self.depth_scale_m, 0.0, 1.0)?;
+        c.above("camera.fps", self.fps, 0.0, 1000.0)?;
+        self.camera_in_base.check(c, "camera.camera_in_base")
+    }
+}
+
+/// The simulation: fake arm, synthetic camera, simulated user.
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+#[serde(deny_unknown_fields)]
+pub struct SimConfig {
+    /// Probability that the simulated user answers truthfully.
+    pub user_reliability: f64,
+    /// Seed of every random choice in the simulation.
+    pub seed: u64,
+}
+
+impl SimConfig {
+    fn check(&self, c: &Checker) -> Result<(), ConfigError> {
+        c.range("sim.user_reliability", self.user_reliability, 0.0, 1.0)
+    }
+}
+
+/// Quality of service of one iceoryx2 publish-subscribe service.
+#[derive(Debug, Clone, Copy, PartialEq, Serialize, Deserialize)]
+#[serde(deny_unknown_fields)]
+pub struct ServiceQos {
+    /// Samples a subscriber buffers.
+    pub buffer: usize,
+    /// Samples a late-joining subscriber receives.
+    pub history: usize,
+    /// Publishers the service admits.
+    pub max_publishers: usize,
+    /// Subscribers the service admits.
+    pub max_subscribers: usize,
+    /// Samples a publisher may hold on loan at once.
+    pub max_loans: usize,
+}
+
+impl ServiceQos {
+    fn check(&self, c: &Checker, key: &str) -> Result<(), ConfigError> {
+        c.range(&format!("{key}.buffer"), self.buffer, 1, 1024)?;
+        c.range(&format!("{key}.history"), self.history, 0, self.buffer)?;
+        c.range(&format!("{key}.max_publishers"), self.max_publishers, 1, 64)?;
+        c.range(
+            &format!("{key}.max_subscribers"),
+            self.max_subscribers,
+            1,
+            64,
+        )?;
+        c.range(&format!("{key}.max_loans"), self.max_loans, 1, 64)
+    }
+}
+
+/// QoS of every service, by the topic's config key.
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+#[serde(deny_unknown_fields)]
+pub struct QosTable {
+    /// Camera frames.
+    pub camera_frames: ServiceQos,
+    /// Grounding results.
+    pub grounding: ServiceQos,
+    /// User queries.
+    pub query: ServiceQos,
+    /// Dialogue questions.
+    pub question: ServiceQos,
+    /// Dialogue answers.
+    pub answer: ServiceQos,
+    /// Motion requests.
+    pub motion_request: ServiceQos,
+    /// Motion status.
+    pub motion_status: ServiceQos,
+    /// 1 kHz arm state.
+    pub arm_state: ServiceQos,
+    /// Torque commands.
+    pub torque_command: ServiceQos,
+    /// Gripper commands.
+    pub gripper_command: ServiceQos,
+}
+
+impl QosTable {
+    /// Every entry with its key, in declaration order.
+    pub fn entries(&self) -> [(&'static str, &ServiceQos); 10] {
+        [
+            ("camera_frames", &self.camera_frames),
+            ("grounding", &self.grounding),
+            ("query", &self.query),
+            ("question", &self.question),
+            ("answer", &self.answer),
+            ("motion_request", &self.motion_request),
+            ("motion_status", &self.motion_status),
+            ("arm_state", &self.arm_state),
+            ("torque_command", &self.torque_command),
+            ("gripper_command", &self.gripper_command),
+        ]
+    }
+}
+
+/// Inter-process communication.
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+#[serde(deny_unknown_fields)]
+pub struct IpcConfig {
+    /// iceoryx2 resource prefix (letters, digits, `_`, `-`; 1 to 32 characters).
+    pub prefix: String,
+    /// Remove resources of dead nodes on start.
+    pub cleanup_dead_nodes_on_start: bool,
+    /// Per-service QoS.
+    pub qos: QosTable,
+}
+
+impl IpcConfig {
+    fn check(&self, c: &Checker) -> Result<(), ConfigError> {
+        let ok = (1..=32).contains(&self.prefix.len())
+            && self
+                .prefix
+                .chars()
+                .all(|ch| ch.is_ascii_alphanumeric() || ch == '_' || ch == '-');
+        c.holds("ipc.prefix", ok, || {
+            format!("{:?} must be 1 to 32 of [A-Za-z0-9_-]", self.prefix)
+        })?;
+        for (key, qos) in self.qos.entries() {
+            qos.check(c, &format!("ipc.qos.{key}"))?;
+        }
+        Ok(())
+    }
+}
+
+/// The whole configuration.
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+#[serde(deny_unknown_fields)]
+pub struct Config {
+    /// Robot limits.
+    pub robot: RobotConfig,
+    /// Controller gains.
+    pub controller: ControllerConfig,
+    /// Planner model.
+    pub planner: PlannerConfig,
+    /// Camera.
+    pub camera: CameraConfig,
+    /// Simulation.
+    pub sim: SimConfig,
+    /// IPC.
+    pub ipc: IpcConfig,
+}
+
+impl Config {
+    pub(crate) fn check(&self, c: &Checker) -> Result<(), ConfigError> {
+        self.robot.check(c)?;
+        self.controller.check(c)?;
+        self.planner.check(c)?;
+        self.camera.check(c)?;
+        self.sim.check(c)?;
+        self.ipc.check(c)
+    }
+}

@@ -1,0 +1,250 @@
+//! The 1 kHz arm interface: state from the arm, torques to it, and gripper commands.
+//!
+//! Mirrors the real robot's contract (REFERENCE.md section 5): the arm is the clock and sends a
+//! state every 1 ms; the controller answers each with a torque command that excludes gravity.
+
+use crate::validate::{Rejection, Validate, finite, within};
+use crate::wire_code::WireCode;
+use iceoryx2::prelude::ZeroCopySend;
+
+/// Joints of the Panda arm.
+pub const N_JOINTS: usize = 7;
+
+/// Bits of [`ArmState::error_flags`].
+pub mod error_flags {
+    /// A joint reached its position limit.
+    pub const JOINT_POSITION_LIMIT: u32 = 1 << 0;
+    /// A joint exceeded its velocity limit.
+    pub const JOINT_VELOCITY_LIMIT: u32 = 1 << 1;
+    /// A commanded torque exceeded its limit.
+    pub const TORQUE_LIMIT: u32 = 1 << 2;
+    /// The commanded torque changed faster than 1000 Nm/s.
+    pub const TORQUE_RATE_LIMIT: u32 = 1 << 3;
+    /// More than 20 consecutive commands were lost ("communication_constraints_violation").
+    pub const COMMUNICATION_CONSTRAINTS: u32 = 1 << 4;
+    /// External force beyond the reflex threshold.
+    pub const COLLISION: u32 = 1 << 5;
+    /// Every defined bit.
+    pub const ALL: u32 = (1 << 6) - 1;
+}
+
+/// The arm's state, sent every 1 ms.
+#[derive(Debug, Clone, Copy, PartialEq, Default, ZeroCopySend)]
+#[type_name("igrasp.ArmState.v1")]
+#[repr(C)]
+pub struct ArmState {
+    /// Sequence number, +1 per 1 ms cycle from 0 at arm start; the torque command echoes it.
+    pub seq: u64,
+    /// The arm's own clock, ns since the arm started.
+    pub robot_time_ns: u64,
+    /// When the state was published, CLOCK_MONOTONIC ns on the host.
+    pub published_ns: u64,
+    /// Measured joint positions, rad.
+    pub q: [f64; N_JOINTS],
+    /// Measured joint velocities, rad/s.
+    pub dq: [f64; N_JOINTS],
+    /// Measured link-side joint torques, Nm.
+    pub tau_measured: [f64; N_JOINTS],
+    /// Torques commanded in the last cycle (without gravity), Nm.
+    pub tau_commanded: [f64; N_JOINTS],
+    /// Gripper finger distance, m.
+    pub gripper_width_m: f64,
+    /// Fraction of the last 100 commands that arrived in time, in [0, 1].
+    pub control_command_success_rate: f64,
+    /// [`error_flags`] bits; 0 when healthy.
+    pub error_flags: u32,
+    /// 1 while the gripper holds an object, else 0.
+    pub grasped: u8,
+    /// Zero; keeps the layout free of implicit padding.
+    pub reserved: [u8; 3],
+}
+
+impl Validate for ArmState {
+    fn validate(&self) -> Result<(), Rejection> {
+        finite("arm.q", &self.q)?;
+        finite("arm.dq", &self.dq)?;
+        finite("arm.tau_measured", &self.tau_measured)?;
+        finite("arm.tau_commanded", &self.tau_commanded)?;
+        within("arm.gripper_width_m", &[self.gripper_width_m], 0.0, 0.1)?;
+        within(
+            "arm.control_command_success_rate",
+            &[self.control_command_success_rate],
+            0.0,
+            1.0,
+        )?;
+        if self.error_flags & !error_flags::ALL != 0 {
+            return Err(Rejection::UnknownCode {
+                field: "arm.error_flags",
+                value: self.error_flags,
+            });
+        }
+        if self.grasped > 1 {
+            return Err(Rejection::UnknownCode {
+                field: "arm.grasped",
+                value: u32::from(self.grasped),
+            });
+        }
+        Ok(())
+    }
+}
+
+/// Joint torques answering one arm state. Gravity is excluded: the arm compensates it itself.
+#[derive(Debug, Clone, Copy, PartialEq, Default, ZeroCopySend)]
+#[type_name("igrasp.TorqueCommand.v1")]
+#[repr(C)]
+pub struct TorqueCommand {
+    /// [`ArmState::seq`] of the state this command answers.
+    pub state_seq: u64,
+    /// When the command was published, CLOCK_MONOTONIC ns.
+    pub published_ns: u64,
+    /// Joint torques, Nm.
+    pub tau: [f64; N_JOINTS],
+}
+
+impl Validate for TorqueCommand {
+    fn validate(&self) -> Result<(), Rejection> {
+        finite("torque.tau", &self.tau)
+    }
+}
+
+crate::wire_code! {
+    /// What the gripper is told.
+    pub enum GripperAction {
+        /// Move the fingers to `width_m` at `speed_m_per_s`.
+        Move = 1,
+        /// Close on an object of `width_m` with `force_n`; succeeds when the final width is
+        /// within (`width_m - epsilon_inner_m`, `width_m + epsilon_outer_m`).
+        Grasp = 2,
+        /// Stop the fingers.
+        Stop = 3,
+        /// Calibrate by opening fully.
+        Homing = 4,
+    }
+}
+
+/// A gripper command.
+#[derive(Debug, Clone, Copy, PartialEq, ZeroCopySend)]
+#[type_name("igrasp.GripperCommand.v1")]
+#[repr(C)]
+pub struct GripperCommand {
+    /// Identifier, unique per run.
+    pub command_id: u64,
+    /// Target finger distance, m, in [0, 0.08].
+    pub width_m: f64,
+    /// Finger speed, m/s, in [0, 0.2].
+    pub speed_m_per_s: f64,
+    /// Grasp force, N, in [0, 140].
+    pub force_n: f64,
+    /// Grasp tolerance below `width_m`, m.
+    pub epsilon_inner_m: f64,
+    /// Grasp tolerance above `width_m`, m.
+    pub epsilon_outer_m: f64,
+    /// A [`GripperAction`] code.
+    pub action: u8,
+    /// Zero; keeps the layout free of implicit padding.
+    pub reserved: [u8; 7],
+}
+
+impl Default for GripperCommand {
+    fn default() -> Self {
+        Self {
+            command_id: 0,
+            width_m: 0.08,
+            speed_m_per_s: 0.1,
+            force_n: 60.0,
+            epsilon_inner_m: 0.005,
+            epsilon_outer_m: 0.005,
+            action: GripperAction::Move as u8,
+            reserved: [0; 7],
+        }
+    }
+}
+
+impl GripperCommand {
+    /// The action.
+    pub fn action(&self) -> Result<GripperAction, Rejection> {
+        GripperAction::decode("gripper.action", self.action)
+    }
+}
+
+impl Validate for GripperCommand {
+    fn validate(&self) -> Result<(), Rejection> {
+        self.action()?;
+        within(
+            "gripper.width_m",
+            &[self.width_m],
+            0.0,
+            crate::motion::MAX_GRIPPER_WIDTH_M,
+        )?;
+        within("gripper.speed_m_per_s", &[self.speed_m_per_s], 0.0, 0.2)?;
+        within(
+            "gripper.force_n",
+            &[self.force_n],
+            0.0,
+            crate::motion::MAX_GRASP_FORCE_N,
+        )?;
+        within(
+            "gripper.epsilon_m",
+            &[self.epsilon_inner_m, self.epsilon_outer_m],
+            0.0,
+            0.08,
+        )
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn arm_state_rejects_nan_unknown_flags_and_bad_bools() {
+        let mut s = ArmState {
+            control_command_success_rate: 1.0,
+            ..Default::default()
+        };
+        assert!(s.validate().is_ok());
+        s.dq[6] = f64::NAN;
+        assert_eq!(
+            s.validate(),
+            Err(Rejection::NonFinite {
+                field: "arm.dq",
+                index: 6
+            })
+        );
+        s.dq[6] = 0.0;
+        s.error_flags = 1 << 20;
+        assert!(matches!(
+            s.validate(),
+            Err(Rejection::UnknownCode {
+                field: "arm.error_flags",
+                ..
+            })
+        ));
+        s.error_flags = error_flags::COLLISION;
+        s.grasped = 2;
+        assert!(matches!(
+            s.validate(),
+            Err(Rejection::UnknownCode {
+                field: "arm.grasped",
+                ..
+            })
+        ));
+    }
+
+    #[test]
+    fn gripper_command_checks_action_and_ranges() {
+        let mut g = GripperCommand::default();
+        assert!(g.validate().is_ok());
+        g.action = 0;
+        assert!(g.validate().is_err());
+        g.action = GripperAction::Grasp as u8;
+        g.force_n = 500.0;
+        assert!(matches!(
+            g.validate(),
+            Err(Rejection::OutOfRange {
+                field: "gripper.force_n",
+                ..
+            })
+        ));
+    }
+}

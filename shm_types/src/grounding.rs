@@ -1,0 +1,226 @@
+//! Grounding results: what perception tells the planner about every candidate object.
+
+use crate::latency::LatencyTrail;
+use crate::pose::Pose;
+use crate::validate::{Rejection, Validate, count, finite, within};
+use crate::vocabulary::{N_COLORS, N_LOCATIONS};
+use iceoryx2::prelude::ZeroCopySend;
+
+/// Most candidate objects one grounding result carries.
+pub const MAX_OBJECTS: usize = 32;
+
+/// One candidate object.
+#[derive(Debug, Clone, Copy, PartialEq, ZeroCopySend)]
+#[repr(C)]
+pub struct ObjectGrounding {
+    /// Perception's identifier of the object, stable across the frames of one episode.
+    pub id: u64,
+    /// 2D box in the colour image (u_min, v_min, u_max, v_max), pixels.
+    pub bbox_px: [f64; 4],
+    /// Centre of the object in the colour image (u, v), pixels.
+    pub centre_px: [f64; 2],
+    /// Centroid of the object's points in the robot base frame, m.
+    pub centroid_in_base_m: [f64; 3],
+    /// Side lengths of the object's axis-aligned bounding box in the base frame, m.
+    pub extent_m: [f64; 3],
+    /// Top-down grasp: pose of the TCP frame in the base frame at the grasp.
+    pub grasp_in_base: Pose,
+    /// Gripper opening for the grasp (finger distance), m.
+    pub grasp_width_m: f64,
+    /// Target score s(x | q) of the grounding model for the current query (any real number).
+    pub target_score: f64,
+    /// Probability of each colour in [`crate::vocabulary::COLORS`] order, each in [0, 1].
+    pub color_prob: [f64; N_COLORS],
+    /// Probability of each location in [`crate::vocabulary::LOCATIONS`] order, each in [0, 1].
+    pub location_prob: [f64; N_LOCATIONS],
+}
+
+impl Default for ObjectGrounding {
+    fn default() -> Self {
+        Self {
+            id: 0,
+            bbox_px: [0.0; 4],
+            centre_px: [0.0; 2],
+            centroid_in_base_m: [0.0; 3],
+            extent_m: [0.0; 3],
+            grasp_in_base: Pose::IDENTITY,
+            grasp_width_m: 0.0,
+            target_score: 0.0,
+            color_prob: [0.0; N_COLORS],
+            location_prob: [0.0; N_LOCATIONS],
+        }
+    }
+}
+
+impl ObjectGrounding {
+    fn check(&self) -> Result<(), Rejection> {
+        finite("objects.bbox_px", &self.bbox_px)?;
+        finite("objects.centre_px", &self.centre_px)?;
+        finite("objects.centroid_in_base_m", &self.centroid_in_base_m)?;
+        within("objects.extent_m", &self.extent_m, 0.0, 10.0)?;
+        self.grasp_in_base.check("objects.grasp_in_base")?;
+        within("objects.grasp_width_m", &[self.grasp_width_m], 0.0, 1.0)?;
+        finite("objects.target_score", &[self.target_score])?;
+        within("objects.color_prob", &self.color_prob, 0.0, 1.0)?;
+        within("objects.location_prob", &self.location_prob, 0.0, 1.0)
+    }
+}
+
+/// Grounding of one query on one frame.
+#[derive(Debug, Clone, Copy, PartialEq, ZeroCopySend)]
+#[type_name("igrasp.GroundingResult.v1")]
+#[repr(C)]
+pub struct GroundingResult {
+    /// Sequence number of the camera frame grounded.
+    pub frame_seq: u64,
+    /// The query grounded ([`crate::Query::query_id`]).
+    pub query_id: u64,
+    /// Colour image size (width, height), pixels; normalises `centre_px`.
+    pub image_size_px: [u32; 2],
+    /// Number of valid entries in `objects`, at most [`MAX_OBJECTS`].
+    pub n_objects: u32,
+    /// Zero; keeps the layout free of implicit padding.
+    pub reserved: u32,
+    /// The candidates; entries at and past `n_objects` are meaningless.
+    pub objects: [ObjectGrounding; MAX_OBJECTS],
+    /// Pipeline stamps.
+    pub trail: LatencyTrail,
+}
+
+impl Default for GroundingResult {
+    fn default() -> Self {
+        Self {
+            frame_seq: 0,
+            query_id: 0,
+            image_size_px: [640, 480],
+            n_objects: 0,
+            reserved: 0,
+            objects: [ObjectGrounding::default(); MAX_OBJECTS],
+            trail: LatencyTrail::default(),
+        }
+    }
+}
+
+impl GroundingResult {
+    /// The valid objects (clamped to capacity, so this never panics even on an unvalidated sample).
+    pub fn objects(&self) -> &[ObjectGrounding] {
+        &self.objects[..(self.n_objects as usize).min(MAX_OBJECTS)]
+    }
+
+    /// Appends an object; `false` when full.
+    pub fn push(&mut self, object: ObjectGrounding) -> bool {
+        let n = self.n_objects as usize;
+        if n >= MAX_OBJECTS {
+            return false;
+        }
+        self.objects[n] = object;
+        self.n_objects += 1;
+        true
+    }
+}
+
+impl Validate for GroundingResult {
+    fn validate(&self) -> Result<(), Rejection> {
+        count(
+            "grounding.n_objects",
+            u64::from(self.n_objects),
+            MAX_OBJECTS,
+        )?;
+        for (field, side) in [
+            ("grounding.image_size_px.width", self.image_size_px[0]),
+            ("grounding.image_size_px.height", self.image_size_px[1]),
+        ] {
+            if side == 0 {
+                return Err(Rejection::CountOutOfRange {
+                    field,
+                    value: 0,
+                    max: 0,
+                });
+            }
+        }
+        for (i, object) in self.objects().iter().enumerate() {
+            object.check().map_err(|why| at_object(why, i))?;
+        }
+        Ok(())
+    }
+}
+
+/// Replaces the element index of a per-object rejection by the object index.
+fn at_object(why: Rejection, object: usize) -> Rejection {
+    match why {
+        Rejection::NonFinite { field, .. } => Rejection::NonFinite {
+            field,
+            index: object as u32,
+        },
+        Rejection::OutOfRange {
+            field,
+            value,
+            min,
+            max,
+            ..
+        } => Rejection::OutOfRange {
+            field,
+            index: object as u32,
+            value,
+            min,
+            max,
+        },
+        other => other,
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn rejects_too_many_objects_and_bad_numbers() {
+        let mut g = GroundingResult::default();
+        assert!(g.push(ObjectGrounding::default()) && g.validate().is_ok());
+        g.n_objects = MAX_OBJECTS as u32 + 1;
+        assert_eq!(g.objects().len(), MAX_OBJECTS);
+        assert!(matches!(
+            g.validate(),
+            Err(Rejection::CountOutOfRange {
+                field: "grounding.n_objects",
+                value: 33,
+                ..
+            })
+        ));
+        g.n_objects = 3;
+        g.objects[2].target_score = f64::INFINITY;
+        assert_eq!(
+            g.validate(),
+            Err(Rejection::NonFinite {
+                field: "objects.target_score",
+                index: 2
+            })
+        );
+        g.objects[2].target_score = 0.2;
+        g.objects[1].color_prob[4] = 1.5;
+        assert!(matches!(
+            g.validate(),
+            Err(Rejection::OutOfRange {
+                field: "objects.color_prob",
+                index: 1,
+                ..
+            })
+        ));
+    }
+
+    #[test]
+    fn ignores_garbage_past_n_objects() {
+        let mut g = GroundingResult::default();
+        g.objects[5].target_score = f64::NAN;
+        assert!(g.validate().is_ok());
+    }
+
+    #[test]
+    fn push_stops_at_capacity() {
+        let mut g = GroundingResult::default();
+        for _ in 0..MAX_OBJECTS {
+            assert!(g.push(ObjectGrounding::default()));
+        }
+        assert!(!g.push(ObjectGrounding::default()));
+    }
+}

@@ -1,0 +1,372 @@
+//! A thin layer over iceoryx2: one node per process, services opened with the QoS of the
+//! configuration, and subscribers that hand out validated samples only.
+//!
+//! Image publishers are pre-sized for the configured frame with a static allocation strategy, so
+//! nothing is remapped at run time.
+
+use crate::camera::CameraFrameHeader;
+use crate::services::{Message, Topic};
+use crate::validate::Gate;
+use core::time::Duration;
+use iceoryx2::port::publisher::Publisher as IoxPublisher;
+use iceoryx2::port::subscriber::Subscriber as IoxSubscriber;
+use iceoryx2::prelude::*;
+use iceoryx2::sample::Sample;
+use iceoryx2::service::port_factory::publish_subscribe::PortFactory as IoxPortFactory;
+use igrasp_config::{ICEORYX2_TOML, IpcConfig, QosTable, ServiceQos};
+
+/// The iceoryx2 service flavour: inter-process, single-threaded ports.
+pub type Service = ipc::Service;
+
+/// Why opening or using a service failed.
+#[derive(Debug, thiserror::Error)]
+pub enum IpcError {
+    /// The embedded or configured iceoryx2 settings are invalid.
+    #[error("iceoryx2 configuration: {0}")]
+    Config(String),
+    /// The node could not be created.
+    #[error("node {node}: {what}")]
+    Node {
+        /// Node name.
+        node: String,
+        /// The iceoryx2 error.
+        what: String,
+    },
+    /// A service or port could not be opened, or a send or receive failed.
+    #[error("service {service}: {what}")]
+    Service {
+        /// Service name.
+        service: &'static str,
+        /// The iceoryx2 error.
+        what: String,
+    },
+}
+
+fn service_error(topic: Topic, e: impl core::fmt::Debug) -> IpcError {
+    IpcError::Service {
+        service: topic.service_name(),
+        what: format!("{e:?}"),
+    }
+}
+
+/// The process's iceoryx2 node.
+pub struct Ipc {
+    node: Node<Service>,
+    qos: QosTable,
+    dead_nodes_cleaned: u64,
+}
+
+impl core::fmt::Debug for Ipc {
+    fn fmt(&self, f: &mut core::fmt::Formatter<'_>) -> core::fmt::Result {
+        f.debug_struct("Ipc")
+            .field("node", self.node.name())
+            .field("dead_nodes_cleaned", &self.dead_nodes_cleaned)
+            .finish()
+    }
+}
+
+/// The iceoryx2 settings of `config`: the embedded `config/iceoryx2.toml` with the prefix set.
+pub fn iceoryx2_config(config: &IpcConfig) -> Result<Config, IpcError> {
+    let mut iox: Config =
+        toml::from_str(ICEORYX2_TOML).map_err(|e| IpcError::Config(e.to_string()))?;
+    iox.global.prefix = FileName::new(config.prefix.as_bytes())
+        .map_err(|e| IpcError::Config(format!("ipc.prefix {:?}: {e:?}", config.prefix)))?;
+    Ok(iox)
+}
+
+impl Ipc {
+    /// Creates the node `name`. Handles SIGINT and SIGTERM (see [`Ipc::wait`]) and, if
+    /// configured, first removes what dead nodes (killed processes) left behind.
+    pub fn open(name: &str, config: &IpcConfig) -> Result<Self, IpcError> {
+        let iox = iceoryx2_config(config)?;
+        let node_error = |what: String| IpcError::Node {
+            node: name.to_owned(),
+            what,
+        };
+        let node_name = NodeName::new(name).map_err(|e| node_error(format!("{e:?}")))?;
+        let node = NodeBuilder::new()
+            .name(&node_name)
+            .config(&iox)
+            .signal_handling_mode(SignalHandlingMode::HandleTerminationRequests)
+            .create::<Service>()
+            .map_err(|e| node_error(format!("{e:?}")))?;
+        let mut dead_nodes_cleaned = 0;
+        if config.cleanup_dead_nodes_on_start {
+            let state = node.try_cleanup_dead_nodes();
+            dead_nodes_cleaned = state.cleanups;
+            if state.cleanups > 0 || state.failed_cleanups > 0 {
+                tracing::info!(
+                    cleaned = state.cleanups,
+                    failed = state.failed_cleanups,
+                    "removed resources of dead nodes"
+                );
+            }
+        }
+        Ok(Self {
+            node,
+            qos: config.qos.clone(),
+            dead_nodes_cleaned,
+        })
+    }
+
+    /// Dead nodes whose resources were removed on open.
+    pub fn dead_nodes_cleaned(&self) -> u64 {
+        self.dead_nodes_cleaned
+    }
+
+    /// The iceoryx2 node.
+    pub fn node(&self) -> &Node<Service> {
+        &self.node
+    }
+
+    /// Sleeps `cycle`; `false` once SIGINT or SIGTERM has been received.
+    pub fn wait(&self, cycle: Duration) -> bool {
+        self.node.wait(cycle).is_ok()
+    }
+
+    fn qos(&self, topic: Topic) -> ServiceQos {
+        *topic.qos(&self.qos)
+    }
+
+    fn service_name(topic: Topic) -> Result<ServiceName, IpcError> {
+        ServiceName::new(topic.service_name()).map_err(|e| service_error(topic, e))
+    }
+
+    fn service<M: Message>(&self) -> Result<IoxPortFactory<Service, M, ()>, IpcError> {
+        let q = self.qos(M::TOPIC);
+        self.node
+            .service_builder(&Self::service_name(M::TOPIC)?)
+            .publish_subscribe::<M>()
+            .subscriber_max_buffer_size(q.buffer)
+            .history_size(q.history)
+            .max_publishers(q.max_publishers)
+            .max_subscribers(q.max_subscribers)
+            .open_or_create()
+            .map_err(|e| service_error(M::TOPIC, e))
+    }
+
+    /// A publisher of `M` on its topic.
+    pub fn publisher<M: Message>(&self) -> Result<Publisher<M>, IpcError> {
+        let q = self.qos(M::TOPIC);
+        let port = self
+            .service::<M>()?
+            .publisher_builder()
+            .max_loaned_samples(q.max_loans)
+            .create()
+            .map_err(|e| service_error(M::TOPIC, e))?;
+        Ok(Publisher { port })
+    }
+
+    /// A subscriber of `M` that yields validated samples only.
+    pub fn subscriber<M: Message>(&self) -> Result<Subscriber<M>, IpcError> {
+        let q = self.qos(M::TOPIC);
+        let port = self
+            .service::<M>()?
+            .subscriber_builder()
+            .buffer_size(q.buffer)
+            .create()
+            .map_err(|e| service_error(M::TOPIC, e))?;
+        Ok(Subscriber {
+            port,
+            gate: Gate::new(M::TOPIC.service_name()),
+        })
+    }
+
+    fn frame_service(&self) -> Result<IoxPortFactory<Service, [u8], CameraFrameHeader>, IpcError> {
+        let topic = Topic::CameraFrames;
+        let q = self.qos(topic);
+        self.node
+            .service_builder(&Self::service_name(topic)?)
+            .publish_subscribe::<[u8]>()
+            .user_header::<CameraFrameHeader>()
+            .subscriber_max_buffer_size(q.buffer)
+            .history_size(q.history)
+            .max_publishers(q.max_publishers)
+            .max_subscribers(q.max_subscribers)
+            .open_or_create()
+            .map_err(|e| service_error(topic, e))
+    }
+
+    /// A frame publisher whose shared memory holds frames of up to `max_payload_len` bytes,
+    /// allocated once: a larger frame is refused, never remapped.
+    pub fn frame_publisher(&self, max_payload_len: usize) -> Result<FramePublisher, IpcError> {
+        let topic = Topic::CameraFrames;
+        let port = self
+            .frame_service()?
+            .publisher_builder()
+            .initial_max_slice_len(max_payload_len)
+            .allocation_strategy(AllocationStrategy::Static)
+            .max_loaned_samples(self.qos(topic).max_loans)
+            .create()
+            .map_err(|e| service_error(topic, e))?;
+        Ok(FramePublisher { port })
+    }
+
+    /// A frame subscriber that yields frames whose header matches their payload only.
+    pub fn frame_subscriber(&self) -> Result<FrameSubscriber, IpcError> {
+        let topic = Topic::CameraFrames;
+        let port = self
+            .frame_service()?
+            .subscriber_builder()
+            .buffer_size(self.qos(topic).buffer)
+            .create()
+            .map_err(|e| service_error(topic, e))?;
+        Ok(FrameSubscriber {
+            port,
+            gate: Gate::new(topic.service_name()),
+        })
+    }
+}
+
+/// Publishes `M`.
+pub struct Publisher<M: Message> {
+    port: IoxPublisher<Service, M, ()>,
+}
+
+impl<M: Message> Publisher<M> {
+    /// Writes `value` into a loaned sample and sends it; returns the subscribers reached.
+    pub fn send(&self, value: M) -> Result<usize, IpcError> {
+        let sample = self
+            .port
+            .loan_uninit()
+            .map_err(|e| service_error(M::TOPIC, e))?;
+        sample
+            .write_payload(value)
+            .send()
+            .map_err(|e| service_error(M::TOPIC, e))
+    }
+
+    /// Loans a default-initialised sample, lets `fill` write it in place (no copy of large
+    /// payloads), then sends it.
+    pub fn send_with(&self, fill: impl FnOnce(&mut M)) -> Result<usize, IpcError> {
+        let mut sample = self.port.loan().map_err(|e| service_error(M::TOPIC, e))?;
+        fill(sample.payload_mut());
+        sample.send().map_err(|e| service_error(M::TOPIC, e))
+    }
+}
+
+/// A validated sample, still in shared memory.
+pub struct Received<M: Message>(Sample<Service, M, ()>);
+
+impl<M: Message> core::ops::Deref for Received<M> {
+    type Target = M;
+    fn deref(&self) -> &M {
+        self.0.payload()
+    }
+}
+
+/// Receives `M`, dropping (and counting) samples that fail validation.
+pub struct Subscriber<M: Message> {
+    port: IoxSubscriber<Service, M, ()>,
+    gate: Gate,
+}
+
+impl<M: Message> Subscriber<M> {
+    /// The next valid sample, if any.
+    pub fn receive(&mut self) -> Result<Option<Received<M>>, IpcError> {
+        while let Some(sample) = self
+            .port
+            .receive()
+            .map_err(|e| service_error(M::TOPIC, e))?
+        {
+            if self.gate.admit(sample.payload()).is_some() {
+                return Ok(Some(Received(sample)));
+            }
+        }
+        Ok(None)
+    }
+
+    /// The newest valid sample, dropping older ones (for state streams where only the latest
+    /// matters).
+    pub fn receive_latest(&mut self) -> Result<Option<Received<M>>, IpcError> {
+        let mut latest = None;
+        while let Some(sample) = self.receive()? {
+            latest = Some(sample);
+        }
+        Ok(latest)
+    }
+
+    /// Counts of accepted and rejected samples.
+    pub fn gate(&self) -> &Gate {
+        &self.gate
+    }
+}
+
+/// Publishes camera frames.
+pub struct FramePublisher {
+    port: IoxPublisher<Service, [u8], CameraFrameHeader>,
+}
+
+impl FramePublisher {
+    /// Loans a frame of `header.payload_len()` bytes, lets `fill` write the pixels in place, and
+    /// sends it with `header`.
+    pub fn send_with(
+        &self,
+        header: CameraFrameHeader,
+        fill: impl FnOnce(&mut [u8]),
+    ) -> Result<usize, IpcError> {
+        let topic = Topic::CameraFrames;
+        let mut sample = self
+            .port
+            .loan_slice(header.payload_len())
+            .map_err(|e| service_error(topic, e))?;
+        *sample.user_header_mut() = header;
+        fill(sample.payload_mut());
+        sample.send().map_err(|e| service_error(topic, e))
+    }
+
+    /// Largest payload the pre-sized memory holds, bytes.
+    pub fn max_payload_len(&self) -> usize {
+        self.port.initial_max_slice_len()
+    }
+}
+
+/// A validated camera frame, still in shared memory.
+pub struct ReceivedFrame(Sample<Service, [u8], CameraFrameHeader>);
+
+impl ReceivedFrame {
+    /// The header.
+    pub fn header(&self) -> &CameraFrameHeader {
+        self.0.user_header()
+    }
+
+    /// The payload (RGB rows, then depth rows).
+    pub fn payload(&self) -> &[u8] {
+        self.0.payload()
+    }
+
+    /// Typed pixel access (cannot fail: the pair was checked on receipt).
+    pub fn view(&self) -> Option<crate::FrameView<'_>> {
+        crate::FrameView::new(self.header(), self.payload()).ok()
+    }
+}
+
+/// Receives camera frames, dropping (and counting) inconsistent ones.
+pub struct FrameSubscriber {
+    port: IoxSubscriber<Service, [u8], CameraFrameHeader>,
+    gate: Gate,
+}
+
+impl FrameSubscriber {
+    /// The next valid frame, if any.
+    pub fn receive(&mut self) -> Result<Option<ReceivedFrame>, IpcError> {
+        while let Some(sample) = self
+            .port
+            .receive()
+            .map_err(|e| service_error(Topic::CameraFrames, e))?
+        {
+            if self
+                .gate
+                .check(sample.user_header().check_with_payload(sample.payload()))
+            {
+                return Ok(Some(ReceivedFrame(sample)));
+            }
+        }
+        Ok(None)
+    }
+
+    /// Counts of accepted and rejected frames.
+    pub fn gate(&self) -> &Gate {
+        &self.gate
+    }
+}

@@ -1,0 +1,68 @@
+//! # shm_types: the contract between igrasp processes
+//!
+//! Every type that crosses a process boundary: `#[repr(C)]`, [`ZeroCopySend`](iceoryx2::prelude::ZeroCopySend),
+//! fixed size, no pointers, a versioned type name, and a compile-time size and alignment check.
+//! Layouts have no implicit padding (explicit `reserved` fields instead), so two processes that
+//! agree on the type name agree on every byte.
+//!
+//! A sample read from shared memory is untrusted. Consumers pass it through a [`Gate`], which runs
+//! the type's [`Validate`] check (counts, indices, NaN and infinities, UTF-8, enum codes) and counts
+//! and logs rejections. Enums travel as `u8` codes ([`WireCode`]).
+//!
+//! Units are SI (m, rad, Nm, s); stamps are CLOCK_MONOTONIC nanoseconds on the robot PC. Frames
+//! are named in field names: `_in_base` is the robot base frame, `_px` the colour image.
+//!
+//! [`ipc`] opens the services of [`Topic`] with the QoS of the configuration.
+
+pub mod arm;
+pub mod camera;
+pub mod dialogue;
+pub mod grounding;
+pub mod ipc;
+pub mod latency;
+pub mod motion;
+pub mod pacer;
+pub mod pose;
+pub mod process;
+pub mod services;
+pub mod text;
+pub mod validate;
+pub mod vocabulary;
+pub mod wire_code;
+
+pub use arm::{ArmState, GripperAction, GripperCommand, N_JOINTS, TorqueCommand, error_flags};
+pub use camera::{CameraFrameHeader, FrameView, Intrinsics, PinholeCamera, frame_payload_len};
+pub use dialogue::{AnswerKind, DialogueAnswer, DialogueQuestion, NO_OBJECT, Query, QuestionKind};
+pub use grounding::{GroundingResult, MAX_OBJECTS, ObjectGrounding};
+pub use latency::{LatencyTrail, Stage, monotonic_now_ns};
+pub use motion::{FailureReason, MotionKind, MotionRequest, MotionState, MotionStatus};
+pub use pose::Pose;
+pub use services::{Message, Topic};
+pub use text::{TEXT_CAPACITY, Text};
+pub use validate::{Gate, Rejection, Validate};
+pub use vocabulary::{Attribute, COLORS, LOCATIONS, N_COLORS, N_LOCATIONS};
+pub use wire_code::WireCode;
+
+/// Fails to compile when a wire type's size or alignment changes: bump its `.vN` type name too.
+macro_rules! assert_layout {
+    ($($ty:ty: $size:expr, $align:expr;)+) => {
+        $(const _: () = assert!(core::mem::size_of::<$ty>() == $size && core::mem::align_of::<$ty>() == $align);)+
+    };
+}
+
+assert_layout! {
+    Text: 256, 2;
+    Pose: 56, 8;
+    LatencyTrail: 64, 8;
+    CameraFrameHeader: 184, 8;
+    ObjectGrounding: 328, 8;
+    GroundingResult: 10_592, 8;
+    Query: 328, 8;
+    DialogueQuestion: 360, 8;
+    DialogueAnswer: 344, 8;
+    MotionRequest: 168, 8;
+    MotionStatus: 352, 8;
+    ArmState: 272, 8;
+    TorqueCommand: 72, 8;
+    GripperCommand: 56, 8;
+}

@@ -1,0 +1,90 @@
+//! What every igrasp process does before its loop: parse the common flags, start logging, load
+//! the configuration and open the node. A `main` reads: `let p = Process::start("name", &args)?;`,
+//! open services, loop on `p.ipc.wait(..)`, return.
+
+use crate::ipc::{Ipc, IpcError};
+use igrasp_config::{Config, ConfigError};
+use std::path::PathBuf;
+use std::process::ExitCode;
+
+/// Flags every process binary takes.
+#[derive(Debug, Clone, Default, clap::Args)]
+pub struct CommonArgs {
+    /// TOML file overriding any subset of the defaults in config/igrasp.toml.
+    #[arg(long, value_name = "FILE")]
+    pub config: Option<PathBuf>,
+}
+
+/// Why a process could not start or had to stop.
+#[derive(Debug, thiserror::Error)]
+pub enum ProcessError {
+    /// The configuration is invalid.
+    #[error(transparent)]
+    Config(#[from] ConfigError),
+    /// IPC failed.
+    #[error(transparent)]
+    Ipc(#[from] IpcError),
+    /// Anything else the process reports.
+    #[error("{0}")]
+    Other(String),
+}
+
+impl ProcessError {
+    /// Exit code: 2 for a bad configuration (the operator's to fix), 1 otherwise.
+    pub fn exit_code(&self) -> ExitCode {
+        match self {
+            ProcessError::Config(_) => ExitCode::from(2),
+            _ => ExitCode::FAILURE,
+        }
+    }
+}
+
+/// A started process: its configuration and its node.
+#[derive(Debug)]
+pub struct Process {
+    /// The process name (also the node name).
+    pub name: &'static str,
+    /// The loaded configuration.
+    pub config: Config,
+    /// The process's node.
+    pub ipc: Ipc,
+}
+
+impl Process {
+    /// Starts logging, loads the configuration and opens the node `name`.
+    pub fn start(name: &'static str, args: &CommonArgs) -> Result<Self, ProcessError> {
+        init_logging();
+        let config = Config::load_for_process(args.config.as_deref())?;
+        let ipc = Ipc::open(name, &config.ipc)?;
+        Ok(Self { name, config, ipc })
+    }
+
+    /// Logs that the services are open; the launcher and the tests wait for this line.
+    pub fn ready(&self) {
+        tracing::info!(process = self.name, prefix = %self.config.ipc.prefix, "ready");
+    }
+}
+
+/// Logs to stderr at the level of `RUST_LOG` (default `info`), without colours when not a terminal.
+pub fn init_logging() {
+    use std::io::IsTerminal;
+    let filter = tracing_subscriber::EnvFilter::try_from_default_env()
+        .unwrap_or_else(|_| tracing_subscriber::EnvFilter::new("info"));
+    let _ = tracing_subscriber::fmt()
+        .with_env_filter(filter)
+        .with_writer(std::io::stderr)
+        .with_ansi(std::io::stderr().is_terminal())
+        .try_init();
+}
+
+/// Runs `body` and turns its outcome into an exit code, logging the error.
+pub fn exit_with(result: Result<(), ProcessError>) -> ExitCode {
+    match result {
+        Ok(()) => ExitCode::SUCCESS,
+        Err(e) => {
+            init_logging();
+            tracing::error!("{e}");
+            e.exit_code()
+        }
+    }
+}

@@ -1,0 +1,138 @@
+//! Service names: the one place that says which payload travels on which service.
+
+use crate::{
+    ArmState, CameraFrameHeader, DialogueAnswer, DialogueQuestion, GripperCommand, GroundingResult,
+    MotionRequest, MotionStatus, Query, TorqueCommand,
+};
+use igrasp_config::{QosTable, ServiceQos};
+
+/// A publish-subscribe service of the system.
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Hash)]
+pub enum Topic {
+    /// RGB-D frames, `[u8]` with a [`CameraFrameHeader`]: camera -> perception.
+    CameraFrames,
+    /// [`GroundingResult`]: perception -> planner.
+    Grounding,
+    /// [`Query`]: user -> perception, planner.
+    Query,
+    /// [`DialogueQuestion`]: planner -> user.
+    Question,
+    /// [`DialogueAnswer`]: user -> planner.
+    Answer,
+    /// [`MotionRequest`]: planner -> controller.
+    MotionRequest,
+    /// [`MotionStatus`]: controller -> planner.
+    MotionStatus,
+    /// [`ArmState`] at 1 kHz: arm -> controller.
+    ArmState,
+    /// [`TorqueCommand`] at 1 kHz: controller -> arm.
+    TorqueCommand,
+    /// [`GripperCommand`]: controller -> gripper.
+    GripperCommand,
+}
+
+impl Topic {
+    /// Every topic.
+    pub const ALL: [Topic; 10] = [
+        Topic::CameraFrames,
+        Topic::Grounding,
+        Topic::Query,
+        Topic::Question,
+        Topic::Answer,
+        Topic::MotionRequest,
+        Topic::MotionStatus,
+        Topic::ArmState,
+        Topic::TorqueCommand,
+        Topic::GripperCommand,
+    ];
+
+    /// The iceoryx2 service name.
+    pub const fn service_name(self) -> &'static str {
+        match self {
+            Topic::CameraFrames => "igrasp/camera/frames",
+            Topic::Grounding => "igrasp/perception/grounding",
+            Topic::Query => "igrasp/dialogue/query",
+            Topic::Question => "igrasp/dialogue/question",
+            Topic::Answer => "igrasp/dialogue/answer",
+            Topic::MotionRequest => "igrasp/motion/request",
+            Topic::MotionStatus => "igrasp/motion/status",
+            Topic::ArmState => "igrasp/arm/state",
+            Topic::TorqueCommand => "igrasp/arm/torque_command",
+            Topic::GripperCommand => "igrasp/arm/gripper_command",
+        }
+    }
+
+    /// This topic's QoS in the configuration.
+    pub fn qos(self, table: &QosTable) -> &ServiceQos {
+        match self {
+            Topic::CameraFrames => &table.camera_frames,
+            Topic::Grounding => &table.grounding,
+            Topic::Query => &table.query,
+            Topic::Question => &table.question,
+            Topic::Answer => &table.answer,
+            Topic::MotionRequest => &table.motion_request,
+            Topic::MotionStatus => &table.motion_status,
+            Topic::ArmState => &table.arm_state,
+            Topic::TorqueCommand => &table.torque_command,
+            Topic::GripperCommand => &table.gripper_command,
+        }
+    }
+}
+
+/// A fixed-size payload and the topic it travels on.
+pub trait Message:
+    core::fmt::Debug + Copy + Default + iceoryx2::prelude::ZeroCopySend + crate::Validate + 'static
+{
+    /// The topic.
+    const TOPIC: Topic;
+}
+
+macro_rules! message {
+    ($($ty:ty => $topic:ident),+ $(,)?) => {
+        $(impl Message for $ty { const TOPIC: Topic = Topic::$topic; })+
+    };
+}
+
+message! {
+    GroundingResult => Grounding,
+    Query => Query,
+    DialogueQuestion => Question,
+    DialogueAnswer => Answer,
+    MotionRequest => MotionRequest,
+    MotionStatus => MotionStatus,
+    ArmState => ArmState,
+    TorqueCommand => TorqueCommand,
+    GripperCommand => GripperCommand,
+}
+
+/// The header type of [`Topic::CameraFrames`] (its payload is `[u8]`).
+pub type FrameHeader = CameraFrameHeader;
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn names_are_unique_and_every_topic_has_qos() {
+        let mut names: Vec<_> = Topic::ALL.iter().map(|t| t.service_name()).collect();
+        names.sort_unstable();
+        names.dedup();
+        assert_eq!(names.len(), Topic::ALL.len());
+        let config = igrasp_config::Config::defaults().unwrap();
+        let qos: Vec<_> = Topic::ALL
+            .iter()
+            .map(|t| t.qos(&config.ipc.qos) as *const _)
+            .collect();
+        let entries: Vec<_> = config
+            .ipc
+            .qos
+            .entries()
+            .iter()
+            .map(|(_, q)| *q as *const _)
+            .collect();
+        assert_eq!(
+            qos, entries,
+            "Topic::ALL and QosTable::entries must list the same services in one order"
+        );
+    }
+}

@@ -1,1 +1,11 @@
-//! placeholder
+//! # igrasp
+//!
+//! The launcher and command line of the igrasp system: `igrasp run --profile demo` starts the
+//! processes of a profile ([`Profile`]), prefixes their logs with their names, stops them all on
+//! Ctrl-C, and when one dies stops the rest and exits non-zero naming it ([`supervisor`]).
+
+pub mod profile;
+pub mod supervisor;
+
+pub use profile::{ProcessSpec, Profile};
+pub use supervisor::{LaunchError, ProcessExit, RunReport, SupervisorConfig};

@@ -90,6 +90,10 @@ impl Ipc {
             .signal_handling_mode(SignalHandlingMode::HandleTerminationRequests)
             .create::<Service>()
             .map_err(|e| node_error(format!("{e:?}")))?;
+        // iceoryx2 installs its SIGINT/SIGTERM handlers on the first wait, not at node creation:
+        // wait once now, so a signal that arrives before the main loop's first wait is handled,
+        // not fatal. A request caught here stays pending for that first wait.
+        let _ = node.wait(Duration::ZERO);
         let mut dead_nodes_cleaned = 0;
         if config.cleanup_dead_nodes_on_start {
             let state = node.try_cleanup_dead_nodes();

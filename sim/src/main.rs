@@ -72,7 +72,7 @@ fn run_arm(common: &CommonArgs) -> Result<(), ProcessError> {
         let command = commands.receive_latest()?;
         state = arm.step(command.as_deref());
         // Checking for SIGINT/SIGTERM costs a system call: do it every 10 ms.
-        if cycle % 10 == 0 && !p.ipc.wait(Duration::ZERO) {
+        if cycle.is_multiple_of(10) && !p.ipc.wait(Duration::ZERO) {
             break;
         }
     }

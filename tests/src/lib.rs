@@ -1,1 +1,10 @@
-//! placeholder
+//! # igrasp_tests
+//!
+//! Integration tests that start the real process binaries, and the process-to-process IPC
+//! benchmark. [`fixtures`] holds one deterministic, valid sample of every wire type;
+//! [`harness`] starts processes in an isolated iceoryx2 prefix and reads their logs;
+//! [`pingpong`] is the iceoryx2 side of the benchmark.
+
+pub mod fixtures;
+pub mod harness;
+pub mod pingpong;

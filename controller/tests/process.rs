@@ -1,0 +1,6 @@
+//! The controller binary starts, runs until SIGTERM or SIGINT, exits 0, and refuses a bad config.
+
+#[test]
+fn controller_process_lifecycle() {
+    igrasp_tests::harness::check_process_binary(env!("CARGO_BIN_EXE_controller").as_ref(), &[]);
+}

@@ -1,0 +1,110 @@
+//! `igrasp`: starts and supervises the processes of a profile.
+
+use clap::{Parser, Subcommand};
+use igrasp::{Profile, SupervisorConfig, supervisor};
+use std::path::PathBuf;
+use std::process::ExitCode;
+use std::sync::Arc;
+use std::sync::atomic::AtomicBool;
+use std::time::Duration;
+
+/// Interactive, language-guided grasping with attribute-guided disambiguation.
+#[derive(Parser)]
+#[command(version)]
+struct Args {
+    #[command(subcommand)]
+    command: Command,
+}
+
+#[derive(Subcommand)]
+enum Command {
+    /// Start the processes of a profile and supervise them until Ctrl-C.
+    Run {
+        /// Which processes to start.
+        #[arg(long, value_enum, default_value = "demo")]
+        profile: Profile,
+        /// TOML file overriding any subset of config/igrasp.toml, handed to every process.
+        #[arg(long, value_name = "FILE")]
+        config: Option<PathBuf>,
+        /// Stop after this many seconds.
+        #[arg(long, value_name = "SECONDS")]
+        duration: Option<f64>,
+        /// Directory of the process binaries (default: the launcher's own).
+        #[arg(long, value_name = "DIR")]
+        bin_dir: Option<PathBuf>,
+    },
+    /// Print the effective configuration as TOML.
+    Config {
+        /// TOML file overriding any subset of the defaults.
+        #[arg(long, value_name = "FILE")]
+        config: Option<PathBuf>,
+    },
+}
+
+fn main() -> ExitCode {
+    match Args::parse().command {
+        Command::Run {
+            profile,
+            config,
+            duration,
+            bin_dir,
+        } => {
+            if let Err(e) = igrasp_config::Config::load_for_process(config.as_deref()) {
+                eprintln!("[igrasp] {e}");
+                return ExitCode::from(2);
+            }
+            let stop = Arc::new(AtomicBool::new(false));
+            for signal in [signal_hook::consts::SIGINT, signal_hook::consts::SIGTERM] {
+                if let Err(e) = signal_hook::flag::register(signal, Arc::clone(&stop)) {
+                    eprintln!("[igrasp] cannot handle signal {signal}: {e}");
+                    return ExitCode::FAILURE;
+                }
+            }
+            let Some(bin_dir) = bin_dir.or_else(supervisor::own_bin_dir) else {
+                eprintln!("[igrasp] cannot locate the process binaries; pass --bin-dir");
+                return ExitCode::FAILURE;
+            };
+            let supervision = SupervisorConfig {
+                bin_dir,
+                config_file: config,
+                ready_timeout: Duration::from_secs(20),
+                stop_grace: Duration::from_secs(5),
+                duration: duration.map(Duration::from_secs_f64),
+            };
+            match supervisor::run(profile.processes(), &supervision, &stop) {
+                Ok(report) => {
+                    for exit in &report.exits {
+                        eprintln!("[igrasp] {}: {}", exit.name, exit.status);
+                    }
+                    match &report.failure {
+                        Some(f) => {
+                            eprintln!(
+                                "[igrasp] failed: process {} ended the run with {}",
+                                f.name, f.status
+                            );
+                            ExitCode::FAILURE
+                        }
+                        None if report.success() => ExitCode::SUCCESS,
+                        None => ExitCode::FAILURE,
+                    }
+                }
+                Err(e) => {
+                    eprintln!("[igrasp] {e}");
+                    ExitCode::FAILURE
+                }
+            }
+        }
+        Command::Config { config } => {
+            match igrasp_config::Config::load_for_process(config.as_deref()) {
+                Ok(c) => {
+                    print!("{}", c.to_toml());
+                    ExitCode::SUCCESS
+                }
+                Err(e) => {
+                    eprintln!("[igrasp] {e}");
+                    ExitCode::from(2)
+                }
+            }
+        }
+    }
+}

@@ -1,0 +1,62 @@
+//! Profiles: which processes a run starts, in start order.
+
+/// One process of a profile.
+#[derive(Debug, Clone, Copy, PartialEq, Eq)]
+pub struct ProcessSpec {
+    /// Name used in log prefixes and reports.
+    pub name: &'static str,
+    /// Executable, looked up beside the launcher.
+    pub binary: &'static str,
+    /// Arguments before the common ones.
+    pub args: &'static [&'static str],
+}
+
+const fn spec(
+    name: &'static str,
+    binary: &'static str,
+    args: &'static [&'static str],
+) -> ProcessSpec {
+    ProcessSpec { name, binary, args }
+}
+
+const ARM: ProcessSpec = spec("arm", "sim", &["arm"]);
+const CONTROLLER: ProcessSpec = spec("controller", "controller", &[]);
+const CAMERA: ProcessSpec = spec("camera", "sim", &["camera"]);
+const PERCEPTION: ProcessSpec = spec("perception", "perception_proc", &[]);
+const PLANNER: ProcessSpec = spec("planner", "planner_proc", &[]);
+const USER: ProcessSpec = spec("user", "sim", &["user"]);
+
+/// A named set of processes.
+#[derive(Debug, Clone, Copy, PartialEq, Eq, clap::ValueEnum)]
+pub enum Profile {
+    /// Everything simulated: fake arm, synthetic camera, simulated user, and the real
+    /// perception, planner and controller.
+    Demo,
+    /// Hardware in the loop: the controller against the fake arm process.
+    Hil,
+}
+
+impl Profile {
+    /// The processes, in start order (producers of a stream before its consumers).
+    pub fn processes(self) -> &'static [ProcessSpec] {
+        match self {
+            Profile::Demo => &[ARM, CONTROLLER, CAMERA, PERCEPTION, PLANNER, USER],
+            Profile::Hil => &[ARM, CONTROLLER],
+        }
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn names_are_unique_within_a_profile() {
+        for profile in [Profile::Demo, Profile::Hil] {
+            let mut names: Vec<_> = profile.processes().iter().map(|p| p.name).collect();
+            names.sort_unstable();
+            names.dedup();
+            assert_eq!(names.len(), profile.processes().len());
+        }
+    }
+}

@@ -1,0 +1,85 @@
+//! The launcher starts a profile, stops everything cleanly on Ctrl-C, and when one process dies
+//! stops the rest and exits non-zero naming it. It runs the sibling binaries that
+//! `cargo test --workspace` builds for the other crates' own process tests.
+
+use igrasp_tests::harness::{START_TIMEOUT, Spawned, unique_prefix};
+use std::time::Duration;
+
+fn launcher(args: &[&str]) -> Spawned {
+    Spawned::start(
+        env!("CARGO_BIN_EXE_igrasp").as_ref(),
+        args,
+        &unique_prefix("launch"),
+    )
+}
+
+fn pid_of(log_line: &str) -> i32 {
+    let start = log_line.find("(pid ").expect("pid in line") + 5;
+    log_line[start..]
+        .trim_end_matches(')')
+        .parse()
+        .expect("pid")
+}
+
+#[test]
+fn ctrl_c_stops_every_process_cleanly() {
+    let mut l = launcher(&["run", "--profile", "hil"]);
+    l.wait_for("all 2 processes ready", START_TIMEOUT);
+    l.signal(libc::SIGINT);
+    let status = l.wait_exit(Duration::from_secs(30));
+    let log = l.log_text();
+    assert_eq!(status.code(), Some(0), "{log}");
+    assert!(
+        log.contains("[igrasp] arm: exit code 0")
+            && log.contains("[igrasp] controller: exit code 0"),
+        "{log}"
+    );
+    assert!(
+        log.contains("[arm] ") && log.contains("[controller] "),
+        "log lines are prefixed:\n{log}"
+    );
+}
+
+#[test]
+fn a_dead_process_stops_the_rest_and_is_named() {
+    let mut l = launcher(&["run", "--profile", "hil"]);
+    let started = l.wait_for("started controller (pid", START_TIMEOUT);
+    l.wait_for("all 2 processes ready", START_TIMEOUT);
+    // SAFETY: kill(2) on the controller the launcher started.
+    unsafe { libc::kill(pid_of(&started), libc::SIGKILL) };
+    let status = l.wait_exit(Duration::from_secs(30));
+    let log = l.log_text();
+    assert_eq!(status.code(), Some(1), "{log}");
+    assert!(
+        log.contains("process controller ended the run with killed by signal 9"),
+        "{log}"
+    );
+    assert!(
+        log.contains("[igrasp] arm: exit code 0"),
+        "the arm was stopped cleanly:\n{log}"
+    );
+}
+
+#[test]
+fn the_demo_profile_runs_the_pipeline_end_to_end() {
+    let mut l = launcher(&["run", "--profile", "demo", "--duration", "3"]);
+    let status = l.wait_exit(Duration::from_secs(90));
+    let log = l.log_text();
+    assert_eq!(status.code(), Some(0), "{log}");
+    for name in [
+        "arm",
+        "controller",
+        "camera",
+        "perception",
+        "planner",
+        "user",
+    ] {
+        assert!(
+            log.contains(&format!("[igrasp] {name}: exit code 0")),
+            "{name}:\n{log}"
+        );
+    }
+    // Perception found the six objects of the default scene and the planner saw them.
+    assert!(log.contains("objects=6"), "{log}");
+    assert!(log.contains("green at middle-right"), "{log}");
+}

@@ -1,13 +1,14 @@
 //! Process-to-process ping-pong latency, iceoryx2 against a Unix domain socket, in one run.
 //!
 //! `cargo bench -p igrasp_tests --bench ipc_pingpong` prints round-trip percentiles for a 64 B
-//! message and a 640x480 RGB-D frame (1 536 000 B) answered by a 64 B pong, and the ratio.
+//! message and a 640x480 RGB-D frame (1 536 000 B) answered by a 64 B pong, and the ratios. The
+//! socket runs twice: blocking in read(2) as usual, and busy-polling a non-blocking socket, which
+//! is how iceoryx2 is measured here (so the comparison is not just scheduler wake-ups).
 //! Set `IGRASP_BENCH_SCALE` (default 1.0) to run more or fewer round trips.
 
 use hdrhistogram::Histogram;
 use igrasp_tests::harness::{Spawned, unique_prefix};
-use igrasp_tests::pingpong::{IoxEnd, PONG_BYTES, Side};
-use std::io::{Read, Write};
+use igrasp_tests::pingpong::{IoxEnd, PONG_BYTES, Side, read_exact_polling, write_all_polling};
 use std::os::unix::net::UnixListener;
 use std::path::Path;
 use std::time::{Duration, Instant};
@@ -60,30 +61,26 @@ fn iceoryx2(bytes: usize, warmup: usize, iters: usize) -> Stats {
     stats(&h)
 }
 
-fn unix_socket(bytes: usize, warmup: usize, iters: usize) -> Stats {
+fn unix_socket(bytes: usize, warmup: usize, iters: usize, spin: bool) -> Stats {
     let path = std::env::temp_dir().join(format!("igrasp_bench_{}.sock", std::process::id()));
     let _ = std::fs::remove_file(&path);
     let listener = UnixListener::bind(&path).expect("bind");
     let path_arg = path.to_string_lossy().into_owned();
-    let _pong = Spawned::start(
-        Path::new(PEER),
-        &[
-            "pong-uds",
-            "--path",
-            &path_arg,
-            "--bytes",
-            &bytes.to_string(),
-        ],
-        "unused",
-    );
+    let bytes_arg = bytes.to_string();
+    let mut args = vec!["pong-uds", "--path", &path_arg, "--bytes", &bytes_arg];
+    if spin {
+        args.push("--spin");
+    }
+    let _pong = Spawned::start(Path::new(PEER), &args, "unused");
     let (mut stream, _) = listener.accept().expect("accept");
+    stream.set_nonblocking(spin).expect("socket mode");
     let message = vec![7u8; bytes];
     let mut reply = [0u8; PONG_BYTES];
     let mut h = Histogram::<u64>::new(3).expect("histogram");
     for i in 0..warmup + iters {
         let start = Instant::now();
-        stream.write_all(&message).expect("write");
-        stream.read_exact(&mut reply).expect("read");
+        write_all_polling(&mut stream, &message).expect("write");
+        read_exact_polling(&mut stream, &mut reply).expect("read");
         if i >= warmup {
             h.record(start.elapsed().as_nanos() as u64).expect("record");
         }
@@ -115,8 +112,9 @@ fn main() {
     ] {
         let warmup = (iters / 10).max(10);
         let iox = iceoryx2(bytes, warmup, iters);
-        let uds = unix_socket(bytes, warmup, iters);
-        for (name, s) in [("iceoryx2", &iox), ("unix sock", &uds)] {
+        let uds = unix_socket(bytes, warmup, iters, false);
+        let spin = unix_socket(bytes, warmup, iters, true);
+        for (name, s) in [("iceoryx2", &iox), ("uds block", &uds), ("uds spin", &spin)] {
             println!(
                 "{label:<22} {name:<10} {:>9.2} {:>9.2} {:>9.2} {:>9.2} {:>8}",
                 us(s.p50),
@@ -126,11 +124,9 @@ fn main() {
                 s.n
             );
         }
-        println!(
-            "{label:<22} {:<10} {:>9.1}x {:>8.1}x",
-            "uds/iox",
-            uds.p50 as f64 / iox.p50 as f64,
-            uds.p99 as f64 / iox.p99 as f64
-        );
+        for (name, s) in [("block/iox", &uds), ("spin/iox", &spin)] {
+            let (p50, p99) = (s.p50 as f64 / iox.p50 as f64, s.p99 as f64 / iox.p99 as f64);
+            println!("{label:<22} {name:<10} {p50:>8.1}x {p99:>8.1}x");
+        }
     }
 }

@@ -11,7 +11,6 @@ use igrasp_config::Config;
 use igrasp_tests::fixtures::{self, bytes_of};
 use shm_types::Message;
 use shm_types::ipc::{Ipc, IpcError};
-use std::io::{Read, Write};
 use std::process::ExitCode;
 use std::time::Instant;
 
@@ -30,12 +29,15 @@ enum Mode {
         #[arg(long)]
         bytes: usize,
     },
-    /// Connects to the Unix socket `--path` and answers every `--bytes`-byte message with 64 B.
+    /// Connects to the Unix socket `--path` and answers every `--bytes`-byte message with 64 B;
+    /// with `--spin`, polls a non-blocking socket instead of sleeping in read(2).
     PongUds {
         #[arg(long)]
         path: std::path::PathBuf,
         #[arg(long)]
         bytes: usize,
+        #[arg(long)]
+        spin: bool,
     },
 }
 
@@ -45,7 +47,7 @@ fn main() -> ExitCode {
         Mode::Send => send(),
         Mode::Expect => expect(),
         Mode::PongIox { bytes } => igrasp_tests_pong::iox(bytes),
-        Mode::PongUds { path, bytes } => igrasp_tests_pong::uds(&path, bytes),
+        Mode::PongUds { path, bytes, spin } => igrasp_tests_pong::uds(&path, bytes, spin),
     };
     match result {
         Ok(code) => code,
@@ -219,15 +221,17 @@ mod igrasp_tests_pong {
     pub fn uds(
         path: &std::path::Path,
         bytes: usize,
+        spin: bool,
     ) -> Result<ExitCode, Box<dyn std::error::Error>> {
         let mut stream = std::os::unix::net::UnixStream::connect(path)?;
+        stream.set_nonblocking(spin)?;
         let mut buf = vec![0u8; bytes];
         let pong = [0u8; pingpong::PONG_BYTES];
         loop {
-            if stream.read_exact(&mut buf).is_err() {
+            if pingpong::read_exact_polling(&mut stream, &mut buf).is_err() {
                 return Ok(ExitCode::SUCCESS);
             }
-            stream.write_all(&pong)?;
+            pingpong::write_all_polling(&mut stream, &pong)?;
         }
     }
 }

@@ -2,7 +2,33 @@
 
 use crate::error::ConfigError;
 use std::fmt::Display;
-use std::path::{Path, PathBuf};
+use std::path::Path;
+
+/// An allowed range.
+#[derive(Debug, Clone, Copy)]
+pub(crate) enum Interval<T> {
+    /// `[min, max]`.
+    Closed(T, T),
+    /// `(min, max]`.
+    AboveUpTo(T, T),
+}
+
+impl<T: PartialOrd + Display + Copy> Interval<T> {
+    /// False for NaN.
+    fn contains(self, v: T) -> bool {
+        match self {
+            Interval::Closed(min, max) => v >= min && v <= max,
+            Interval::AboveUpTo(min, max) => v > min && v <= max,
+        }
+    }
+
+    fn describe(self) -> String {
+        match self {
+            Interval::Closed(min, max) => format!("[{min}, {max}]"),
+            Interval::AboveUpTo(min, max) => format!("({min}, {max}]"),
+        }
+    }
+}
 
 /// Checks values of one file; the first failure is returned.
 pub(crate) struct Checker<'a> {
@@ -14,11 +40,24 @@ impl<'a> Checker<'a> {
         Self { file }
     }
 
-    fn file(&self) -> PathBuf {
-        self.file.to_path_buf()
+    fn check<T: PartialOrd + Display + Copy>(
+        &self,
+        key: &str,
+        value: T,
+        allowed: Interval<T>,
+    ) -> Result<(), ConfigError> {
+        if allowed.contains(value) {
+            return Ok(());
+        }
+        Err(ConfigError::OutOfRange {
+            file: self.file.to_path_buf(),
+            key: key.to_owned(),
+            value: value.to_string(),
+            allowed: allowed.describe(),
+        })
     }
 
-    /// `min <= value <= max` (false for NaN).
+    /// `min <= value <= max`.
     pub(crate) fn range<T: PartialOrd + Display + Copy>(
         &self,
         key: &str,
@@ -26,18 +65,10 @@ impl<'a> Checker<'a> {
         min: T,
         max: T,
     ) -> Result<(), ConfigError> {
-        if value >= min && value <= max {
-            return Ok(());
-        }
-        Err(ConfigError::OutOfRange {
-            file: self.file(),
-            key: key.to_owned(),
-            value: value.to_string(),
-            allowed: format!("[{min}, {max}]"),
-        })
+        self.check(key, value, Interval::Closed(min, max))
     }
 
-    /// `min < value <= max` (false for NaN).
+    /// `min < value <= max`.
     pub(crate) fn above<T: PartialOrd + Display + Copy>(
         &self,
         key: &str,
@@ -45,43 +76,20 @@ impl<'a> Checker<'a> {
         min: T,
         max: T,
     ) -> Result<(), ConfigError> {
-        if value > min && value <= max {
-            return Ok(());
-        }
-        Err(ConfigError::OutOfRange {
-            file: self.file(),
-            key: key.to_owned(),
-            value: value.to_string(),
-            allowed: format!("({min}, {max}]"),
-        })
+        self.check(key, value, Interval::AboveUpTo(min, max))
     }
 
-    /// Every element in `[min, max]`.
+    /// Every element in `allowed`; the key names the element (`key[i]`).
     pub(crate) fn each<T: PartialOrd + Display + Copy>(
         &self,
         key: &str,
         values: &[T],
-        min: T,
-        max: T,
+        allowed: Interval<T>,
     ) -> Result<(), ConfigError> {
-        for (i, &v) in values.iter().enumerate() {
-            self.range(&format!("{key}[{i}]"), v, min, max)?;
-        }
-        Ok(())
-    }
-
-    /// Every element in `(min, max]`.
-    pub(crate) fn each_above<T: PartialOrd + Display + Copy>(
-        &self,
-        key: &str,
-        values: &[T],
-        min: T,
-        max: T,
-    ) -> Result<(), ConfigError> {
-        for (i, &v) in values.iter().enumerate() {
-            self.above(&format!("{key}[{i}]"), v, min, max)?;
-        }
-        Ok(())
+        values
+            .iter()
+            .enumerate()
+            .try_for_each(|(i, &v)| self.check(&format!("{key}[{i}]"), v, allowed))
     }
 
     /// Fails with `why` unless `ok`.
@@ -95,7 +103,7 @@ impl<'a> Checker<'a> {
             return Ok(());
         }
         Err(ConfigError::Inconsistent {
-            file: self.file(),
+            file: self.file.to_path_buf(),
             key: key.to_owned(),
             why: why(),
         })

@@ -1,6 +1,6 @@
 //! The sections of `igrasp.toml`. Field names carry their unit; ranges are checked in `check`.
 
-use crate::check::Checker;
+use crate::check::{Checker, Interval};
 use crate::error::ConfigError;
 use serde::{Deserialize, Serialize};
 
@@ -34,14 +34,12 @@ impl RobotConfig {
         c.each(
             "robot.q_min_rad",
             &self.q_min_rad,
-            -std::f64::consts::TAU,
-            std::f64::consts::TAU,
+            Interval::Closed(-std::f64::consts::TAU, std::f64::consts::TAU),
         )?;
         c.each(
             "robot.q_max_rad",
             &self.q_max_rad,
-            -std::f64::consts::TAU,
-            std::f64::consts::TAU,
+            Interval::Closed(-std::f64::consts::TAU, std::f64::consts::TAU),
         )?;
         for i in 0..N_JOINTS {
             c.holds(
@@ -61,20 +59,26 @@ impl RobotConfig {
                 self.q_max_rad[i],
             )?;
         }
-        c.each_above("robot.dq_max_rad_per_s", &self.dq_max_rad_per_s, 0.0, 10.0)?;
-        c.each_above(
+        c.each(
+            "robot.dq_max_rad_per_s",
+            &self.dq_max_rad_per_s,
+            Interval::AboveUpTo(0.0, 10.0),
+        )?;
+        c.each(
             "robot.ddq_max_rad_per_s2",
             &self.ddq_max_rad_per_s2,
-            0.0,
-            100.0,
+            Interval::AboveUpTo(0.0, 100.0),
         )?;
-        c.each_above(
+        c.each(
             "robot.jerk_max_rad_per_s3",
             &self.jerk_max_rad_per_s3,
-            0.0,
-            1e5,
+            Interval::AboveUpTo(0.0, 1e5),
         )?;
-        c.each_above("robot.tau_max_nm", &self.tau_max_nm, 0.0, 500.0)?;
+        c.each(
+            "robot.tau_max_nm",
+            &self.tau_max_nm,
+            Interval::AboveUpTo(0.0, 500.0),
+        )?;
         c.above(
             "robot.torque_rate_max_nm_per_s",
             self.torque_rate_max_nm_per_s,
@@ -106,14 +110,12 @@ impl ControllerConfig {
         c.each(
             "controller.stiffness_nm_per_rad",
             &self.stiffness_nm_per_rad,
-            0.0,
-            5000.0,
+            Interval::Closed(0.0, 5000.0),
         )?;
         c.each(
             "controller.damping_nms_per_rad",
             &self.damping_nms_per_rad,
-            0.0,
-            500.0,
+            Interval::Closed(0.0, 500.0),
         )?;
         c.above(
             "controller.lowpass_cutoff_hz",
@@ -208,14 +210,12 @@ impl PoseConfig {
         c.each(
             &format!("{key}.translation_m"),
             &self.translation_m,
-            -100.0,
-            100.0,
+            Interval::Closed(-100.0, 100.0),
         )?;
         c.each(
             &format!("{key}.rotation_xyzw"),
             &self.rotation_xyzw,
-            -1.0,
-            1.0,
+            Interval::Closed(-1.0, 1.0),
         )?;
         let norm = self.rotation_xyzw.iter().map(|v| v * v).sum::<f64>().sqrt();
         c.holds(

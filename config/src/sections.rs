@@ -102,6 +102,14 @@ pub struct ControllerConfig {
     pub lowpass_cutoff_hz: f64,
     /// Consecutive lost commands after which the arm stops.
     pub max_lost_commands: u32,
+    /// Sleep between polls for the next arm state, us; 0 busy-polls.
+    pub poll_period_us: u32,
+    /// SCHED_FIFO priority (1..=99), 0 to leave the scheduler alone.
+    pub realtime_priority: u32,
+    /// CPU to pin the control thread to, -1 not to pin.
+    pub cpu: i32,
+    /// Lock all pages in memory.
+    pub lock_memory: bool,
 }
 
 impl ControllerConfig {

@@ -3,10 +3,11 @@
 use clap::Parser;
 use controller::ControlLoop;
 use core::time::Duration;
+use shm_types::ipc::Poller;
 use shm_types::process::{CommonArgs, Process, ProcessError, exit_with};
 use shm_types::{
-    ArmState, LatencyTrail, MotionRequest, MotionState, MotionStatus, Stage, Text, TorqueCommand,
-    monotonic_now_ns,
+    ArmState, LatencyReport, LatencyTrail, MotionRequest, MotionState, MotionStatus, Stage, Text,
+    TorqueCommand, monotonic_now_ns,
 };
 use std::process::ExitCode;
 
@@ -18,9 +19,6 @@ struct Args {
     common: CommonArgs,
 }
 
-/// Poll period while waiting for the next arm state (the arm is the clock).
-const POLL: Duration = Duration::from_micros(50);
-
 fn main() -> ExitCode {
     exit_with(run(&Args::parse()))
 }
@@ -31,15 +29,28 @@ fn run(args: &Args) -> Result<(), ProcessError> {
     let torques = p.ipc.publisher::<TorqueCommand>()?;
     let mut requests = p.ipc.subscriber::<MotionRequest>()?;
     let statuses = p.ipc.publisher::<MotionStatus>()?;
+    let applied = controller::realtime::apply(&p.config.controller)
+        .map_err(|e| ProcessError::Other(e.to_string()))?;
+    if !applied.is_empty() {
+        tracing::info!(settings = ?applied, "real-time");
+    }
+    // The arm is the clock: poll for its next state, sleeping between polls unless configured
+    // to busy-poll.
+    let mut poller = Poller::new(Duration::from_micros(u64::from(
+        p.config.controller.poll_period_us,
+    )));
     let mut control = ControlLoop::new(&p.config);
     let mut last_state: Option<ArmState> = None;
+    // Arm state published -> torque command published: the controller's share of the 1 ms budget.
+    let mut reaction = LatencyReport::new("state->command");
     p.ready();
 
-    while p.ipc.wait(POLL) {
+    while poller.next(&p.ipc) {
         while let Some(state) = states.receive()? {
             let mut command = control.process(&state);
             command.published_ns = monotonic_now_ns();
             torques.send(command)?;
+            reaction.record_since(state.published_ns, command.published_ns);
             last_state = Some(*state);
         }
         while let Some(request) = requests.receive()? {
@@ -70,5 +81,6 @@ fn run(args: &Args) -> Result<(), ProcessError> {
         }
     }
     tracing::info!(states = %states.gate(), requests = %requests.gate(), "stopped");
+    tracing::info!("latency {reaction}");
     Ok(())
 }

@@ -5,7 +5,8 @@ use core::time::Duration;
 use planner_proc::SceneSummary;
 use shm_types::process::{CommonArgs, Process, ProcessError, exit_with};
 use shm_types::{
-    DialogueAnswer, DialogueQuestion, GroundingResult, MotionRequest, MotionStatus, Query, Stage,
+    DialogueAnswer, DialogueQuestion, GroundingResult, LatencyReport, MotionRequest, MotionStatus,
+    Query, Stage, monotonic_now_ns,
 };
 use std::process::ExitCode;
 
@@ -32,6 +33,8 @@ fn run(args: &Args) -> Result<(), ProcessError> {
     let _questions = p.ipc.publisher::<DialogueQuestion>()?;
     let _motions = p.ipc.publisher::<MotionRequest>()?;
     let mut summarised_query = None;
+    let mut perceived = LatencyReport::new("captured->perceived");
+    let mut delivered = LatencyReport::new("perceived->planner");
     p.ready();
 
     while p.ipc.wait(Duration::from_millis(2)) {
@@ -42,7 +45,19 @@ fn run(args: &Args) -> Result<(), ProcessError> {
                 "query"
             );
         }
-        if let Some(g) = groundings.receive_latest()?
+        let grounding = groundings.receive_latest()?;
+        if let Some(g) = &grounding {
+            perceived.record(
+                g.trail
+                    .span_ns(Stage::Captured, Stage::Perceived)
+                    .unwrap_or(0),
+            );
+            delivered.record_since(
+                g.trail.at(Stage::Perceived).unwrap_or(0),
+                monotonic_now_ns(),
+            );
+        }
+        if let Some(g) = grounding
             && g.query_id != 0
             && summarised_query != Some(g.query_id)
         {
@@ -67,5 +82,7 @@ fn run(args: &Args) -> Result<(), ProcessError> {
         }
     }
     tracing::info!(groundings = %groundings.gate(), answers = %answers.gate(), "stopped");
+    tracing::info!("latency {perceived}");
+    tracing::info!("latency {delivered}");
     Ok(())
 }

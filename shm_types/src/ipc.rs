@@ -374,3 +374,31 @@ impl FrameSubscriber {
         &self.gate
     }
 }
+
+/// Paces a polling loop: sleeps `period` between polls, or with a zero period busy-polls and
+/// checks for SIGINT/SIGTERM only every 4096 polls (a check is a system call).
+#[derive(Debug, Clone)]
+pub struct Poller {
+    period: Duration,
+    polls: u32,
+}
+
+impl Poller {
+    /// A poller with the given period (zero: busy-poll).
+    pub fn new(period: Duration) -> Self {
+        Self { period, polls: 0 }
+    }
+
+    /// Waits for the next poll; `false` once termination was requested.
+    pub fn next(&mut self, ipc: &Ipc) -> bool {
+        if !self.period.is_zero() {
+            return ipc.wait(self.period);
+        }
+        self.polls = self.polls.wrapping_add(1);
+        if self.polls.is_multiple_of(4096) {
+            return ipc.wait(Duration::ZERO);
+        }
+        core::hint::spin_loop();
+        true
+    }
+}

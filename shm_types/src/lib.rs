@@ -20,6 +20,7 @@ pub mod dialogue;
 pub mod grounding;
 pub mod ipc;
 pub mod latency;
+pub mod latency_report;
 pub mod motion;
 pub mod pacer;
 pub mod pose;
@@ -35,6 +36,7 @@ pub use camera::{CameraFrameHeader, FrameView, Intrinsics, PinholeCamera, frame_
 pub use dialogue::{AnswerKind, DialogueAnswer, DialogueQuestion, NO_OBJECT, Query, QuestionKind};
 pub use grounding::{GroundingResult, MAX_OBJECTS, ObjectGrounding};
 pub use latency::{LatencyTrail, Stage, monotonic_now_ns};
+pub use latency_report::LatencyReport;
 pub use motion::{FailureReason, MotionKind, MotionRequest, MotionState, MotionStatus};
 pub use pose::Pose;
 pub use services::{Message, Topic};

@@ -95,7 +95,10 @@ fn a_control_cycle_over_shared_memory_allocates_only_iceoryx2_loans() {
         let command = torque_rx.receive_latest().unwrap();
         *state = arm.step(command.as_deref());
     };
-    let mut state = ArmState { control_command_success_rate: 1.0, ..Default::default() };
+    let mut state = ArmState {
+        control_command_success_rate: 1.0,
+        ..Default::default()
+    };
     // Warm-up: connections between ports are set up lazily on first use.
     for _ in 0..100 {
         cycle(&mut state);
@@ -105,7 +108,11 @@ fn a_control_cycle_over_shared_memory_allocates_only_iceoryx2_loans() {
         cycle(&mut state);
     }
     let sends = 2 * CYCLES;
-    assert_eq!(allocations() - before, sends, "one iceoryx2 loan handle per send, nothing else");
+    assert_eq!(
+        allocations() - before,
+        sends,
+        "one iceoryx2 loan handle per send, nothing else"
+    );
     assert_eq!(state.seq, 100 + CYCLES);
     assert_eq!(state_rx.gate().rejected(), 0);
 }

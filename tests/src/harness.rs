@@ -17,15 +17,26 @@ pub const READY: &str = ": ready process=";
 /// Generous bound on process start-up in a debug build on a loaded 2-core machine.
 pub const START_TIMEOUT: Duration = Duration::from_secs(30);
 
-/// A fresh iceoryx2 prefix, unique per call and per test process.
+/// An iceoryx2 prefix unique within this test binary. Deliberately the same names on every run
+/// (no pid): a run killed half-way leaves resources that the next run's dead-node clean-up
+/// removes, instead of one more set of shared-memory files per run.
 pub fn unique_prefix(tag: &str) -> String {
     static NEXT: AtomicU32 = AtomicU32::new(0);
-    format!(
-        "t{}_{}_{}",
-        std::process::id(),
-        tag,
-        NEXT.fetch_add(1, Ordering::Relaxed)
-    )
+    let exe = std::env::current_exe().ok();
+    let stem = exe
+        .as_deref()
+        .and_then(Path::file_stem)
+        .map(|s| s.to_string_lossy().into_owned())
+        .unwrap_or_default();
+    // Cargo names test binaries `<target>-<hash>`: keep the target, bounded.
+    let binary: String = stem
+        .split('-')
+        .next()
+        .unwrap_or_default()
+        .chars()
+        .take(12)
+        .collect();
+    format!("t_{binary}_{tag}_{}", NEXT.fetch_add(1, Ordering::Relaxed))
 }
 
 /// Path of a workspace binary (cargo puts them beside the `deps` folder of the test binary).

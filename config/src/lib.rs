@@ -11,8 +11,9 @@ mod sections;
 
 pub use error::ConfigError;
 pub use sections::{
-    CameraConfig, Config, ControllerConfig, IpcConfig, N_JOINTS, PlannerConfig, PoseConfig,
-    QosTable, RobotConfig, ServiceQos, SimConfig,
+    AttributeConfig, CameraConfig, Config, ControllerConfig, IpcConfig, MAX_ATTRIBUTE_VALUES,
+    MAX_PLANNER_ATTRIBUTES, N_JOINTS, PlannerConfig, PoseConfig, QosTable, RobotConfig, ServiceQos,
+    SimConfig,
 };
 
 use check::Checker;
@@ -206,6 +207,33 @@ mod tests {
             .unwrap_err()
             .to_string();
         assert!(e.contains("ipc.prefix"), "{e}");
+    }
+
+    #[test]
+    fn attribute_lists_are_checked() {
+        let e = load_str("[[planner.attributes]]\nname = \"size\"\nvalues = [\"small\"]\n")
+            .unwrap_err()
+            .to_string();
+        assert!(
+            e.contains("planner.attributes[0].values (count)") && e.contains("[2, 16]"),
+            "{e}"
+        );
+        let e =
+            load_str("[[planner.attributes]]\nname = \"size\"\nvalues = [\"small\", \"small\"]\n")
+                .unwrap_err()
+                .to_string();
+        assert!(
+            e.contains("planner.attributes[0].values") && e.contains("repeat"),
+            "{e}"
+        );
+        let c =
+            load_str("[[planner.attributes]]\nname = \"size\"\nvalues = [\"small\", \"large\"]\n")
+                .unwrap();
+        assert_eq!(
+            c.planner.attributes.len(),
+            1,
+            "an overlay replaces the whole list"
+        );
     }
 
     #[test]

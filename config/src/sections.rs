@@ -162,6 +162,25 @@ pub struct PlannerConfig {
     pub attribute_noise: f64,
     /// p(yes | pointed object is the target).
     pub point_yes_probability: f64,
+    /// RandAsk grasps once max(b) reaches this.
+    pub randask_confidence: f64,
+    /// Attributes that can be asked about, in tie-break order.
+    pub attributes: Vec<AttributeConfig>,
+}
+
+/// Most attributes the planner holds.
+pub const MAX_PLANNER_ATTRIBUTES: usize = 4;
+/// Most values one attribute may have.
+pub const MAX_ATTRIBUTE_VALUES: usize = 16;
+
+/// An attribute concept and its values.
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+#[serde(deny_unknown_fields)]
+pub struct AttributeConfig {
+    /// Name ("color", "location", "size").
+    pub name: String,
+    /// Value words, in the order of every probability row of this attribute.
+    pub values: Vec<String>,
 }
 
 impl PlannerConfig {
@@ -199,7 +218,39 @@ impl PlannerConfig {
             self.point_yes_probability,
             0.5,
             1.0,
-        )
+        )?;
+        c.range(
+            "planner.randask_confidence",
+            self.randask_confidence,
+            0.0,
+            1.0,
+        )?;
+        c.range(
+            "planner.attributes (count)",
+            self.attributes.len(),
+            1,
+            MAX_PLANNER_ATTRIBUTES,
+        )?;
+        for (i, a) in self.attributes.iter().enumerate() {
+            let key = format!("planner.attributes[{i}]");
+            c.range(
+                &format!("{key}.values (count)"),
+                a.values.len(),
+                2,
+                MAX_ATTRIBUTE_VALUES,
+            )?;
+            let mut seen = std::collections::HashSet::new();
+            c.holds(
+                &format!("{key}.values"),
+                a.values.iter().all(|v| seen.insert(v)),
+                || "values repeat".to_owned(),
+            )?;
+            let unique = self.attributes.iter().filter(|b| b.name == a.name).count() == 1;
+            c.holds(&format!("{key}.name"), unique && !a.name.is_empty(), || {
+                format!("{:?} is empty or repeated", a.name)
+            })?;
+        }
+        Ok(())
     }
 }
 

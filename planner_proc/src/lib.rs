@@ -1,74 +1,28 @@
 //! # planner_proc
 //!
-//! The dialogue side of igrasp. This crate will hold the Attr-POMDP planner and its baselines
-//! (issue 3); today it holds [`SceneSummary`], which describes what perception grounded, so the
-//! pipeline can be watched end to end.
+//! The dialogue side of igrasp: the Attr-POMDP planner ([`AttrPomdp`]), the four baselines it is
+//! compared with ([`ObjectPomdp`] for FETCH and INGRESS, [`RandAsk`], [`Reg`]), the episode format
+//! and generator, and the simulation that plays them ([`simulation`]). Searches allocate nothing
+//! and keep their beliefs in fixed arrays sized for [`shm_types::MAX_OBJECTS`].
+//!
+//! The `disambig` binary generates episodes, benchmarks the methods on them and prints Q-values;
+//! the `planner_proc` binary follows the live pipeline.
 
-use shm_types::{COLORS, GroundingResult, LOCATIONS};
-use std::fmt;
+mod attr_pomdp;
+pub mod belief;
+pub mod episode;
+pub mod generator;
+pub mod model;
+mod object_pomdp;
+pub mod policy;
+pub mod prepared;
+mod scene_summary;
+mod search;
+pub mod simulation;
 
-/// A human-readable summary of a grounding result: each object's most likely colour and location.
-#[derive(Debug, Clone, PartialEq)]
-pub struct SceneSummary {
-    /// (object id, colour word, location word, target score) per object.
-    pub objects: Vec<(u64, &'static str, &'static str, f64)>,
-}
-
-impl SceneSummary {
-    /// Summarises `g`.
-    pub fn of(g: &GroundingResult) -> Self {
-        let top = |p: &[f64]| {
-            (0..p.len())
-                .max_by(|&a, &b| p[a].total_cmp(&p[b]))
-                .unwrap_or(0)
-        };
-        let objects = g
-            .objects()
-            .iter()
-            .map(|o| {
-                (
-                    o.id,
-                    COLORS[top(&o.color_prob)],
-                    LOCATIONS[top(&o.location_prob)],
-                    o.target_score,
-                )
-            })
-            .collect();
-        Self { objects }
-    }
-}
-
-impl fmt::Display for SceneSummary {
-    fn fmt(&self, f: &mut fmt::Formatter<'_>) -> fmt::Result {
-        for (i, (id, colour, location, score)) in self.objects.iter().enumerate() {
-            if i > 0 {
-                f.write_str("; ")?;
-            }
-            write!(f, "#{id} {colour} at {location} (s = {score:.2})")?;
-        }
-        Ok(())
-    }
-}
-
-#[cfg(test)]
-mod tests {
-    use super::*;
-    use shm_types::ObjectGrounding;
-
-    #[test]
-    fn summary_names_the_most_likely_values() {
-        let mut g = GroundingResult::default();
-        let mut o = ObjectGrounding {
-            id: 4,
-            target_score: 0.5,
-            ..Default::default()
-        };
-        o.color_prob[2] = 0.9;
-        o.location_prob[8] = 0.7;
-        g.push(o);
-        assert_eq!(
-            SceneSummary::of(&g).to_string(),
-            "#4 red at bottom-right (s = 0.50)"
-        );
-    }
-}
+pub use attr_pomdp::{AttrPomdp, AttrQValues};
+pub use belief::Belief;
+pub use object_pomdp::{ObjectPomdp, ObjectQuestions};
+pub use policy::{History, Method, Policy, RandAsk, Reg};
+pub use prepared::PreparedEpisode;
+pub use scene_summary::SceneSummary;

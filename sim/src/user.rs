@@ -91,19 +91,29 @@ impl SimulatedUser {
         self.rng.random::<f64>() < self.reliability
     }
 
-    /// The true value, or with probability 1 - reliability a uniformly random other one.
+    /// The target's true value of `attribute`, or with probability 1 - reliability a uniformly
+    /// random other one.
     pub fn attribute_value(&mut self, attribute: Attribute) -> usize {
-        let truth = self.truth.value(attribute);
-        if self.truthful() {
+        self.noisy_value(self.truth.value(attribute), attribute.values().len())
+    }
+
+    /// `truth` among `m` values, or with probability 1 - reliability a uniformly random other
+    /// value. The core of every attribute answer, for any attribute.
+    pub fn noisy_value(&mut self, truth: usize, m: usize) -> usize {
+        if m < 2 || self.truthful() {
             return truth;
         }
-        let m = attribute.values().len();
         let other = self.rng.random_range(0..m - 1);
         if other >= truth { other + 1 } else { other }
     }
 
+    /// `truth`, or with probability 1 - reliability its negation: every yes/no answer.
+    pub fn noisy_confirm(&mut self, truth: bool) -> bool {
+        truth == self.truthful()
+    }
+
     fn yes_no(&mut self, answer: &mut DialogueAnswer, truth: bool) {
-        let says_yes = truth == self.truthful();
+        let says_yes = self.noisy_confirm(truth);
         answer.kind = if says_yes {
             AnswerKind::Yes
         } else {

@@ -1,0 +1,76 @@
+//! Pieces shared by the belief-tree searches: the branch rule and tie-breaking.
+//!
+//! The searches carry *unnormalised* beliefs: a child after answer o is `p(o | x, a) * beta`,
+//! whose mass is `p(o | b, a)` times the parent's. The value of an unnormalised belief of mass Z
+//! is Z times the value of its normalisation, so `sum_o p(o | b, a) V(b'_o)` is the sum of the
+//! children's values and no division happens inside the tree.
+
+use crate::belief::MIN_NORMALISER;
+use shm_types::MAX_OBJECTS;
+
+/// An unnormalised belief and its mass.
+pub type Beta = [f64; MAX_OBJECTS];
+
+/// A later action in the preference order must beat an earlier one by more than this to be
+/// chosen: values equal up to rounding count as a tie.
+pub const TIE_TOLERANCE: f64 = 1e-12;
+
+/// The contribution of one answer to a question's value: `p(o | b, a) V(b'_o, d)` in
+/// unnormalised form. Answers with p(o | b, a) = 0 are left out; when the normaliser is below
+/// [`MIN_NORMALISER`] the update is refused, so the child keeps the parent's belief.
+#[inline]
+pub fn branch(
+    parent: &Beta,
+    parent_mass: f64,
+    child: &Beta,
+    child_mass: f64,
+    value: impl FnOnce(&Beta, f64) -> f64,
+) -> f64 {
+    if child_mass.is_nan() || child_mass <= 0.0 {
+        return 0.0;
+    }
+    if child_mass < MIN_NORMALISER * parent_mass {
+        return child_mass / parent_mass * value(parent, parent_mass);
+    }
+    value(child, child_mass)
+}
+
+/// `child[x] = w[x] * parent[x]` for x < n; returns the child's mass.
+#[inline]
+pub fn weigh(parent: &Beta, n: usize, w: impl Fn(usize) -> f64, child: &mut Beta) -> f64 {
+    let mut mass = 0.0;
+    for x in 0..n {
+        child[x] = w(x) * parent[x];
+        mass += child[x];
+    }
+    mass
+}
+
+/// Keeps the first-preferred of equally good candidates: feed candidates in preference order.
+#[derive(Debug, Clone, Copy)]
+pub struct Best<A> {
+    /// The chosen candidate and its value.
+    pub choice: Option<(A, f64)>,
+}
+
+impl<A: Copy> Best<A> {
+    /// No candidate yet.
+    pub fn new() -> Self {
+        Self { choice: None }
+    }
+
+    /// Offers a candidate; it wins only if strictly better beyond [`TIE_TOLERANCE`].
+    #[inline]
+    pub fn offer(&mut self, action: A, value: f64) {
+        match self.choice {
+            Some((_, best)) if value <= best + TIE_TOLERANCE => {}
+            _ => self.choice = Some((action, value)),
+        }
+    }
+}
+
+impl<A: Copy> Default for Best<A> {
+    fn default() -> Self {
+        Self::new()
+    }
+}

@@ -10,6 +10,7 @@
 
 mod attr_pomdp;
 pub mod belief;
+mod dialogue;
 pub mod episode;
 pub mod generator;
 pub mod model;
@@ -22,6 +23,7 @@ pub mod simulation;
 
 pub use attr_pomdp::{AttrPomdp, AttrQValues};
 pub use belief::Belief;
+pub use dialogue::{Dialogue, DialogueStep};
 pub use object_pomdp::{ObjectPomdp, ObjectQuestions};
 pub use policy::{History, Method, Policy, RandAsk, Reg};
 pub use prepared::PreparedEpisode;

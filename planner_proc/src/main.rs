@@ -1,8 +1,9 @@
-//! The planner process: follows the query and the grounding of the scene.
+//! The planner process: runs the disambiguation dialogue of each query on its grounded scene.
 
 use clap::Parser;
 use core::time::Duration;
-use planner_proc::SceneSummary;
+use planner_proc::{Dialogue, DialogueStep, SceneSummary};
+use shm_types::ipc::{IpcError, Publisher};
 use shm_types::process::{CommonArgs, Process, ProcessError, exit_with};
 use shm_types::{
     DialogueAnswer, DialogueQuestion, GroundingResult, LatencyReport, MotionRequest, MotionStatus,
@@ -22,17 +23,37 @@ fn main() -> ExitCode {
     exit_with(run(&Args::parse()))
 }
 
+fn publish(
+    step: DialogueStep,
+    questions: &Publisher<DialogueQuestion>,
+    motions: &Publisher<MotionRequest>,
+) -> Result<(), IpcError> {
+    if let Some(q) = step.question {
+        tracing::info!(question = q.question_id, "asks: {}", q.text.as_str());
+        questions.send(q)?;
+    }
+    if let Some((object, asked)) = step.finished {
+        tracing::info!(
+            object,
+            questions = asked,
+            "decided: grasp object {object} after {asked} questions"
+        );
+    }
+    if let Some(m) = step.motion {
+        motions.send(m)?;
+    }
+    Ok(())
+}
+
 fn run(args: &Args) -> Result<(), ProcessError> {
     let p = Process::start("planner", &args.common)?;
     let mut queries = p.ipc.subscriber::<Query>()?;
     let mut groundings = p.ipc.subscriber::<GroundingResult>()?;
     let mut answers = p.ipc.subscriber::<DialogueAnswer>()?;
     let mut statuses = p.ipc.subscriber::<MotionStatus>()?;
-    // Opened now so that the services and their QoS exist from start-up; the dialogue policy that
-    // publishes on them is issue 3.
-    let _questions = p.ipc.publisher::<DialogueQuestion>()?;
-    let _motions = p.ipc.publisher::<MotionRequest>()?;
-    let mut summarised_query = None;
+    let questions = p.ipc.publisher::<DialogueQuestion>()?;
+    let motions = p.ipc.publisher::<MotionRequest>()?;
+    let mut dialogue = Dialogue::new(&p.config.planner);
     let mut perceived = LatencyReport::new("captured->perceived");
     let mut delivered = LatencyReport::new("perceived->planner");
     p.ready();
@@ -45,8 +66,7 @@ fn run(args: &Args) -> Result<(), ProcessError> {
                 "query"
             );
         }
-        let grounding = groundings.receive_latest()?;
-        if let Some(g) = &grounding {
+        if let Some(g) = groundings.receive_latest()? {
             perceived.record(
                 g.trail
                     .span_ns(Stage::Captured, Stage::Perceived)
@@ -56,26 +76,20 @@ fn run(args: &Args) -> Result<(), ProcessError> {
                 g.trail.at(Stage::Perceived).unwrap_or(0),
                 monotonic_now_ns(),
             );
-        }
-        if let Some(g) = grounding
-            && g.query_id != 0
-            && summarised_query != Some(g.query_id)
-        {
-            summarised_query = Some(g.query_id);
-            let latency_us = g
-                .trail
-                .span_ns(Stage::Captured, Stage::Perceived)
-                .map(|ns| ns / 1000);
-            tracing::info!(
-                query_id = g.query_id,
-                objects = g.n_objects,
-                ?latency_us,
-                "scene: {}",
-                SceneSummary::of(&g)
-            );
+            let step = dialogue.on_grounding(&g);
+            if step != DialogueStep::default() {
+                tracing::info!(
+                    query_id = g.query_id,
+                    objects = g.n_objects,
+                    "scene: {}",
+                    SceneSummary::of(&g)
+                );
+            }
+            publish(step, &questions, &motions)?;
         }
         while let Some(a) = answers.receive()? {
-            tracing::info!(question = a.question_id, text = a.text.as_str(), "answer");
+            tracing::info!(question = a.question_id, "heard: {}", a.text.as_str());
+            publish(dialogue.on_answer(&a), &questions, &motions)?;
         }
         while let Some(s) = statuses.receive()? {
             tracing::info!(request = s.request_id, state = ?s.state(), detail = s.detail.as_str(), "motion status");

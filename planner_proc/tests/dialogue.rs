@@ -1,0 +1,92 @@
+//! The live dialogue on the default synthetic scene: rendered, segmented by perception, asked
+//! about by Attr-POMDP and answered by the simulated user, it ends by grasping the target.
+
+use igrasp_config::Config;
+use perception_proc::{Segmenter, SegmenterConfig};
+use planner_proc::Dialogue;
+use shm_types::{FrameView, GroundingResult, MotionKind, PinholeCamera, QuestionKind, vocabulary};
+use sim::{Scene, SimulatedUser, TargetTruth};
+
+fn grounded_scene(config: &Config, scene: &Scene) -> GroundingResult {
+    let header = sim::frame_header(&config.camera);
+    let mut payload = vec![0; header.payload_len()];
+    sim::render(scene, &header, &mut payload);
+    let frame = FrameView::new(&header, &payload).unwrap();
+    let mut g = GroundingResult {
+        query_id: 1,
+        ..Default::default()
+    };
+    Segmenter::new(
+        SegmenterConfig::from_config(config),
+        header.width,
+        header.height,
+    )
+    .process(&frame, &mut g);
+    g
+}
+
+fn target_index(g: &GroundingResult, scene: &Scene) -> usize {
+    let t = scene.target_object().centre();
+    let d = |c: [f64; 3]| (c[0] - f64::from(t.x)).hypot(c[1] - f64::from(t.y));
+    (0..g.objects().len())
+        .min_by(|&a, &b| {
+            d(g.objects[a].centroid_in_base_m).total_cmp(&d(g.objects[b].centroid_in_base_m))
+        })
+        .unwrap()
+}
+
+#[test]
+fn asks_then_grasps_the_green_apple() {
+    let config = Config::defaults().unwrap();
+    let scene = Scene::default_scene().unwrap();
+    let g = grounded_scene(&config, &scene);
+    let target = target_index(&g, &scene);
+    let camera = PinholeCamera::of(&sim::frame_header(&config.camera));
+    let [u, v] = camera
+        .project(scene.target_object().centre().as_dvec3().to_array())
+        .unwrap();
+    let location = vocabulary::location_cell(
+        u / f64::from(config.camera.width_px),
+        v / f64::from(config.camera.height_px),
+    );
+    let mut user = SimulatedUser::new(
+        TargetTruth {
+            color: scene.target_object().color_index(),
+            location,
+        },
+        1.0,
+        7,
+    );
+
+    let mut dialogue = Dialogue::new(&config.planner);
+    let mut step = dialogue.on_grounding(&g);
+    let mut asked = Vec::new();
+    while step.finished.is_none() {
+        let question = step.question.expect("a question until the grasp");
+        if question.kind() == Ok(QuestionKind::AskPoint) {
+            assert_eq!(
+                step.motion.map(|m| m.kind),
+                Some(MotionKind::PointAt as u8),
+                "pointing goes with the question"
+            );
+        }
+        asked.push(question.text.as_str().to_owned());
+        let answer = user.answer(&question, Some(target));
+        step = dialogue.on_answer(&answer);
+        assert!(asked.len() <= 10);
+    }
+    let (grasped, questions) = step.finished.unwrap();
+    assert_eq!(grasped, target, "asked {asked:?}");
+    assert!(
+        questions >= 1,
+        "two green objects share a cell: the robot must ask"
+    );
+    let grasp = step.motion.unwrap();
+    assert_eq!(
+        (grasp.kind, grasp.object_id),
+        (MotionKind::Grasp as u8, g.objects[target].id)
+    );
+    assert!(asked[0].starts_with("what is the"), "{asked:?}");
+    // The same query does not start again on the next frame.
+    assert_eq!(dialogue.on_grounding(&g), Default::default());
+}

@@ -144,12 +144,13 @@ impl Dialogue {
         let answer = match a.kind() {
             Ok(AnswerKind::Yes) => Some(Answer::Yes),
             Ok(AnswerKind::No) => Some(Answer::No),
-            Ok(AnswerKind::AttributeValue) => {
-                let index = s.codes[..s.model.n_attributes]
-                    .iter()
-                    .position(|c| c.code() == a.attribute);
-                index.map(|_| Answer::Value(usize::from(a.value)))
-            }
+            // An answer about another attribute than the one asked carries no usable value.
+            Ok(AnswerKind::AttributeValue) => match action {
+                Action::AskAttribute(k) if s.codes[k].code() == a.attribute => {
+                    Some(Answer::Value(usize::from(a.value)))
+                }
+                _ => None,
+            },
             _ => None,
         };
         if let Some(answer) = answer {

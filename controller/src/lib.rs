@@ -11,6 +11,7 @@
 
 mod control_loop;
 mod joint_impedance;
+pub mod model;
 pub mod realtime;
 
 pub use control_loop::{ControlLoop, MotionOutcome};

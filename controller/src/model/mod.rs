@@ -1,0 +1,22 @@
+//! The Panda model: a 7-DOF chain from URDF ([`ArmChain`]), its kinematics ([`Frames`],
+//! Jacobian) and dynamics ([`ArmDynamics`]: RNEA, gravity, Coriolis, mass matrix, payload,
+//! friction). Everything per call is allocation-free.
+
+mod chain;
+mod dynamics;
+mod kinematics;
+
+pub use chain::{ArmChain, BodyInertia, DOF, JointModel, ModelError};
+pub use dynamics::{ArmDynamics, GRAVITY, Payload, friction};
+pub use kinematics::{Frames, Matrix6x7};
+
+/// The project's Panda URDF, `config/panda.urdf`.
+pub const PANDA_URDF: &str = include_str!("../../../config/panda.urdf");
+
+/// The default TCP link.
+pub const DEFAULT_TCP_LINK: &str = "panda_hand_tcp";
+
+/// The project's Panda.
+pub fn panda() -> Result<ArmChain, ModelError> {
+    ArmChain::from_urdf_str(PANDA_URDF, DEFAULT_TCP_LINK)
+}

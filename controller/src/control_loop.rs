@@ -2,6 +2,7 @@
 //! requests that move it.
 
 use crate::JointImpedance;
+use crate::model::{ArmDynamics, ModelError, panda};
 use igrasp_config::Config;
 use shm_types::{ArmState, FailureReason, MotionKind, MotionRequest, N_JOINTS, TorqueCommand};
 
@@ -20,30 +21,28 @@ pub struct MotionOutcome {
 #[derive(Debug, Clone)]
 pub struct ControlLoop {
     law: JointImpedance,
+    model: ArmDynamics,
     /// Joint positions held, rad; set from the first state received.
     hold_q: Option<[f64; N_JOINTS]>,
 }
 
 impl ControlLoop {
-    /// A loop with the configured gains.
-    pub fn new(config: &Config) -> Self {
-        Self {
+    /// A loop with the configured gains and the project's Panda model.
+    pub fn new(config: &Config) -> Result<Self, ModelError> {
+        Ok(Self {
             law: JointImpedance::new(config),
+            model: ArmDynamics::new(panda()?),
             hold_q: None,
-        }
+        })
     }
 
     /// The torque command answering `state`. Allocation-free.
     pub fn process(&mut self, state: &ArmState) -> TorqueCommand {
         let q_d = *self.hold_q.get_or_insert(state.q);
-        // Coriolis needs the Panda model (issue 4); at the hold pose's low speeds it is negligible.
-        let tau = self.law.process(
-            &q_d,
-            &state.q,
-            &state.dq,
-            &[0.0; N_JOINTS],
-            &state.tau_commanded,
-        );
+        let coriolis = self.model.coriolis(&state.q, &state.dq);
+        let tau = self
+            .law
+            .process(&q_d, &state.q, &state.dq, &coriolis, &state.tau_commanded);
         TorqueCommand {
             state_seq: state.seq,
             published_ns: 0,
@@ -95,7 +94,7 @@ mod tests {
 
     #[test]
     fn holds_the_first_state_and_answers_its_seq() {
-        let mut c = ControlLoop::new(&Config::defaults().unwrap());
+        let mut c = ControlLoop::new(&Config::defaults().unwrap()).unwrap();
         let mut s = ArmState {
             seq: 7,
             q: [0.1; 7],
@@ -112,7 +111,7 @@ mod tests {
 
     #[test]
     fn stop_rehomes_the_hold_and_other_motions_are_refused() {
-        let mut c = ControlLoop::new(&Config::defaults().unwrap());
+        let mut c = ControlLoop::new(&Config::defaults().unwrap()).unwrap();
         let s = ArmState {
             q: [0.2; 7],
             ..Default::default()

@@ -39,7 +39,8 @@ fn run(args: &Args) -> Result<(), ProcessError> {
     let mut poller = Poller::new(Duration::from_micros(u64::from(
         p.config.controller.poll_period_us,
     )));
-    let mut control = ControlLoop::new(&p.config);
+    let mut control =
+        ControlLoop::new(&p.config).map_err(|e| ProcessError::Other(format!("arm model: {e}")))?;
     let mut last_state: Option<ArmState> = None;
     // Arm state published -> torque command published: the controller's share of the 1 ms budget.
     let mut reaction = LatencyReport::new("state->command");

@@ -9,7 +9,12 @@ use sha2::{Digest, Sha256};
 const FIXTURE: &str = include_str!("fixtures/panda_pinocchio.json");
 
 fn numbers(v: &Value, key: &str) -> Vec<f64> {
-    v[key].as_array().unwrap_or_else(|| panic!("{key}")).iter().map(|x| x.as_f64().unwrap()).collect()
+    v[key]
+        .as_array()
+        .unwrap_or_else(|| panic!("{key}"))
+        .iter()
+        .map(|x| x.as_f64().unwrap())
+        .collect()
 }
 
 fn array7(v: &[f64]) -> [f64; DOF] {
@@ -20,18 +25,28 @@ fn array7(v: &[f64]) -> [f64; DOF] {
 fn assert_close(what: &str, case: usize, got: &[f64], want: &[f64], tol: f64) {
     assert_eq!(got.len(), want.len(), "{what}");
     for (k, (g, w)) in got.iter().zip(want).enumerate() {
-        assert!((g - w).abs() <= tol * w.abs().max(1.0), "case {case} {what}[{k}]: {g} vs {w}");
+        assert!(
+            (g - w).abs() <= tol * w.abs().max(1.0),
+            "case {case} {what}[{k}]: {g} vs {w}"
+        );
     }
 }
 
 fn sha256_hex(data: &[u8]) -> String {
-    Sha256::digest(data).iter().map(|b| format!("{b:02x}")).collect()
+    Sha256::digest(data)
+        .iter()
+        .map(|b| format!("{b:02x}"))
+        .collect()
 }
 
 #[test]
 fn the_fixture_was_made_from_this_urdf() {
     let fixture: Value = serde_json::from_str(FIXTURE).unwrap();
-    assert_eq!(fixture["urdf_sha256"].as_str().unwrap(), sha256_hex(PANDA_URDF.as_bytes()), "rerun tools/make_panda_fixtures.sh");
+    assert_eq!(
+        fixture["urdf_sha256"].as_str().unwrap(),
+        sha256_hex(PANDA_URDF.as_bytes()),
+        "rerun tools/make_panda_fixtures.sh"
+    );
 }
 
 #[test]
@@ -48,20 +63,65 @@ fn kinematics_and_dynamics_match_pinocchio() {
         assert!(chain.limit_violation(&q).is_none());
         let frames = chain.forward(&q);
         let tcp = frames.tcp.to_homogeneous();
-        let tcp_rows: Vec<f64> = (0..4).flat_map(|r| (0..4).map(move |k| (r, k))).map(|(r, k)| tcp[(r, k)]).collect();
+        let tcp_rows: Vec<f64> = (0..4)
+            .flat_map(|r| (0..4).map(move |k| (r, k)))
+            .map(|(r, k)| tcp[(r, k)])
+            .collect();
         let want = numbers(case, "tcp");
         for r in 0..3 {
-            assert_close("tcp position", c, &[tcp_rows[4 * r + 3]], &[want[4 * r + 3]], 1e-9);
-            assert_close("tcp rotation", c, &tcp_rows[4 * r..4 * r + 3], &want[4 * r..4 * r + 3], 1e-9);
+            assert_close(
+                "tcp position",
+                c,
+                &[tcp_rows[4 * r + 3]],
+                &[want[4 * r + 3]],
+                1e-9,
+            );
+            assert_close(
+                "tcp rotation",
+                c,
+                &tcp_rows[4 * r..4 * r + 3],
+                &want[4 * r..4 * r + 3],
+                1e-9,
+            );
         }
         let jac = chain.jacobian(&frames);
-        let jac_rows: Vec<f64> = (0..6).flat_map(|r| (0..DOF).map(move |k| (r, k))).map(|(r, k)| jac[(r, k)]).collect();
+        let jac_rows: Vec<f64> = (0..6)
+            .flat_map(|r| (0..DOF).map(move |k| (r, k)))
+            .map(|(r, k)| jac[(r, k)])
+            .collect();
         assert_close("jacobian", c, &jac_rows, &numbers(case, "jacobian"), 1e-8);
-        assert_close("gravity", c, &dynamics.gravity(&q), &numbers(case, "gravity"), 1e-8);
-        assert_close("rnea", c, &dynamics.rnea(&q, &dq, &ddq, true), &numbers(case, "rnea"), 1e-8);
-        assert_close("coriolis", c, &dynamics.coriolis(&q, &dq), &numbers(case, "coriolis"), 1e-8);
+        assert_close(
+            "gravity",
+            c,
+            &dynamics.gravity(&q),
+            &numbers(case, "gravity"),
+            1e-8,
+        );
+        assert_close(
+            "rnea",
+            c,
+            &dynamics.rnea(&q, &dq, &ddq, true),
+            &numbers(case, "rnea"),
+            1e-8,
+        );
+        assert_close(
+            "coriolis",
+            c,
+            &dynamics.coriolis(&q, &dq),
+            &numbers(case, "coriolis"),
+            1e-8,
+        );
         let m = dynamics.mass_matrix(&q);
-        let m_rows: Vec<f64> = (0..DOF).flat_map(|r| (0..DOF).map(move |k| (r, k))).map(|(r, k)| m[(r, k)]).collect();
-        assert_close("mass matrix", c, &m_rows, &numbers(case, "mass_matrix"), 1e-8);
+        let m_rows: Vec<f64> = (0..DOF)
+            .flat_map(|r| (0..DOF).map(move |k| (r, k)))
+            .map(|(r, k)| m[(r, k)])
+            .collect();
+        assert_close(
+            "mass matrix",
+            c,
+            &m_rows,
+            &numbers(case, "mass_matrix"),
+            1e-8,
+        );
     }
 }

@@ -4,10 +4,20 @@ use controller::model::{ArmChain, ArmDynamics, DOF, ModelError, PANDA_URDF, Payl
 use nalgebra::{Matrix3, Translation3, Vector3};
 use std::f64::consts::{FRAC_PI_2, FRAC_PI_4};
 
-const READY: [f64; DOF] = [0.0, -FRAC_PI_4, 0.0, -3.0 * FRAC_PI_4, 0.0, FRAC_PI_2, FRAC_PI_4];
+const READY: [f64; DOF] = [
+    0.0,
+    -FRAC_PI_4,
+    0.0,
+    -3.0 * FRAC_PI_4,
+    0.0,
+    FRAC_PI_2,
+    FRAC_PI_4,
+];
 
 fn flange(chain: &ArmChain, q: &[f64; DOF]) -> Vector3<f64> {
-    (chain.forward(q).links[6] * Translation3::new(0.0, 0.0, 0.107)).translation.vector
+    (chain.forward(q).links[6] * Translation3::new(0.0, 0.0, 0.107))
+        .translation
+        .vector
 }
 
 fn close(a: &[f64], b: &[f64], tol: f64) -> bool {
@@ -17,10 +27,25 @@ fn close(a: &[f64], b: &[f64], tol: f64) -> bool {
 #[test]
 fn forward_kinematics_matches_the_reference_poses() {
     let chain = panda().unwrap();
-    assert!(close(flange(&chain, &[0.0; DOF]).as_slice(), &[0.088, 0.0, 0.926], 1e-12));
-    assert!(close(flange(&chain, &READY).as_slice(), &[0.306891, 0.0, 0.590282], 1e-6));
+    assert!(close(
+        flange(&chain, &[0.0; DOF]).as_slice(),
+        &[0.088, 0.0, 0.926],
+        1e-12
+    ));
+    assert!(close(
+        flange(&chain, &READY).as_slice(),
+        &[0.306891, 0.0, 0.590282],
+        1e-6
+    ));
     let tcp = chain.forward(&READY).tcp;
-    assert!(close(tcp.translation.vector.as_slice(), &[0.306891, 0.0, 0.486882], 1e-6), "{tcp}");
+    assert!(
+        close(
+            tcp.translation.vector.as_slice(),
+            &[0.306891, 0.0, 0.486882],
+            1e-6
+        ),
+        "{tcp}"
+    );
     let r = tcp.rotation.to_rotation_matrix();
     let expected = Matrix3::from_diagonal(&Vector3::new(1.0, -1.0, -1.0));
     assert!((r.matrix() - expected).abs().max() < 1e-12, "{r}");
@@ -30,29 +55,58 @@ fn forward_kinematics_matches_the_reference_poses() {
 fn gravity_torques_match_the_reference_with_and_without_the_hand() {
     let dynamics = ArmDynamics::new(panda().unwrap());
     let g0 = dynamics.gravity(&[0.0; DOF]);
-    assert!(close(&g0, &[0.0, -4.0399, 0.0, -3.2669, 0.0, 2.2997, 0.0], 1e-3), "{g0:?}");
+    assert!(
+        close(&g0, &[0.0, -4.0399, 0.0, -3.2669, 0.0, 2.2997, 0.0], 1e-3),
+        "{g0:?}"
+    );
     let g = dynamics.gravity(&READY);
-    assert!(close(&g, &[0.0, -3.9878, -0.644, 22.0210, 0.6338, 2.2782, 0.0], 1e-3), "{g:?}");
+    assert!(
+        close(
+            &g,
+            &[0.0, -3.9878, -0.644, 22.0210, 0.6338, 2.2782, 0.0],
+            1e-3
+        ),
+        "{g:?}"
+    );
 
     let start = PANDA_URDF.find("<!-- Flange").unwrap();
-    let arm_only = format!("{}<joint name=\"panda_joint8\" type=\"fixed\"><origin xyz=\"0 0 0.107\"/><parent link=\"panda_link7\"/><child link=\"panda_link8\"/></joint><link name=\"panda_link8\"/></robot>", &PANDA_URDF[..start]);
+    let arm_only = format!(
+        "{}<joint name=\"panda_joint8\" type=\"fixed\"><origin xyz=\"0 0 0.107\"/><parent link=\"panda_link7\"/><child link=\"panda_link8\"/></joint><link name=\"panda_link8\"/></robot>",
+        &PANDA_URDF[..start]
+    );
     let arm = ArmDynamics::new(ArmChain::from_urdf_str(&arm_only, "panda_link8").unwrap());
     let g0 = arm.gravity(&[0.0; DOF]);
-    assert!(close(&g0, &[0.0, -3.4344, 0.0, -3.2572, 0.0, 1.6942, 0.0], 1e-3), "{g0:?}");
+    assert!(
+        close(&g0, &[0.0, -3.4344, 0.0, -3.2572, 0.0, 1.6942, 0.0], 1e-3),
+        "{g0:?}"
+    );
     let g = arm.gravity(&READY);
-    assert!(close(&g, &[0.0, -1.7714, -0.644, 18.5736, 0.6338, 1.6937, 0.0], 1e-3), "{g:?}");
+    assert!(
+        close(
+            &g,
+            &[0.0, -1.7714, -0.644, 18.5736, 0.6338, 1.6937, 0.0],
+            1e-3
+        ),
+        "{g:?}"
+    );
 }
 
 #[test]
 fn a_payload_adds_its_weight() {
     let mut d = ArmDynamics::new(panda().unwrap());
     let before = d.gravity(&READY);
-    d.set_payload(Some(Payload { mass: 0.5, com_in_tcp: Vector3::zeros() }));
+    d.set_payload(Some(Payload {
+        mass: 0.5,
+        com_in_tcp: Vector3::zeros(),
+    }));
     let after = d.gravity(&READY);
     // The TCP is 0.306891 m in front of joint 2's axis at the ready pose and below it, so the
     // extra torque about joint 2 (pitch axis) is the weight times that horizontal lever.
     let lever_2 = d.chain().forward(&READY).tcp.translation.x;
-    assert!(((after[1] - before[1]).abs() - 0.5 * 9.81 * lever_2).abs() < 1e-9, "{before:?} {after:?}");
+    assert!(
+        ((after[1] - before[1]).abs() - 0.5 * 9.81 * lever_2).abs() < 1e-9,
+        "{before:?} {after:?}"
+    );
     d.set_payload(None);
     assert_eq!(d.gravity(&READY), before);
 }
@@ -61,13 +115,43 @@ fn a_payload_adds_its_weight() {
 fn unsupported_urdfs_are_named() {
     let e = ArmChain::from_urdf_str(PANDA_URDF, "panda_link5").unwrap_err();
     assert!(matches!(e, ModelError::JointCount { found: 5, .. }), "{e}");
-    let continuous = PANDA_URDF.replacen("name=\"panda_joint3\" type=\"revolute\"", "name=\"panda_joint3\" type=\"continuous\"", 1);
-    assert_eq!(ArmChain::from_urdf_str(&continuous, "panda_hand_tcp").unwrap_err(), ModelError::Continuous("panda_joint3".into()));
-    let missing = PANDA_URDF.replacen("<child link=\"panda_link4\"/>", "<child link=\"panda_link44\"/>", 1);
-    assert_eq!(ArmChain::from_urdf_str(&missing, "panda_hand_tcp").unwrap_err(), ModelError::MissingLink { joint: "panda_joint4".into(), link: "panda_link44".into() });
-    let looped = PANDA_URDF.replacen("<parent link=\"panda_link0\"/>", "<parent link=\"panda_link7\"/>", 1);
-    assert!(matches!(ArmChain::from_urdf_str(&looped, "panda_hand_tcp").unwrap_err(), ModelError::Roots { .. } | ModelError::Loop { .. }));
+    let continuous = PANDA_URDF.replacen(
+        "name=\"panda_joint3\" type=\"revolute\"",
+        "name=\"panda_joint3\" type=\"continuous\"",
+        1,
+    );
+    assert_eq!(
+        ArmChain::from_urdf_str(&continuous, "panda_hand_tcp").unwrap_err(),
+        ModelError::Continuous("panda_joint3".into())
+    );
+    let missing = PANDA_URDF.replacen(
+        "<child link=\"panda_link4\"/>",
+        "<child link=\"panda_link44\"/>",
+        1,
+    );
+    assert_eq!(
+        ArmChain::from_urdf_str(&missing, "panda_hand_tcp").unwrap_err(),
+        ModelError::MissingLink {
+            joint: "panda_joint4".into(),
+            link: "panda_link44".into()
+        }
+    );
+    let looped = PANDA_URDF.replacen(
+        "<parent link=\"panda_link0\"/>",
+        "<parent link=\"panda_link7\"/>",
+        1,
+    );
+    assert!(matches!(
+        ArmChain::from_urdf_str(&looped, "panda_hand_tcp").unwrap_err(),
+        ModelError::Roots { .. } | ModelError::Loop { .. }
+    ));
     let no_tcp = ArmChain::from_urdf_str(PANDA_URDF, "tool0").unwrap_err();
-    assert_eq!(no_tcp.to_string(), "link tool0 (the TCP link) does not exist");
-    assert!(matches!(ArmChain::from_urdf_str("<robot", "x").unwrap_err(), ModelError::Parse(_)));
+    assert_eq!(
+        no_tcp.to_string(),
+        "link tool0 (the TCP link) does not exist"
+    );
+    assert!(matches!(
+        ArmChain::from_urdf_str("<robot", "x").unwrap_err(),
+        ModelError::Parse(_)
+    ));
 }

@@ -4,6 +4,7 @@
 //! processes of a profile ([`Profile`]), prefixes their logs with their names, stops them all on
 //! Ctrl-C, and when one dies stops the rest and exits non-zero naming it ([`supervisor`]).
 
+pub mod model_report;
 pub mod profile;
 pub mod supervisor;
 

@@ -33,6 +33,21 @@ enum Command {
         #[arg(long, value_name = "DIR")]
         bin_dir: Option<PathBuf>,
     },
+    /// Kinematics and dynamics of an arm URDF at one configuration.
+    Model {
+        /// The URDF (default: the project's config/panda.urdf).
+        #[arg(long, value_name = "FILE")]
+        urdf: Option<PathBuf>,
+        /// Joint angles q1,...,q7, rad.
+        #[arg(long, allow_hyphen_values = true)]
+        q: String,
+        /// The link whose frame is the TCP.
+        #[arg(long, default_value = controller::model::DEFAULT_TCP_LINK)]
+        tcp_link: String,
+        /// Print one JSON object on the last line (the only output format).
+        #[arg(long)]
+        json: bool,
+    },
     /// Print the effective configuration as TOML.
     Config {
         /// TOML file overriding any subset of the defaults.
@@ -91,6 +106,25 @@ fn main() -> ExitCode {
                 Err(e) => {
                     eprintln!("[igrasp] {e}");
                     ExitCode::FAILURE
+                }
+            }
+        }
+        Command::Model {
+            urdf,
+            q,
+            tcp_link,
+            json: _,
+        } => {
+            let report = igrasp::model_report::parse_q(&q)
+                .and_then(|q| igrasp::model_report::model_report(urdf.as_deref(), &tcp_link, &q));
+            match report {
+                Ok(v) => {
+                    println!("{v}");
+                    ExitCode::SUCCESS
+                }
+                Err(e) => {
+                    eprintln!("[igrasp] {e}");
+                    ExitCode::from(2)
                 }
             }
         }

@@ -4,6 +4,7 @@
 //! `COMMUNICATION_CONSTRAINTS` after too many consecutive losses.
 
 use crate::arm_model;
+use controller::model::{ArmDynamics, ModelError, panda};
 use igrasp_config::Config;
 use shm_types::{ArmState, N_JOINTS, TorqueCommand, error_flags};
 
@@ -22,6 +23,7 @@ pub enum ArmMode {
 /// The fake arm's state machine; [`FakeArm::step`] is one 1 ms cycle, no I/O, no allocation.
 #[derive(Debug, Clone)]
 pub struct FakeArm {
+    model: ArmDynamics,
     q: [f64; N_JOINTS],
     dq: [f64; N_JOINTS],
     tau: [f64; N_JOINTS],
@@ -38,9 +40,15 @@ pub struct FakeArm {
 }
 
 impl FakeArm {
-    /// An idle arm at the home pose.
-    pub fn new(config: &Config) -> Self {
+    /// An idle arm at the home pose, with the project's Panda model.
+    pub fn new(config: &Config) -> Result<Self, ModelError> {
+        Ok(Self::with_model(config, ArmDynamics::new(panda()?)))
+    }
+
+    /// An idle arm at the home pose with `model`'s dynamics.
+    pub fn with_model(config: &Config, model: ArmDynamics) -> Self {
         Self {
+            model,
             q: config.robot.home_q_rad,
             dq: [0.0; N_JOINTS],
             tau: [0.0; N_JOINTS],
@@ -96,7 +104,11 @@ impl FakeArm {
             (ArmMode::Controlled, None) => self.lose(),
         }
         match self.mode {
-            ArmMode::Controlled => arm_model::step(&mut self.q, &mut self.dq, &self.tau, self.dt_s),
+            ArmMode::Controlled => {
+                if !arm_model::step(&self.model, &mut self.q, &mut self.dq, &self.tau, self.dt_s) {
+                    self.dq = [0.0; N_JOINTS];
+                }
+            }
             ArmMode::Idle => self.dq = [0.0; N_JOINTS],
         }
         self.enforce_position_limits();
@@ -147,7 +159,7 @@ mod tests {
     use super::*;
 
     fn arm() -> FakeArm {
-        FakeArm::new(&Config::defaults().unwrap())
+        FakeArm::new(&Config::defaults().unwrap()).unwrap()
     }
 
     fn answer(state: &ArmState, tau: [f64; N_JOINTS]) -> TorqueCommand {

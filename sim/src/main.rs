@@ -61,7 +61,8 @@ fn run_arm(common: &CommonArgs) -> Result<(), ProcessError> {
     let p = Process::start("sim_arm", common)?;
     let states = p.ipc.publisher::<ArmState>()?;
     let mut commands = p.ipc.subscriber::<TorqueCommand>()?;
-    let mut arm = FakeArm::new(&p.config);
+    let mut arm =
+        FakeArm::new(&p.config).map_err(|e| ProcessError::Other(format!("arm model: {e}")))?;
     let mut pacer = Pacer::new(1_000_000_000 / u64::from(p.config.controller.rate_hz));
     let mut state = arm.state();
     p.ready();

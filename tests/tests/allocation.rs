@@ -56,8 +56,8 @@ const CYCLES: u64 = 2000;
 #[test]
 fn fake_arm_gate_and_control_law_allocate_nothing() {
     let config = Config::defaults().unwrap();
-    let mut arm = FakeArm::new(&config);
-    let mut control = ControlLoop::new(&config);
+    let mut arm = FakeArm::new(&config).unwrap();
+    let mut control = ControlLoop::new(&config).unwrap();
     let mut gate = Gate::new("arm");
     let mut state = arm.step(None);
     let before = allocations();
@@ -83,8 +83,8 @@ fn a_control_cycle_over_shared_memory_allocates_only_iceoryx2_loans() {
     let mut torque_rx = arm_side.subscriber::<TorqueCommand>().unwrap();
     let mut state_rx = controller_side.subscriber::<ArmState>().unwrap();
     let torque_tx = controller_side.publisher::<TorqueCommand>().unwrap();
-    let mut arm = FakeArm::new(&config);
-    let mut control = ControlLoop::new(&config);
+    let mut arm = FakeArm::new(&config).unwrap();
+    let mut control = ControlLoop::new(&config).unwrap();
 
     let mut cycle = |state: &mut ArmState| {
         state_tx.send(*state).unwrap();

@@ -57,7 +57,9 @@ pub enum ModelError {
     #[error("joint {0} is continuous; the arm needs revolute joints with limits")]
     Continuous(String),
     /// A joint type the serial arm model does not support on its path.
-    #[error("joint {joint} is {kind}; only revolute and fixed joints may lie between the root and the TCP")]
+    #[error(
+        "joint {joint} is {kind}; only revolute and fixed joints may lie between the root and the TCP"
+    )]
     Unsupported {
         /// The joint.
         joint: String,
@@ -65,7 +67,9 @@ pub enum ModelError {
         kind: String,
     },
     /// Not seven revolute joints between root and TCP.
-    #[error("found {found} revolute joints between the root and the TCP link ({names}); a 7-DOF arm has 7")]
+    #[error(
+        "found {found} revolute joints between the root and the TCP link ({names}); a 7-DOF arm has 7"
+    )]
     JointCount {
         /// How many.
         found: usize,
@@ -114,7 +118,11 @@ pub struct BodyInertia {
 
 impl BodyInertia {
     /// No mass.
-    pub const ZERO: Self = Self { mass: 0.0, com: Vector3::new(0.0, 0.0, 0.0), inertia: Matrix3::new(0.0, 0.0, 0.0, 0.0, 0.0, 0.0, 0.0, 0.0, 0.0) };
+    pub const ZERO: Self = Self {
+        mass: 0.0,
+        com: Vector3::new(0.0, 0.0, 0.0),
+        inertia: Matrix3::new(0.0, 0.0, 0.0, 0.0, 0.0, 0.0, 0.0, 0.0, 0.0),
+    };
 
     /// This body and `other` (same frame) as one rigid body.
     pub fn combine(&self, other: &BodyInertia) -> BodyInertia {
@@ -128,7 +136,11 @@ impl BodyInertia {
             let d = b.com - com;
             b.inertia + (Matrix3::identity() * d.norm_squared() - d * d.transpose()) * b.mass
         };
-        BodyInertia { mass, com, inertia: shift(self) + shift(other) }
+        BodyInertia {
+            mass,
+            com,
+            inertia: shift(self) + shift(other),
+        }
     }
 
     /// The same body described in a frame in which this body's frame has pose `t`.
@@ -160,43 +172,70 @@ pub struct ArmChain {
 fn pose(p: &urdf_rs::Pose) -> Isometry3<f64> {
     let [x, y, z] = p.xyz.0;
     let [roll, pitch, yaw] = p.rpy.0;
-    Isometry3::from_parts(Translation3::new(x, y, z), UnitQuaternion::from_euler_angles(roll, pitch, yaw))
+    Isometry3::from_parts(
+        Translation3::new(x, y, z),
+        UnitQuaternion::from_euler_angles(roll, pitch, yaw),
+    )
 }
 
 fn inertial(link: &urdf_rs::Link) -> BodyInertia {
     let i = &link.inertial;
     let k = &i.inertia;
-    let about_com = Matrix3::new(k.ixx, k.ixy, k.ixz, k.ixy, k.iyy, k.iyz, k.ixz, k.iyz, k.izz);
-    let local = BodyInertia { mass: i.mass.value, com: Vector3::zeros(), inertia: about_com };
+    let about_com = Matrix3::new(
+        k.ixx, k.ixy, k.ixz, k.ixy, k.iyy, k.iyz, k.ixz, k.iyz, k.izz,
+    );
+    let local = BodyInertia {
+        mass: i.mass.value,
+        com: Vector3::zeros(),
+        inertia: about_com,
+    };
     local.transformed(&pose(&i.origin))
 }
 
 impl ArmChain {
     /// Loads a URDF file; `tcp_link` names the link whose frame is the TCP.
     pub fn from_urdf_file(path: &Path, tcp_link: &str) -> Result<Self, ModelError> {
-        let text = std::fs::read_to_string(path).map_err(|e| ModelError::Read { file: path.display().to_string(), why: e.to_string() })?;
+        let text = std::fs::read_to_string(path).map_err(|e| ModelError::Read {
+            file: path.display().to_string(),
+            why: e.to_string(),
+        })?;
         Self::from_urdf_str(&text, tcp_link)
     }
 
     /// Parses a URDF document. Visual and collision meshes (and their `package://` paths) are
     /// not needed and not opened.
     pub fn from_urdf_str(text: &str, tcp_link: &str) -> Result<Self, ModelError> {
-        let robot = urdf_rs::read_from_string(text).map_err(|e| ModelError::Parse(e.to_string()))?;
-        let links: HashMap<&str, &urdf_rs::Link> = robot.links.iter().map(|l| (l.name.as_str(), l)).collect();
+        let robot =
+            urdf_rs::read_from_string(text).map_err(|e| ModelError::Parse(e.to_string()))?;
+        let links: HashMap<&str, &urdf_rs::Link> =
+            robot.links.iter().map(|l| (l.name.as_str(), l)).collect();
         let mut parent_joint: HashMap<&str, &urdf_rs::Joint> = HashMap::new();
         for j in &robot.joints {
             for link in [&j.parent.link, &j.child.link] {
                 if !links.contains_key(link.as_str()) {
-                    return Err(ModelError::MissingLink { joint: j.name.clone(), link: link.clone() });
+                    return Err(ModelError::MissingLink {
+                        joint: j.name.clone(),
+                        link: link.clone(),
+                    });
                 }
             }
             if parent_joint.insert(j.child.link.as_str(), j).is_some() {
-                return Err(ModelError::Loop { link: j.child.link.clone() });
+                return Err(ModelError::Loop {
+                    link: j.child.link.clone(),
+                });
             }
         }
-        let roots: Vec<&str> = robot.links.iter().map(|l| l.name.as_str()).filter(|l| !parent_joint.contains_key(l)).collect();
+        let roots: Vec<&str> = robot
+            .links
+            .iter()
+            .map(|l| l.name.as_str())
+            .filter(|l| !parent_joint.contains_key(l))
+            .collect();
         if roots.len() != 1 {
-            return Err(ModelError::Roots { count: roots.len(), names: roots.join(", ") });
+            return Err(ModelError::Roots {
+                count: roots.len(),
+                names: roots.join(", "),
+            });
         }
         let root = roots[0];
         // Every link must reach the root by following parents; a link that cannot is on a loop.
@@ -209,7 +248,9 @@ impl ArmChain {
                 }
             }
             if at != root {
-                return Err(ModelError::Loop { link: l.name.clone() });
+                return Err(ModelError::Loop {
+                    link: l.name.clone(),
+                });
             }
         }
         if !links.contains_key(tcp_link) {
@@ -228,13 +269,23 @@ impl ArmChain {
             match j.joint_type {
                 urdf_rs::JointType::Revolute => revolute.push(*j),
                 urdf_rs::JointType::Fixed => {}
-                urdf_rs::JointType::Continuous => return Err(ModelError::Continuous(j.name.clone())),
-                ref other => return Err(ModelError::Unsupported { joint: j.name.clone(), kind: format!("{other:?}").to_lowercase() }),
+                urdf_rs::JointType::Continuous => {
+                    return Err(ModelError::Continuous(j.name.clone()));
+                }
+                ref other => {
+                    return Err(ModelError::Unsupported {
+                        joint: j.name.clone(),
+                        kind: format!("{other:?}").to_lowercase(),
+                    });
+                }
             }
         }
         if revolute.len() != DOF {
             let names: Vec<&str> = revolute.iter().map(|j| j.name.as_str()).collect();
-            return Err(ModelError::JointCount { found: revolute.len(), names: names.join(", ") });
+            return Err(ModelError::JointCount {
+                found: revolute.len(),
+                names: names.join(", "),
+            });
         }
 
         // Origins with the fixed joints between revolute ones folded in, and the TCP offset.
@@ -250,7 +301,11 @@ impl ArmChain {
         let tcp = acc;
 
         // Body of every link (0: the fixed base) and the link's pose in that body's frame.
-        let revolute_index: HashMap<&str, usize> = revolute.iter().enumerate().map(|(i, j)| (j.name.as_str(), i + 1)).collect();
+        let revolute_index: HashMap<&str, usize> = revolute
+            .iter()
+            .enumerate()
+            .map(|(i, j)| (j.name.as_str(), i + 1))
+            .collect();
         let mut children: HashMap<&str, Vec<&urdf_rs::Joint>> = HashMap::new();
         for j in &robot.joints {
             children.entry(j.parent.link.as_str()).or_default().push(j);
@@ -274,10 +329,16 @@ impl ArmChain {
         let mut joints = Vec::with_capacity(DOF);
         for (j, origin) in revolute.iter().zip(origins) {
             let axis = Vector3::from(j.axis.xyz.0);
-            let axis = Unit::try_new(axis, 1e-9).ok_or_else(|| ModelError::BadJoint { joint: j.name.clone(), why: "axis has zero length".into() })?;
+            let axis = Unit::try_new(axis, 1e-9).ok_or_else(|| ModelError::BadJoint {
+                joint: j.name.clone(),
+                why: "axis has zero length".into(),
+            })?;
             let (lower, upper) = (j.limit.lower, j.limit.upper);
             if !(lower.is_finite() && upper.is_finite() && lower < upper) {
-                return Err(ModelError::BadJoint { joint: j.name.clone(), why: format!("limits [{lower}, {upper}] are not a finite interval") });
+                return Err(ModelError::BadJoint {
+                    joint: j.name.clone(),
+                    why: format!("limits [{lower}, {upper}] are not a finite interval"),
+                });
             }
             let finite_or_zero = |v: f64| if v.is_finite() { v } else { 0.0 };
             joints.push(JointModel {
@@ -290,12 +351,23 @@ impl ArmChain {
                 effort: finite_or_zero(j.limit.effort),
             });
         }
-        let joints: [JointModel; DOF] = joints.try_into().map_err(|_| ModelError::JointCount { found: 0, names: String::new() })?;
-        Ok(Self { name: robot.name, joints, bodies, tcp, tcp_link: tcp_link.to_owned() })
+        let joints: [JointModel; DOF] = joints.try_into().map_err(|_| ModelError::JointCount {
+            found: 0,
+            names: String::new(),
+        })?;
+        Ok(Self {
+            name: robot.name,
+            joints,
+            bodies,
+            tcp,
+            tcp_link: tcp_link.to_owned(),
+        })
     }
 
     /// Index and name of the first joint outside its limits at `q`, if any.
     pub fn limit_violation(&self, q: &[f64; DOF]) -> Option<(usize, &str)> {
-        (0..DOF).find(|&i| !(q[i] >= self.joints[i].lower && q[i] <= self.joints[i].upper)).map(|i| (i, self.joints[i].name.as_str()))
+        (0..DOF)
+            .find(|&i| !(q[i] >= self.joints[i].lower && q[i] <= self.joints[i].upper))
+            .map(|i| (i, self.joints[i].name.as_str()))
     }
 }

@@ -31,7 +31,11 @@ pub struct ArmDynamics {
 impl ArmDynamics {
     /// Dynamics of `chain` under standard gravity, without payload.
     pub fn new(chain: ArmChain) -> Self {
-        Self { bodies: chain.bodies, chain, gravity: GRAVITY }
+        Self {
+            bodies: chain.bodies,
+            chain,
+            gravity: GRAVITY,
+        }
     }
 
     /// The kinematic chain.
@@ -48,21 +52,35 @@ impl ArmDynamics {
     pub fn set_payload(&mut self, payload: Option<Payload>) {
         self.bodies = self.chain.bodies;
         if let Some(p) = payload {
-            let point = BodyInertia { mass: p.mass, com: self.chain.tcp.transform_point(&p.com_in_tcp.into()).coords, inertia: Matrix3::zeros() };
+            let point = BodyInertia {
+                mass: p.mass,
+                com: self.chain.tcp.transform_point(&p.com_in_tcp.into()).coords,
+                inertia: Matrix3::zeros(),
+            };
             self.bodies[DOF - 1] = self.bodies[DOF - 1].combine(&point);
         }
     }
 
     /// Inverse dynamics: the torques (Nm) that produce `ddq` at (`q`, `dq`), with gravity if
     /// `with_gravity`. Allocation-free.
-    pub fn rnea(&self, q: &[f64; DOF], dq: &[f64; DOF], ddq: &[f64; DOF], with_gravity: bool) -> [f64; DOF] {
+    pub fn rnea(
+        &self,
+        q: &[f64; DOF],
+        dq: &[f64; DOF],
+        ddq: &[f64; DOF],
+        with_gravity: bool,
+    ) -> [f64; DOF] {
         let mut x = [Isometry3::identity(); DOF];
         let mut omega = [Vector3::zeros(); DOF];
         let mut alpha = [Vector3::zeros(); DOF];
         let mut force = [Vector3::zeros(); DOF];
         let mut moment = [Vector3::zeros(); DOF];
         // The base accelerates against gravity: the classic way to include it.
-        let mut acc = if with_gravity { -self.gravity } else { Vector3::zeros() };
+        let mut acc = if with_gravity {
+            -self.gravity
+        } else {
+            Vector3::zeros()
+        };
         let (mut w, mut dw) = (Vector3::zeros(), Vector3::zeros());
         for i in 0..DOF {
             x[i] = self.chain.joint_transform(i, q[i]);
@@ -136,7 +154,9 @@ pub mod friction {
 
     const P1: [f64; DOF] = [0.54615, 0.87224, 0.64068, 1.2794, 0.83904, 0.30301, 0.56489];
     const P2: [f64; DOF] = [5.1181, 9.0657, 10.136, 5.5903, 8.3469, 17.133, 10.336];
-    const P3: [f64; DOF] = [0.039533, 0.025882, -0.04607, 0.036194, 0.026226, -0.021047, 0.0035526];
+    const P3: [f64; DOF] = [
+        0.039533, 0.025882, -0.04607, 0.036194, 0.026226, -0.021047, 0.0035526,
+    ];
 
     /// Friction torque of joint `i` at velocity `dq` (rad/s), Nm.
     pub fn torque(i: usize, dq: f64) -> f64 {

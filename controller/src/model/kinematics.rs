@@ -31,7 +31,10 @@ impl ArmChain {
             t *= self.joint_transform(i, q[i]);
             links[i] = t;
         }
-        Frames { links, tcp: t * self.tcp }
+        Frames {
+            links,
+            tcp: t * self.tcp,
+        }
     }
 
     /// Geometric Jacobian of the TCP: rows 0-2 map dq to the TCP origin's linear velocity (m/s),

@@ -1,13 +1,15 @@
 //! The Panda model: a 7-DOF chain from URDF ([`ArmChain`]), its kinematics ([`Frames`],
-//! Jacobian) and dynamics ([`ArmDynamics`]: RNEA, gravity, Coriolis, mass matrix, payload,
+//! Jacobian), inverse kinematics ([`IkConfig`]) and dynamics ([`ArmDynamics`]: RNEA, gravity, Coriolis, mass matrix, payload,
 //! friction). Everything per call is allocation-free.
 
 mod chain;
 mod dynamics;
+mod ik;
 mod kinematics;
 
 pub use chain::{ArmChain, BodyInertia, DOF, JointModel, ModelError};
 pub use dynamics::{ArmDynamics, GRAVITY, Payload, friction};
+pub use ik::{IkConfig, IkSolution, Unreachable};
 pub use kinematics::{Frames, Matrix6x7};
 
 /// The project's Panda URDF, `config/panda.urdf`.

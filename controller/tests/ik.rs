@@ -5,15 +5,16 @@ use controller::model::{DOF, IkConfig, panda};
 use nalgebra::{Isometry3, Translation3, UnitQuaternion};
 use rand::{RngExt, SeedableRng};
 use rand_chacha::ChaCha8Rng;
+use std::f64::consts::{FRAC_PI_2, FRAC_PI_4};
 
 const READY: [f64; DOF] = [
     0.0,
-    -0.7853981633974483,
+    -FRAC_PI_4,
     0.0,
-    -2.356194490192345,
+    -3.0 * FRAC_PI_4,
     0.0,
-    1.5707963267948966,
-    0.7853981633974483,
+    FRAC_PI_2,
+    FRAC_PI_4,
 ];
 
 #[test]

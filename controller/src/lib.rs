@@ -12,6 +12,7 @@
 mod control_loop;
 mod joint_impedance;
 pub mod model;
+pub mod motion;
 pub mod realtime;
 
 pub use control_loop::{ControlLoop, MotionOutcome};

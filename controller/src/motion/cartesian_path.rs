@@ -1,0 +1,159 @@
+//! Straight-line TCP motion: position along a line and orientation along the shortest rotation
+//! (slerp), on the same quintic time scaling as joint moves, converted to joints by IK at every
+//! control period when planned. Sampling interpolates the stored joint samples: no IK and no
+//! allocation on the control path, and the joint velocity and acceleration limits are checked
+//! before the motion starts (the path is slowed down until they hold, or refused).
+
+use super::joint_trajectory::{JointLimits, JointSample, PlanError};
+use crate::model::{ArmChain, DOF, IkConfig};
+use nalgebra::Isometry3;
+
+/// Cartesian speed limits (REFERENCE.md section 3), scaled by the request's speed fraction.
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct CartesianLimits {
+    /// Linear velocity, m/s.
+    pub velocity_m_per_s: f64,
+    /// Linear acceleration, m/s^2.
+    pub acceleration_m_per_s2: f64,
+    /// Angular velocity, rad/s.
+    pub angular_velocity_rad_per_s: f64,
+    /// Angular acceleration, rad/s^2.
+    pub angular_acceleration_rad_per_s2: f64,
+}
+
+impl CartesianLimits {
+    /// The Panda's limits times `fraction`.
+    pub fn panda(fraction: f64) -> Self {
+        let f = fraction.clamp(1e-3, 1.0);
+        Self {
+            velocity_m_per_s: 1.7 * f,
+            acceleration_m_per_s2: 13.0 * f,
+            angular_velocity_rad_per_s: 2.5 * f,
+            angular_acceleration_rad_per_s2: 25.0 * f,
+        }
+    }
+}
+
+/// A planned straight-line TCP motion.
+#[derive(Debug, Clone, PartialEq)]
+pub struct CartesianPath {
+    /// Joint samples every `dt_s`, the first at the start.
+    samples: Vec<[f64; DOF]>,
+    dt_s: f64,
+}
+
+impl CartesianPath {
+    /// Plans from joint configuration `start_q` to TCP pose `goal` (base frame).
+    pub fn plan(
+        chain: &ArmChain,
+        start_q: &[f64; DOF],
+        goal: &Isometry3<f64>,
+        cartesian: &CartesianLimits,
+        joints: &JointLimits,
+        dt_s: f64,
+        ik: &IkConfig,
+    ) -> Result<Self, PlanError> {
+        let start = chain.forward(start_q).tcp;
+        let distance = (goal.translation.vector - start.translation.vector).norm();
+        let angle = start.rotation.angle_to(&goal.rotation);
+        let mut duration = (1.875 * distance / cartesian.velocity_m_per_s)
+            .max((5.774 * distance / cartesian.acceleration_m_per_s2).sqrt())
+            .max(1.875 * angle / cartesian.angular_velocity_rad_per_s)
+            .max((5.774 * angle / cartesian.angular_acceleration_rad_per_s2).sqrt())
+            .max(dt_s);
+        let mut last_error = PlanError::TooFast { joint: 1 };
+        for _ in 0..6 {
+            match Self::sample_path(chain, start_q, &start, goal, duration, joints, dt_s, ik) {
+                Ok(samples) => return Ok(Self { samples, dt_s }),
+                Err(e @ PlanError::TooFast { .. }) => {
+                    last_error = e;
+                    duration *= 1.5;
+                }
+                Err(e) => return Err(e),
+            }
+        }
+        Err(last_error)
+    }
+
+    #[allow(clippy::too_many_arguments)]
+    fn sample_path(
+        chain: &ArmChain,
+        start_q: &[f64; DOF],
+        start: &Isometry3<f64>,
+        goal: &Isometry3<f64>,
+        duration: f64,
+        joints: &JointLimits,
+        dt_s: f64,
+        ik: &IkConfig,
+    ) -> Result<Vec<[f64; DOF]>, PlanError> {
+        let steps = (duration / dt_s).ceil() as usize;
+        let mut samples = Vec::with_capacity(steps + 1);
+        samples.push(*start_q);
+        // Track from the previous sample without restarts, to a tolerance far below the motion per
+        // period, so that differencing the samples measures the motion and not solver noise.
+        let tracking = IkConfig {
+            restarts: 0,
+            position_tolerance_m: 1e-10,
+            rotation_tolerance_rad: 1e-10,
+            ..*ik
+        };
+        for k in 1..=steps {
+            let tau = (k as f64 / steps as f64).min(1.0);
+            let s = tau * tau * tau * (10.0 - 15.0 * tau + 6.0 * tau * tau);
+            let translation = start.translation.vector.lerp(&goal.translation.vector, s);
+            let rotation = start.rotation.slerp(&goal.rotation, s);
+            let pose = Isometry3::from_parts(translation.into(), rotation);
+            let previous = samples[k - 1];
+            let q = chain
+                .inverse(&pose, &previous, &previous, &tracking)
+                .map_err(|e| PlanError::Unreachable(e.to_string()))?;
+            samples.push(q.q);
+        }
+        // Joint velocity and acceleration by differences over one period.
+        for k in 1..samples.len() {
+            for i in 0..DOF {
+                let v = (samples[k][i] - samples[k - 1][i]) / dt_s;
+                let a = if k >= 2 {
+                    (samples[k][i] - 2.0 * samples[k - 1][i] + samples[k - 2][i]) / (dt_s * dt_s)
+                } else {
+                    0.0
+                };
+                if v.abs() > joints.dq[i] || a.abs() > joints.ddq[i] {
+                    return Err(PlanError::TooFast { joint: i + 1 });
+                }
+            }
+        }
+        Ok(samples)
+    }
+
+    /// Duration, s.
+    pub fn duration_s(&self) -> f64 {
+        (self.samples.len() - 1) as f64 * self.dt_s
+    }
+
+    /// The last joint configuration, rad.
+    pub fn goal(&self) -> [f64; DOF] {
+        self.samples[self.samples.len() - 1]
+    }
+
+    /// The desired state `t` s after the start. Allocation-free.
+    pub fn sample(&self, t: f64) -> JointSample {
+        let last = self.samples.len() - 1;
+        let x = (t / self.dt_s).clamp(0.0, last as f64);
+        let k = (x.floor() as usize).min(last.saturating_sub(1));
+        let frac = x - k as f64;
+        let (a, b) = (&self.samples[k], &self.samples[(k + 1).min(last)]);
+        let moving = t < self.duration_s();
+        JointSample {
+            q: core::array::from_fn(|i| a[i] + (b[i] - a[i]) * frac),
+            dq: core::array::from_fn(|i| {
+                if moving {
+                    (b[i] - a[i]) / self.dt_s
+                } else {
+                    0.0
+                }
+            }),
+            ddq: [0.0; DOF],
+        }
+    }
+}

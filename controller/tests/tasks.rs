@@ -1,0 +1,126 @@
+//! Pointing and grasping tasks on the Panda: where the TCP goes, and that every sample stays
+//! within the joint limits.
+
+use controller::model::{DOF, IkConfig, panda};
+use controller::motion::{
+    CartesianLimits, JointLimits, LIFT_M, POINT_HEIGHT_M, PRE_GRASP_M, Segment, Task, TaskPlanner,
+    pointing_down,
+};
+use igrasp_config::Config;
+use nalgebra::{Isometry3, UnitQuaternion, Vector3};
+
+fn planner(chain: &controller::model::ArmChain, fraction: f64) -> TaskPlanner<'_> {
+    let robot = Config::defaults().unwrap().robot;
+    TaskPlanner {
+        chain,
+        joints: JointLimits::from_config(&robot, fraction),
+        cartesian: CartesianLimits::panda(fraction),
+        home: robot.home_q_rad,
+        dt_s: 1e-3,
+        ik: IkConfig::default(),
+    }
+}
+
+fn within_limits(task: &Task, limits: &JointLimits) {
+    let mut t = 0.0;
+    while t <= task.duration_s() + 1e-3 {
+        let s = task.sample(t);
+        for i in 0..DOF {
+            assert!(
+                s.joints.q[i] >= limits.q[i].0 - 1e-9 && s.joints.q[i] <= limits.q[i].1 + 1e-9,
+                "q{} at {t}",
+                i + 1
+            );
+            assert!(
+                s.joints.dq[i].abs() <= limits.dq[i] * (1.0 + 1e-6),
+                "dq{} = {} at {t}",
+                i + 1,
+                s.joints.dq[i]
+            );
+        }
+        t += 1e-3;
+    }
+    assert!(task.sample(task.duration_s() + 1.0).done);
+}
+
+#[test]
+fn point_at_holds_the_tcp_above_the_object_pointing_down() {
+    let chain = panda().unwrap();
+    let p = planner(&chain, 0.3);
+    let home = p.home;
+    let centre = Vector3::new(0.55, 0.15, 0.035);
+    let task = p.point_at(&home, centre).unwrap();
+    let end = chain.forward(&task.sample(task.duration_s()).joints.q).tcp;
+    let want = pointing_down(centre + Vector3::z() * POINT_HEIGHT_M);
+    assert!((end.translation.vector - want.translation.vector).norm() < 1e-4);
+    assert!(end.rotation.angle_to(&want.rotation) < 1e-4);
+    within_limits(&task, &p.joints);
+}
+
+#[test]
+fn grasp_approaches_in_a_straight_line_closes_lifts_and_goes_home() {
+    let chain = panda().unwrap();
+    let p = planner(&chain, 0.3);
+    let home = p.home;
+    let yaw = UnitQuaternion::from_axis_angle(&Vector3::z_axis(), 0.4);
+    let grasp = Isometry3::from_parts(
+        Vector3::new(0.5, -0.2, 0.03).into(),
+        yaw * pointing_down(Vector3::zeros()).rotation,
+    );
+    let task = p.grasp(&home, &grasp, 0.05, 60.0).unwrap();
+    let segments = task.segments();
+    assert_eq!(segments.len(), 5);
+    let fk = |q: &[f64; DOF]| chain.forward(q).tcp;
+    // Pre-grasp: 0.10 m back along the approach (TCP z) axis.
+    let Segment::Line(approach) = &segments[1] else {
+        panic!("approach is a line")
+    };
+    let start = fk(&approach.sample(0.0).q);
+    let expected_pre = grasp.translation.vector - grasp.rotation * Vector3::z() * PRE_GRASP_M;
+    assert!((start.translation.vector - expected_pre).norm() < 1e-4);
+    // Every approach sample lies on the segment from the pre-grasp to the grasp.
+    let mut t = 0.0;
+    while t <= approach.duration_s() {
+        let p_t = fk(&approach.sample(t).q).translation.vector;
+        let along = (p_t - expected_pre).dot(&(grasp.rotation * Vector3::z()));
+        let off = (p_t - expected_pre - grasp.rotation * Vector3::z() * along).norm();
+        assert!(off < 2e-4, "{off} m off the line at {t}");
+        t += 0.01;
+    }
+    let at_grasp = fk(&approach.goal());
+    assert!((at_grasp.translation.vector - grasp.translation.vector).norm() < 1e-4);
+    assert!(matches!(segments[2], Segment::Gripper { width_m, .. } if width_m == 0.05));
+    let Segment::Line(lift) = &segments[3] else {
+        panic!("lift is a line")
+    };
+    assert!(
+        (fk(&lift.goal()).translation.vector - (grasp.translation.vector + Vector3::z() * LIFT_M))
+            .norm()
+            < 1e-4
+    );
+    let end = task.sample(task.duration_s() + 0.1);
+    assert!(
+        end.done
+            && end
+                .joints
+                .q
+                .iter()
+                .zip(home)
+                .all(|(a, b)| (a - b).abs() < 1e-9),
+        "ends at home"
+    );
+    within_limits(&task, &p.joints);
+}
+
+#[test]
+fn an_unreachable_grasp_is_refused() {
+    let chain = panda().unwrap();
+    let p = planner(&chain, 0.3);
+    let far = pointing_down(Vector3::new(1.6, 0.0, 0.1));
+    assert!(
+        p.grasp(&p.home, &far, 0.05, 60.0)
+            .unwrap_err()
+            .to_string()
+            .starts_with("unreachable")
+    );
+}

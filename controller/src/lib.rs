@@ -6,14 +6,16 @@
 //! the process, the tests and the benchmarks. [`ControlLoop`] adds the bookkeeping around it
 //! (hold target, motion requests).
 //!
-//! Trajectories (pointing, grasping) and the Panda model (Coriolis) arrive with issue 4; until
-//! then the loop holds the configuration it started in and refuses motions it cannot execute.
+//! Motion requests (point at, grasp, go home) are planned on a thread of their own
+//! ([`planning`]) with the Panda model ([`model`]) and the motion generators ([`motion`]); the
+//! loop only samples finished plans.
 
 mod control_loop;
 mod joint_impedance;
 pub mod model;
 pub mod motion;
+pub mod planning;
 pub mod realtime;
 
-pub use control_loop::{ControlLoop, MotionOutcome};
+pub use control_loop::{ControlEvent, ControlLoop, Motion};
 pub use joint_impedance::JointImpedance;

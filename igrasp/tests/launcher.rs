@@ -62,7 +62,7 @@ fn a_dead_process_stops_the_rest_and_is_named() {
 
 #[test]
 fn the_demo_profile_runs_the_pipeline_end_to_end() {
-    let mut l = launcher(&["run", "--profile", "demo", "--duration", "3"]);
+    let mut l = launcher(&["run", "--profile", "demo", "--duration", "30"]);
     let status = l.wait_exit(Duration::from_secs(90));
     let log = l.log_text();
     assert_eq!(status.code(), Some(0), "{log}");
@@ -82,4 +82,12 @@ fn the_demo_profile_runs_the_pipeline_end_to_end() {
     // Perception found the six objects of the default scene and the planner saw them.
     assert!(log.contains("objects=6"), "{log}");
     assert!(log.contains("green at middle-right"), "{log}");
+    // The dialogue: a colour question answered "green", pointing with "do you mean this one?",
+    // then the grasp, which the controller executes on the fake arm to the end.
+    assert!(log.contains("asks: what is the color of your target"), "{log}");
+    assert!(log.contains("heard: green"), "{log}");
+    assert!(log.contains("asks: do you mean this one?"), "{log}");
+    assert!(log.contains("decided: grasp object"), "{log}");
+    let grasp_done = log.lines().any(|l| l.starts_with("[controller]") && l.contains("state=Done") && l.contains("request=2"));
+    assert!(grasp_done, "the grasp (request 2) finished:\n{log}");
 }

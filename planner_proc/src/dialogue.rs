@@ -12,7 +12,8 @@ use igrasp_config::PlannerConfig;
 use shm_types::vocabulary::location_distribution;
 use shm_types::{
     AnswerKind, Attribute, DialogueAnswer, DialogueQuestion, GroundingResult, LatencyTrail,
-    MotionKind, MotionRequest, NO_OBJECT, Pose, QuestionKind, Stage, Text, WireCode,
+    MotionKind, MotionRequest, MotionState, MotionStatus, NO_OBJECT, Pose, QuestionKind, Stage,
+    Text, WireCode,
 };
 
 /// What the dialogue wants published.
@@ -34,6 +35,8 @@ struct Session {
     belief: Belief,
     history: History,
     pending: Option<(u64, Action)>,
+    /// "Do you mean this one?" waits for the pointing motion with this request id.
+    deferred: Option<(u64, DialogueQuestion)>,
     trail: LatencyTrail,
 }
 
@@ -124,6 +127,7 @@ impl Dialogue {
             belief: Belief::from_scores(&scores),
             history: History::default(),
             pending: None,
+            deferred: None,
             trail: g.trail,
         });
         self.next_action()
@@ -161,6 +165,25 @@ impl Dialogue {
             s.history.used_attributes |= 1 << k;
         }
         self.next_action()
+    }
+
+    /// Releases the pointing question once the arm points (or failed to: the question is asked
+    /// anyway, the user can still tell from the words).
+    pub fn on_motion_status(&mut self, status: &MotionStatus) -> DialogueStep {
+        let Some(s) = self.session.as_mut() else {
+            return DialogueStep::default();
+        };
+        let finished = matches!(status.state(), Ok(MotionState::Done | MotionState::Failed));
+        match s.deferred {
+            Some((request_id, question)) if request_id == status.request_id && finished => {
+                s.deferred = None;
+                DialogueStep {
+                    question: Some(question),
+                    ..Default::default()
+                }
+            }
+            _ => DialogueStep::default(),
+        }
     }
 
     fn next_action(&mut self) -> DialogueStep {
@@ -231,7 +254,8 @@ impl Dialogue {
                     "do you mean this one?",
                 );
                 q.pointed_object = i as u32;
-                step.question = Some(q);
+                // Asked once the arm points; see `on_motion_status`.
+                s.deferred = Some((self.next_request_id, q));
                 step.motion = Some(MotionRequest {
                     request_id: self.next_request_id,
                     object_id: o.id,

@@ -93,6 +93,7 @@ fn run(args: &Args) -> Result<(), ProcessError> {
         }
         while let Some(s) = statuses.receive()? {
             tracing::info!(request = s.request_id, state = ?s.state(), detail = s.detail.as_str(), "motion status");
+            publish(dialogue.on_motion_status(&s), &questions, &motions)?;
         }
     }
     tracing::info!(groundings = %groundings.gate(), answers = %answers.gate(), "stopped");

@@ -4,7 +4,9 @@
 use igrasp_config::Config;
 use perception_proc::{Segmenter, SegmenterConfig};
 use planner_proc::Dialogue;
-use shm_types::{FrameView, GroundingResult, MotionKind, PinholeCamera, QuestionKind, vocabulary};
+use shm_types::{
+    FrameView, GroundingResult, MotionKind, MotionState, MotionStatus, PinholeCamera, vocabulary,
+};
 use sim::{Scene, SimulatedUser, TargetTruth};
 
 fn grounded_scene(config: &Config, scene: &Scene) -> GroundingResult {
@@ -62,14 +64,18 @@ fn asks_then_grasps_the_green_apple() {
     let mut step = dialogue.on_grounding(&g);
     let mut asked = Vec::new();
     while step.finished.is_none() {
-        let question = step.question.expect("a question until the grasp");
-        if question.kind() == Ok(QuestionKind::AskPoint) {
-            assert_eq!(
-                step.motion.map(|m| m.kind),
-                Some(MotionKind::PointAt as u8),
-                "pointing goes with the question"
-            );
+        if let Some(point) = step.motion {
+            // Pointing first; the question comes once the arm reports that it points.
+            assert_eq!(point.kind, MotionKind::PointAt as u8);
+            assert!(step.question.is_none(), "asked before pointing");
+            let done = MotionStatus {
+                request_id: point.request_id,
+                state: MotionState::Done as u8,
+                ..Default::default()
+            };
+            step = dialogue.on_motion_status(&done);
         }
+        let question = step.question.expect("a question until the grasp");
         asked.push(question.text.as_str().to_owned());
         let answer = user.answer(&question, Some(target));
         step = dialogue.on_answer(&answer);

@@ -6,7 +6,7 @@
 use crate::arm_model;
 use controller::model::{ArmDynamics, ModelError, panda};
 use igrasp_config::Config;
-use shm_types::{ArmState, N_JOINTS, TorqueCommand, error_flags};
+use shm_types::{ArmState, GripperAction, GripperCommand, N_JOINTS, TorqueCommand, error_flags};
 
 /// Commands over which `control_command_success_rate` is averaged.
 const SUCCESS_WINDOW: usize = 100;
@@ -37,6 +37,10 @@ pub struct FakeArm {
     max_lost: u32,
     received: [bool; SUCCESS_WINDOW],
     flags: u32,
+    /// Finger distance, m, and where it is going, m; moves at 0.1 m/s.
+    gripper_width_m: f64,
+    gripper_goal_m: f64,
+    gripper_grasping: bool,
 }
 
 impl FakeArm {
@@ -62,6 +66,9 @@ impl FakeArm {
             max_lost: config.controller.max_lost_commands,
             received: [true; SUCCESS_WINDOW],
             flags: 0,
+            gripper_width_m: 0.08,
+            gripper_goal_m: 0.08,
+            gripper_grasping: false,
         }
     }
 
@@ -81,10 +88,10 @@ impl FakeArm {
             dq: self.dq,
             tau_measured: self.tau,
             tau_commanded: self.tau,
-            gripper_width_m: 0.08,
+            gripper_width_m: self.gripper_width_m,
             control_command_success_rate: ok as f64 / SUCCESS_WINDOW as f64,
             error_flags: self.flags,
-            grasped: 0,
+            grasped: u8::from(self.gripper_grasping && self.gripper_width_m == self.gripper_goal_m),
             reserved: [0; 3],
         }
     }
@@ -112,8 +119,17 @@ impl FakeArm {
             ArmMode::Idle => self.dq = [0.0; N_JOINTS],
         }
         self.enforce_position_limits();
+        let step = 0.1 * self.dt_s;
+        self.gripper_width_m += (self.gripper_goal_m - self.gripper_width_m).clamp(-step, step);
         self.seq += 1;
         self.state()
+    }
+
+    /// Moves the fingers towards `command.width_m` (a grasp holds there, as if on an object of
+    /// that width).
+    pub fn command_gripper(&mut self, command: &GripperCommand) {
+        self.gripper_goal_m = command.width_m.clamp(0.0, 0.08);
+        self.gripper_grasping = command.action == GripperAction::Grasp as u8;
     }
 
     fn apply(&mut self, command: &TorqueCommand) {

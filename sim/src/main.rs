@@ -5,8 +5,8 @@ use core::time::Duration;
 use shm_types::pacer::Pacer;
 use shm_types::process::{CommonArgs, Process, ProcessError, exit_with};
 use shm_types::{
-    ArmState, CameraFrameHeader, DialogueAnswer, DialogueQuestion, GroundingResult, PinholeCamera,
-    Query, Stage, Text, TorqueCommand, monotonic_now_ns, vocabulary,
+    ArmState, CameraFrameHeader, DialogueAnswer, DialogueQuestion, GripperCommand, GroundingResult,
+    PinholeCamera, Query, Stage, Text, TorqueCommand, monotonic_now_ns, vocabulary,
 };
 use sim::{FakeArm, Scene, SimulatedUser, TargetTruth};
 use std::path::PathBuf;
@@ -61,6 +61,7 @@ fn run_arm(common: &CommonArgs) -> Result<(), ProcessError> {
     let p = Process::start("sim_arm", common)?;
     let states = p.ipc.publisher::<ArmState>()?;
     let mut commands = p.ipc.subscriber::<TorqueCommand>()?;
+    let mut gripper = p.ipc.subscriber::<GripperCommand>()?;
     let mut arm =
         FakeArm::new(&p.config).map_err(|e| ProcessError::Other(format!("arm model: {e}")))?;
     let mut pacer = Pacer::new(1_000_000_000 / u64::from(p.config.controller.rate_hz));
@@ -70,6 +71,9 @@ fn run_arm(common: &CommonArgs) -> Result<(), ProcessError> {
         state.published_ns = monotonic_now_ns();
         states.send(state)?;
         pacer.wait();
+        if let Some(g) = gripper.receive_latest()? {
+            arm.command_gripper(&g);
+        }
         let command = commands.receive_latest()?;
         state = arm.step(command.as_deref());
         // Checking for SIGINT/SIGTERM costs a system call: do it every 10 ms.

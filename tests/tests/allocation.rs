@@ -1,4 +1,5 @@
-//! The 1 kHz path allocates nothing of its own after start-up. Counted per thread with a global
+//! The 1 kHz path allocates nothing of its own after start-up, while executing a planned
+//! motion too. Counted per thread with a global
 //! allocator (counts, not times), over real iceoryx2 shared memory.
 //!
 //! iceoryx2 0.10 heap-allocates one reference-counted handle per loaned sample (its
@@ -60,10 +61,31 @@ fn fake_arm_gate_and_control_law_allocate_nothing() {
     let mut control = ControlLoop::new(&config).unwrap();
     let mut gate = Gate::new("arm");
     let mut state = arm.step(None);
+    // Plan a grasp off the control path (planning allocates), then run it inside the window.
+    let chain = controller::model::panda().unwrap();
+    let grasp = controller::motion::pointing_down(nalgebra::Vector3::new(0.5, 0.1, 0.03));
+    let request = shm_types::MotionRequest {
+        request_id: 1,
+        target_in_base: shm_types::Pose {
+            translation_m: grasp.translation.vector.into(),
+            rotation_xyzw: [
+                grasp.rotation.i,
+                grasp.rotation.j,
+                grasp.rotation.k,
+                grasp.rotation.w,
+            ],
+        },
+        gripper_width_m: 0.05,
+        speed_fraction: 0.5,
+        kind: shm_types::MotionKind::Grasp as u8,
+        ..Default::default()
+    };
+    let motion = controller::planning::plan(&chain, &config, &request, &state.q).unwrap();
+    control.start(motion);
     let before = allocations();
     for _ in 0..CYCLES {
         let admitted = gate.admit(&state).expect("valid state");
-        let command = control.process(admitted);
+        let (command, _) = control.process(admitted);
         state = arm.step(Some(&command));
     }
     let mut bad = state;
@@ -71,6 +93,11 @@ fn fake_arm_gate_and_control_law_allocate_nothing() {
     assert!(gate.admit(&bad).is_none());
     assert_eq!(allocations() - before, 0);
     assert_eq!(gate.accepted(), CYCLES);
+    assert_eq!(
+        control.running(),
+        Some(1),
+        "the grasp was running during the window"
+    );
 }
 
 #[test]
@@ -89,7 +116,7 @@ fn a_control_cycle_over_shared_memory_allocates_only_iceoryx2_loans() {
     let mut cycle = |state: &mut ArmState| {
         state_tx.send(*state).unwrap();
         let received = state_rx.receive().unwrap().expect("state delivered");
-        let command = control.process(&received);
+        let (command, _) = control.process(&received);
         drop(received);
         torque_tx.send(command).unwrap();
         let command = torque_rx.receive_latest().unwrap();

@@ -84,10 +84,15 @@ fn the_demo_profile_runs_the_pipeline_end_to_end() {
     assert!(log.contains("green at middle-right"), "{log}");
     // The dialogue: a colour question answered "green", pointing with "do you mean this one?",
     // then the grasp, which the controller executes on the fake arm to the end.
-    assert!(log.contains("asks: what is the color of your target"), "{log}");
+    assert!(
+        log.contains("asks: what is the color of your target"),
+        "{log}"
+    );
     assert!(log.contains("heard: green"), "{log}");
     assert!(log.contains("asks: do you mean this one?"), "{log}");
     assert!(log.contains("decided: grasp object"), "{log}");
-    let grasp_done = log.lines().any(|l| l.starts_with("[controller]") && l.contains("state=Done") && l.contains("request=2"));
+    let grasp_done = log.lines().any(|l| {
+        l.starts_with("[controller]") && l.contains("state=Done") && l.contains("request=2")
+    });
     assert!(grasp_done, "the grasp (request 2) finished:\n{log}");
 }

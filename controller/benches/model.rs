@@ -24,13 +24,24 @@ fn model(c: &mut Criterion) {
             black_box((frames, j, g, cor))
         })
     });
-    c.bench_function("mass_matrix", |b| b.iter(|| dynamics.mass_matrix(black_box(&q))));
-    let traj = JointTrajectory::plan(&config.robot.home_q_rad, &q, &JointLimits::from_config(&config.robot, 1.0)).expect("plan");
-    c.bench_function("trajectory_sample", |b| b.iter(|| traj.sample(black_box(0.123))));
+    c.bench_function("mass_matrix", |b| {
+        b.iter(|| dynamics.mass_matrix(black_box(&q)))
+    });
+    let traj = JointTrajectory::plan(
+        &config.robot.home_q_rad,
+        &q,
+        &JointLimits::from_config(&config.robot, 1.0),
+    )
+    .expect("plan");
+    c.bench_function("trajectory_sample", |b| {
+        b.iter(|| traj.sample(black_box(0.123)))
+    });
     let target = chain.forward(&q).tcp;
     let seed: [f64; DOF] = core::array::from_fn(|i| q[i] + 0.01);
     let ik = IkConfig::default();
-    c.bench_function("ik_from_nearby_seed", |b| b.iter(|| chain.inverse(black_box(&target), &seed, &config.robot.home_q_rad, &ik)));
+    c.bench_function("ik_from_nearby_seed", |b| {
+        b.iter(|| chain.inverse(black_box(&target), &seed, &config.robot.home_q_rad, &ik))
+    });
 }
 
 criterion_group!(benches, model);

@@ -3,35 +3,11 @@
 use controller::model::{ArmDynamics, DOF, IkConfig, panda};
 use controller::motion::{CartesianLimits, JointLimits, TaskPlanner, pointing_down};
 use igrasp_config::Config;
+use igrasp_tests::counting_allocator::{CountingAllocator, allocations};
 use nalgebra::Vector3;
-use std::alloc::{GlobalAlloc, Layout, System};
-use std::cell::Cell;
-
-struct Counting;
-
-thread_local! {
-    static ALLOCATIONS: Cell<u64> = const { Cell::new(0) };
-}
-
-fn allocations() -> u64 {
-    ALLOCATIONS.with(Cell::get)
-}
-
-// SAFETY: forwards to the system allocator; only counts.
-unsafe impl GlobalAlloc for Counting {
-    unsafe fn alloc(&self, layout: Layout) -> *mut u8 {
-        let _ = ALLOCATIONS.try_with(|n| n.set(n.get() + 1));
-        // SAFETY: same contract as the caller's.
-        unsafe { System.alloc(layout) }
-    }
-    unsafe fn dealloc(&self, ptr: *mut u8, layout: Layout) {
-        // SAFETY: same contract as the caller's.
-        unsafe { System.dealloc(ptr, layout) }
-    }
-}
 
 #[global_allocator]
-static GLOBAL: Counting = Counting;
+static GLOBAL: CountingAllocator = CountingAllocator;
 
 #[test]
 fn model_calls_and_trajectory_samples_allocate_nothing() {
@@ -47,7 +23,9 @@ fn model_calls_and_trajectory_samples_allocate_nothing() {
         ik: IkConfig::default(),
     };
     let grasp = pointing_down(Vector3::new(0.5, 0.1, 0.03));
-    let task = planner.grasp(&config.robot.home_q_rad, &grasp, 0.05, 60.0).unwrap();
+    let task = planner
+        .grasp(&config.robot.home_q_rad, &grasp, 0.05, 60.0)
+        .unwrap();
     let q: [f64; DOF] = [0.1, -0.6, 0.2, -2.1, 0.1, 1.6, 0.7];
     let dq: [f64; DOF] = [0.2, -0.1, 0.3, 0.1, -0.2, 0.4, 0.1];
     let target = chain.forward(&q).tcp;
@@ -57,11 +35,18 @@ fn model_calls_and_trajectory_samples_allocate_nothing() {
     for k in 0..1000 {
         let frames = chain.forward(&q);
         checksum += chain.jacobian(&frames)[(0, 0)];
-        checksum += dynamics.gravity(&q)[1] + dynamics.coriolis(&q, &dq)[2] + dynamics.mass_matrix(&q)[(3, 3)];
+        checksum += dynamics.gravity(&q)[1]
+            + dynamics.coriolis(&q, &dq)[2]
+            + dynamics.mass_matrix(&q)[(3, 3)];
         checksum += dynamics.rnea(&q, &dq, &dq, true)[0];
         checksum += task.sample(f64::from(k) * 0.01).joints.q[0];
     }
-    let solved = chain.inverse(&target, &config.robot.home_q_rad, &config.robot.home_q_rad, &IkConfig::default());
+    let solved = chain.inverse(
+        &target,
+        &config.robot.home_q_rad,
+        &config.robot.home_q_rad,
+        &IkConfig::default(),
+    );
     assert_eq!(allocations() - before, 0);
     assert!(checksum.is_finite() && solved.is_ok());
 }

@@ -1,21 +1,10 @@
 //! Inverse kinematics round trip on 1000 random reachable poses, and unreachable poses reported
 //! as such.
 
-use controller::model::{DOF, IkConfig, panda};
+use controller::model::{DOF, IkConfig, READY_Q, panda};
 use nalgebra::{Isometry3, Translation3, UnitQuaternion};
 use rand::{RngExt, SeedableRng};
 use rand_chacha::ChaCha8Rng;
-use std::f64::consts::{FRAC_PI_2, FRAC_PI_4};
-
-const READY: [f64; DOF] = [
-    0.0,
-    -FRAC_PI_4,
-    0.0,
-    -3.0 * FRAC_PI_4,
-    0.0,
-    FRAC_PI_2,
-    FRAC_PI_4,
-];
 
 #[test]
 fn round_trip_on_1000_random_reachable_poses() {
@@ -34,10 +23,10 @@ fn round_trip_on_1000_random_reachable_poses() {
         let seed: [f64; DOF] = if k % 2 == 0 {
             core::array::from_fn(|i| q_true[i] + rng.random_range(-0.2..0.2))
         } else {
-            READY
+            READY_Q
         };
         let solution = chain
-            .inverse(&target, &seed, &READY, &config)
+            .inverse(&target, &seed, &READY_Q, &config)
             .unwrap_or_else(|e| panic!("pose {k}: {e}"));
         let reached = chain.forward(&solution.q).tcp;
         let dp = (reached.translation.vector - target.translation.vector).norm();
@@ -63,7 +52,9 @@ fn unreachable_poses_are_reported_not_approximated() {
         Isometry3::from_parts(Translation3::new(1.5, 0.0, 0.5), UnitQuaternion::identity()),
         Isometry3::from_parts(Translation3::new(0.0, 0.0, 1.6), UnitQuaternion::identity()),
     ] {
-        let e = chain.inverse(&target, &READY, &READY, &config).unwrap_err();
+        let e = chain
+            .inverse(&target, &READY_Q, &READY_Q, &config)
+            .unwrap_err();
         assert!(e.position_error_m > 0.1, "{e}");
         assert!(e.to_string().starts_with("pose unreachable"));
     }

@@ -1,18 +1,9 @@
 //! The Panda model against the published reference values of REFERENCE.md sections 2 and 4.
 
-use controller::model::{ArmChain, ArmDynamics, DOF, ModelError, PANDA_URDF, Payload, panda};
+use controller::model::{
+    ArmChain, ArmDynamics, DOF, ModelError, PANDA_URDF, Payload, READY_Q, panda,
+};
 use nalgebra::{Matrix3, Translation3, Vector3};
-use std::f64::consts::{FRAC_PI_2, FRAC_PI_4};
-
-const READY: [f64; DOF] = [
-    0.0,
-    -FRAC_PI_4,
-    0.0,
-    -3.0 * FRAC_PI_4,
-    0.0,
-    FRAC_PI_2,
-    FRAC_PI_4,
-];
 
 fn flange(chain: &ArmChain, q: &[f64; DOF]) -> Vector3<f64> {
     (chain.forward(q).links[6] * Translation3::new(0.0, 0.0, 0.107))
@@ -33,11 +24,11 @@ fn forward_kinematics_matches_the_reference_poses() {
         1e-12
     ));
     assert!(close(
-        flange(&chain, &READY).as_slice(),
+        flange(&chain, &READY_Q).as_slice(),
         &[0.306891, 0.0, 0.590282],
         1e-6
     ));
-    let tcp = chain.forward(&READY).tcp;
+    let tcp = chain.forward(&READY_Q).tcp;
     assert!(
         close(
             tcp.translation.vector.as_slice(),
@@ -59,7 +50,7 @@ fn gravity_torques_match_the_reference_with_and_without_the_hand() {
         close(&g0, &[0.0, -4.0399, 0.0, -3.2669, 0.0, 2.2997, 0.0], 1e-3),
         "{g0:?}"
     );
-    let g = dynamics.gravity(&READY);
+    let g = dynamics.gravity(&READY_Q);
     assert!(
         close(
             &g,
@@ -80,7 +71,7 @@ fn gravity_torques_match_the_reference_with_and_without_the_hand() {
         close(&g0, &[0.0, -3.4344, 0.0, -3.2572, 0.0, 1.6942, 0.0], 1e-3),
         "{g0:?}"
     );
-    let g = arm.gravity(&READY);
+    let g = arm.gravity(&READY_Q);
     assert!(
         close(
             &g,
@@ -94,21 +85,21 @@ fn gravity_torques_match_the_reference_with_and_without_the_hand() {
 #[test]
 fn a_payload_adds_its_weight() {
     let mut d = ArmDynamics::new(panda().unwrap());
-    let before = d.gravity(&READY);
+    let before = d.gravity(&READY_Q);
     d.set_payload(Some(Payload {
         mass: 0.5,
         com_in_tcp: Vector3::zeros(),
     }));
-    let after = d.gravity(&READY);
+    let after = d.gravity(&READY_Q);
     // The TCP is 0.306891 m in front of joint 2's axis at the ready pose and below it, so the
     // extra torque about joint 2 (pitch axis) is the weight times that horizontal lever.
-    let lever_2 = d.chain().forward(&READY).tcp.translation.x;
+    let lever_2 = d.chain().forward(&READY_Q).tcp.translation.x;
     assert!(
         ((after[1] - before[1]).abs() - 0.5 * 9.81 * lever_2).abs() < 1e-9,
         "{before:?} {after:?}"
     );
     d.set_payload(None);
-    assert_eq!(d.gravity(&READY), before);
+    assert_eq!(d.gravity(&READY_Q), before);
 }
 
 #[test]

@@ -1,38 +1,14 @@
 //! A planner decision allocates nothing after start-up, for every method (counts, not times).
 
 use igrasp_config::Config;
+use igrasp_tests::counting_allocator::{CountingAllocator, allocations};
 use planner_proc::PreparedEpisode;
 use planner_proc::generator::{Ambiguity, GeneratorConfig, generate};
 use planner_proc::model::{Action, Answer};
 use planner_proc::policy::{History, Method};
-use std::alloc::{GlobalAlloc, Layout, System};
-use std::cell::Cell;
-
-struct Counting;
-
-thread_local! {
-    static ALLOCATIONS: Cell<u64> = const { Cell::new(0) };
-}
-
-fn allocations() -> u64 {
-    ALLOCATIONS.with(Cell::get)
-}
-
-// SAFETY: forwards to the system allocator; only counts.
-unsafe impl GlobalAlloc for Counting {
-    unsafe fn alloc(&self, layout: Layout) -> *mut u8 {
-        let _ = ALLOCATIONS.try_with(|n| n.set(n.get() + 1));
-        // SAFETY: same contract as the caller's.
-        unsafe { System.alloc(layout) }
-    }
-    unsafe fn dealloc(&self, ptr: *mut u8, layout: Layout) {
-        // SAFETY: same contract as the caller's.
-        unsafe { System.dealloc(ptr, layout) }
-    }
-}
 
 #[global_allocator]
-static GLOBAL: Counting = Counting;
+static GLOBAL: CountingAllocator = CountingAllocator;
 
 #[test]
 fn decisions_and_belief_updates_allocate_nothing() {

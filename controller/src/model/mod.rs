@@ -15,6 +15,17 @@ pub use kinematics::{Frames, Matrix6x7};
 /// The project's Panda URDF, `config/panda.urdf`.
 pub const PANDA_URDF: &str = include_str!("../../../config/panda.urdf");
 
+/// The Panda's ready pose [0, -pi/4, 0, -3 pi/4, 0, pi/2, pi/4], rad (REFERENCE.md section 2).
+pub const READY_Q: [f64; DOF] = [
+    0.0,
+    -core::f64::consts::FRAC_PI_4,
+    0.0,
+    -3.0 * core::f64::consts::FRAC_PI_4,
+    0.0,
+    core::f64::consts::FRAC_PI_2,
+    core::f64::consts::FRAC_PI_4,
+];
+
 /// The default TCP link.
 pub const DEFAULT_TCP_LINK: &str = "panda_hand_tcp";
 

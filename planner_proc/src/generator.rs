@@ -2,8 +2,9 @@
 //! output on RefCOCO: `full` (an unambiguous query) puts the target first about 85 % of the time;
 //! `category` ("the apple" among several apples) scores a few same-category objects alike, so the
 //! first guess is right about a third of the time; `none` (no usable query) scores every object
-//! the same, so the first guess is right 1/n of the time; `mixed` alternates category and none,
-//! like the paper's ambiguous query set (27 % grounding accuracy).
+//! the same, so the first guess is right 1/n of the time; `mixed` draws three category queries
+//! for every two without a prior, like the paper's ambiguous query set (27 % grounding
+//! accuracy).
 //!
 //! Colour probabilities imitate a multi-label colour head: high for the true colour, some mass on
 //! one confusable colour (occasionally more than on the true one), little elsewhere.
@@ -23,7 +24,7 @@ pub enum Ambiguity {
     Category,
     /// The target usually scored highest.
     Full,
-    /// Half category, half none.
+    /// Three fifths category, two fifths none.
     Mixed,
 }
 
@@ -65,7 +66,9 @@ fn object(rng: &mut ChaCha8Rng, score: f64, colour: usize) -> EpisodeObject {
 
 fn episode(rng: &mut ChaCha8Rng, id: usize, n: usize, ambiguity: Ambiguity) -> Episode {
     let ambiguity = match ambiguity {
-        Ambiguity::Mixed if id.is_multiple_of(2) => Ambiguity::Category,
+        // Three category queries to two without a prior: 27 % grounding accuracy, as the
+        // paper's ambiguous query set.
+        Ambiguity::Mixed if id % 5 < 3 => Ambiguity::Category,
         Ambiguity::Mixed => Ambiguity::None,
         other => other,
     };
@@ -164,7 +167,7 @@ mod tests {
             "none {none} (1/n for n in 8..10)"
         );
         let mixed = accuracy(Ambiguity::Mixed);
-        assert!((0.20..=0.30).contains(&mixed), "mixed {mixed}");
+        assert!((0.25..=0.30).contains(&mixed), "mixed {mixed}");
     }
 
     #[test]

@@ -67,7 +67,7 @@ fn run(args: &Args) -> Result<(), ProcessError> {
     let gripper = p.ipc.publisher::<GripperCommand>()?;
     let model_error =
         |e: controller::model::ModelError| ProcessError::Other(format!("arm model: {e}"));
-    let planning = Planning::spawn(&p.config).map_err(model_error)?;
+    let planning = Planning::spawn(&p.config).map_err(|e| ProcessError::Other(e.to_string()))?;
     let applied = controller::realtime::apply(&p.config.controller)
         .map_err(|e| ProcessError::Other(e.to_string()))?;
     if !applied.is_empty() {
@@ -219,8 +219,9 @@ fn run(args: &Args) -> Result<(), ProcessError> {
                             "superseded",
                             old.trail,
                         )?;
+                        // Freed on the planning thread; kept for the next cycle if its queue is full.
                         if let Some(back) = planning.retire(old) {
-                            drop(back);
+                            to_free = to_free.or(Some(back));
                         }
                     }
                 }

@@ -30,6 +30,17 @@ pub struct PlanFailure {
     pub detail: String,
 }
 
+/// Why the planning thread did not start.
+#[derive(Debug, thiserror::Error)]
+pub enum PlanningError {
+    /// The arm model did not load.
+    #[error("arm model: {0}")]
+    Model(#[from] ModelError),
+    /// The OS refused the thread.
+    #[error("cannot start the planning thread: {0}")]
+    Thread(#[from] std::io::Error),
+}
+
 /// The planning thread's handle.
 pub struct Planning {
     jobs: Sender<Job>,
@@ -86,7 +97,7 @@ pub fn plan(
 
 impl Planning {
     /// Starts the planning thread.
-    pub fn spawn(config: &Config) -> Result<Self, ModelError> {
+    pub fn spawn(config: &Config) -> Result<Self, PlanningError> {
         let chain = panda()?;
         let config = config.clone();
         let (jobs, job_rx) = bounded::<Job>(8);
@@ -104,10 +115,6 @@ impl Planning {
                         Job::Drop(motion) => drop(motion),
                     }
                 }
-            })
-            .map_err(|e| ModelError::Read {
-                file: "motion-planning thread".into(),
-                why: e.to_string(),
             })?;
         Ok(Self { jobs, results })
     }

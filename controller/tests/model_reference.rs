@@ -146,3 +146,20 @@ fn unsupported_urdfs_are_named() {
         ModelError::Parse(_)
     ));
 }
+
+#[test]
+fn crba_and_unit_acceleration_rnea_agree_on_the_mass_matrix() {
+    let mut d = ArmDynamics::new(panda().unwrap());
+    d.set_payload(Some(Payload {
+        mass: 0.3,
+        com_in_tcp: Vector3::new(0.01, -0.02, 0.03),
+    }));
+    for q in [
+        READY_Q,
+        [0.3, -0.2, 0.5, -1.9, -0.4, 2.1, 0.1],
+        [-1.0, 1.0, -2.0, -0.5, 2.0, 0.5, -2.0],
+    ] {
+        let (a, b) = (d.mass_matrix(&q), d.mass_matrix_by_rnea(&q));
+        assert!((a - b).abs().max() < 1e-12 * b.abs().max(), "{a} vs {b}");
+    }
+}

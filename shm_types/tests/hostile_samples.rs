@@ -21,7 +21,12 @@ fn exercise_all(bytes: &[u8]) {
     let q: Query = from_bytes(bytes);
     let _ = (q.validate(), q.text.as_str().len());
     let d: DialogueQuestion = from_bytes(bytes);
-    let _ = (d.validate(), d.kind(), d.offered().len(), d.text.as_str().len());
+    let _ = (
+        d.validate(),
+        d.kind(),
+        d.offered().len(),
+        d.text.as_str().len(),
+    );
     let a: DialogueAnswer = from_bytes(bytes);
     let _ = (a.validate(), a.kind());
     let m: MotionRequest = from_bytes(bytes);
@@ -39,7 +44,10 @@ fn exercise_all(bytes: &[u8]) {
     // The payload that came with the header may have any length.
     let payload = &bytes[..bytes.len().min(4096)];
     if let Ok(view) = FrameView::new(&h, payload) {
-        let _ = (view.rgb_at(0, 0), view.depth_m_at(h.width - 1, h.height - 1));
+        let _ = (
+            view.rgb_at(0, 0),
+            view.depth_m_at(h.width - 1, h.height - 1),
+        );
     }
     let mut gate = Gate::new("hostile");
     let _ = gate.admit(&g);

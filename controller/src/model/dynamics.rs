@@ -130,9 +130,67 @@ impl ArmDynamics {
         self.rnea(q, dq, &[0.0; DOF], false)
     }
 
-    /// Joint-space mass matrix M(q), kg m^2 (symmetric positive definite), column j being the
-    /// torques of a unit acceleration of joint j at rest without gravity.
+    /// Joint-space mass matrix M(q), kg m^2 (symmetric positive definite), by the composite
+    /// rigid-body algorithm (Featherstone, spatial vectors angular part first).
     pub fn mass_matrix(&self, q: &[f64; DOF]) -> SMatrix<f64, DOF, DOF> {
+        type M6 = SMatrix<f64, 6, 6>;
+        let skew = |v: &Vector3<f64>| Matrix3::new(0.0, -v.z, v.y, v.z, 0.0, -v.x, -v.y, v.x, 0.0);
+        // Spatial inertia of each body about its link-frame origin, and the motion transform
+        // from the parent's frame to each link frame.
+        let mut composite = [M6::zeros(); DOF];
+        let mut x_up = [M6::zeros(); DOF];
+        for i in 0..DOF {
+            let b = &self.bodies[i];
+            let c = skew(&b.com);
+            let mut inertia = M6::zeros();
+            inertia
+                .fixed_view_mut::<3, 3>(0, 0)
+                .copy_from(&(b.inertia + c * c.transpose() * b.mass));
+            inertia
+                .fixed_view_mut::<3, 3>(0, 3)
+                .copy_from(&(c * b.mass));
+            inertia
+                .fixed_view_mut::<3, 3>(3, 0)
+                .copy_from(&(c.transpose() * b.mass));
+            inertia
+                .fixed_view_mut::<3, 3>(3, 3)
+                .copy_from(&(Matrix3::identity() * b.mass));
+            composite[i] = inertia;
+            let t = self.chain.joint_transform(i, q[i]);
+            let e = t.rotation.inverse().to_rotation_matrix().into_inner();
+            let mut x = M6::zeros();
+            x.fixed_view_mut::<3, 3>(0, 0).copy_from(&e);
+            x.fixed_view_mut::<3, 3>(3, 0)
+                .copy_from(&(-e * skew(&t.translation.vector)));
+            x.fixed_view_mut::<3, 3>(3, 3).copy_from(&e);
+            x_up[i] = x;
+        }
+        for i in (1..DOF).rev() {
+            composite[i - 1] += x_up[i].transpose() * composite[i] * x_up[i];
+        }
+        let axis = |i: usize| {
+            let a = self.chain.joints[i].axis;
+            nalgebra::Vector6::new(a.x, a.y, a.z, 0.0, 0.0, 0.0)
+        };
+        let mut m = SMatrix::<f64, DOF, DOF>::zeros();
+        for i in 0..DOF {
+            let mut f = composite[i] * axis(i);
+            m[(i, i)] = axis(i).dot(&f);
+            let mut j = i;
+            while j > 0 {
+                f = x_up[j].transpose() * f;
+                j -= 1;
+                m[(i, j)] = axis(j).dot(&f);
+                m[(j, i)] = m[(i, j)];
+            }
+        }
+        m
+    }
+
+    /// The mass matrix by unit-acceleration inverse dynamics, column j being the torques of a
+    /// unit acceleration of joint j at rest without gravity: an independent check of
+    /// [`ArmDynamics::mass_matrix`].
+    pub fn mass_matrix_by_rnea(&self, q: &[f64; DOF]) -> SMatrix<f64, DOF, DOF> {
         let mut m = SMatrix::<f64, DOF, DOF>::zeros();
         for j in 0..DOF {
             let mut e = [0.0; DOF];

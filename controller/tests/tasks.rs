@@ -21,24 +21,41 @@ fn planner(chain: &controller::model::ArmChain, fraction: f64) -> TaskPlanner<'_
     }
 }
 
+/// Samples the whole task every 1 ms and checks position, and by differences velocity,
+/// acceleration and jerk, against the limits (5 % allowance for differencing).
 fn within_limits(task: &Task, limits: &JointLimits) {
-    let mut t = 0.0;
-    while t <= task.duration_s() + 1e-3 {
-        let s = task.sample(t);
+    let dt = 1e-3;
+    let steps = (task.duration_s() / dt).ceil() as usize + 3;
+    let q: Vec<[f64; DOF]> = (0..steps)
+        .map(|k| task.sample(k as f64 * dt).joints.q)
+        .collect();
+    for k in 0..steps {
+        let at = |d: usize| q[k.saturating_sub(d)];
         for i in 0..DOF {
             assert!(
-                s.joints.q[i] >= limits.q[i].0 - 1e-9 && s.joints.q[i] <= limits.q[i].1 + 1e-9,
-                "q{} at {t}",
+                q[k][i] >= limits.q[i].0 - 1e-9 && q[k][i] <= limits.q[i].1 + 1e-9,
+                "q{} at step {k}",
+                i + 1
+            );
+            let v = (at(0)[i] - at(1)[i]) / dt;
+            let a = (at(0)[i] - 2.0 * at(1)[i] + at(2)[i]) / (dt * dt);
+            let j = (at(0)[i] - 3.0 * at(1)[i] + 3.0 * at(2)[i] - at(3)[i]) / (dt * dt * dt);
+            assert!(
+                v.abs() <= limits.dq[i] * 1.05,
+                "dq{} = {v} at step {k}",
                 i + 1
             );
             assert!(
-                s.joints.dq[i].abs() <= limits.dq[i] * (1.0 + 1e-6),
-                "dq{} = {} at {t}",
-                i + 1,
-                s.joints.dq[i]
+                a.abs() <= limits.ddq[i] * 1.05,
+                "ddq{} = {a} at step {k}",
+                i + 1
+            );
+            assert!(
+                j.abs() <= limits.jerk[i] * 1.05,
+                "jerk{} = {j} at step {k}",
+                i + 1
             );
         }
-        t += 1e-3;
     }
     assert!(task.sample(task.duration_s() + 1.0).done);
 }

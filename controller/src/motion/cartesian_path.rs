@@ -109,16 +109,16 @@ impl CartesianPath {
                 .map_err(|e| PlanError::Unreachable(e.to_string()))?;
             samples.push(q.q);
         }
-        // Joint velocity and acceleration by differences over one period.
-        for k in 1..samples.len() {
+        // Joint velocity, acceleration and jerk by differences over one period (the path starts
+        // and ends at rest, so the samples before the first one repeat it).
+        let at = |k: isize, i: usize| samples[k.max(0) as usize][i];
+        for k in 1..samples.len() as isize {
             for i in 0..DOF {
-                let v = (samples[k][i] - samples[k - 1][i]) / dt_s;
-                let a = if k >= 2 {
-                    (samples[k][i] - 2.0 * samples[k - 1][i] + samples[k - 2][i]) / (dt_s * dt_s)
-                } else {
-                    0.0
-                };
-                if v.abs() > joints.dq[i] || a.abs() > joints.ddq[i] {
+                let v = (at(k, i) - at(k - 1, i)) / dt_s;
+                let a = (at(k, i) - 2.0 * at(k - 1, i) + at(k - 2, i)) / (dt_s * dt_s);
+                let j = (at(k, i) - 3.0 * at(k - 1, i) + 3.0 * at(k - 2, i) - at(k - 3, i))
+                    / (dt_s * dt_s * dt_s);
+                if v.abs() > joints.dq[i] || a.abs() > joints.ddq[i] || j.abs() > joints.jerk[i] {
                     return Err(PlanError::TooFast { joint: i + 1 });
                 }
             }

@@ -58,6 +58,21 @@ fn status(
     Ok(())
 }
 
+/// The stamps of a request in flight (default if unknown).
+fn trail_of(trails: &[(u64, LatencyTrail)], request_id: u64) -> LatencyTrail {
+    trails
+        .iter()
+        .find(|(r, _)| *r == request_id)
+        .map_or_else(LatencyTrail::default, |(_, t)| *t)
+}
+
+/// The stamps of a request that has ended, forgetting it.
+fn take_trail(trails: &mut Vec<(u64, LatencyTrail)>, request_id: u64) -> LatencyTrail {
+    let trail = trail_of(trails, request_id);
+    trails.retain(|(r, _)| *r != request_id);
+    trail
+}
+
 fn run(args: &Args) -> Result<(), ProcessError> {
     let p = Process::start("controller", &args.common)?;
     let mut states = p.ipc.subscriber::<ArmState>()?;
@@ -94,12 +109,6 @@ fn run(args: &Args) -> Result<(), ProcessError> {
             torques.send(command)?;
             reaction.record_since(state.published_ns, command.published_ns);
             last_state = Some(*state);
-            let trail_of = |id: u64, trails: &[(u64, LatencyTrail)]| {
-                trails
-                    .iter()
-                    .find(|(r, _)| *r == id)
-                    .map_or_else(LatencyTrail::default, |(_, t)| *t)
-            };
             match event {
                 Some(ControlEvent::Started { request_id }) => status(
                     &statuses,
@@ -107,7 +116,7 @@ fn run(args: &Args) -> Result<(), ProcessError> {
                     MotionState::Running,
                     FailureReason::None,
                     "started",
-                    trail_of(request_id, &trails),
+                    trail_of(&trails, request_id),
                 )?,
                 Some(ControlEvent::Gripper {
                     width_m, force_n, ..
@@ -128,9 +137,8 @@ fn run(args: &Args) -> Result<(), ProcessError> {
                         MotionState::Done,
                         FailureReason::None,
                         "done",
-                        trail_of(request_id, &trails),
+                        take_trail(&mut trails, request_id),
                     )?;
-                    trails.retain(|(r, _)| *r != request_id);
                 }
                 Some(ControlEvent::NotReached {
                     request_id,
@@ -144,9 +152,8 @@ fn run(args: &Args) -> Result<(), ProcessError> {
                         MotionState::Failed,
                         FailureReason::ControllerFault,
                         &detail,
-                        trail_of(request_id, &trails),
+                        take_trail(&mut trails, request_id),
                     )?;
-                    trails.retain(|(r, _)| *r != request_id);
                 }
                 None => {}
             }
@@ -226,10 +233,7 @@ fn run(args: &Args) -> Result<(), ProcessError> {
                     }
                 }
                 Err(f) => {
-                    let trail = trails
-                        .iter()
-                        .find(|(r, _)| *r == f.request_id)
-                        .map_or_else(LatencyTrail::default, |(_, t)| *t);
+                    let trail = take_trail(&mut trails, f.request_id);
                     status(
                         &statuses,
                         f.request_id,
@@ -238,7 +242,6 @@ fn run(args: &Args) -> Result<(), ProcessError> {
                         &f.detail,
                         trail,
                     )?;
-                    trails.retain(|(r, _)| *r != f.request_id);
                 }
             }
         }

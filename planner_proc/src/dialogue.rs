@@ -8,6 +8,7 @@ use crate::attr_pomdp::AttrPomdp;
 use crate::belief::Belief;
 use crate::model::{Action, Answer, AttributeTable, MAX_ATTRIBUTES, ObservationModel};
 use crate::policy::History;
+use crate::prepared::{AttributeSetError, colour_location_indices};
 use igrasp_config::PlannerConfig;
 use shm_types::vocabulary::location_distribution;
 use shm_types::{
@@ -50,15 +51,17 @@ pub struct Dialogue {
 }
 
 impl Dialogue {
-    /// A dialogue planned by Attr-POMDP with `config`.
-    pub fn new(config: &PlannerConfig) -> Self {
-        Self {
+    /// A dialogue planned by Attr-POMDP with `config`; refused, like the offline benchmark
+    /// refuses it, if "color" or "location" do not keep the wire vocabularies.
+    pub fn new(config: &PlannerConfig) -> Result<Self, AttributeSetError> {
+        colour_location_indices(config)?;
+        Ok(Self {
             planner: AttrPomdp::new(config),
             config: config.clone(),
             session: None,
             finished_query: 0,
             next_request_id: 1,
-        }
+        })
     }
 
     /// The current belief, if a dialogue is running.

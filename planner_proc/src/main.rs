@@ -53,7 +53,8 @@ fn run(args: &Args) -> Result<(), ProcessError> {
     let mut statuses = p.ipc.subscriber::<MotionStatus>()?;
     let questions = p.ipc.publisher::<DialogueQuestion>()?;
     let motions = p.ipc.publisher::<MotionRequest>()?;
-    let mut dialogue = Dialogue::new(&p.config.planner);
+    let mut dialogue =
+        Dialogue::new(&p.config.planner).map_err(|e| ProcessError::Other(e.to_string()))?;
     let mut perceived = LatencyReport::new("captured->perceived");
     let mut delivered = LatencyReport::new("perceived->planner");
     p.ready();

@@ -60,7 +60,7 @@ fn asks_then_grasps_the_green_apple() {
         7,
     );
 
-    let mut dialogue = Dialogue::new(&config.planner);
+    let mut dialogue = Dialogue::new(&config.planner).unwrap();
     let mut step = dialogue.on_grounding(&g);
     let mut asked = Vec::new();
     while step.finished.is_none() {
@@ -95,4 +95,16 @@ fn asks_then_grasps_the_green_apple() {
     assert!(asked[0].starts_with("what is the"), "{asked:?}");
     // The same query does not start again on the next frame.
     assert_eq!(dialogue.on_grounding(&g), Default::default());
+}
+
+#[test]
+fn a_colour_vocabulary_off_the_wire_is_refused() {
+    let mut config = Config::defaults().unwrap().planner;
+    config.attributes[0].values.swap(0, 1);
+    let e = Dialogue::new(&config).err().expect("refused");
+    assert!(
+        e.to_string()
+            .starts_with("planner.attributes[0] (color): values must be"),
+        "{e}"
+    );
 }

@@ -7,13 +7,14 @@
 
 mod check;
 mod error;
+pub mod hardware;
 mod sections;
 
 pub use error::ConfigError;
 pub use sections::{
     AttributeConfig, CameraConfig, Config, ControllerConfig, IpcConfig, MAX_ATTRIBUTE_VALUES,
     MAX_PLANNER_ATTRIBUTES, N_JOINTS, PlannerConfig, PoseConfig, QosTable, RobotConfig, ServiceQos,
-    SimConfig,
+    SimConfig, WorkspaceConfig,
 };
 
 use check::Checker;

@@ -4,8 +4,8 @@ use crate::check::{Checker, Interval};
 use crate::error::ConfigError;
 use serde::{Deserialize, Serialize};
 
-/// Joints of the Panda arm.
-pub const N_JOINTS: usize = 7;
+pub use crate::hardware::N_JOINTS;
+use crate::hardware::PANDA;
 
 /// Robot limits and poses (REFERENCE.md section 3).
 #[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
@@ -31,17 +31,10 @@ pub struct RobotConfig {
 
 impl RobotConfig {
     fn check(&self, c: &Checker) -> Result<(), ConfigError> {
-        c.each(
-            "robot.q_min_rad",
-            &self.q_min_rad,
-            Interval::Closed(-std::f64::consts::TAU, std::f64::consts::TAU),
-        )?;
-        c.each(
-            "robot.q_max_rad",
-            &self.q_max_rad,
-            Interval::Closed(-std::f64::consts::TAU, std::f64::consts::TAU),
-        )?;
         for i in 0..N_JOINTS {
+            let (lower, upper) = (PANDA.q_min_rad[i], PANDA.q_max_rad[i]);
+            c.range(&format!("robot.q_min_rad[{i}]"), self.q_min_rad[i], lower, upper)?;
+            c.range(&format!("robot.q_max_rad[{i}]"), self.q_max_rad[i], lower, upper)?;
             c.holds(
                 &format!("robot.q_max_rad[{i}]"),
                 self.q_max_rad[i] > self.q_min_rad[i],
@@ -59,49 +52,75 @@ impl RobotConfig {
                 self.q_max_rad[i],
             )?;
         }
-        c.each(
-            "robot.dq_max_rad_per_s",
-            &self.dq_max_rad_per_s,
-            Interval::AboveUpTo(0.0, 10.0),
-        )?;
-        c.each(
+        tightens(c, "robot.dq_max_rad_per_s", &self.dq_max_rad_per_s, &PANDA.dq_max_rad_per_s)?;
+        tightens(
+            c,
             "robot.ddq_max_rad_per_s2",
             &self.ddq_max_rad_per_s2,
-            Interval::AboveUpTo(0.0, 100.0),
+            &PANDA.ddq_max_rad_per_s2,
         )?;
-        c.each(
+        tightens(
+            c,
             "robot.jerk_max_rad_per_s3",
             &self.jerk_max_rad_per_s3,
-            Interval::AboveUpTo(0.0, 1e5),
+            &PANDA.jerk_max_rad_per_s3,
         )?;
-        c.each(
-            "robot.tau_max_nm",
-            &self.tau_max_nm,
-            Interval::AboveUpTo(0.0, 500.0),
-        )?;
-        c.above(
+        tightens(c, "robot.tau_max_nm", &self.tau_max_nm, &PANDA.tau_max_nm)?;
+        tightens(
+            c,
             "robot.torque_rate_max_nm_per_s",
-            self.torque_rate_max_nm_per_s,
-            0.0,
-            1e5,
+            &[self.torque_rate_max_nm_per_s],
+            &[PANDA.torque_rate_max_nm_per_s],
         )
     }
 }
 
-/// The 1 kHz joint-impedance controller.
+/// Every value is positive and no looser than the robot's hardware limit beside it. A single
+/// value is named without an index.
+fn tightens(c: &Checker, key: &str, values: &[f64], hardware: &[f64]) -> Result<(), ConfigError> {
+    for (i, (&v, &limit)) in values.iter().zip(hardware).enumerate() {
+        let key = if values.len() == 1 {
+            key.to_owned()
+        } else {
+            format!("{key}[{i}]")
+        };
+        c.above(&key, v, 0.0, f64::MAX)?;
+        c.holds(&key, v <= limit, || {
+            format!("{v} is looser than the Panda's hardware limit {limit}; configuration may only tighten it")
+        })?;
+    }
+    Ok(())
+}
+
+/// The 1 kHz joint-impedance controller. Its period is the robot's
+/// ([`crate::hardware::CONTROL_PERIOD_NS`]), not a setting.
 #[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
 #[serde(deny_unknown_fields)]
 pub struct ControllerConfig {
-    /// Control rate, Hz (the arm's state rate).
-    pub rate_hz: u32,
     /// Joint stiffness K, Nm/rad.
     pub stiffness_nm_per_rad: [f64; N_JOINTS],
     /// Joint damping D, Nm s/rad.
     pub damping_nms_per_rad: [f64; N_JOINTS],
     /// Cut-off of the first-order low-pass on commanded torques, Hz.
     pub lowpass_cutoff_hz: f64,
-    /// Consecutive lost commands after which the arm stops.
+    /// A jump of the arm's state sequence by more than this many cycles is a fault; smaller gaps
+    /// are counted. At most the robot's own tolerance, 20.
     pub max_lost_commands: u32,
+    /// No arm state for this long is a fault (arm lost), ms.
+    pub arm_lost_timeout_ms: u32,
+    /// Largest |q_desired - q| while the arm is controlled, per joint, rad; beyond it the
+    /// controller faults (following error).
+    pub following_error_rad: [f64; N_JOINTS],
+    /// Largest external torque (measured minus what the model expects) per joint, Nm; beyond it
+    /// the controller faults (collision).
+    pub external_torque_threshold_nm: [f64; N_JOINTS],
+    /// Cap on a request's `speed_fraction` (human-interaction speed), in (0, 1].
+    pub max_speed_fraction: f64,
+    /// Cap on the TCP's speed along any planned motion, m/s.
+    pub max_tcp_speed_m_per_s: f64,
+    /// Largest change of any joint between a motion's start and its goal, rad: keeps IK on the
+    /// arm's current branch instead of swinging the arm over.
+    pub max_joint_sweep_rad: f64,
     /// Sleep between polls for the next arm state, us; 0 busy-polls.
     pub poll_period_us: u32,
     /// SCHED_FIFO priority (1..=99), 0 to leave the scheduler alone.
@@ -114,7 +133,6 @@ pub struct ControllerConfig {
 
 impl ControllerConfig {
     fn check(&self, c: &Checker) -> Result<(), ConfigError> {
-        c.range("controller.rate_hz", self.rate_hz, 100, 10_000)?;
         c.each(
             "controller.stiffness_nm_per_rad",
             &self.stiffness_nm_per_rad,
@@ -129,14 +147,96 @@ impl ControllerConfig {
             "controller.lowpass_cutoff_hz",
             self.lowpass_cutoff_hz,
             0.0,
-            f64::from(self.rate_hz) / 2.0,
+            500.0,
         )?;
         c.range(
             "controller.max_lost_commands",
             self.max_lost_commands,
             1,
-            1000,
+            crate::hardware::MAX_LOST_COMMANDS,
+        )?;
+        c.range(
+            "controller.arm_lost_timeout_ms",
+            self.arm_lost_timeout_ms,
+            2,
+            100,
+        )?;
+        c.each(
+            "controller.following_error_rad",
+            &self.following_error_rad,
+            Interval::AboveUpTo(0.0, 1.0),
+        )?;
+        for i in 0..N_JOINTS {
+            c.above(
+                &format!("controller.external_torque_threshold_nm[{i}]"),
+                self.external_torque_threshold_nm[i],
+                0.0,
+                // An external torque may exceed what the motor can apply; twice that is absurd.
+                2.0 * PANDA.tau_max_nm[i],
+            )?;
+        }
+        c.above(
+            "controller.max_speed_fraction",
+            self.max_speed_fraction,
+            0.0,
+            1.0,
+        )?;
+        c.above(
+            "controller.max_tcp_speed_m_per_s",
+            self.max_tcp_speed_m_per_s,
+            0.0,
+            1.7,
+        )?;
+        c.above(
+            "controller.max_joint_sweep_rad",
+            self.max_joint_sweep_rad,
+            0.0,
+            std::f64::consts::TAU,
         )
+    }
+}
+
+/// Where the robot may go: the table it stands on and a box around it, base frame.
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+#[serde(deny_unknown_fields)]
+pub struct WorkspaceConfig {
+    /// Height of the table top in the base frame, m; every link but the base stays above it.
+    pub table_top_z_m: f64,
+    /// Lowest corner of the box the TCP must stay in, base frame, m.
+    pub box_min_m: [f64; 3],
+    /// Highest corner of that box, base frame, m.
+    pub box_max_m: [f64; 3],
+    /// Padding added to every collision shape, m; covers the sweep between checked samples.
+    pub collision_margin_m: f64,
+    /// Largest TCP travel between two checked samples of a motion, m.
+    pub check_step_m: f64,
+    /// Largest joint travel between two checked samples of a motion, rad.
+    pub check_step_rad: f64,
+}
+
+impl WorkspaceConfig {
+    fn check(&self, c: &Checker) -> Result<(), ConfigError> {
+        c.range("workspace.table_top_z_m", self.table_top_z_m, -1.0, 1.0)?;
+        c.each(
+            "workspace.box_min_m",
+            &self.box_min_m,
+            Interval::Closed(-2.0, 2.0),
+        )?;
+        c.each(
+            "workspace.box_max_m",
+            &self.box_max_m,
+            Interval::Closed(-2.0, 2.0),
+        )?;
+        for i in 0..3 {
+            c.holds(
+                &format!("workspace.box_max_m[{i}]"),
+                self.box_max_m[i] > self.box_min_m[i],
+                || format!("{} is not above box_min_m[{i}] = {}", self.box_max_m[i], self.box_min_m[i]),
+            )?;
+        }
+        c.range("workspace.collision_margin_m", self.collision_margin_m, 0.0, 0.1)?;
+        c.above("workspace.check_step_m", self.check_step_m, 0.0, 0.05)?;
+        c.above("workspace.check_step_rad", self.check_step_rad, 0.0, 0.1)
     }
 }
 
@@ -394,11 +494,17 @@ pub struct QosTable {
     pub torque_command: ServiceQos,
     /// Gripper commands.
     pub gripper_command: ServiceQos,
+    /// Stop requests (never dropped).
+    pub motion_stop: ServiceQos,
+    /// Controller state.
+    pub controller_state: ServiceQos,
+    /// Arm recovery requests (never dropped).
+    pub arm_recovery: ServiceQos,
 }
 
 impl QosTable {
     /// Every entry with its key, in declaration order.
-    pub fn entries(&self) -> [(&'static str, &ServiceQos); 10] {
+    pub fn entries(&self) -> [(&'static str, &ServiceQos); 13] {
         [
             ("camera_frames", &self.camera_frames),
             ("grounding", &self.grounding),
@@ -410,6 +516,9 @@ impl QosTable {
             ("arm_state", &self.arm_state),
             ("torque_command", &self.torque_command),
             ("gripper_command", &self.gripper_command),
+            ("motion_stop", &self.motion_stop),
+            ("controller_state", &self.controller_state),
+            ("arm_recovery", &self.arm_recovery),
         ]
     }
 }
@@ -451,6 +560,8 @@ pub struct Config {
     pub robot: RobotConfig,
     /// Controller gains.
     pub controller: ControllerConfig,
+    /// Where the robot may go.
+    pub workspace: WorkspaceConfig,
     /// Planner model.
     pub planner: PlannerConfig,
     /// Camera.
@@ -465,6 +576,7 @@ impl Config {
     pub(crate) fn check(&self, c: &Checker) -> Result<(), ConfigError> {
         self.robot.check(c)?;
         self.controller.check(c)?;
+        self.workspace.check(c)?;
         self.planner.check(c)?;
         self.camera.check(c)?;
         self.sim.check(c)?;

@@ -1,8 +1,22 @@
 //! Joint-space impedance: `tau = K (q_d - q) - D dq + c(q, dq)`, low-passed, rate-limited and
 //! saturated, the law of libfranka's joint-impedance example (REFERENCE.md section 5).
+//!
+//! The rate limit is the robot's (1000 Nm/s, or a tighter configured value) applied over the
+//! robot-time step actually measured between two states, never more than one robot cycle: a
+//! controller that fell behind must not make up for it with a larger torque step. A torque that
+//! is not finite is refused and never enters the filter state.
 
 use igrasp_config::Config;
+use igrasp_config::hardware::CONTROL_PERIOD_NS;
 use shm_types::N_JOINTS;
+
+/// A torque the law refused to produce.
+#[derive(Debug, Clone, Copy, PartialEq, thiserror::Error)]
+#[error("joint {joint}: commanded torque is not finite")]
+pub struct NonFiniteTorque {
+    /// Joint index, 1-based.
+    pub joint: usize,
+}
 
 /// The joint-impedance law with its filter state.
 #[derive(Debug, Clone)]
@@ -13,27 +27,36 @@ pub struct JointImpedance {
     damping: [f64; N_JOINTS],
     /// Torque limits, Nm.
     tau_max: [f64; N_JOINTS],
-    /// Largest torque change per cycle, Nm.
-    max_step_nm: f64,
+    /// Largest torque rate, Nm/s.
+    rate_max_nm_per_s: f64,
     /// First-order low-pass weight of the new value, in (0, 1].
     lowpass_alpha: f64,
-    /// Last commanded torque, Nm (None before the first command).
+    /// Last commanded torque, Nm (None before the first command or after a reset).
     last_tau: Option<[f64; N_JOINTS]>,
 }
 
 impl JointImpedance {
-    /// Gains and limits from the configuration.
+    /// Gains and limits from the configuration (whose robot limits are at most the hardware's).
     pub fn new(config: &Config) -> Self {
-        let rate = f64::from(config.controller.rate_hz);
-        let wc_dt = std::f64::consts::TAU * config.controller.lowpass_cutoff_hz / rate;
+        let wc_dt = std::f64::consts::TAU * config.controller.lowpass_cutoff_hz * period_s();
         Self {
             stiffness: config.controller.stiffness_nm_per_rad,
             damping: config.controller.damping_nms_per_rad,
             tau_max: config.robot.tau_max_nm,
-            max_step_nm: config.robot.torque_rate_max_nm_per_s / rate,
+            rate_max_nm_per_s: config.robot.torque_rate_max_nm_per_s,
             lowpass_alpha: wc_dt / (1.0 + wc_dt),
             last_tau: None,
         }
+    }
+
+    /// Largest torque change allowed over `dt_ns` of robot time, Nm.
+    pub fn max_step_nm(&self, dt_ns: u64) -> f64 {
+        self.rate_max_nm_per_s * dt_ns.min(CONTROL_PERIOD_NS) as f64 * 1e-9
+    }
+
+    /// Torque limits, Nm.
+    pub fn tau_max(&self) -> &[f64; N_JOINTS] {
+        &self.tau_max
     }
 
     /// Torque for one cycle, Nm, excluding gravity.
@@ -41,7 +64,8 @@ impl JointImpedance {
     /// `q_d`: desired joint positions, rad; `q`, `dq`: measured positions (rad) and velocities
     /// (rad/s); `coriolis`: Coriolis and centrifugal torques at (q, dq), Nm; `last_commanded`:
     /// what the arm reports it applied last cycle (the rate limit is taken against it, as on the
-    /// real robot, so a lost command cannot make the next one jump).
+    /// real robot, so a lost command cannot make the next one jump); `dt_ns`: robot time since
+    /// the previous state, ns.
     pub fn process(
         &mut self,
         q_d: &[f64; N_JOINTS],
@@ -49,28 +73,40 @@ impl JointImpedance {
         dq: &[f64; N_JOINTS],
         coriolis: &[f64; N_JOINTS],
         last_commanded: &[f64; N_JOINTS],
-    ) -> [f64; N_JOINTS] {
-        let previous = *self.last_tau.get_or_insert(*last_commanded);
+        dt_ns: u64,
+    ) -> Result<[f64; N_JOINTS], NonFiniteTorque> {
+        let previous = self.last_tau.unwrap_or(*last_commanded);
+        let max_step = self.max_step_nm(dt_ns);
         let mut tau = [0.0; N_JOINTS];
         for i in 0..N_JOINTS {
             let raw = self.stiffness[i] * (q_d[i] - q[i]) - self.damping[i] * dq[i] + coriolis[i];
+            // An infinity would be clamped into a plausible torque: refuse it before the clamps.
+            if !raw.is_finite() {
+                return Err(NonFiniteTorque { joint: i + 1 });
+            }
             let filtered = self.lowpass_alpha * raw + (1.0 - self.lowpass_alpha) * previous[i];
-            let step = (filtered - last_commanded[i]).clamp(-self.max_step_nm, self.max_step_nm);
+            let step = (filtered - last_commanded[i]).clamp(-max_step, max_step);
             tau[i] = (last_commanded[i] + step).clamp(-self.tau_max[i], self.tau_max[i]);
         }
         self.last_tau = Some(tau);
-        tau
+        Ok(tau)
     }
 
-    /// Forgets the filter state (after the arm stopped, say).
+    /// Forgets the filter state: the next command starts from what the arm last applied.
     pub fn reset(&mut self) {
         self.last_tau = None;
     }
 }
 
+fn period_s() -> f64 {
+    CONTROL_PERIOD_NS as f64 * 1e-9
+}
+
 #[cfg(test)]
 mod tests {
     use super::*;
+
+    const DT: u64 = CONTROL_PERIOD_NS;
 
     fn law() -> JointImpedance {
         JointImpedance::new(&Config::defaults().unwrap())
@@ -80,8 +116,8 @@ mod tests {
     fn zero_error_gives_zero_torque() {
         let q = [0.1, -0.5, 0.2, -2.0, 0.0, 1.5, 0.7];
         assert_eq!(
-            law().process(&q, &q, &[0.0; 7], &[0.0; 7], &[0.0; 7]),
-            [0.0; 7]
+            law().process(&q, &q, &[0.0; 7], &[0.0; 7], &[0.0; 7], DT),
+            Ok([0.0; 7])
         );
     }
 
@@ -92,7 +128,7 @@ mod tests {
         let dq = [0.0, 0.01, 0.0, 0.0, 0.0, 0.0, 0.0];
         let mut tau = [0.0; 7];
         for _ in 0..200 {
-            tau = l.process(&q_d, &[0.0; 7], &dq, &[0.0; 7], &tau);
+            tau = l.process(&q_d, &[0.0; 7], &dq, &[0.0; 7], &tau, DT).unwrap();
         }
         assert!((tau[0] - 0.6).abs() < 1e-9, "{tau:?}");
         assert!((tau[1] + 0.5).abs() < 1e-9, "{tau:?}");
@@ -104,7 +140,7 @@ mod tests {
         let q_d = [10.0; 7];
         let mut tau = [0.0; 7];
         for _ in 0..500 {
-            let next = l.process(&q_d, &[0.0; 7], &[0.0; 7], &[0.0; 7], &tau);
+            let next = l.process(&q_d, &[0.0; 7], &[0.0; 7], &[0.0; 7], &tau, DT).unwrap();
             for i in 0..7 {
                 assert!(
                     (next[i] - tau[i]).abs() <= 1.0 + 1e-12,
@@ -114,5 +150,31 @@ mod tests {
             tau = next;
         }
         assert_eq!(tau, [87.0, 87.0, 87.0, 87.0, 12.0, 12.0, 12.0]);
+    }
+
+    #[test]
+    fn the_step_follows_robot_time_and_never_exceeds_one_cycle() {
+        let l = law();
+        assert!((l.max_step_nm(DT / 2) - 0.5).abs() < 1e-12);
+        assert!((l.max_step_nm(50 * DT) - 1.0).abs() < 1e-12, "a stall buys no larger step");
+        assert_eq!(l.max_step_nm(0), 0.0);
+    }
+
+    #[test]
+    fn a_non_finite_torque_is_refused_and_not_remembered() {
+        let mut l = law();
+        let q = [0.0; 7];
+        let mut coriolis = [0.0; 7];
+        coriolis[2] = f64::INFINITY;
+        assert_eq!(
+            l.process(&q, &q, &[0.0; 7], &coriolis, &[0.0; 7], DT),
+            Err(NonFiniteTorque { joint: 3 })
+        );
+        coriolis[2] = 0.0;
+        // The filter did not keep the infinity: the next cycle is an ordinary one.
+        assert_eq!(
+            l.process(&q, &q, &[0.0; 7], &coriolis, &[0.0; 7], DT),
+            Ok([0.0; 7])
+        );
     }
 }

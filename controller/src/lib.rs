@@ -10,12 +10,12 @@
 //! ([`planning`]) with the Panda model ([`model`]) and the motion generators ([`motion`]); the
 //! loop only samples finished plans.
 
-mod control_loop;
 mod joint_impedance;
 pub mod model;
 pub mod motion;
 pub mod planning;
 pub mod realtime;
+pub mod state_machine;
 
-pub use control_loop::{ControlEvent, ControlLoop, Motion};
-pub use joint_impedance::JointImpedance;
+pub use joint_impedance::{JointImpedance, NonFiniteTorque};
+pub use state_machine::{Command, ControlStateMachine, Event, Motion};

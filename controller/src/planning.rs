@@ -2,7 +2,7 @@
 //! and path sampling allocate and take milliseconds) and drops retired ones, talking to the
 //! 1 kHz loop through bounded, preallocated channels.
 
-use crate::control_loop::Motion;
+use crate::state_machine::Motion;
 use crate::model::{ArmChain, DOF, IkConfig, ModelError, panda};
 use crate::motion::{CartesianLimits, JointLimits, PlanError, TaskPlanner};
 use crossbeam_channel::{Receiver, Sender, TrySendError, bounded};
@@ -65,7 +65,7 @@ pub fn plan(
         joints: JointLimits::from_config(&config.robot, fraction),
         cartesian: CartesianLimits::panda(fraction),
         home: config.robot.home_q_rad,
-        dt_s: 1.0 / f64::from(config.controller.rate_hz),
+        dt_s: igrasp_config::hardware::CONTROL_PERIOD_NS as f64 * 1e-9,
         ik: IkConfig::default(),
     };
     let t = request.target_in_base;
@@ -80,7 +80,7 @@ pub fn plan(
             planner.grasp(q, &pose, request.gripper_width_m, request.grasp_force_n)
         }
         Ok(MotionKind::GoHome) => planner.move_to(q, &config.robot.home_q_rad),
-        Ok(MotionKind::Stop) | Err(_) => {
+        Ok(MotionKind::Stop | MotionKind::Recover) | Err(_) => {
             return Err(fail(FailureReason::Rejected, "not a motion to plan".into()));
         }
     };

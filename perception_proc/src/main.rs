@@ -21,10 +21,12 @@ fn main() -> ExitCode {
 
 fn run(args: &Args) -> Result<(), ProcessError> {
     let p = Process::start("perception", &args.common)?;
-    let mut frames = p.ipc.frame_subscriber()?;
+    let camera = &p.config.camera;
+    let mut frames = p
+        .ipc
+        .frame_subscriber(shm_types::frame_payload_len(camera.width_px, camera.height_px))?;
     let mut queries = p.ipc.subscriber::<Query>()?;
     let groundings = p.ipc.publisher::<GroundingResult>()?;
-    let camera = &p.config.camera;
     let mut segmenter = Segmenter::new(
         SegmenterConfig::from_config(&p.config),
         camera.width_px,

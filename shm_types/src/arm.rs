@@ -6,6 +6,7 @@
 use crate::validate::{Rejection, Validate, finite, within};
 use crate::wire_code::WireCode;
 use iceoryx2::prelude::ZeroCopySend;
+use igrasp_config::hardware::PANDA;
 
 /// Joints of the Panda arm.
 pub const N_JOINTS: usize = 7;
@@ -59,12 +60,70 @@ pub struct ArmState {
     pub reserved: [u8; 3],
 }
 
+/// How far a measured joint may lie outside its hardware limits before the state is refused, rad.
+pub const JOINT_LIMIT_MARGIN_RAD: f64 = 0.1;
+/// Largest measured |dq| accepted, as a multiple of the hardware velocity limit.
+pub const VELOCITY_MARGIN: f64 = 1.5;
+/// Largest measured or commanded |tau| accepted, as a multiple of the hardware torque limit.
+pub const TORQUE_MARGIN: f64 = 2.0;
+
+/// `|values[i]| <= scale * limits[i]` for every joint (and finite).
+fn bounded(
+    field: &'static str,
+    values: &[f64; N_JOINTS],
+    limits: &[f64; N_JOINTS],
+    scale: f64,
+) -> Result<(), Rejection> {
+    for i in 0..N_JOINTS {
+        let max = scale * limits[i];
+        within(field, &values[i..=i], -max, max).map_err(|e| at_joint(e, i))?;
+    }
+    Ok(())
+}
+
+/// The rejection of a one-element check, re-indexed to joint `i`.
+fn at_joint(e: Rejection, i: usize) -> Rejection {
+    match e {
+        Rejection::NonFinite { field, .. } => Rejection::NonFinite {
+            field,
+            index: i as u32,
+        },
+        Rejection::OutOfRange {
+            field,
+            value,
+            min,
+            max,
+            ..
+        } => Rejection::OutOfRange {
+            field,
+            index: i as u32,
+            value,
+            min,
+            max,
+        },
+        other => other,
+    }
+}
+
 impl Validate for ArmState {
+    /// Besides finiteness, the state must be physically plausible for a Panda: positions within
+    /// the hardware limits plus [`JOINT_LIMIT_MARGIN_RAD`], velocities within
+    /// [`VELOCITY_MARGIN`] times theirs, torques within [`TORQUE_MARGIN`] times theirs. A huge
+    /// but finite value would otherwise overflow the dynamics downstream.
     fn validate(&self) -> Result<(), Rejection> {
-        finite("arm.q", &self.q)?;
-        finite("arm.dq", &self.dq)?;
-        finite("arm.tau_measured", &self.tau_measured)?;
-        finite("arm.tau_commanded", &self.tau_commanded)?;
+        let hw = &PANDA;
+        for i in 0..N_JOINTS {
+            within(
+                "arm.q",
+                &self.q[i..=i],
+                hw.q_min_rad[i] - JOINT_LIMIT_MARGIN_RAD,
+                hw.q_max_rad[i] + JOINT_LIMIT_MARGIN_RAD,
+            )
+            .map_err(|e| at_joint(e, i))?;
+        }
+        bounded("arm.dq", &self.dq, &hw.dq_max_rad_per_s, VELOCITY_MARGIN)?;
+        bounded("arm.tau_measured", &self.tau_measured, &hw.tau_max_nm, TORQUE_MARGIN)?;
+        bounded("arm.tau_commanded", &self.tau_commanded, &hw.tau_max_nm, TORQUE_MARGIN)?;
         within("arm.gripper_width_m", &[self.gripper_width_m], 0.0, 0.1)?;
         within(
             "arm.control_command_success_rate",
@@ -199,6 +258,7 @@ mod tests {
     #[test]
     fn arm_state_rejects_nan_unknown_flags_and_bad_bools() {
         let mut s = ArmState {
+            q: [0.0, -0.78, 0.0, -2.36, 0.0, 1.57, 0.78],
             control_command_success_rate: 1.0,
             ..Default::default()
         };
@@ -228,6 +288,36 @@ mod tests {
                 field: "arm.grasped",
                 ..
             })
+        ));
+    }
+
+    #[test]
+    fn arm_state_rejects_implausible_positions_velocities_and_torques() {
+        let ok = ArmState {
+            q: [0.0, -0.78, 0.0, -2.36, 0.0, 1.57, 0.78],
+            control_command_success_rate: 1.0,
+            ..Default::default()
+        };
+        assert!(ok.validate().is_ok());
+        let mut s = ok;
+        s.q[3] = 0.5; // joint 4 cannot bend this way
+        assert!(matches!(
+            s.validate(),
+            Err(Rejection::OutOfRange { field: "arm.q", index: 3, .. })
+        ));
+        let mut s = ok;
+        s.dq[1] = 1e300;
+        assert!(matches!(
+            s.validate(),
+            Err(Rejection::OutOfRange { field: "arm.dq", index: 1, .. })
+        ));
+        s.dq[1] = 1.5 * 2.175; // at the margin: still a state
+        assert!(s.validate().is_ok());
+        let mut s = ok;
+        s.tau_commanded[6] = -25.0;
+        assert!(matches!(
+            s.validate(),
+            Err(Rejection::OutOfRange { field: "arm.tau_commanded", index: 6, .. })
         ));
     }
 

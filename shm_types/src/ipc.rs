@@ -1,14 +1,16 @@
 //! A thin layer over iceoryx2: one node per process, services opened with the QoS of the
-//! configuration, and subscribers that hand out validated samples only.
+//! configuration, and subscribers that copy every sample out of shared memory and hand out
+//! validated copies only.
 //!
 //! Image publishers are pre-sized for the configured frame with a static allocation strategy, so
 //! nothing is remapped at run time.
 
 use crate::camera::CameraFrameHeader;
 use crate::services::{Message, Topic};
-use crate::validate::Gate;
+use crate::validate::{Gate, Rejection};
 use core::time::Duration;
 use iceoryx2::port::publisher::Publisher as IoxPublisher;
+use iceoryx2::port::{BackpressureAction, BackpressureInfo};
 use iceoryx2::port::subscriber::Subscriber as IoxSubscriber;
 use iceoryx2::prelude::*;
 use iceoryx2::sample::Sample;
@@ -17,6 +19,10 @@ use igrasp_config::{ICEORYX2_TOML, IpcConfig, QosTable, ServiceQos};
 
 /// The iceoryx2 service flavour: inter-process, single-threaded ports.
 pub type Service = ipc::Service;
+
+/// How long a send on a lossless service ([`Topic::is_lossless`]) waits for a full subscriber
+/// buffer before it fails.
+pub const LOSSLESS_SEND_TIMEOUT: Duration = Duration::from_millis(100);
 
 /// Why opening or using a service failed.
 #[derive(Debug, thiserror::Error)]
@@ -145,6 +151,7 @@ impl Ipc {
             .history_size(q.history)
             .max_publishers(q.max_publishers)
             .max_subscribers(q.max_subscribers)
+            .enable_safe_overflow(!M::TOPIC.is_lossless())
             .open_or_create()
             .map_err(|e| service_error(M::TOPIC, e))
     }
@@ -152,12 +159,22 @@ impl Ipc {
     /// A publisher of `M` on its topic.
     pub fn publisher<M: Message>(&self) -> Result<Publisher<M>, IpcError> {
         let q = self.qos(M::TOPIC);
-        let port = self
-            .service::<M>()?
-            .publisher_builder()
-            .max_loaned_samples(q.max_loans)
-            .create()
-            .map_err(|e| service_error(M::TOPIC, e))?;
+        let service = self.service::<M>()?;
+        let builder = service.publisher_builder().max_loaned_samples(q.max_loans);
+        let builder = if M::TOPIC.is_lossless() {
+            // Wait for a full subscriber buffer, but not forever: a send that cannot be delivered
+            // in LOSSLESS_SEND_TIMEOUT fails, so the sender knows (a stop is never lost silently).
+            builder.set_backpressure_handler(|info: &BackpressureInfo| {
+                if info.elapsed_time < LOSSLESS_SEND_TIMEOUT {
+                    BackpressureAction::Retry
+                } else {
+                    BackpressureAction::DiscardDataAndFail
+                }
+            })
+        } else {
+            builder
+        };
+        let port = builder.create().map_err(|e| service_error(M::TOPIC, e))?;
         Ok(Publisher { port })
     }
 
@@ -173,6 +190,7 @@ impl Ipc {
         Ok(Subscriber {
             port,
             gate: Gate::new(M::TOPIC.service_name()),
+            superseded: 0,
         })
     }
 
@@ -206,8 +224,9 @@ impl Ipc {
         Ok(FramePublisher { port })
     }
 
-    /// A frame subscriber that yields frames whose header matches their payload only.
-    pub fn frame_subscriber(&self) -> Result<FrameSubscriber, IpcError> {
+    /// A frame subscriber that yields frames whose header matches their payload only, and
+    /// refuses any payload longer than `max_payload_len` bytes (the configured frame).
+    pub fn frame_subscriber(&self, max_payload_len: usize) -> Result<FrameSubscriber, IpcError> {
         let topic = Topic::CameraFrames;
         let port = self
             .frame_service()?
@@ -218,6 +237,7 @@ impl Ipc {
         Ok(FrameSubscriber {
             port,
             gate: Gate::new(topic.service_name()),
+            max_payload_len,
         })
     }
 }
@@ -249,45 +269,61 @@ impl<M: Message> Publisher<M> {
     }
 }
 
-/// A validated sample, still in shared memory.
-pub struct Received<M: Message>(Sample<Service, M, ()>);
-
-impl<M: Message> core::ops::Deref for Received<M> {
-    type Target = M;
-    fn deref(&self) -> &M {
-        self.0.payload()
-    }
+/// Copies a value out of shared memory with one volatile read: the writer may change the memory
+/// at any time, so what is checked and used is this copy, never the shared bytes.
+fn copy_out<T: Copy>(shared: &T) -> T {
+    // SAFETY: `shared` is a valid, aligned reference for the read; every wire type is plain
+    // data for which any bit pattern is a value (validation decides what it means).
+    unsafe { core::ptr::read_volatile(shared) }
 }
 
-/// Receives `M`, dropping (and counting) samples that fail validation.
+/// Receives `M`: each sample is copied out of shared memory, the copy validated, and only
+/// valid copies handed out; rejected ones are counted (and logged unless [`Subscriber::quiet`]).
 pub struct Subscriber<M: Message> {
     port: IoxSubscriber<Service, M, ()>,
     gate: Gate,
+    superseded: u64,
 }
 
 impl<M: Message> Subscriber<M> {
+    /// A subscriber whose gate counts rejections without logging them (for the 1 kHz thread,
+    /// which must not log; report [`Subscriber::gate`] elsewhere).
+    pub fn quiet(mut self) -> Self {
+        self.gate.set_logging(false);
+        self
+    }
+
     /// The next valid sample, if any.
-    pub fn receive(&mut self) -> Result<Option<Received<M>>, IpcError> {
+    pub fn receive(&mut self) -> Result<Option<M>, IpcError> {
         while let Some(sample) = self
             .port
             .receive()
             .map_err(|e| service_error(M::TOPIC, e))?
         {
-            if self.gate.admit(sample.payload()).is_some() {
-                return Ok(Some(Received(sample)));
+            let copy = copy_out(sample.payload());
+            drop(sample);
+            if self.gate.admit(&copy).is_some() {
+                return Ok(Some(copy));
             }
         }
         Ok(None)
     }
 
     /// The newest valid sample, dropping older ones (for state streams where only the latest
-    /// matters).
-    pub fn receive_latest(&mut self) -> Result<Option<Received<M>>, IpcError> {
+    /// matters); the dropped ones are counted in [`Subscriber::superseded`].
+    pub fn receive_latest(&mut self) -> Result<Option<M>, IpcError> {
         let mut latest = None;
         while let Some(sample) = self.receive()? {
-            latest = Some(sample);
+            if latest.replace(sample).is_some() {
+                self.superseded += 1;
+            }
         }
         Ok(latest)
+    }
+
+    /// Valid samples that [`Subscriber::receive_latest`] dropped for a newer one.
+    pub fn superseded(&self) -> u64 {
+        self.superseded
     }
 
     /// Counts of accepted and rejected samples.
@@ -325,23 +361,27 @@ impl FramePublisher {
     }
 }
 
-/// A validated camera frame, still in shared memory.
-pub struct ReceivedFrame(Sample<Service, [u8], CameraFrameHeader>);
+/// A camera frame whose header was copied out of shared memory and checked against the payload.
+/// The pixels stay in shared memory (any byte is a valid pixel); every bound comes from the copy.
+pub struct ReceivedFrame {
+    sample: Sample<Service, [u8], CameraFrameHeader>,
+    header: CameraFrameHeader,
+}
 
 impl ReceivedFrame {
-    /// The header.
+    /// The header (the validated copy).
     pub fn header(&self) -> &CameraFrameHeader {
-        self.0.user_header()
+        &self.header
     }
 
-    /// The payload (RGB rows, then depth rows).
+    /// The payload (RGB rows, then depth rows), in shared memory.
     pub fn payload(&self) -> &[u8] {
-        self.0.payload()
+        self.sample.payload()
     }
 
-    /// Typed pixel access (cannot fail: the pair was checked on receipt).
+    /// Typed pixel access; `None` only if the payload no longer matches the checked header.
     pub fn view(&self) -> Option<crate::FrameView<'_>> {
-        crate::FrameView::new(self.header(), self.payload()).ok()
+        crate::FrameView::new(&self.header, self.payload()).ok()
     }
 }
 
@@ -349,6 +389,7 @@ impl ReceivedFrame {
 pub struct FrameSubscriber {
     port: IoxSubscriber<Service, [u8], CameraFrameHeader>,
     gate: Gate,
+    max_payload_len: usize,
 }
 
 impl FrameSubscriber {
@@ -359,11 +400,20 @@ impl FrameSubscriber {
             .receive()
             .map_err(|e| service_error(Topic::CameraFrames, e))?
         {
-            if self
-                .gate
-                .check(sample.user_header().check_with_payload(sample.payload()))
-            {
-                return Ok(Some(ReceivedFrame(sample)));
+            let header = copy_out(sample.user_header());
+            // iceoryx2 takes the slice length from the chunk header, which the writer controls:
+            // bound it by the frame this system is configured for before anything reads pixels.
+            let len = sample.payload().len();
+            let outcome = if len > self.max_payload_len {
+                Err(Rejection::PayloadLength {
+                    expected: self.max_payload_len as u64,
+                    actual: len as u64,
+                })
+            } else {
+                header.check_with_payload(sample.payload())
+            };
+            if self.gate.check(outcome) {
+                return Ok(Some(ReceivedFrame { sample, header }));
             }
         }
         Ok(None)

@@ -16,6 +16,7 @@
 
 pub mod arm;
 pub mod camera;
+pub mod controller;
 pub mod dialogue;
 pub mod grounding;
 pub mod ipc;
@@ -32,6 +33,7 @@ pub mod vocabulary;
 pub mod wire_code;
 
 pub use arm::{ArmState, GripperAction, GripperCommand, N_JOINTS, TorqueCommand, error_flags};
+pub use controller::{ArmRecovery, ControllerMode, ControllerState, FaultCode, StopRequest};
 pub use camera::{CameraFrameHeader, FrameView, Intrinsics, PinholeCamera, frame_payload_len};
 pub use dialogue::{AnswerKind, DialogueAnswer, DialogueQuestion, NO_OBJECT, Query, QuestionKind};
 pub use grounding::{GroundingResult, MAX_OBJECTS, ObjectGrounding};
@@ -67,4 +69,7 @@ assert_layout! {
     ArmState: 272, 8;
     TorqueCommand: 72, 8;
     GripperCommand: 56, 8;
+    ControllerState: 464, 8;
+    StopRequest: 80, 8;
+    ArmRecovery: 16, 8;
 }

@@ -21,8 +21,12 @@ crate::wire_code! {
         Grasp = 2,
         /// Go to the home (ready) pose.
         GoHome = 3,
-        /// Stop the current motion and hold.
+        /// Stop the current motion and hold (the stop service,
+        /// [`crate::Topic::MotionStop`], is the one that cannot drop it).
         Stop = 4,
+        /// Leave a latched fault: clear the arm's reflex if it has one, then hold where the
+        /// arm is. The only request a faulted controller accepts.
+        Recover = 5,
     }
 }
 
@@ -128,8 +132,10 @@ crate::wire_code! {
         Preempted = 5,
         /// The arm or the control loop reported an error.
         ControllerFault = 6,
-        /// The request itself was invalid.
+        /// The request itself was invalid, or the controller cannot accept it now (in a fault).
         Rejected = 7,
+        /// The motion would take the TCP out of the configured workspace box.
+        Workspace = 8,
     }
 }
 

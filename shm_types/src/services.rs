@@ -1,8 +1,8 @@
 //! Service names: the one place that says which payload travels on which service.
 
 use crate::{
-    ArmState, CameraFrameHeader, DialogueAnswer, DialogueQuestion, GripperCommand, GroundingResult,
-    MotionRequest, MotionStatus, Query, TorqueCommand,
+    ArmRecovery, ArmState, CameraFrameHeader, ControllerState, DialogueAnswer, DialogueQuestion,
+    GripperCommand, GroundingResult, MotionRequest, MotionStatus, Query, StopRequest, TorqueCommand,
 };
 use igrasp_config::{QosTable, ServiceQos};
 
@@ -29,11 +29,17 @@ pub enum Topic {
     TorqueCommand,
     /// [`GripperCommand`]: controller -> gripper.
     GripperCommand,
+    /// [`StopRequest`]: planner, operator -> controller; never dropped.
+    MotionStop,
+    /// [`ControllerState`]: controller -> planner, operator.
+    ControllerState,
+    /// [`ArmRecovery`]: controller -> arm; never dropped.
+    ArmRecovery,
 }
 
 impl Topic {
     /// Every topic.
-    pub const ALL: [Topic; 10] = [
+    pub const ALL: [Topic; 13] = [
         Topic::CameraFrames,
         Topic::Grounding,
         Topic::Query,
@@ -44,6 +50,9 @@ impl Topic {
         Topic::ArmState,
         Topic::TorqueCommand,
         Topic::GripperCommand,
+        Topic::MotionStop,
+        Topic::ControllerState,
+        Topic::ArmRecovery,
     ];
 
     /// The iceoryx2 service name.
@@ -59,6 +68,9 @@ impl Topic {
             Topic::ArmState => "igrasp/arm/state",
             Topic::TorqueCommand => "igrasp/arm/torque_command",
             Topic::GripperCommand => "igrasp/arm/gripper_command",
+            Topic::MotionStop => "igrasp/motion/stop",
+            Topic::ControllerState => "igrasp/controller/state",
+            Topic::ArmRecovery => "igrasp/arm/recovery",
         }
     }
 
@@ -75,7 +87,16 @@ impl Topic {
             Topic::ArmState => &table.arm_state,
             Topic::TorqueCommand => &table.torque_command,
             Topic::GripperCommand => &table.gripper_command,
+            Topic::MotionStop => &table.motion_stop,
+            Topic::ControllerState => &table.controller_state,
+            Topic::ArmRecovery => &table.arm_recovery,
         }
+    }
+
+    /// Whether the service must never drop a sample: its subscribers' buffers do not overflow,
+    /// and a publisher facing a full buffer waits (bounded) and then fails the send.
+    pub const fn is_lossless(self) -> bool {
+        matches!(self, Topic::MotionStop | Topic::ArmRecovery)
     }
 }
 
@@ -103,6 +124,9 @@ message! {
     ArmState => ArmState,
     TorqueCommand => TorqueCommand,
     GripperCommand => GripperCommand,
+    StopRequest => MotionStop,
+    ControllerState => ControllerState,
+    ArmRecovery => ArmRecovery,
 }
 
 /// The header type of [`Topic::CameraFrames`] (its payload is `[u8]`).

@@ -98,6 +98,7 @@ pub struct Gate {
     accepted: u64,
     rejected: u64,
     last_rejection: Option<Rejection>,
+    logging: bool,
 }
 
 impl Gate {
@@ -108,7 +109,14 @@ impl Gate {
             accepted: 0,
             rejected: 0,
             last_rejection: None,
+            logging: true,
         }
+    }
+
+    /// Whether rejections are logged (the 1st, 2nd, 4th, ...); off for gates on a real-time
+    /// thread, whose counts are reported elsewhere.
+    pub fn set_logging(&mut self, on: bool) {
+        self.logging = on;
     }
 
     /// Returns the sample if it is valid; otherwise counts and logs the rejection and returns
@@ -128,7 +136,7 @@ impl Gate {
             Err(why) => {
                 self.rejected += 1;
                 self.last_rejection = Some(why);
-                if self.rejected.is_power_of_two() {
+                if self.logging && self.rejected.is_power_of_two() {
                     tracing::warn!(
                         stream = self.stream,
                         rejected = self.rejected,

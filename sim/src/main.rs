@@ -64,7 +64,7 @@ fn run_arm(common: &CommonArgs) -> Result<(), ProcessError> {
     let mut gripper = p.ipc.subscriber::<GripperCommand>()?;
     let mut arm =
         FakeArm::new(&p.config).map_err(|e| ProcessError::Other(format!("arm model: {e}")))?;
-    let mut pacer = Pacer::new(1_000_000_000 / u64::from(p.config.controller.rate_hz));
+    let mut pacer = Pacer::new(igrasp_config::hardware::CONTROL_PERIOD_NS);
     let mut state = arm.state();
     p.ready();
     for cycle in 0u64.. {

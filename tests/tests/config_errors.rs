@@ -15,8 +15,8 @@ fn unknown_key_wrong_type_and_bad_syntax_are_named() {
     fails_on_config(
         &controller,
         &[],
-        &temp_file("type.toml", "[controller]\nrate_hz = \"fast\"\n"),
-        &["controller.rate_hz"],
+        &temp_file("type.toml", "[controller]\npoll_period_us = \"fast\"\n"),
+        &["controller.poll_period_us"],
     );
     fails_on_config(
         &controller,

@@ -127,7 +127,7 @@ fn inconsistent_camera_frames() {
     let ipc = ipc();
     let header = fixtures::camera_header();
     let publisher = ipc.frame_publisher(header.payload_len()).unwrap();
-    let mut subscriber = ipc.frame_subscriber().unwrap();
+    let mut subscriber = ipc.frame_subscriber(header.payload_len()).unwrap();
     let mut bad = header;
     bad.intrinsics.fy = f64::NAN;
     publisher.send_with(bad, |p| p.fill(1)).unwrap();

@@ -137,23 +137,47 @@ impl CartesianPath {
     }
 
     /// The desired state `t` s after the start. Allocation-free.
+    ///
+    /// Between the stored samples, position, velocity (central difference) and acceleration
+    /// (second difference) are interpolated linearly, so a stop or a preemption starts from the
+    /// path's real acceleration; from the end on, the goal at rest.
     pub fn sample(&self, t: f64) -> JointSample {
         let last = self.samples.len() - 1;
-        let x = (t / self.dt_s).clamp(0.0, last as f64);
-        let k = (x.floor() as usize).min(last.saturating_sub(1));
-        let frac = x - k as f64;
-        let (a, b) = (&self.samples[k], &self.samples[(k + 1).min(last)]);
-        let moving = t < self.duration_s();
-        JointSample {
-            q: core::array::from_fn(|i| a[i] + (b[i] - a[i]) * frac),
-            dq: core::array::from_fn(|i| {
-                if moving {
-                    (b[i] - a[i]) / self.dt_s
-                } else {
-                    0.0
-                }
-            }),
-            ddq: [0.0; DOF],
+        if t >= self.duration_s() || last == 0 {
+            return JointSample {
+                q: self.goal(),
+                dq: [0.0; DOF],
+                ddq: [0.0; DOF],
+            };
         }
+        let x = (t / self.dt_s).max(0.0);
+        let k = (x.floor() as usize).min(last - 1);
+        let frac = x - k as f64;
+        // Before the first sample and after the last the path is at rest.
+        let at = |k: isize| self.samples[k.clamp(0, last as isize) as usize];
+        let knot = |k: usize| -> JointSample {
+            let (prev, here, next) = (at(k as isize - 1), at(k as isize), at(k as isize + 1));
+            JointSample {
+                q: here,
+                dq: core::array::from_fn(|i| (next[i] - prev[i]) / (2.0 * self.dt_s)),
+                ddq: core::array::from_fn(|i| {
+                    (next[i] - 2.0 * here[i] + prev[i]) / (self.dt_s * self.dt_s)
+                }),
+            }
+        };
+        let (a, b) = (knot(k), knot(k + 1));
+        let lerp = |x: &[f64; DOF], y: &[f64; DOF]| -> [f64; DOF] {
+            core::array::from_fn(|i| x[i] + (y[i] - x[i]) * frac)
+        };
+        JointSample {
+            q: lerp(&a.q, &b.q),
+            dq: lerp(&a.dq, &b.dq),
+            ddq: lerp(&a.ddq, &b.ddq),
+        }
+    }
+
+    /// The configurations the path was sampled at, one per control period, rad.
+    pub fn samples(&self) -> &[[f64; DOF]] {
+        &self.samples
     }
 }

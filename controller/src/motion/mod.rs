@@ -1,14 +1,17 @@
 //! Motion generation: synchronised joint moves ([`JointTrajectory`]), straight TCP lines
 //! ([`CartesianPath`]) and the tasks built from them ([`TaskPlanner::point_at`],
-//! [`TaskPlanner::grasp`]). Planning allocates; sampling at 1 kHz does not.
+//! [`TaskPlanner::grasp`]), and the jerk-bounded [`StopProfile`]. Planning allocates; sampling
+//! at 1 kHz does not.
 
 mod cartesian_path;
 mod joint_trajectory;
+mod stop_profile;
 mod task;
 
 pub use cartesian_path::{CartesianLimits, CartesianPath};
 pub use joint_trajectory::{JointLimits, JointSample, JointTrajectory, PlanError};
+pub use stop_profile::StopProfile;
 pub use task::{
-    GRIPPER_TIME_S, LIFT_M, POINT_HEIGHT_M, PRE_GRASP_M, Segment, Task, TaskPlanner, TaskSample,
-    pointing_down,
+    GRASP_EPSILON_M, GRIPPER_TIME_S, GripperMove, LIFT_M, OPEN_CLEARANCE_M, POINT_HEIGHT_M,
+    PRE_GRASP_M, Segment, Task, TaskPlanner, TaskSample, pointing_down,
 };

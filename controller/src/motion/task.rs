@@ -1,13 +1,16 @@
 //! Robot tasks built from motion segments: pointing at an object and grasping it.
 //!
 //! `point_at(centre)`: TCP 0.15 m above the object centre, pointing down, held.
-//! `grasp(pose, width)`: joint move to the pre-grasp 0.10 m back along the approach axis (the
-//! TCP z axis), straight-line approach, close the gripper, straight-line lift 0.15 m, joint move
-//! to the drop (home) pose.
+//! `grasp(pose, width)`: open the gripper, joint move to the pre-grasp 0.10 m back along the
+//! approach axis (the TCP z axis), wait there until the fingers are open, straight-line approach,
+//! close the gripper, check the grasp, straight-line lift 0.15 m, joint move to the drop (home)
+//! pose. The controller's state machine steps through the segments; only the timed ones move
+//! the arm, and every boundary between segments is a rest point.
 
 use super::cartesian_path::{CartesianLimits, CartesianPath};
 use super::joint_trajectory::{JointLimits, JointSample, JointTrajectory, PlanError};
 use crate::model::{ArmChain, DOF, IkConfig};
+use igrasp_config::hardware::{GRIPPER_MAX_WIDTH_M, GRIPPER_SPEED_M_PER_S};
 use nalgebra::{Isometry3, Translation3, UnitQuaternion, Vector3};
 
 /// Height of the TCP above a pointed-at object, m.
@@ -16,8 +19,26 @@ pub const POINT_HEIGHT_M: f64 = 0.15;
 pub const PRE_GRASP_M: f64 = 0.10;
 /// Lift after the grasp, m.
 pub const LIFT_M: f64 = 0.15;
-/// Time given to the gripper to close, s.
-pub const GRIPPER_TIME_S: f64 = 0.5;
+/// Time given to the gripper to close: a full stroke at the fingers' speed, plus margin, s.
+pub const GRIPPER_TIME_S: f64 = GRIPPER_MAX_WIDTH_M / GRIPPER_SPEED_M_PER_S + 0.2;
+/// Clearance the open fingers need beyond the object's width before the approach, m.
+pub const OPEN_CLEARANCE_M: f64 = 0.01;
+/// Grasp tolerances below and above the commanded width (the Franka Hand's defaults), m.
+pub const GRASP_EPSILON_M: f64 = 0.005;
+
+/// What the gripper is told at the start of a [`Segment::Gripper`].
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub enum GripperMove {
+    /// Open fully.
+    Open,
+    /// Close on an object `width_m` wide (finger distance, m) with `force_n` (N).
+    Grasp {
+        /// Object width, m.
+        width_m: f64,
+        /// Force, N.
+        force_n: f64,
+    },
+}
 
 /// One part of a task.
 #[derive(Debug, Clone, PartialEq)]
@@ -26,43 +47,74 @@ pub enum Segment {
     Joint(JointTrajectory),
     /// A straight TCP line.
     Line(CartesianPath),
-    /// Hold still while the gripper closes to `width_m` with `force_n`.
+    /// Command the gripper and hold still for `duration_s` (0: do not wait for it).
     Gripper {
         /// Hold configuration, rad.
         q: [f64; DOF],
-        /// Target finger distance, m.
+        /// The command.
+        command: GripperMove,
+        /// How long to hold, s.
+        duration_s: f64,
+    },
+    /// Hold still until the fingers are at least `min_width_m` apart (time stands still here;
+    /// the controller gives up after a time-out).
+    AwaitOpen {
+        /// Hold configuration, rad.
+        q: [f64; DOF],
+        /// Finger distance needed, m.
+        min_width_m: f64,
+    },
+    /// Decide, once, whether the gripper holds the object: it does when `grasped` is reported
+    /// and the fingers stopped within (width - eps_inner, width + eps_outer).
+    CheckGrasp {
+        /// Hold configuration, rad.
+        q: [f64; DOF],
+        /// Object width, m.
         width_m: f64,
-        /// Grasp force, N.
-        force_n: f64,
+        /// Tolerance below, m.
+        epsilon_inner_m: f64,
+        /// Tolerance above, m.
+        epsilon_outer_m: f64,
     },
 }
 
 impl Segment {
-    fn duration_s(&self) -> f64 {
+    /// Duration, s (0 for the instantaneous and waiting segments).
+    pub fn duration_s(&self) -> f64 {
         match self {
             Segment::Joint(j) => j.duration_s(),
             Segment::Line(l) => l.duration_s(),
-            Segment::Gripper { .. } => GRIPPER_TIME_S,
+            Segment::Gripper { duration_s, .. } => *duration_s,
+            Segment::AwaitOpen { .. } | Segment::CheckGrasp { .. } => 0.0,
         }
     }
 
-    fn sample(&self, t: f64) -> JointSample {
+    /// The desired state `t` s into the segment. Allocation-free.
+    pub fn sample(&self, t: f64) -> JointSample {
         match self {
             Segment::Joint(j) => j.sample(t),
             Segment::Line(l) => l.sample(t),
-            Segment::Gripper { q, .. } => JointSample {
-                q: *q,
-                dq: [0.0; DOF],
-                ddq: [0.0; DOF],
-            },
+            Segment::Gripper { q, .. } | Segment::AwaitOpen { q, .. } | Segment::CheckGrasp { q, .. } => {
+                JointSample {
+                    q: *q,
+                    dq: [0.0; DOF],
+                    ddq: [0.0; DOF],
+                }
+            }
         }
     }
 
-    fn goal(&self) -> [f64; DOF] {
+    /// Where the segment starts, rad.
+    pub fn start(&self) -> [f64; DOF] {
+        self.sample(0.0).q
+    }
+
+    /// Where the segment ends, rad.
+    pub fn goal(&self) -> [f64; DOF] {
         match self {
             Segment::Joint(j) => j.goal(),
             Segment::Line(l) => l.goal(),
-            Segment::Gripper { q, .. } => *q,
+            Segment::Gripper { q, .. } | Segment::AwaitOpen { q, .. } | Segment::CheckGrasp { q, .. } => *q,
         }
     }
 }
@@ -72,8 +124,6 @@ impl Segment {
 pub struct TaskSample {
     /// Desired joint state.
     pub joints: JointSample,
-    /// The gripper segment running now: (width m, force N).
-    pub gripper: Option<(f64, f64)>,
     /// Whether the task has finished.
     pub done: bool,
     /// Fraction of the task's duration elapsed, in [0, 1].
@@ -180,12 +230,28 @@ impl TaskPlanner<'_> {
         )?;
         let drop = JointTrajectory::plan(&lift.goal(), &self.home, &self.joints)?;
         Ok(Task::new(vec![
+            // Opens while the arm moves to the pre-grasp; the approach waits for it.
+            Segment::Gripper {
+                q: *q,
+                command: GripperMove::Open,
+                duration_s: 0.0,
+            },
             Segment::Joint(to_pre),
+            Segment::AwaitOpen {
+                q: q_pre,
+                min_width_m: (width_m + OPEN_CLEARANCE_M).min(GRIPPER_MAX_WIDTH_M),
+            },
             Segment::Line(approach),
             Segment::Gripper {
                 q: q_grasp,
+                command: GripperMove::Grasp { width_m, force_n },
+                duration_s: GRIPPER_TIME_S,
+            },
+            Segment::CheckGrasp {
+                q: q_grasp,
                 width_m,
-                force_n,
+                epsilon_inner_m: GRASP_EPSILON_M,
+                epsilon_outer_m: GRASP_EPSILON_M,
             },
             Segment::Line(lift),
             Segment::Joint(drop),
@@ -194,7 +260,8 @@ impl TaskPlanner<'_> {
 }
 
 impl Task {
-    fn new(segments: Vec<Segment>) -> Task {
+    /// A task of `segments` (not empty).
+    pub fn new(segments: Vec<Segment>) -> Task {
         let duration_s = segments.iter().map(Segment::duration_s).sum();
         Task {
             segments,
@@ -202,7 +269,7 @@ impl Task {
         }
     }
 
-    /// Total duration, s.
+    /// Total duration of the timed segments, s (waiting segments add their wait).
     pub fn duration_s(&self) -> f64 {
         self.duration_s
     }
@@ -212,35 +279,36 @@ impl Task {
         &self.segments
     }
 
-    /// The desired state `t` s after the start. Allocation-free.
+    /// Where the task starts, rad.
+    pub fn start(&self) -> [f64; DOF] {
+        self.segments.first().map_or([0.0; DOF], Segment::start)
+    }
+
+    /// Where the task ends, rad.
+    pub fn goal(&self) -> [f64; DOF] {
+        self.segments.last().map_or([0.0; DOF], Segment::goal)
+    }
+
+    /// The desired state `t` s after the start, as if no segment waited. Allocation-free.
     pub fn sample(&self, t: f64) -> TaskSample {
         let mut start = 0.0;
         for segment in &self.segments {
             let d = segment.duration_s();
             if t < start + d {
-                let gripper = match segment {
-                    Segment::Gripper {
-                        width_m, force_n, ..
-                    } => Some((*width_m, *force_n)),
-                    _ => None,
-                };
                 return TaskSample {
                     joints: segment.sample(t - start),
-                    gripper,
                     done: false,
                     progress: (t / self.duration_s).clamp(0.0, 1.0),
                 };
             }
             start += d;
         }
-        let q = self.segments.last().map_or([0.0; DOF], Segment::goal);
         TaskSample {
             joints: JointSample {
-                q,
+                q: self.goal(),
                 dq: [0.0; DOF],
                 ddq: [0.0; DOF],
             },
-            gripper: None,
             done: true,
             progress: 1.0,
         }

@@ -120,7 +120,7 @@ fn check<M: Message + PartialEq>(
 
 fn expect() -> Result<ExitCode, Box<dyn std::error::Error>> {
     let ipc = open("contract_receiver")?;
-    let mut frames = ipc.frame_subscriber()?;
+    let mut frames = ipc.frame_subscriber(fixtures::camera_header().payload_len())?;
     let mut g = ipc.subscriber()?;
     let mut q = ipc.subscriber()?;
     let mut dq = ipc.subscriber()?;

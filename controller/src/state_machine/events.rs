@@ -1,0 +1,262 @@
+//! What goes into the controller's state machine (commands from the non-real-time side) and
+//! what comes out of it (events, faults). Everything but [`Command::Start`] is `Copy` and small,
+//! so it crosses the preallocated queues between the threads without allocating.
+
+use crate::model::DOF;
+use crate::motion::Task;
+use shm_types::{ControllerMode, FaultCode, GripperAction, LatencyTrail, Rejection};
+
+/// A planned motion ready to run.
+#[derive(Debug, Clone)]
+pub struct Motion {
+    /// The request it answers.
+    pub request_id: u64,
+    /// The plan; it starts at rest at the configuration it was planned from.
+    pub task: Task,
+    /// The request's pipeline stamps.
+    pub trail: LatencyTrail,
+}
+
+/// A request to the state machine.
+#[derive(Debug)]
+pub enum Command {
+    /// Run `motion`; accepted only while holding at the configuration it starts from.
+    Start(Motion),
+    /// Stop: cancel the running motion and decelerate to rest. (Which requests asked for it is
+    /// the non-real-time side's bookkeeping: every stop pending at [`Event::Stopped`] is done.)
+    Stop,
+    /// Leave a latched fault.
+    Recover {
+        /// The recovery request.
+        request_id: u64,
+    },
+}
+
+/// Why a fault was raised, with the numbers that tripped it.
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct FaultRecord {
+    /// What went wrong.
+    pub code: FaultCode,
+    /// Joint concerned, 1-based; 0 when none.
+    pub joint: u8,
+    /// The measured quantity (rad, Nm, ms or states, by `code`).
+    pub value: f64,
+    /// The bound it crossed, same unit.
+    pub limit: f64,
+    /// The arm's error flags at the time.
+    pub arm_flags: u32,
+    /// The validation failure, for [`FaultCode::InvalidState`].
+    pub rejection: Option<Rejection>,
+}
+
+impl FaultRecord {
+    /// A fault with no joint and no numbers.
+    pub fn plain(code: FaultCode) -> Self {
+        Self {
+            code,
+            joint: 0,
+            value: 0.0,
+            limit: 0.0,
+            arm_flags: 0,
+            rejection: None,
+        }
+    }
+}
+
+impl core::fmt::Display for FaultRecord {
+    fn fmt(&self, f: &mut core::fmt::Formatter<'_>) -> core::fmt::Result {
+        let j = self.joint;
+        match self.code {
+            FaultCode::None => write!(f, "no fault"),
+            FaultCode::ArmReflex => write!(f, "the arm raised a reflex (flags {:#x})", self.arm_flags),
+            FaultCode::ArmRestarted => write!(
+                f,
+                "the arm's state sequence went back from {} to {}: the arm restarted",
+                self.limit, self.value
+            ),
+            FaultCode::StateGap => write!(
+                f,
+                "{} arm states were lost in a row (the robot tolerates {})",
+                self.value, self.limit
+            ),
+            FaultCode::ArmLost => write!(
+                f,
+                "no arm state for {:.1} ms (limit {} ms): the arm is lost",
+                self.value, self.limit
+            ),
+            FaultCode::InvalidState => match &self.rejection {
+                Some(r) => write!(f, "the arm sent an invalid state: {r}"),
+                None => write!(f, "the arm sent an invalid state"),
+            },
+            FaultCode::BadCommand => write!(
+                f,
+                "joint {j}: the commanded torque {} Nm is not finite or beyond {} Nm",
+                self.value, self.limit
+            ),
+            FaultCode::FollowingError => write!(
+                f,
+                "joint {j} lagged {:.4} rad behind its setpoint (limit {} rad)",
+                self.value, self.limit
+            ),
+            FaultCode::ExternalTorque => write!(
+                f,
+                "joint {j}: external torque {:.2} Nm beyond {} Nm (collision)",
+                self.value, self.limit
+            ),
+        }
+    }
+}
+
+/// How a motion ended.
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub enum Outcome {
+    /// At its goal, settled.
+    Done,
+    /// The plan ended but the arm did not settle at the goal in time.
+    NotReached {
+        /// Joint with the largest error, 1-based.
+        joint: u8,
+        /// Its error, rad.
+        error_rad: f64,
+    },
+    /// The gripper closed on nothing (or on something of another width); the arm retreated.
+    GraspMissed {
+        /// Where the fingers stopped, m.
+        width_m: f64,
+        /// The object width asked for, m.
+        expected_m: f64,
+        /// Whether the gripper reported holding something.
+        grasped: bool,
+    },
+    /// The fingers did not open far enough for the approach in time.
+    GripperNotOpen {
+        /// Finger distance, m.
+        width_m: f64,
+        /// Distance needed, m.
+        needed_m: f64,
+    },
+}
+
+/// Why a command was not taken.
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub enum Refusal {
+    /// The controller is in a fault; only a recovery is accepted.
+    InFault(FaultCode),
+    /// Another motion is running or stopping; stop first.
+    Busy,
+    /// No arm state yet.
+    NoArm,
+    /// The plan starts elsewhere than the configuration held now.
+    StartMismatch {
+        /// Joint with the largest difference, 1-based.
+        joint: u8,
+        /// The difference, rad.
+        by_rad: f64,
+    },
+}
+
+/// Something the non-real-time side must publish, log or act on.
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub enum Event {
+    /// A motion's first sample was commanded.
+    Started {
+        /// The request.
+        request_id: u64,
+    },
+    /// Command the gripper.
+    Gripper {
+        /// The request.
+        request_id: u64,
+        /// Move (open) or grasp.
+        action: GripperAction,
+        /// Target finger distance, m.
+        width_m: f64,
+        /// Grasp force, N.
+        force_n: f64,
+    },
+    /// The grasp check failed; the motion goes on to retreat and will end as a miss.
+    GraspMissed {
+        /// The request.
+        request_id: u64,
+        /// Finger distance, m.
+        width_m: f64,
+        /// Object width asked for, m.
+        expected_m: f64,
+    },
+    /// A motion ended.
+    Finished {
+        /// The request.
+        request_id: u64,
+        /// How.
+        outcome: Outcome,
+    },
+    /// A running motion was cancelled by a stop.
+    Preempted {
+        /// The request.
+        request_id: u64,
+    },
+    /// The stops asked for so far are done: the desired state is at rest.
+    Stopped {
+        /// Robot time from the (first) stop command to rest, s.
+        stop_s: f64,
+    },
+    /// A command was refused.
+    Refused {
+        /// The request.
+        request_id: u64,
+        /// Why.
+        why: Refusal,
+    },
+    /// The controller faulted; `aborted` is the motion it was running.
+    Faulted {
+        /// What happened.
+        fault: FaultRecord,
+        /// The motion cut short, if any.
+        aborted: Option<u64>,
+    },
+    /// Ask the arm to clear its latched reflex.
+    RecoverArm {
+        /// The recovery request.
+        request_id: u64,
+    },
+    /// The fault is cleared; the controller holds where the arm is.
+    Recovered {
+        /// The recovery request.
+        request_id: u64,
+    },
+    /// The mode changed.
+    ModeChanged {
+        /// The new mode.
+        mode: ControllerMode,
+    },
+}
+
+/// The events of one call, inline (a call raises only a handful).
+pub type Events = heapless::Vec<Event, 8>;
+
+/// What the non-real-time side shows of the state machine.
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct Snapshot {
+    /// Mode.
+    pub mode: ControllerMode,
+    /// The latched fault, if any.
+    pub fault: Option<FaultRecord>,
+    /// The running or stopping request, 0 when none.
+    pub request_id: u64,
+    /// Newest arm state's sequence number.
+    pub arm_seq: u64,
+    /// Measured joint positions, rad.
+    pub q: [f64; DOF],
+    /// Desired joint positions, rad.
+    pub q_desired: [f64; DOF],
+    /// Whether the desired state is at rest (holding, or idle).
+    pub at_rest: bool,
+    /// Gripper finger distance, m.
+    pub gripper_width_m: f64,
+    /// Whether the gripper holds an object.
+    pub grasped: bool,
+    /// The arm's error flags.
+    pub arm_flags: u32,
+    /// States lost in tolerated gaps.
+    pub lost_states: u64,
+}

@@ -1,0 +1,534 @@
+//! The controller's state machine: one arm state in, at most one torque command and a few
+//! events out. No I/O, no allocation, no locks: the same type runs on the 1 kHz thread, in the
+//! tests and in the benchmarks.
+//!
+//! Modes and their transitions (every one is a named event and unit-tested):
+//!
+//! ```text
+//!   Idle ──first state──▶ Holding ──Start──▶ Moving ──done──▶ Holding
+//!                            ▲                 │ Stop
+//!                            │                 ▼
+//!                            └────at rest──── Stopping
+//!   any ──fault──▶ Fault (latched) ──Recover, arm healthy──▶ Holding
+//! ```
+//!
+//! Faults: an arm error flag; the state sequence or clock going backwards (arm restarted) or
+//! jumping by more than tolerated; no state for the configured time-out; an invalid state; a
+//! torque that is not finite or not within the limits; a following error or an external torque
+//! beyond its bound. In a fault the controller decelerates from the *measured* state on a
+//! jerk-bounded stop and holds where it comes to rest, with the torque filter reset, or, when
+//! the arm has braked itself, commands nothing at all; it accepts only [`Command::Recover`].
+//!
+//! Continuity: a motion starts only from the configuration held at rest, exactly where it was
+//! planned from; a stop decelerates from the desired position, velocity and acceleration, so
+//! the setpoint never jumps.
+
+mod continuity;
+mod events;
+mod external_torque;
+mod running;
+
+pub use continuity::{Continuity, StateContinuity};
+pub use events::{Command, Event, Events, FaultRecord, Motion, Outcome, Refusal, Snapshot};
+pub use external_torque::ExternalTorque;
+pub use running::{OPEN_TIMEOUT_S, SETTLE_TIMEOUT_S, SETTLE_TOLERANCE_RAD};
+
+use crate::JointImpedance;
+use crate::model::{ArmDynamics, DOF, ModelError, panda};
+use crate::motion::{JointLimits, JointSample, StopProfile};
+use igrasp_config::Config;
+use igrasp_config::hardware::CONTROL_PERIOD_NS;
+use running::Running;
+use shm_types::{ArmState, ControllerMode, FaultCode, Rejection, TorqueCommand};
+
+/// A plan starts only where the arm is held, to within this, rad.
+pub const START_TOLERANCE_RAD: f64 = 1e-6;
+
+/// The bounds the state machine enforces, from the configuration.
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct MachineLimits {
+    /// Largest |q_desired - q| per joint, rad.
+    pub following_error_rad: [f64; DOF],
+    /// Largest external torque per joint, Nm.
+    pub external_torque_nm: [f64; DOF],
+    /// Largest tolerated run of lost states.
+    pub max_gap: u64,
+    /// Longest silence of the arm, ns.
+    pub arm_lost_ns: u64,
+    /// Limits of every stop (the robot's, unscaled).
+    pub stop: JointLimits,
+}
+
+impl MachineLimits {
+    /// The configured bounds.
+    pub fn from_config(config: &Config) -> Self {
+        let c = &config.controller;
+        Self {
+            following_error_rad: c.following_error_rad,
+            external_torque_nm: c.external_torque_threshold_nm,
+            max_gap: u64::from(c.max_lost_commands),
+            arm_lost_ns: u64::from(c.arm_lost_timeout_ms) * 1_000_000,
+            stop: JointLimits::from_config(&config.robot, 1.0),
+        }
+    }
+}
+
+/// What the desired state comes from.
+#[derive(Debug)]
+enum Setpoint {
+    Hold([f64; DOF]),
+    Plan(Running),
+    Stop { profile: StopProfile, t_s: f64 },
+}
+
+/// The controller's per-cycle state machine.
+pub struct ControlStateMachine {
+    limits: MachineLimits,
+    law: JointImpedance,
+    model: ArmDynamics,
+    mode: ControllerMode,
+    /// `None`: not commanding (no arm yet, or the arm braked itself).
+    setpoint: Option<Setpoint>,
+    fault: Option<FaultRecord>,
+    recovering: Option<u64>,
+    /// A stop is waiting for rest; robot time since it began, s.
+    stopping_s: Option<f64>,
+    continuity: StateContinuity,
+    observer: ExternalTorque,
+    last: Option<ArmState>,
+    /// Measured acceleration by differencing the last two states, rad/s^2 (0 after a gap).
+    measured_ddq: [f64; DOF],
+    desired: JointSample,
+    retired: heapless::Vec<Motion, 4>,
+}
+
+fn rest(q: [f64; DOF]) -> JointSample {
+    JointSample {
+        q,
+        dq: [0.0; DOF],
+        ddq: [0.0; DOF],
+    }
+}
+
+/// Index (0-based) and value of the largest element.
+fn largest(values: impl Iterator<Item = f64>) -> (usize, f64) {
+    values
+        .enumerate()
+        .fold((0, f64::NEG_INFINITY), |best, v| if v.1 > best.1 { v } else { best })
+}
+
+impl ControlStateMachine {
+    /// A state machine with the configured gains and bounds and the project's Panda model.
+    pub fn new(config: &Config) -> Result<Self, ModelError> {
+        Ok(Self::with_model(config, ArmDynamics::new(panda()?)))
+    }
+
+    /// A state machine with `model`'s dynamics.
+    pub fn with_model(config: &Config, model: ArmDynamics) -> Self {
+        Self {
+            limits: MachineLimits::from_config(config),
+            law: JointImpedance::new(config),
+            model,
+            mode: ControllerMode::Idle,
+            setpoint: None,
+            fault: None,
+            recovering: None,
+            stopping_s: None,
+            continuity: StateContinuity::new(),
+            observer: ExternalTorque::new(),
+            last: None,
+            measured_ddq: [0.0; DOF],
+            desired: rest([0.0; DOF]),
+            retired: heapless::Vec::new(),
+        }
+    }
+
+    /// The mode.
+    pub fn mode(&self) -> ControllerMode {
+        self.mode
+    }
+
+    /// The latched fault.
+    pub fn fault(&self) -> Option<FaultRecord> {
+        self.fault
+    }
+
+    /// The request of the running motion.
+    pub fn running(&self) -> Option<u64> {
+        match &self.setpoint {
+            Some(Setpoint::Plan(r)) => Some(r.request_id()),
+            _ => None,
+        }
+    }
+
+    /// The desired joint state of the last cycle.
+    pub fn desired(&self) -> JointSample {
+        self.desired
+    }
+
+    /// A motion that ended or was cancelled, for the caller to free off the control path.
+    pub fn take_retired(&mut self) -> Option<Motion> {
+        self.retired.pop()
+    }
+
+    /// What the operator sees.
+    pub fn snapshot(&self) -> Snapshot {
+        let last = self.last.unwrap_or_default();
+        let at_rest = self.desired.dq.iter().chain(&self.desired.ddq).all(|v| *v == 0.0);
+        Snapshot {
+            mode: self.mode,
+            fault: self.fault,
+            request_id: self.running().unwrap_or(0),
+            arm_seq: last.seq,
+            q: last.q,
+            q_desired: self.desired.q,
+            at_rest,
+            gripper_width_m: last.gripper_width_m,
+            grasped: last.grasped == 1,
+            arm_flags: last.error_flags,
+            lost_states: self.continuity.lost(),
+        }
+    }
+
+    fn set_mode(&mut self, mode: ControllerMode, events: &mut Events) {
+        if self.mode != mode {
+            self.mode = mode;
+            let _ = events.push(Event::ModeChanged { mode });
+        }
+    }
+
+    fn retire(&mut self, motion: Motion) {
+        // The caller drains this every cycle; should it not, freeing here is the lesser evil.
+        let _ = self.retired.push(motion);
+    }
+
+    /// Latches `fault` (the first one wins), cancels the running motion, and either brakes from
+    /// the measured state or, when the arm has braked itself, stops commanding.
+    fn raise(&mut self, fault: FaultRecord, state: Option<&ArmState>, events: &mut Events) {
+        if self.fault.is_some() {
+            return;
+        }
+        self.fault = Some(fault);
+        let aborted = match self.setpoint.take() {
+            Some(Setpoint::Plan(r)) => {
+                let id = r.request_id();
+                self.retire(r.motion);
+                Some(id)
+            }
+            _ => None,
+        };
+        self.law.reset();
+        self.observer.reset();
+        self.setpoint = match state {
+            Some(s) if s.error_flags == 0 && fault.code != FaultCode::ArmLost => {
+                // Brake from where the arm is and how it moves; an implausible state (the stop
+                // would exceed the limits) is held where it is instead.
+                let stop = &self.limits.stop;
+                let a0: [f64; DOF] =
+                    core::array::from_fn(|i| self.measured_ddq[i].clamp(-stop.ddq[i], stop.ddq[i]));
+                let profile = StopProfile::plan(&s.q, &s.dq, &a0, stop);
+                Some(if profile.within_limits() {
+                    Setpoint::Stop { profile, t_s: 0.0 }
+                } else {
+                    Setpoint::Hold(s.q)
+                })
+            }
+            _ => None,
+        };
+        let _ = events.push(Event::Faulted { fault, aborted });
+        self.set_mode(ControllerMode::Fault, events);
+    }
+
+    /// Handles a request. Allocation-free (a refused or cancelled motion is kept for
+    /// [`ControlStateMachine::take_retired`]).
+    pub fn apply(&mut self, command: Command) -> Events {
+        let mut events = Events::new();
+        match command {
+            Command::Start(motion) => self.start(motion, &mut events),
+            Command::Stop => self.stop(&mut events),
+            Command::Recover { request_id } => {
+                if self.fault.is_none() {
+                    let _ = events.push(Event::Recovered { request_id });
+                } else {
+                    // Recovery completes at the next healthy state (the arm may need to clear
+                    // its own reflex first; asking a healthy arm is harmless).
+                    self.recovering = Some(request_id);
+                    let _ = events.push(Event::RecoverArm { request_id });
+                }
+            }
+        }
+        events
+    }
+
+    fn start(&mut self, motion: Motion, events: &mut Events) {
+        let request_id = motion.request_id;
+        let refusal = match (&self.setpoint, self.fault) {
+            (_, Some(f)) => Some(Refusal::InFault(f.code)),
+            (None, None) => Some(Refusal::NoArm),
+            (Some(Setpoint::Plan(_) | Setpoint::Stop { .. }), None) => Some(Refusal::Busy),
+            (Some(Setpoint::Hold(q)), None) => {
+                let start = motion.task.start();
+                let (joint, by_rad) = largest((0..DOF).map(|i| (start[i] - q[i]).abs()));
+                (by_rad > START_TOLERANCE_RAD).then_some(Refusal::StartMismatch {
+                    joint: joint as u8 + 1,
+                    by_rad,
+                })
+            }
+        };
+        if let Some(why) = refusal {
+            let _ = events.push(Event::Refused { request_id, why });
+            self.retire(motion);
+            return;
+        }
+        self.setpoint = Some(Setpoint::Plan(Running::new(motion)));
+        let _ = events.push(Event::Started { request_id });
+        self.set_mode(ControllerMode::Moving, events);
+    }
+
+    fn stop(&mut self, events: &mut Events) {
+        match self.setpoint.take() {
+            Some(Setpoint::Plan(r)) => {
+                let d = self.desired;
+                let profile = StopProfile::plan(&d.q, &d.dq, &d.ddq, &self.limits.stop);
+                let _ = events.push(Event::Preempted {
+                    request_id: r.request_id(),
+                });
+                self.retire(r.motion);
+                self.setpoint = Some(Setpoint::Stop { profile, t_s: 0.0 });
+                self.stopping_s = Some(0.0);
+                if self.fault.is_none() {
+                    self.set_mode(ControllerMode::Stopping, events);
+                }
+            }
+            Some(s @ Setpoint::Stop { .. }) => {
+                self.setpoint = Some(s);
+                self.stopping_s.get_or_insert(0.0);
+            }
+            other => {
+                self.setpoint = other;
+                let _ = events.push(Event::Stopped { stop_s: 0.0 });
+            }
+        }
+    }
+
+    /// No state has arrived for `silence_ns` (host time): past the time-out, the arm is lost.
+    pub fn on_silence(&mut self, silence_ns: u64) -> Events {
+        let mut events = Events::new();
+        if self.last.is_some() && silence_ns > self.limits.arm_lost_ns {
+            let mut f = FaultRecord::plain(FaultCode::ArmLost);
+            f.value = silence_ns as f64 * 1e-6;
+            f.limit = self.limits.arm_lost_ns as f64 * 1e-6;
+            self.raise(f, None, &mut events);
+        }
+        events
+    }
+
+    /// A state arrived that failed validation: the arm cannot be trusted.
+    pub fn on_invalid_state(&mut self, why: Rejection) -> Events {
+        let mut events = Events::new();
+        let mut f = FaultRecord::plain(FaultCode::InvalidState);
+        f.rejection = Some(why);
+        let last = self.last;
+        self.raise(f, last.as_ref(), &mut events);
+        events
+    }
+
+    /// The torque command answering `state` (none when not commanding) and what happened.
+    /// `state` has passed validation. Allocation-free.
+    pub fn process(&mut self, state: &ArmState) -> (Option<TorqueCommand>, Events) {
+        let mut events = Events::new();
+        let dt_ns = match self.continuity.observe(state, self.limits.max_gap) {
+            Continuity::First => 0,
+            Continuity::Next { dt_ns, .. } => dt_ns,
+            Continuity::Repeated => return (None, events),
+            Continuity::Restarted { previous_seq, seq } => {
+                let mut f = FaultRecord::plain(FaultCode::ArmRestarted);
+                (f.value, f.limit) = (seq as f64, previous_seq as f64);
+                self.raise(f, None, &mut events);
+                0
+            }
+            Continuity::Gap { missing } => {
+                let mut f = FaultRecord::plain(FaultCode::StateGap);
+                (f.value, f.limit) = (missing as f64, self.limits.max_gap as f64);
+                self.raise(f, Some(state), &mut events);
+                0
+            }
+        };
+        self.measured_ddq = match (self.last, dt_ns) {
+            (Some(last), CONTROL_PERIOD_NS) => {
+                core::array::from_fn(|i| (state.dq[i] - last.dq[i]) / (dt_ns as f64 * 1e-9))
+            }
+            _ => [0.0; DOF],
+        };
+        self.last = Some(*state);
+        if state.error_flags != 0 {
+            let mut f = FaultRecord::plain(FaultCode::ArmReflex);
+            f.arm_flags = state.error_flags;
+            self.raise(f, Some(state), &mut events);
+            // The arm has braked: never command it until it is recovered.
+            self.setpoint = None;
+        }
+        if self.fault.is_some() && self.recovering.is_some() && state.error_flags == 0 {
+            self.recover(state, &mut events);
+        }
+        if self.setpoint.is_none() && self.fault.is_none() {
+            // The first state (or the first after a recovery): hold where the arm is.
+            self.setpoint = Some(Setpoint::Hold(state.q));
+            self.set_mode(ControllerMode::Holding, &mut events);
+        }
+        let dt_s = dt_ns as f64 * 1e-9;
+        let Some(desired) = self.advance(dt_s, state, &mut events) else {
+            return (None, events);
+        };
+        self.desired = desired;
+        self.monitor(state, dt_ns, &mut events);
+        if self.setpoint.is_none() {
+            return (None, events);
+        }
+        let d = self.desired;
+        let coriolis = self.model.coriolis(&state.q, &state.dq);
+        // Damping acts on the velocity error, so a moving setpoint is not braked.
+        let dq_error: [f64; DOF] = core::array::from_fn(|i| state.dq[i] - d.dq[i]);
+        let step_ns = if dt_ns == 0 { CONTROL_PERIOD_NS } else { dt_ns };
+        let tau = match self.law.process(
+            &d.q,
+            &state.q,
+            &dq_error,
+            &coriolis,
+            &state.tau_commanded,
+            step_ns,
+        ) {
+            Ok(tau) => tau,
+            Err(e) => {
+                let mut f = FaultRecord::plain(FaultCode::BadCommand);
+                f.joint = e.joint as u8;
+                f.value = f64::NAN;
+                self.raise(f, Some(state), &mut events);
+                return (None, events);
+            }
+        };
+        if let Some(f) = self.check_command(&tau, &state.tau_commanded, step_ns) {
+            self.raise(f, Some(state), &mut events);
+            return (None, events);
+        }
+        let command = TorqueCommand {
+            state_seq: state.seq,
+            published_ns: 0,
+            tau,
+        };
+        (Some(command), events)
+    }
+
+    /// The desired state after `dt_s` more robot time; `None` when not commanding.
+    fn advance(&mut self, dt_s: f64, state: &ArmState, events: &mut Events) -> Option<JointSample> {
+        let sample = match self.setpoint.as_mut()? {
+            Setpoint::Hold(q) => rest(*q),
+            Setpoint::Plan(r) => {
+                let (sample, outcome) = r.advance(dt_s, state, events);
+                if let Some(outcome) = outcome {
+                    let request_id = r.request_id();
+                    let _ = events.push(Event::Finished { request_id, outcome });
+                    if let Some(Setpoint::Plan(r)) = self.setpoint.take() {
+                        self.retire(r.motion);
+                    }
+                    self.setpoint = Some(Setpoint::Hold(sample.q));
+                    self.set_mode(ControllerMode::Holding, events);
+                }
+                sample
+            }
+            Setpoint::Stop { profile, t_s } => {
+                *t_s += dt_s;
+                let sample = profile.sample(*t_s);
+                if *t_s >= profile.duration_s() {
+                    let at = profile.rest();
+                    self.setpoint = Some(Setpoint::Hold(at));
+                    if self.fault.is_none() {
+                        self.set_mode(ControllerMode::Holding, events);
+                    }
+                }
+                sample
+            }
+        };
+        if let Some(s) = self.stopping_s.as_mut() {
+            *s += dt_s;
+            if matches!(self.setpoint, Some(Setpoint::Hold(_)) | None) {
+                let stop_s = *s;
+                self.stopping_s = None;
+                let _ = events.push(Event::Stopped { stop_s });
+            }
+        }
+        Some(sample)
+    }
+
+    /// Following error and external torque, while commanding and not yet faulted.
+    fn monitor(&mut self, state: &ArmState, dt_ns: u64, events: &mut Events) {
+        let external = self
+            .observer
+            .update(&self.model, state, dt_ns, CONTROL_PERIOD_NS);
+        if self.fault.is_some() || self.setpoint.is_none() {
+            return;
+        }
+        let l = &self.limits;
+        let (joint, ratio) = largest(
+            (0..DOF).map(|i| (self.desired.q[i] - state.q[i]).abs() / l.following_error_rad[i]),
+        );
+        if ratio > 1.0 {
+            let mut f = FaultRecord::plain(FaultCode::FollowingError);
+            f.joint = joint as u8 + 1;
+            f.value = (self.desired.q[joint] - state.q[joint]).abs();
+            f.limit = l.following_error_rad[joint];
+            self.raise(f, Some(state), events);
+            return;
+        }
+        if let Some(tau_ext) = external {
+            let (joint, ratio) =
+                largest((0..DOF).map(|i| tau_ext[i].abs() / l.external_torque_nm[i]));
+            if ratio > 1.0 {
+                let mut f = FaultRecord::plain(FaultCode::ExternalTorque);
+                f.joint = joint as u8 + 1;
+                f.value = tau_ext[joint];
+                f.limit = l.external_torque_nm[joint];
+                self.raise(f, Some(state), events);
+            }
+        }
+    }
+
+    /// The command is finite, within the torque limits and within one step of what the arm
+    /// applied last.
+    fn check_command(
+        &self,
+        tau: &[f64; DOF],
+        applied: &[f64; DOF],
+        step_ns: u64,
+    ) -> Option<FaultRecord> {
+        let max_step = self.law.max_step_nm(step_ns) + 1e-9;
+        let tau_max = self.law.tau_max();
+        let bad = (0..DOF).find(|&i| {
+            !tau[i].is_finite() || tau[i].abs() > tau_max[i] || (tau[i] - applied[i]).abs() > max_step
+        })?;
+        let mut f = FaultRecord::plain(FaultCode::BadCommand);
+        f.joint = bad as u8 + 1;
+        f.value = tau[bad];
+        f.limit = tau_max[bad];
+        Some(f)
+    }
+
+    fn recover(&mut self, state: &ArmState, events: &mut Events) {
+        let Some(request_id) = self.recovering.take() else {
+            return;
+        };
+        self.fault = None;
+        self.law.reset();
+        self.observer.reset();
+        // The arm may have restarted: this state is the new baseline.
+        self.continuity.reset();
+        self.continuity.observe(state, self.limits.max_gap);
+        self.setpoint = Some(Setpoint::Hold(state.q));
+        self.stopping_s = None;
+        let _ = events.push(Event::Recovered { request_id });
+        self.set_mode(ControllerMode::Holding, events);
+    }
+}
+
+#[cfg(test)]
+mod tests;

@@ -1,0 +1,167 @@
+//! Executing one motion: stepping through its segments at the arm's pace, firing each
+//! segment's gripper action once, waiting where a segment waits, and deciding how it ended.
+
+use super::events::{Event, Events, Motion, Outcome};
+use crate::model::DOF;
+use crate::motion::{GripperMove, JointSample, Segment};
+use shm_types::{ArmState, GripperAction};
+
+/// How close every joint must come to the goal for a motion to count as finished, rad.
+pub const SETTLE_TOLERANCE_RAD: f64 = 0.01;
+/// How long after the plan ends the arm may take to settle, s.
+pub const SETTLE_TIMEOUT_S: f64 = 2.0;
+/// How long the approach waits for the fingers to open, s.
+pub const OPEN_TIMEOUT_S: f64 = 3.0;
+
+/// A motion being executed.
+#[derive(Debug)]
+pub(crate) struct Running {
+    pub(crate) motion: Motion,
+    segment: usize,
+    /// Time into the current segment, s.
+    t_s: f64,
+    entered: bool,
+    waited_s: f64,
+    settle_s: f64,
+    missed: Option<Outcome>,
+}
+
+fn at_rest(q: [f64; DOF]) -> JointSample {
+    JointSample {
+        q,
+        dq: [0.0; DOF],
+        ddq: [0.0; DOF],
+    }
+}
+
+impl Running {
+    pub(crate) fn new(motion: Motion) -> Self {
+        Self {
+            motion,
+            segment: 0,
+            t_s: 0.0,
+            entered: false,
+            waited_s: 0.0,
+            settle_s: 0.0,
+            missed: None,
+        }
+    }
+
+    pub(crate) fn request_id(&self) -> u64 {
+        self.motion.request_id
+    }
+
+    /// Advances `dt_s` of robot time with the arm in `arm`: the desired state now, and the
+    /// outcome once the motion has ended. Allocation-free.
+    pub(crate) fn advance(
+        &mut self,
+        dt_s: f64,
+        arm: &ArmState,
+        events: &mut Events,
+    ) -> (JointSample, Option<Outcome>) {
+        let mut remaining = dt_s;
+        loop {
+            let Some(segment) = self.motion.task.segments().get(self.segment) else {
+                return self.settle(remaining, arm);
+            };
+            if !self.entered {
+                self.entered = true;
+                if let Some(missed) = enter(segment, self.motion.request_id, arm, events) {
+                    self.missed = Some(missed);
+                }
+            }
+            if let Segment::AwaitOpen { q, min_width_m } = segment {
+                if arm.gripper_width_m < *min_width_m {
+                    self.waited_s += remaining;
+                    let outcome = (self.waited_s > OPEN_TIMEOUT_S).then_some(
+                        Outcome::GripperNotOpen {
+                            width_m: arm.gripper_width_m,
+                            needed_m: *min_width_m,
+                        },
+                    );
+                    return (at_rest(*q), outcome);
+                }
+            } else {
+                let d = segment.duration_s();
+                if self.t_s + remaining < d {
+                    self.t_s += remaining;
+                    return (segment.sample(self.t_s), None);
+                }
+                remaining -= d - self.t_s;
+            }
+            self.segment += 1;
+            self.t_s = 0.0;
+            self.entered = false;
+        }
+    }
+
+    /// After the last segment: hold the goal until the arm has settled there, or time out.
+    fn settle(&mut self, dt_s: f64, arm: &ArmState) -> (JointSample, Option<Outcome>) {
+        let goal = self.motion.task.goal();
+        self.settle_s += dt_s;
+        let (joint, error_rad) = (0..DOF)
+            .map(|i| (i, (arm.q[i] - goal[i]).abs()))
+            .fold((0, 0.0), |best, e| if e.1 > best.1 { e } else { best });
+        let outcome = if error_rad <= SETTLE_TOLERANCE_RAD {
+            Some(self.missed.unwrap_or(Outcome::Done))
+        } else if self.settle_s > SETTLE_TIMEOUT_S {
+            Some(Outcome::NotReached {
+                joint: joint as u8 + 1,
+                error_rad,
+            })
+        } else {
+            None
+        };
+        (at_rest(goal), outcome)
+    }
+}
+
+/// Fires `segment`'s action on entering it; returns the miss when it is a failed grasp check.
+fn enter(segment: &Segment, request_id: u64, arm: &ArmState, events: &mut Events) -> Option<Outcome> {
+    let open = shm_types::motion::MAX_GRIPPER_WIDTH_M;
+    match segment {
+        Segment::Gripper { command, .. } => {
+            let (action, width_m, force_n) = match *command {
+                GripperMove::Open => (GripperAction::Move, open, 0.0),
+                GripperMove::Grasp { width_m, force_n } => (GripperAction::Grasp, width_m, force_n),
+            };
+            let _ = events.push(Event::Gripper {
+                request_id,
+                action,
+                width_m,
+                force_n,
+            });
+            None
+        }
+        Segment::CheckGrasp {
+            width_m,
+            epsilon_inner_m,
+            epsilon_outer_m,
+            ..
+        } => {
+            let w = arm.gripper_width_m;
+            let grasped = arm.grasped == 1;
+            if grasped && w > width_m - epsilon_inner_m && w < width_m + epsilon_outer_m {
+                return None;
+            }
+            let _ = events.push(Event::GraspMissed {
+                request_id,
+                width_m: w,
+                expected_m: *width_m,
+            });
+            // Let go of whatever the fingers hold, then retreat as planned.
+            let _ = events.push(Event::Gripper {
+                request_id,
+                action: GripperAction::Move,
+                width_m: open,
+                force_n: 0.0,
+            });
+            Some(Outcome::GraspMissed {
+                width_m: w,
+                expected_m: *width_m,
+                grasped,
+            })
+        }
+        Segment::Joint(_) | Segment::Line(_) | Segment::AwaitOpen { .. } => None,
+    }
+}

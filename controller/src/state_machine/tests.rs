@@ -1,0 +1,465 @@
+//! Every transition of the state machine, driven by hand-made arm states.
+
+use super::*;
+use crate::model::READY_Q;
+use crate::motion::{CartesianLimits, JointLimits, TaskPlanner, pointing_down};
+use proptest::prelude::*;
+use shm_types::{GripperAction, error_flags};
+
+const DT_NS: u64 = CONTROL_PERIOD_NS;
+
+fn config() -> Config {
+    Config::defaults().unwrap()
+}
+
+/// An arm that follows the desired state exactly and reports the joint torque that motion
+/// needs, so neither monitor sees anything unless a test says so.
+struct IdealArm {
+    state: ArmState,
+    model: ArmDynamics,
+}
+
+impl IdealArm {
+    fn at(q: [f64; DOF]) -> Self {
+        Self {
+            state: ArmState {
+                seq: 1,
+                robot_time_ns: DT_NS,
+                q,
+                control_command_success_rate: 1.0,
+                ..Default::default()
+            },
+            model: ArmDynamics::new(panda().unwrap()),
+        }
+    }
+
+    /// The next state after one cycle in which the arm did what `m` wanted.
+    fn follow(&mut self, m: &ControlStateMachine, command: Option<&TorqueCommand>) -> ArmState {
+        let d = m.desired();
+        let dt = DT_NS as f64 * 1e-9;
+        let ddq: [f64; DOF] = core::array::from_fn(|i| (d.dq[i] - self.state.dq[i]) / dt);
+        self.state.tau_measured = self.model.rnea(&self.state.q, &self.state.dq, &ddq, false);
+        self.state.q = d.q;
+        self.state.dq = d.dq;
+        if let Some(c) = command {
+            self.state.tau_commanded = c.tau;
+        }
+        self.tick()
+    }
+
+    /// The next state with the arm where it is.
+    fn tick(&mut self) -> ArmState {
+        self.state.seq += 1;
+        self.state.robot_time_ns += DT_NS;
+        self.state
+    }
+}
+
+fn planner(chain: &crate::model::ArmChain) -> TaskPlanner<'_> {
+    let robot = config().robot;
+    TaskPlanner {
+        chain,
+        joints: JointLimits::from_config(&robot, 0.5),
+        cartesian: CartesianLimits::panda(0.5),
+        home: robot.home_q_rad,
+        dt_s: 1e-3,
+        ik: Default::default(),
+    }
+}
+
+fn move_to(request_id: u64, from: &[f64; DOF], to: &[f64; DOF]) -> Motion {
+    let chain = panda().unwrap();
+    Motion {
+        request_id,
+        task: planner(&chain).move_to(from, to).unwrap(),
+        trail: Default::default(),
+    }
+}
+
+fn goal_from_ready() -> [f64; DOF] {
+    let mut goal = READY_Q;
+    goal[0] += 0.4;
+    goal[3] += 0.3;
+    goal
+}
+
+/// Runs `cycles` cycles with an ideal arm, collecting events.
+fn run(m: &mut ControlStateMachine, arm: &mut IdealArm, cycles: usize) -> Vec<Event> {
+    let mut all = Vec::new();
+    let mut state = arm.state;
+    for _ in 0..cycles {
+        let (command, events) = m.process(&state);
+        all.extend(events);
+        while m.take_retired().is_some() {}
+        state = arm.follow(m, command.as_ref());
+    }
+    all
+}
+
+fn holding_at_ready() -> (ControlStateMachine, IdealArm) {
+    let mut m = ControlStateMachine::new(&config()).unwrap();
+    let mut arm = IdealArm::at(READY_Q);
+    let events = run(&mut m, &mut arm, 3);
+    assert_eq!(events, [Event::ModeChanged { mode: ControllerMode::Holding }]);
+    (m, arm)
+}
+
+fn faults(events: &[Event]) -> Vec<FaultCode> {
+    events
+        .iter()
+        .filter_map(|e| match e {
+            Event::Faulted { fault, .. } => Some(fault.code),
+            _ => None,
+        })
+        .collect()
+}
+
+#[test]
+fn the_first_state_starts_holding_and_every_command_answers_its_state() {
+    let mut m = ControlStateMachine::new(&config()).unwrap();
+    assert_eq!(m.mode(), ControllerMode::Idle);
+    let arm = IdealArm::at(READY_Q);
+    let (command, events) = m.process(&arm.state);
+    assert_eq!(m.mode(), ControllerMode::Holding);
+    assert_eq!(events.as_slice(), [Event::ModeChanged { mode: ControllerMode::Holding }]);
+    let command = command.expect("holding commands");
+    assert_eq!((command.state_seq, command.tau), (arm.state.seq, [0.0; DOF]));
+    // The same state again is not answered twice.
+    assert_eq!(m.process(&arm.state).0, None);
+}
+
+#[test]
+fn a_motion_runs_to_its_goal_and_the_controller_holds_there() {
+    let (mut m, mut arm) = holding_at_ready();
+    let goal = goal_from_ready();
+    let events = m.apply(Command::Start(move_to(9, &READY_Q, &goal)));
+    assert_eq!(
+        events.as_slice(),
+        [Event::Started { request_id: 9 }, Event::ModeChanged { mode: ControllerMode::Moving }]
+    );
+    assert_eq!(m.running(), Some(9));
+    let events = run(&mut m, &mut arm, 5000);
+    assert_eq!(
+        events,
+        [
+            Event::Finished { request_id: 9, outcome: Outcome::Done },
+            Event::ModeChanged { mode: ControllerMode::Holding }
+        ]
+    );
+    assert_eq!(m.desired().q, goal);
+    assert!(m.take_retired().is_none(), "run() freed the finished motion");
+}
+
+#[test]
+fn a_plan_from_elsewhere_and_a_second_plan_while_moving_are_refused() {
+    let (mut m, mut arm) = holding_at_ready();
+    let mut elsewhere = READY_Q;
+    elsewhere[2] += 0.05;
+    let events = m.apply(Command::Start(move_to(1, &elsewhere, &goal_from_ready())));
+    assert!(matches!(
+        events.as_slice(),
+        [Event::Refused { request_id: 1, why: Refusal::StartMismatch { joint: 3, .. } }]
+    ));
+    assert!(m.take_retired().is_some(), "the refused plan is handed back to be freed");
+    m.apply(Command::Start(move_to(2, &READY_Q, &goal_from_ready())));
+    run(&mut m, &mut arm, 10);
+    let events = m.apply(Command::Start(move_to(3, &READY_Q, &READY_Q)));
+    assert_eq!(events.as_slice(), [Event::Refused { request_id: 3, why: Refusal::Busy }]);
+    assert_eq!(m.running(), Some(2));
+}
+
+#[test]
+fn stop_decelerates_to_rest_reports_it_and_a_new_plan_starts_from_there() {
+    let (mut m, mut arm) = holding_at_ready();
+    m.apply(Command::Start(move_to(4, &READY_Q, &goal_from_ready())));
+    run(&mut m, &mut arm, 400);
+    let moving = m.desired();
+    assert!(moving.dq.iter().any(|v| v.abs() > 0.05), "mid-motion");
+    let events = m.apply(Command::Stop);
+    assert_eq!(
+        events.as_slice(),
+        [Event::Preempted { request_id: 4 }, Event::ModeChanged { mode: ControllerMode::Stopping }]
+    );
+    let events = run(&mut m, &mut arm, 2000);
+    let Some(stop_s) = events.iter().find_map(|e| match e {
+        Event::Stopped { stop_s } => Some(*stop_s),
+        _ => None,
+    }) else {
+        panic!("{events:?}")
+    };
+    assert_eq!(events[0], Event::ModeChanged { mode: ControllerMode::Holding });
+    assert!(stop_s > 0.0 && stop_s < 1.0, "{stop_s}");
+    assert_eq!(m.mode(), ControllerMode::Holding);
+    let rest = m.desired().q;
+    assert!(m.desired().dq.iter().all(|v| *v == 0.0));
+    // The stop travelled forward along the motion, not back.
+    assert!(rest[0] > moving.q[0]);
+    let events = m.apply(Command::Start(move_to(5, &rest, &READY_Q)));
+    assert_eq!(events[0], Event::Started { request_id: 5 });
+}
+
+#[test]
+fn stop_while_holding_is_done_at_once() {
+    let (mut m, _) = holding_at_ready();
+    assert_eq!(m.apply(Command::Stop).as_slice(), [Event::Stopped { stop_s: 0.0 }]);
+    assert_eq!(m.mode(), ControllerMode::Holding);
+}
+
+#[test]
+fn an_arm_reflex_latches_stops_commanding_and_only_recovery_clears_it() {
+    let (mut m, mut arm) = holding_at_ready();
+    m.apply(Command::Start(move_to(6, &READY_Q, &goal_from_ready())));
+    run(&mut m, &mut arm, 100);
+    arm.state.error_flags = error_flags::COLLISION;
+    let state = arm.tick();
+    let (command, events) = m.process(&state);
+    assert_eq!(command, None, "a braked arm is not commanded");
+    assert!(matches!(
+        events.as_slice(),
+        [Event::Faulted { fault, aborted: Some(6) }, Event::ModeChanged { mode: ControllerMode::Fault }]
+            if fault.code == FaultCode::ArmReflex && fault.arm_flags == error_flags::COLLISION
+    ));
+    let refused = m.apply(Command::Start(move_to(7, &READY_Q, &READY_Q)));
+    assert_eq!(
+        refused.as_slice(),
+        [Event::Refused { request_id: 7, why: Refusal::InFault(FaultCode::ArmReflex) }]
+    );
+    // Still latched while the arm reports its error, even after a recovery request.
+    assert_eq!(m.apply(Command::Recover { request_id: 8 }).as_slice(), [Event::RecoverArm { request_id: 8 }]);
+    assert_eq!(m.process(&arm.tick()).0, None);
+    assert_eq!(m.mode(), ControllerMode::Fault);
+    // The arm cleared its reflex: hold where it is, filter reset.
+    arm.state.error_flags = 0;
+    let state = arm.tick();
+    let (command, events) = m.process(&state);
+    assert_eq!(
+        events.as_slice(),
+        [Event::Recovered { request_id: 8 }, Event::ModeChanged { mode: ControllerMode::Holding }]
+    );
+    assert_eq!(m.desired().q, state.q);
+    assert!(command.is_some());
+}
+
+#[test]
+fn a_fault_without_a_recovery_request_stays_latched_when_the_arm_is_healthy_again() {
+    let (mut m, mut arm) = holding_at_ready();
+    arm.state.error_flags = error_flags::TORQUE_RATE_LIMIT;
+    m.process(&arm.tick());
+    arm.state.error_flags = 0;
+    for _ in 0..50 {
+        assert_eq!(m.process(&arm.tick()).0, None);
+    }
+    assert_eq!(m.mode(), ControllerMode::Fault);
+}
+
+#[test]
+fn a_restarted_arm_and_a_long_gap_are_faults_a_short_gap_is_counted() {
+    let (mut m, mut arm) = holding_at_ready();
+    // The arm's next state is already one ahead of the last one answered; 5 more are lost.
+    arm.state.seq += 5;
+    arm.state.robot_time_ns += 5 * DT_NS;
+    let (command, events) = m.process(&arm.tick());
+    assert!(command.is_some() && events.is_empty());
+    assert_eq!(m.snapshot().lost_states, 6);
+
+    arm.state.seq += 21;
+    arm.state.robot_time_ns += 21 * DT_NS;
+    let (_, events) = m.process(&arm.tick());
+    assert_eq!(faults(&events), [FaultCode::StateGap]);
+
+    let (mut m, mut arm) = holding_at_ready();
+    arm.state.seq = 0;
+    arm.state.robot_time_ns = 0;
+    let (command, events) = m.process(&arm.tick());
+    assert_eq!(faults(&events), [FaultCode::ArmRestarted]);
+    assert_eq!(command, None, "a restarted arm is not commanded before a recovery");
+    m.apply(Command::Recover { request_id: 1 });
+    let (command, _) = m.process(&arm.tick());
+    assert_eq!(m.mode(), ControllerMode::Holding);
+    assert!(command.is_some());
+}
+
+#[test]
+fn silence_beyond_the_time_out_is_arm_lost() {
+    let (mut m, _) = holding_at_ready();
+    assert!(m.on_silence(9_000_000).is_empty());
+    let events = m.on_silence(11_000_000);
+    assert_eq!(faults(&events), [FaultCode::ArmLost]);
+    assert_eq!(m.fault().unwrap().value, 11.0);
+}
+
+#[test]
+fn an_invalid_state_is_a_fault() {
+    let (mut m, _) = holding_at_ready();
+    let why = Rejection::NonFinite { field: "arm.dq", index: 2 };
+    let events = m.on_invalid_state(why);
+    assert_eq!(faults(&events), [FaultCode::InvalidState]);
+    assert_eq!(m.fault().unwrap().rejection, Some(why));
+}
+
+#[test]
+fn a_state_whose_dynamics_overflow_faults_and_never_yields_a_non_finite_torque() {
+    let (mut m, mut arm) = holding_at_ready();
+    arm.state.dq = [1e200; DOF];
+    let (command, events) = m.process(&arm.tick());
+    assert_eq!(command, None);
+    assert_eq!(faults(&events), [FaultCode::BadCommand]);
+    for _ in 0..20 {
+        if let (Some(c), _) = m.process(&arm.tick()) {
+            assert!(c.tau.iter().all(|t| t.is_finite()));
+        }
+    }
+    arm.state.dq = [0.0; DOF];
+    for _ in 0..5 {
+        let (c, _) = m.process(&arm.tick());
+        assert!(c.is_none_or(|c| c.tau.iter().all(|t| t.is_finite())));
+    }
+}
+
+#[test]
+fn an_arm_that_does_not_follow_trips_the_following_error() {
+    let (mut m, mut arm) = holding_at_ready();
+    m.apply(Command::Start(move_to(3, &READY_Q, &goal_from_ready())));
+    let mut codes = Vec::new();
+    for _ in 0..3000 {
+        let (_, events) = m.process(&arm.tick());
+        codes.extend(faults(&events));
+    }
+    assert_eq!(codes, [FaultCode::FollowingError]);
+    let f = m.fault().unwrap();
+    assert!(f.value > f.limit && f.limit == 0.1, "{f}");
+}
+
+#[test]
+fn a_torque_the_motion_does_not_explain_is_a_collision() {
+    let (mut m, mut arm) = holding_at_ready();
+    let mut state = arm.state;
+    let mut codes = Vec::new();
+    for k in 0..200 {
+        let (command, events) = m.process(&state);
+        codes.extend(faults(&events));
+        state = arm.follow(&m, command.as_ref());
+        if k > 100 {
+            state.tau_measured[1] += 40.0; // pushed on joint 2
+        }
+    }
+    assert_eq!(codes, [FaultCode::ExternalTorque]);
+    assert_eq!(m.fault().unwrap().joint, 2);
+}
+
+fn grasp_motion(request_id: u64) -> Motion {
+    let chain = panda().unwrap();
+    let grasp = pointing_down(nalgebra::Vector3::new(0.5, 0.1, 0.03));
+    Motion {
+        request_id,
+        task: planner(&chain).grasp(&READY_Q, &grasp, 0.05, 60.0).unwrap(),
+        trail: Default::default(),
+    }
+}
+
+/// Runs a grasp with a gripper that opens at once and closes to `closes_to` (grasped or not).
+fn grasp_with(closes_to: f64, grasped: bool) -> Vec<Event> {
+    let (mut m, mut arm) = holding_at_ready();
+    arm.state.gripper_width_m = 0.0;
+    m.apply(Command::Start(grasp_motion(11)));
+    let mut all = Vec::new();
+    let mut state = arm.state;
+    for _ in 0..30_000 {
+        let (command, events) = m.process(&state);
+        for e in &events {
+            if let Event::Gripper { action, width_m, .. } = e {
+                (arm.state.gripper_width_m, arm.state.grasped) = match action {
+                    GripperAction::Grasp => (closes_to, u8::from(grasped)),
+                    _ => (*width_m, 0),
+                };
+            }
+        }
+        let done = events.iter().any(|e| matches!(e, Event::Finished { .. }));
+        all.extend(events);
+        state = arm.follow(&m, command.as_ref());
+        if done {
+            break;
+        }
+    }
+    all
+}
+
+#[test]
+fn a_grasp_that_holds_the_object_is_done() {
+    let events = grasp_with(0.049, true);
+    let grippers: Vec<_> = events
+        .iter()
+        .filter_map(|e| match e {
+            Event::Gripper { action, .. } => Some(*action),
+            _ => None,
+        })
+        .collect();
+    assert_eq!(grippers, [GripperAction::Move, GripperAction::Grasp]);
+    assert!(events.contains(&Event::Finished { request_id: 11, outcome: Outcome::Done }));
+}
+
+#[test]
+fn a_grasp_that_closes_on_nothing_retreats_and_is_reported_missed() {
+    let events = grasp_with(0.0, false);
+    assert!(events.contains(&Event::GraspMissed { request_id: 11, width_m: 0.0, expected_m: 0.05 }));
+    assert!(events.contains(&Event::Finished {
+        request_id: 11,
+        outcome: Outcome::GraspMissed { width_m: 0.0, expected_m: 0.05, grasped: false }
+    }));
+}
+
+#[test]
+fn the_approach_waits_for_the_fingers_to_open() {
+    let (mut m, mut arm) = holding_at_ready();
+    arm.state.gripper_width_m = 0.0;
+    m.apply(Command::Start(grasp_motion(12)));
+    let mut state = arm.state;
+    let mut finished = None;
+    // The gripper never opens: the arm waits at the pre-grasp, then gives up.
+    for _ in 0..20_000 {
+        let (command, events) = m.process(&state);
+        finished = finished.or(events.iter().find_map(|e| match e {
+            Event::Finished { outcome, .. } => Some(*outcome),
+            _ => None,
+        }));
+        state = arm.follow(&m, command.as_ref());
+    }
+    assert!(matches!(finished, Some(Outcome::GripperNotOpen { needed_m, .. }) if (needed_m - 0.06).abs() < 1e-12));
+}
+
+proptest! {
+    #![proptest_config(ProptestConfig::with_cases(24))]
+    /// Start, preempt (stop) and fault switches keep the desired state jerk-bounded across the
+    /// 1 ms step: relative to the previous desired state for starts and stops, relative to the
+    /// measured state for a fault (which brakes from where the arm is).
+    #[test]
+    fn every_switch_is_jerk_bounded(stop_after in 1usize..1500, fault in any::<bool>()) {
+        let limits = JointLimits::from_config(&config().robot, 1.0);
+        let (mut m, mut arm) = holding_at_ready();
+        m.apply(Command::Start(move_to(1, &READY_Q, &goal_from_ready())));
+        let dt = DT_NS as f64 * 1e-9;
+        let mut state = arm.state;
+        let mut previous = m.desired();
+        for k in 0..3000 {
+            if k == stop_after {
+                if fault {
+                    m.on_invalid_state(Rejection::NonFinite { field: "arm.q", index: 0 });
+                } else {
+                    m.apply(Command::Stop);
+                }
+            }
+            let (command, _) = m.process(&state);
+            let d = m.desired();
+            for i in 0..DOF {
+                let jerk = (d.ddq[i] - previous.ddq[i]) / dt;
+                prop_assert!(jerk.abs() <= limits.jerk[i] * (1.0 + 1e-6), "step {} joint {} jerk {}", k, i, jerk);
+                prop_assert!(d.dq[i].abs() <= limits.dq[i] * (1.0 + 1e-9));
+                prop_assert!(d.ddq[i].abs() <= limits.ddq[i] * (1.0 + 1e-9));
+                prop_assert!((d.q[i] - previous.q[i]).abs() <= limits.dq[i] * dt * 1.01);
+            }
+            previous = d;
+            state = arm.follow(&m, command.as_ref());
+        }
+        prop_assert!(m.desired().dq.iter().all(|v| v.abs() < 1e-9), "at rest in the end");
+    }
+}

@@ -11,10 +11,12 @@
 //! loop only samples finished plans.
 
 mod joint_impedance;
+pub mod collision;
 pub mod model;
 pub mod motion;
 pub mod planning;
 pub mod realtime;
+pub mod runtime;
 pub mod state_machine;
 
 pub use joint_impedance::{JointImpedance, NonFiniteTorque};

@@ -1,17 +1,24 @@
-//! The controller process: answers every arm state with a torque command and executes motion
-//! requests planned on a separate thread.
+//! The controller process. The control thread answers every arm state (nothing but control,
+//! see `controller::runtime`); this thread opens the request, status and gripper services, runs
+//! the dispatcher and the planning thread, and publishes and logs what the control thread did.
 
 use clap::Parser;
-use controller::planning::Planning;
-use controller::{ControlEvent, ControlLoop, Motion};
+use controller::collision::Obstacle;
+use controller::model::{ArmChain, panda};
+use controller::planning::{PlanFailure, Planning};
+use controller::runtime::{
+    Dispatcher, IoEnds, Output, Queues, controller_state, log_event, run_control_thread,
+};
+use controller::{Command, ControlStateMachine};
+use core::sync::atomic::{AtomicBool, Ordering};
 use core::time::Duration;
-use shm_types::ipc::{Poller, Publisher};
+use shm_types::ipc::{Ipc, Publisher, Subscriber};
 use shm_types::process::{CommonArgs, Process, ProcessError, exit_with};
 use shm_types::{
-    ArmState, FailureReason, GripperAction, GripperCommand, LatencyReport, LatencyTrail,
-    MotionKind, MotionRequest, MotionState, MotionStatus, Stage, Text, TorqueCommand,
-    monotonic_now_ns,
+    ArmRecovery, ControllerState, FailureReason, GripperCommand, GroundingResult, MotionKind,
+    MotionRequest, MotionStatus, StopRequest, monotonic_now_ns,
 };
+use std::collections::VecDeque;
 use std::process::ExitCode;
 
 /// The 1 kHz Panda joint-impedance controller.
@@ -22,231 +29,189 @@ struct Args {
     common: CommonArgs,
 }
 
+/// How often the controller state is published when nothing changes, ns.
+const STATE_PERIOD_NS: u64 = 50_000_000;
+
 fn main() -> ExitCode {
     exit_with(run(&Args::parse()))
 }
 
-fn status(
-    out: &Publisher<MotionStatus>,
-    request_id: u64,
-    state: MotionState,
-    reason: FailureReason,
-    detail: &str,
-    mut trail: LatencyTrail,
-) -> Result<(), ProcessError> {
-    let stage = match state {
-        MotionState::Running => Stage::MotionStarted,
-        _ => Stage::MotionDone,
-    };
-    trail.stamp(stage);
-    tracing::info!(request = request_id, ?state, ?reason, detail, "motion");
-    let progress = if state == MotionState::Running {
-        0.0
-    } else {
-        1.0
-    };
-    out.send(MotionStatus {
-        request_id,
-        stamp_ns: monotonic_now_ns(),
-        progress,
-        trail,
-        state: state as u8,
-        reason: reason as u8,
-        detail: Text::new(detail),
-        ..Default::default()
-    })?;
-    Ok(())
-}
-
-/// The stamps of a request in flight (default if unknown).
-fn trail_of(trails: &[(u64, LatencyTrail)], request_id: u64) -> LatencyTrail {
-    trails
-        .iter()
-        .find(|(r, _)| *r == request_id)
-        .map_or_else(LatencyTrail::default, |(_, t)| *t)
-}
-
-/// The stamps of a request that has ended, forgetting it.
-fn take_trail(trails: &mut Vec<(u64, LatencyTrail)>, request_id: u64) -> LatencyTrail {
-    let trail = trail_of(trails, request_id);
-    trails.retain(|(r, _)| *r != request_id);
-    trail
+fn other(e: impl std::fmt::Display) -> ProcessError {
+    ProcessError::Other(e.to_string())
 }
 
 fn run(args: &Args) -> Result<(), ProcessError> {
     let p = Process::start("controller", &args.common)?;
-    let mut states = p.ipc.subscriber::<ArmState>()?;
-    let torques = p.ipc.publisher::<TorqueCommand>()?;
-    let mut requests = p.ipc.subscriber::<MotionRequest>()?;
-    let statuses = p.ipc.publisher::<MotionStatus>()?;
-    let gripper = p.ipc.publisher::<GripperCommand>()?;
-    let model_error =
-        |e: controller::model::ModelError| ProcessError::Other(format!("arm model: {e}"));
-    let planning = Planning::spawn(&p.config).map_err(|e| ProcessError::Other(e.to_string()))?;
-    let applied = controller::realtime::apply(&p.config.controller)
-        .map_err(|e| ProcessError::Other(e.to_string()))?;
-    if !applied.is_empty() {
-        tracing::info!(settings = ?applied, "real-time");
-    }
-    // The arm is the clock: poll for its next state, sleeping between polls unless configured
-    // to busy-poll.
-    let mut poller = Poller::new(Duration::from_micros(u64::from(
-        p.config.controller.poll_period_us,
-    )));
-    let mut control = ControlLoop::new(&p.config).map_err(model_error)?;
-    let mut last_state: Option<ArmState> = None;
-    let mut trails: Vec<(u64, LatencyTrail)> = Vec::with_capacity(16);
-    let mut to_free: Option<Motion> = None;
-    let mut next_gripper_id = 1;
-    // Arm state published -> torque command published: the controller's share of the 1 ms budget.
-    let mut reaction = LatencyReport::new("state->command");
-    p.ready();
+    let mut side = IoSide::open(&p.ipc)?;
+    let planning = Planning::spawn(&p.config).map_err(other)?;
+    let machine = ControlStateMachine::new(&p.config).map_err(other)?;
+    let mut queues = Queues::new();
+    let (rt_ends, mut io) = queues.split();
+    let running = AtomicBool::new(true);
 
-    while poller.next(&p.ipc) {
-        while let Some(state) = states.receive()? {
-            let (mut command, event) = control.process(&state);
-            command.published_ns = monotonic_now_ns();
-            torques.send(command)?;
-            reaction.record_since(state.published_ns, command.published_ns);
-            last_state = Some(*state);
-            match event {
-                Some(ControlEvent::Started { request_id }) => status(
-                    &statuses,
-                    request_id,
-                    MotionState::Running,
-                    FailureReason::None,
-                    "started",
-                    trail_of(&trails, request_id),
-                )?,
-                Some(ControlEvent::Gripper {
-                    width_m, force_n, ..
-                }) => {
-                    gripper.send(GripperCommand {
-                        command_id: next_gripper_id,
-                        width_m,
-                        force_n,
-                        action: GripperAction::Grasp as u8,
-                        ..Default::default()
-                    })?;
-                    next_gripper_id += 1;
-                }
-                Some(ControlEvent::Finished { request_id }) => {
-                    status(
-                        &statuses,
-                        request_id,
-                        MotionState::Done,
-                        FailureReason::None,
-                        "done",
-                        take_trail(&mut trails, request_id),
-                    )?;
-                }
-                Some(ControlEvent::NotReached {
-                    request_id,
-                    error_rad,
-                }) => {
-                    let detail =
-                        format!("arm did not reach the goal (joint error {error_rad:.3} rad)");
-                    status(
-                        &statuses,
-                        request_id,
-                        MotionState::Failed,
-                        FailureReason::ControllerFault,
-                        &detail,
-                        take_trail(&mut trails, request_id),
-                    )?;
-                }
-                None => {}
+    std::thread::scope(|scope| {
+        let control = std::thread::Builder::new()
+            .name("control".into())
+            .spawn_scoped(scope, || {
+                let report = run_control_thread(&p.config, machine, rt_ends, &running);
+                running.store(false, Ordering::Relaxed);
+                report
+            })
+            .map_err(other)?;
+        p.ready();
+        let mut outcome = Ok(());
+        while running.load(Ordering::Relaxed) && p.ipc.wait(Duration::from_millis(1)) {
+            if let Err(e) = side.poll(&planning, &mut io) {
+                outcome = Err(e);
+                break;
             }
         }
-        // Freeing a finished plan is the planning thread's job.
-        if to_free.is_none() {
-            to_free = control.take_retired();
-        }
-        if let Some(m) = to_free.take() {
-            to_free = planning.retire(m);
-        }
-        while let Some(request) = requests.receive()? {
-            let mut trail = request.trail;
-            trail.stamp(Stage::MotionAccepted);
-            match (request.kind(), &last_state) {
-                (Ok(MotionKind::Stop), _) => {
-                    if let Some(stopped) = control.stop(last_state.as_ref()) {
-                        status(
-                            &statuses,
-                            stopped.request_id,
-                            MotionState::Failed,
-                            FailureReason::Preempted,
-                            "stopped",
-                            stopped.trail,
-                        )?;
-                        to_free = to_free.or(Some(stopped));
-                    }
-                    status(
-                        &statuses,
-                        request.request_id,
-                        MotionState::Done,
-                        FailureReason::None,
-                        "holding",
-                        trail,
-                    )?;
-                }
-                (_, None) => status(
-                    &statuses,
-                    request.request_id,
-                    MotionState::Failed,
-                    FailureReason::ControllerFault,
-                    "no arm state yet",
-                    trail,
-                )?,
-                (_, Some(s)) => {
-                    if planning.submit(*request, s.q) {
-                        trails.push((request.request_id, trail));
-                    } else {
-                        status(
-                            &statuses,
-                            request.request_id,
-                            MotionState::Failed,
-                            FailureReason::Rejected,
-                            "planning queue full",
-                            trail,
-                        )?;
-                    }
-                }
-            }
-        }
-        while let Some(result) = planning.poll() {
-            match result {
-                Ok(motion) => {
-                    if let Some(old) = control.start(motion) {
-                        status(
-                            &statuses,
-                            old.request_id,
-                            MotionState::Failed,
-                            FailureReason::Preempted,
-                            "superseded",
-                            old.trail,
-                        )?;
-                        // Freed on the planning thread; kept for the next cycle if its queue is full.
-                        if let Some(back) = planning.retire(old) {
-                            to_free = to_free.or(Some(back));
-                        }
-                    }
-                }
-                Err(f) => {
-                    let trail = take_trail(&mut trails, f.request_id);
-                    status(
-                        &statuses,
-                        f.request_id,
-                        MotionState::Failed,
-                        f.reason,
-                        &f.detail,
-                        trail,
-                    )?;
-                }
-            }
-        }
+        running.store(false, Ordering::Relaxed);
+        let report = control
+            .join()
+            .map_err(|_| other("the control thread panicked"))?
+            .map_err(other)?;
+        tracing::info!(
+            cycles = report.counters.cycles,
+            rejected = report.rejected,
+            skipped = report.skipped,
+            events_dropped = report.counters.events_dropped,
+            realtime = ?report.realtime,
+            requests = %side.requests.gate(),
+            "stopped"
+        );
+        tracing::info!("latency {}", report.reaction);
+        tracing::info!("latency {}", report.compute);
+        outcome
+    })
+}
+
+/// The non-real-time side: services, dispatcher, and what it remembers between polls.
+struct IoSide {
+    requests: Subscriber<MotionRequest>,
+    stops: Subscriber<StopRequest>,
+    groundings: Subscriber<GroundingResult>,
+    statuses: Publisher<MotionStatus>,
+    state_out: Publisher<ControllerState>,
+    gripper: Publisher<GripperCommand>,
+    recovery: Publisher<ArmRecovery>,
+    chain: ArmChain,
+    dispatcher: Dispatcher,
+    backlog: VecDeque<Command>,
+    scene: Vec<Obstacle>,
+    snapshot: Option<controller::state_machine::Snapshot>,
+    last_state_ns: u64,
+}
+
+impl IoSide {
+    fn open(ipc: &Ipc) -> Result<Self, ProcessError> {
+        Ok(Self {
+            requests: ipc.subscriber()?,
+            stops: ipc.subscriber()?,
+            groundings: ipc.subscriber()?,
+            statuses: ipc.publisher()?,
+            state_out: ipc.publisher()?,
+            gripper: ipc.publisher()?,
+            recovery: ipc.publisher()?,
+            chain: panda().map_err(other)?,
+            dispatcher: Dispatcher::new(),
+            backlog: VecDeque::new(),
+            scene: Vec::new(),
+            snapshot: None,
+            last_state_ns: 0,
+        })
     }
-    tracing::info!(states = %states.gate(), requests = %requests.gate(), "stopped");
-    tracing::info!("latency {reaction}");
-    Ok(())
+
+    fn poll(&mut self, planning: &Planning, io: &mut IoEnds<'_>) -> Result<(), ProcessError> {
+        let mut outputs = Vec::new();
+        // Stops first: nothing queued behind them may start.
+        while let Some(s) = self.stops.receive()? {
+            tracing::info!(request = s.request_id, "stop requested");
+            outputs.extend(self.dispatcher.on_stop(&s));
+        }
+        while let Some(r) = self.requests.receive()? {
+            tracing::info!(request = r.request_id, kind = ?r.kind(), "motion requested");
+            outputs.extend(self.dispatcher.on_request(&r));
+        }
+        if let Some(g) = self.groundings.receive_latest()? {
+            self.scene = g
+                .objects()
+                .iter()
+                .map(|o| Obstacle {
+                    id: o.id,
+                    centre_in_base_m: o.centroid_in_base_m,
+                    extent_m: o.extent_m,
+                })
+                .collect();
+        }
+        while let Some((epoch, plan)) = planning.poll() {
+            outputs.extend(self.dispatcher.on_plan(epoch, plan));
+        }
+        while let Some(e) = io.events.dequeue() {
+            log_event(&e);
+            outputs.extend(self.dispatcher.on_event(&e));
+        }
+        while let Some(s) = io.snapshots.dequeue() {
+            self.dispatcher.on_snapshot(&s);
+            self.snapshot = Some(s);
+        }
+        // Finished plans are freed here, off the control path.
+        while io.retired.dequeue().is_some() {}
+        let mut publish_state = false;
+        let mut pending = VecDeque::from(outputs);
+        while let Some(output) = pending.pop_front() {
+            match output {
+                Output::Status(s) => {
+                    tracing::info!(request = s.request_id, state = ?s.state(), reason = ?s.reason(), detail = s.detail.as_str(), "motion status");
+                    self.statuses.send(s)?;
+                }
+                Output::Gripper(g) => {
+                    self.gripper.send(g)?;
+                }
+                Output::Plan {
+                    request,
+                    from_q,
+                    epoch,
+                } => {
+                    // The object a grasp is for is not an obstacle.
+                    let grasp = request.kind() == Ok(MotionKind::Grasp);
+                    let obstacles = self
+                        .scene
+                        .iter()
+                        .filter(|o| !grasp || o.id != request.object_id)
+                        .copied()
+                        .collect();
+                    if !planning.submit(request, from_q, epoch, obstacles) {
+                        let full = PlanFailure {
+                            request_id: request.request_id,
+                            reason: FailureReason::Rejected,
+                            detail: "the planning queue is full".into(),
+                        };
+                        pending.extend(self.dispatcher.on_plan(epoch, Err(full)));
+                    }
+                }
+                Output::Control(c) => self.backlog.push_back(c),
+                Output::RecoverArm(r) => {
+                    tracing::info!("asking the arm to recover");
+                    self.recovery.send(r)?;
+                }
+                Output::PublishState => publish_state = true,
+            }
+        }
+        // The control thread drains its queue every poll; a full queue waits here, in order.
+        while let Some(c) = self.backlog.pop_front() {
+            if let Err(c) = io.commands.enqueue(c) {
+                self.backlog.push_front(c);
+                break;
+            }
+        }
+        let now = monotonic_now_ns();
+        if let Some(s) = &self.snapshot
+            && (publish_state || now.saturating_sub(self.last_state_ns) > STATE_PERIOD_NS)
+        {
+            self.state_out.send(controller_state(s, &self.chain))?;
+            self.last_state_ns = now;
+        }
+        Ok(())
+    }
 }

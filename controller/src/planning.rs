@@ -1,22 +1,29 @@
-//! Motion planning off the control path: a thread turns motion requests into [`Motion`]s (IK
-//! and path sampling allocate and take milliseconds) and drops retired ones, talking to the
-//! 1 kHz loop through bounded, preallocated channels.
+//! Motion planning off the control path: a thread turns motion requests into [`Motion`]s (IK,
+//! path sampling and collision checks allocate and take milliseconds) and hands them back
+//! through bounded channels, tagged with the cancellation epoch they were asked in.
+//!
+//! Every plan is checked before it runs: the request's speed is capped for human interaction,
+//! every move is slowed until the TCP stays below the configured speed, no joint may sweep more
+//! than the configured bound in one move (IK stays on the arm's branch), and the whole motion is
+//! collision-checked against the table, the arm itself, the scene's other objects and the
+//! workspace box.
 
+use crate::collision::{CollisionChecker, Contact, Obstacle};
+use crate::model::{ArmChain, DOF, IkConfig, ModelError, PANDA_URDF, panda};
+use crate::motion::{CartesianLimits, JointLimits, PlanError, Segment, Task, TaskPlanner};
 use crate::state_machine::Motion;
-use crate::model::{ArmChain, DOF, IkConfig, ModelError, panda};
-use crate::motion::{CartesianLimits, JointLimits, PlanError, TaskPlanner};
 use crossbeam_channel::{Receiver, Sender, TrySendError, bounded};
 use igrasp_config::Config;
+use igrasp_config::hardware::CONTROL_PERIOD_NS;
 use nalgebra::{Isometry3, Quaternion, Translation3, UnitQuaternion, Vector3};
 use shm_types::{FailureReason, MotionKind, MotionRequest};
 
 /// Work for the planning thread.
-enum Job {
-    Plan {
-        request: MotionRequest,
-        q: [f64; DOF],
-    },
-    Drop(Motion),
+struct Job {
+    request: MotionRequest,
+    q: [f64; DOF],
+    epoch: u64,
+    obstacles: Vec<Obstacle>,
 }
 
 /// A plan that could not be made.
@@ -41,105 +48,201 @@ pub enum PlanningError {
     Thread(#[from] std::io::Error),
 }
 
+/// A finished plan and the epoch it was asked in.
+pub type PlanResult = (u64, Result<Motion, PlanFailure>);
+
+/// Everything a plan is made with.
+pub struct MotionPlanner {
+    chain: ArmChain,
+    checker: CollisionChecker,
+    config: Config,
+}
+
+/// TCP speeds are measured at this many instants of a joint move.
+const SPEED_SAMPLES: usize = 64;
+
+impl MotionPlanner {
+    /// The project's Panda in the configured workspace.
+    pub fn new(config: &Config) -> Result<Self, ModelError> {
+        let chain = panda()?;
+        let checker = CollisionChecker::new(&chain, PANDA_URDF, &config.workspace)?;
+        Ok(Self {
+            chain,
+            checker,
+            config: config.clone(),
+        })
+    }
+
+    /// The collision checker.
+    pub fn checker(&self) -> &CollisionChecker {
+        &self.checker
+    }
+
+    /// Plans `request` from configuration `q` (rad, at rest), keeping clear of `obstacles`
+    /// (the object a grasp is for is left out by the caller).
+    pub fn plan(
+        &self,
+        request: &MotionRequest,
+        q: &[f64; DOF],
+        obstacles: &[Obstacle],
+    ) -> Result<Motion, PlanFailure> {
+        let fail = |reason, detail: String| PlanFailure {
+            request_id: request.request_id,
+            reason,
+            detail,
+        };
+        let c = &self.config.controller;
+        let fraction = request.speed_fraction.min(c.max_speed_fraction);
+        let mut cartesian = CartesianLimits::panda(fraction);
+        cartesian.velocity_m_per_s = cartesian.velocity_m_per_s.min(c.max_tcp_speed_m_per_s);
+        let planner = TaskPlanner {
+            chain: &self.chain,
+            joints: JointLimits::from_config(&self.config.robot, fraction),
+            cartesian,
+            home: self.config.robot.home_q_rad,
+            dt_s: CONTROL_PERIOD_NS as f64 * 1e-9,
+            ik: IkConfig::default(),
+        };
+        let t = request.target_in_base;
+        let [x, y, z, w] = t.rotation_xyzw;
+        let pose = Isometry3::from_parts(
+            Translation3::from(Vector3::from(t.translation_m)),
+            UnitQuaternion::from_quaternion(Quaternion::new(w, x, y, z)),
+        );
+        let task = match request.kind() {
+            Ok(MotionKind::PointAt) => planner.point_at(q, Vector3::from(t.translation_m)),
+            Ok(MotionKind::Grasp) => {
+                planner.grasp(q, &pose, request.gripper_width_m, request.grasp_force_n)
+            }
+            Ok(MotionKind::GoHome) => planner.move_to(q, &self.config.robot.home_q_rad),
+            Ok(MotionKind::Stop | MotionKind::Recover) | Err(_) => {
+                return Err(fail(FailureReason::Rejected, "not a motion to plan".into()));
+            }
+        };
+        let task = task.map_err(|e| match e {
+            PlanError::Unreachable(_) => fail(FailureReason::Unreachable, e.to_string()),
+            _ => fail(FailureReason::LimitViolation, e.to_string()),
+        })?;
+        if let Some((segment, joint, sweep)) = self.widest_sweep(&task) {
+            return Err(fail(
+                FailureReason::Unreachable,
+                format!(
+                    "segment {segment}: joint {joint} would turn {sweep:.2} rad in one move (bound {} rad): the solution is on another arm branch",
+                    c.max_joint_sweep_rad
+                ),
+            ));
+        }
+        let task = self.cap_tcp_speed(task);
+        self.checker
+            .check_task(&task, obstacles)
+            .map_err(|(segment, contact)| {
+                let reason = match contact {
+                    Contact::Workspace { .. } => FailureReason::Workspace,
+                    _ => FailureReason::Collision,
+                };
+                fail(reason, format!("segment {segment}: {contact}"))
+            })?;
+        Ok(Motion {
+            request_id: request.request_id,
+            task,
+            trail: request.trail,
+        })
+    }
+
+    /// The first joint move that turns a joint further than allowed: (segment, joint 1-based,
+    /// rad).
+    fn widest_sweep(&self, task: &Task) -> Option<(usize, usize, f64)> {
+        let bound = self.config.controller.max_joint_sweep_rad;
+        task.segments().iter().enumerate().find_map(|(k, s)| {
+            let (a, b) = (s.start(), s.goal());
+            (0..DOF)
+                .map(|i| (i, (b[i] - a[i]).abs()))
+                .find(|(_, d)| *d > bound)
+                .map(|(i, d)| (k, i + 1, d))
+        })
+    }
+
+    /// Slows every joint move until the TCP stays below the configured speed.
+    fn cap_tcp_speed(&self, task: Task) -> Task {
+        let cap = self.config.controller.max_tcp_speed_m_per_s;
+        let segments = task
+            .segments()
+            .iter()
+            .map(|s| match s {
+                Segment::Joint(j) => {
+                    let speed = self.peak_tcp_speed(j);
+                    if speed > cap {
+                        Segment::Joint(j.slowed_to(j.duration_s() * speed / cap))
+                    } else {
+                        s.clone()
+                    }
+                }
+                other => other.clone(),
+            })
+            .collect();
+        Task::new(segments)
+    }
+
+    fn peak_tcp_speed(&self, j: &crate::motion::JointTrajectory) -> f64 {
+        (0..=SPEED_SAMPLES)
+            .map(|k| {
+                let s = j.sample(j.duration_s() * k as f64 / SPEED_SAMPLES as f64);
+                let frames = self.chain.forward(&s.q);
+                let jac = self.chain.jacobian(&frames);
+                let dq = nalgebra::SVector::<f64, DOF>::from(s.dq);
+                (jac * dq).fixed_rows::<3>(0).norm()
+            })
+            .fold(0.0, f64::max)
+    }
+}
+
 /// The planning thread's handle.
 pub struct Planning {
     jobs: Sender<Job>,
-    results: Receiver<Result<Motion, PlanFailure>>,
-}
-
-/// Plans one request from configuration `q` (rad).
-pub fn plan(
-    chain: &ArmChain,
-    config: &Config,
-    request: &MotionRequest,
-    q: &[f64; DOF],
-) -> Result<Motion, PlanFailure> {
-    let fail = |reason, detail: String| PlanFailure {
-        request_id: request.request_id,
-        reason,
-        detail,
-    };
-    let fraction = request.speed_fraction;
-    let planner = TaskPlanner {
-        chain,
-        joints: JointLimits::from_config(&config.robot, fraction),
-        cartesian: CartesianLimits::panda(fraction),
-        home: config.robot.home_q_rad,
-        dt_s: igrasp_config::hardware::CONTROL_PERIOD_NS as f64 * 1e-9,
-        ik: IkConfig::default(),
-    };
-    let t = request.target_in_base;
-    let [x, y, z, w] = t.rotation_xyzw;
-    let pose = Isometry3::from_parts(
-        Translation3::from(Vector3::from(t.translation_m)),
-        UnitQuaternion::from_quaternion(Quaternion::new(w, x, y, z)),
-    );
-    let task = match request.kind() {
-        Ok(MotionKind::PointAt) => planner.point_at(q, Vector3::from(t.translation_m)),
-        Ok(MotionKind::Grasp) => {
-            planner.grasp(q, &pose, request.gripper_width_m, request.grasp_force_n)
-        }
-        Ok(MotionKind::GoHome) => planner.move_to(q, &config.robot.home_q_rad),
-        Ok(MotionKind::Stop | MotionKind::Recover) | Err(_) => {
-            return Err(fail(FailureReason::Rejected, "not a motion to plan".into()));
-        }
-    };
-    let task = task.map_err(|e| match e {
-        PlanError::Unreachable(_) => fail(FailureReason::Unreachable, e.to_string()),
-        _ => fail(FailureReason::LimitViolation, e.to_string()),
-    })?;
-    Ok(Motion {
-        request_id: request.request_id,
-        task,
-        trail: request.trail,
-    })
+    results: Receiver<PlanResult>,
 }
 
 impl Planning {
     /// Starts the planning thread.
     pub fn spawn(config: &Config) -> Result<Self, PlanningError> {
-        let chain = panda()?;
-        let config = config.clone();
+        let planner = MotionPlanner::new(config)?;
         let (jobs, job_rx) = bounded::<Job>(8);
         let (result_tx, results) = bounded(8);
         std::thread::Builder::new()
             .name("motion-planning".into())
             .spawn(move || {
                 for job in job_rx {
-                    match job {
-                        Job::Plan { request, q } => {
-                            if result_tx.send(plan(&chain, &config, &request, &q)).is_err() {
-                                return;
-                            }
-                        }
-                        Job::Drop(motion) => drop(motion),
+                    let result = planner.plan(&job.request, &job.q, &job.obstacles);
+                    if result_tx.send((job.epoch, result)).is_err() {
+                        return;
                     }
                 }
             })?;
         Ok(Self { jobs, results })
     }
 
-    /// Queues a plan of `request` from `q`; false when the queue is full.
-    pub fn submit(&self, request: MotionRequest, q: [f64; DOF]) -> bool {
+    /// Queues a plan of `request` from `q` in cancellation `epoch`; false when the queue is
+    /// full.
+    pub fn submit(
+        &self,
+        request: MotionRequest,
+        q: [f64; DOF],
+        epoch: u64,
+        obstacles: Vec<Obstacle>,
+    ) -> bool {
         !matches!(
-            self.jobs.try_send(Job::Plan { request, q }),
+            self.jobs.try_send(Job {
+                request,
+                q,
+                epoch,
+                obstacles
+            }),
             Err(TrySendError::Full(_) | TrySendError::Disconnected(_))
         )
     }
 
-    /// Hands a finished or preempted motion to the thread to free. When the queue is full the
-    /// motion comes back, to be handed over again later (never blocks, never leaks).
-    pub fn retire(&self, motion: Motion) -> Option<Motion> {
-        match self.jobs.try_send(Job::Drop(motion)) {
-            Err(TrySendError::Full(Job::Drop(m)) | TrySendError::Disconnected(Job::Drop(m))) => {
-                Some(m)
-            }
-            _ => None,
-        }
-    }
-
     /// A finished plan, if one is ready.
-    pub fn poll(&self) -> Option<Result<Motion, PlanFailure>> {
+    pub fn poll(&self) -> Option<PlanResult> {
         self.results.try_recv().ok()
     }
 }

@@ -3,8 +3,8 @@
 
 use controller::model::{DOF, IkConfig, panda};
 use controller::motion::{
-    CartesianLimits, JointLimits, LIFT_M, POINT_HEIGHT_M, PRE_GRASP_M, Segment, Task, TaskPlanner,
-    pointing_down,
+    CartesianLimits, GripperMove, JointLimits, LIFT_M, POINT_HEIGHT_M, PRE_GRASP_M, Segment, Task,
+    TaskPlanner, pointing_down,
 };
 use igrasp_config::Config;
 use nalgebra::{Isometry3, UnitQuaternion, Vector3};
@@ -86,10 +86,13 @@ fn grasp_approaches_in_a_straight_line_closes_lifts_and_goes_home() {
     );
     let task = p.grasp(&home, &grasp, 0.05, 60.0).unwrap();
     let segments = task.segments();
-    assert_eq!(segments.len(), 5);
+    // Open, to the pre-grasp, wait for the fingers, approach, close, check, lift, home.
+    assert_eq!(segments.len(), 8);
+    assert!(matches!(segments[0], Segment::Gripper { command: GripperMove::Open, .. }));
+    assert!(matches!(segments[2], Segment::AwaitOpen { min_width_m, .. } if (min_width_m - 0.06).abs() < 1e-12));
     let fk = |q: &[f64; DOF]| chain.forward(q).tcp;
     // Pre-grasp: 0.10 m back along the approach (TCP z) axis.
-    let Segment::Line(approach) = &segments[1] else {
+    let Segment::Line(approach) = &segments[3] else {
         panic!("approach is a line")
     };
     let start = fk(&approach.sample(0.0).q);
@@ -106,8 +109,12 @@ fn grasp_approaches_in_a_straight_line_closes_lifts_and_goes_home() {
     }
     let at_grasp = fk(&approach.goal());
     assert!((at_grasp.translation.vector - grasp.translation.vector).norm() < 1e-4);
-    assert!(matches!(segments[2], Segment::Gripper { width_m, .. } if width_m == 0.05));
-    let Segment::Line(lift) = &segments[3] else {
+    assert!(matches!(
+        segments[4],
+        Segment::Gripper { command: GripperMove::Grasp { width_m, .. }, .. } if width_m == 0.05
+    ));
+    assert!(matches!(segments[5], Segment::CheckGrasp { width_m, .. } if width_m == 0.05));
+    let Segment::Line(lift) = &segments[6] else {
         panic!("lift is a line")
     };
     assert!(

@@ -2,8 +2,10 @@
 //!
 //! The launcher and command line of the igrasp system: `igrasp run --profile demo` starts the
 //! processes of a profile ([`Profile`]), prefixes their logs with their names, stops them all on
-//! Ctrl-C, and when one dies stops the rest and exits non-zero naming it ([`supervisor`]).
+//! Ctrl-C, and when one dies stops the rest and exits non-zero naming it ([`supervisor`]);
+//! `igrasp arm ...` checks and moves the arm through a running controller ([`arm_cli`]).
 
+pub mod arm_cli;
 pub mod model_report;
 pub mod profile;
 pub mod supervisor;

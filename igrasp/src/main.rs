@@ -48,6 +48,18 @@ enum Command {
         #[arg(long)]
         json: bool,
     },
+    /// Check and move the arm through a running controller (same config and IGRASP_IPC_PREFIX).
+    Arm {
+        /// What to do.
+        #[command(subcommand)]
+        action: ArmCommand,
+        /// TOML file overriding any subset of the defaults.
+        #[arg(long, value_name = "FILE", global = true)]
+        config: Option<PathBuf>,
+        /// Print one JSON object on the last line (the only output format).
+        #[arg(long, global = true)]
+        json: bool,
+    },
     /// Print the effective configuration as TOML.
     Config {
         /// TOML file overriding any subset of the defaults.
@@ -56,8 +68,89 @@ enum Command {
     },
 }
 
+#[derive(Subcommand)]
+enum ArmCommand {
+    /// The controller's state: mode, fault, q, TCP, gripper.
+    Status,
+    /// Point at a base-frame position (the TCP 0.15 m above it, pointing down).
+    Point {
+        /// Position x,y,z in the base frame, m.
+        #[arg(long, allow_hyphen_values = true)]
+        at: String,
+        /// Return once the request is sent.
+        #[arg(long)]
+        no_wait: bool,
+        /// Fraction of the robot's speed limits (capped by the controller's configuration).
+        #[arg(long, default_value_t = 0.3)]
+        speed: f64,
+    },
+    /// Go to the home pose.
+    Home {
+        /// Return once the request is sent.
+        #[arg(long)]
+        no_wait: bool,
+        /// Fraction of the robot's speed limits (capped by the controller's configuration).
+        #[arg(long, default_value_t = 0.3)]
+        speed: f64,
+    },
+    /// Stop: decelerate to rest and cancel every queued motion.
+    Stop,
+    /// Leave a latched fault (clears the arm's reflex, then holds where the arm is).
+    Recover,
+}
+
+fn arm(action: ArmCommand, config: Option<PathBuf>) -> ExitCode {
+    use igrasp::arm_cli::{ArmAction, parse_point, run};
+    let config = match igrasp_config::Config::load_for_process(config.as_deref()) {
+        Ok(c) => c,
+        Err(e) => {
+            eprintln!("[igrasp] {e}");
+            return ExitCode::from(2);
+        }
+    };
+    let (action, wait, speed) = match action {
+        ArmCommand::Status => (ArmAction::Status, true, 0.3),
+        ArmCommand::Point { at, no_wait, speed } => match parse_point(&at) {
+            Ok(at) => (ArmAction::Point { at }, !no_wait, speed),
+            Err(e) => {
+                eprintln!("[igrasp] {e}");
+                return ExitCode::from(2);
+            }
+        },
+        ArmCommand::Home { no_wait, speed } => (ArmAction::Home, !no_wait, speed),
+        ArmCommand::Stop => (ArmAction::Stop, true, 0.3),
+        ArmCommand::Recover => (ArmAction::Recover, true, 0.3),
+    };
+    if !(speed > 0.0 && speed <= 1.0) {
+        eprintln!("[igrasp] --speed {speed} is outside (0, 1]");
+        return ExitCode::from(2);
+    }
+    let result = shm_types::ipc::Ipc::open("igrasp_arm", &config.ipc)
+        .map_err(igrasp::arm_cli::ArmCliError::from)
+        .and_then(|ipc| run(&ipc, action, wait, speed, &config.robot.home_q_rad));
+    match result {
+        Ok(report) => {
+            println!("{}", report.json);
+            if report.ok {
+                ExitCode::SUCCESS
+            } else {
+                ExitCode::FAILURE
+            }
+        }
+        Err(e) => {
+            eprintln!("[igrasp] {e}");
+            ExitCode::FAILURE
+        }
+    }
+}
+
 fn main() -> ExitCode {
     match Args::parse().command {
+        Command::Arm {
+            action,
+            config,
+            json: _,
+        } => arm(action, config),
         Command::Run {
             profile,
             config,

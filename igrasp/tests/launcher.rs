@@ -2,7 +2,7 @@
 //! stops the rest and exits non-zero naming it. It runs the sibling binaries that
 //! `cargo test --workspace` builds for the other crates' own process tests.
 
-use igrasp_tests::harness::{START_TIMEOUT, Spawned, unique_prefix};
+use igrasp_tests::harness::{START_TIMEOUT, Spawned, shared_machine_config, unique_prefix};
 use std::time::Duration;
 
 fn launcher(args: &[&str]) -> Spawned {
@@ -62,7 +62,9 @@ fn a_dead_process_stops_the_rest_and_is_named() {
 
 #[test]
 fn the_demo_profile_runs_the_pipeline_end_to_end() {
-    let mut l = launcher(&["run", "--profile", "demo", "--duration", "30"]);
+    let config = shared_machine_config();
+    let config = config.to_str().unwrap();
+    let mut l = launcher(&["run", "--profile", "demo", "--duration", "30", "--config", config]);
     let status = l.wait_exit(Duration::from_secs(90));
     let log = l.log_text();
     assert_eq!(status.code(), Some(0), "{log}");

@@ -211,7 +211,7 @@ impl Segmenter {
             centroid_in_base_m: centroid,
             extent_m: extent,
             grasp_in_base,
-            grasp_width_m: (narrow + 0.01).min(self.config.max_grasp_width_m),
+            grasp_width_m: narrow.min(self.config.max_grasp_width_m),
             target_score: 1.0,
             color_prob: color_distribution(c.rgb_sum.map(|s| s / n)),
             location_prob: vocabulary::location_distribution(

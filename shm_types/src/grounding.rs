@@ -25,7 +25,8 @@ pub struct ObjectGrounding {
     pub extent_m: [f64; 3],
     /// Top-down grasp: pose of the TCP frame in the base frame at the grasp.
     pub grasp_in_base: Pose,
-    /// Gripper opening for the grasp (finger distance), m.
+    /// Width of the object across the fingers at the grasp: the finger distance a successful
+    /// grasp stops at (the controller opens wider before the approach), m.
     pub grasp_width_m: f64,
     /// Target score s(x | q) of the grounding model for the current query (any real number).
     pub target_score: f64,

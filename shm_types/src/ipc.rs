@@ -84,6 +84,18 @@ impl Ipc {
     /// Creates the node `name`. Handles SIGINT and SIGTERM (see [`Ipc::wait`]) and, if
     /// configured, first removes what dead nodes (killed processes) left behind.
     pub fn open(name: &str, config: &IpcConfig) -> Result<Self, IpcError> {
+        Self::open_with(name, config, true)
+    }
+
+    /// A second node of the process, for a thread of its own (iceoryx2's ports cannot move
+    /// between threads): no signal handling (the process's first node has it) and no clean-up.
+    pub fn open_for_thread(name: &str, config: &IpcConfig) -> Result<Self, IpcError> {
+        let mut config = config.clone();
+        config.cleanup_dead_nodes_on_start = false;
+        Self::open_with(name, &config, false)
+    }
+
+    fn open_with(name: &str, config: &IpcConfig, signals: bool) -> Result<Self, IpcError> {
         let iox = iceoryx2_config(config)?;
         let node_error = |what: String| IpcError::Node {
             node: name.to_owned(),
@@ -93,7 +105,11 @@ impl Ipc {
         let node = NodeBuilder::new()
             .name(&node_name)
             .config(&iox)
-            .signal_handling_mode(SignalHandlingMode::HandleTerminationRequests)
+            .signal_handling_mode(if signals {
+                SignalHandlingMode::HandleTerminationRequests
+            } else {
+                SignalHandlingMode::Disabled
+            })
             .create::<Service>()
             .map_err(|e| node_error(format!("{e:?}")))?;
         // iceoryx2 installs its SIGINT/SIGTERM handlers on the first wait, not at node creation:

@@ -17,7 +17,8 @@ crate::wire_code! {
     pub enum MotionKind {
         /// Hold the TCP above `target_in_base` pointing down ("do you mean this one?").
         PointAt = 1,
-        /// Pre-grasp, approach, close to `gripper_width_m`, lift, go to the drop pose.
+        /// Open, pre-grasp, approach, close on an object `gripper_width_m` wide, check the
+        /// grasp, lift, go to the drop pose.
         Grasp = 2,
         /// Go to the home (ready) pose.
         GoHome = 3,
@@ -41,7 +42,8 @@ pub struct MotionRequest {
     pub object_id: u64,
     /// PointAt: the object centre; Grasp: the TCP grasp pose; both in the base frame.
     pub target_in_base: Pose,
-    /// Gripper opening for a grasp (finger distance), m, in [0, 0.08].
+    /// Grasp: the object's width across the fingers, the finger distance the grasp must stop
+    /// at (within 5 mm), m, in [0, 0.08].
     pub gripper_width_m: f64,
     /// Grasp force, N, in [0, 140].
     pub grasp_force_n: f64,

@@ -1,11 +1,20 @@
 //! A fake Panda that behaves like the real one at its 1 kHz interface (REFERENCE.md section 5):
 //! it is the clock, publishes a state every cycle, applies the command that answers the previous
-//! state, reuses the last torques when that command is missing, and stops with
-//! `COMMUNICATION_CONSTRAINTS` after too many consecutive losses.
+//! state, and reuses the last torques when that command is missing.
+//!
+//! Its reflexes are the robot's: a joint beyond its position limit, a velocity beyond its limit,
+//! a commanded torque beyond the torque limit, a torque step beyond 1000 Nm/s, and more than 20
+//! consecutive lost commands each raise their flag, brake the arm, and stay latched until an
+//! explicit [`FakeArm::recover`] (libfranka's automatic error recovery). It enforces the
+//! hardware limits of [`igrasp_config::hardware::PANDA`], never a configured value. Its
+//! sequence number and clock start from 0 with the arm and never go back.
 
 use crate::arm_model;
-use controller::model::{ArmDynamics, ModelError, panda};
+use controller::model::{ArmDynamics, ModelError, friction, panda};
 use igrasp_config::Config;
+use igrasp_config::hardware::{
+    CONTROL_PERIOD_NS, GRIPPER_MAX_WIDTH_M, GRIPPER_SPEED_M_PER_S, MAX_LOST_COMMANDS, PANDA,
+};
 use shm_types::{ArmState, GripperAction, GripperCommand, N_JOINTS, TorqueCommand, error_flags};
 
 /// Commands over which `control_command_success_rate` is averaged.
@@ -18,7 +27,21 @@ pub enum ArmMode {
     Idle,
     /// Applies torque commands.
     Controlled,
+    /// A reflex braked the arm; nothing moves it until it is recovered.
+    Braked,
 }
+
+/// Something the fake gripper can close on: an axis-aligned box, base frame.
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct GraspableObject {
+    /// Centre, base frame, m.
+    pub centre_in_base_m: [f64; 3],
+    /// Side lengths, m.
+    pub size_m: [f64; 3],
+}
+
+/// How far outside an object's box the TCP may be and still close on it, m.
+const GRASP_CAPTURE_M: f64 = 0.01;
 
 /// The fake arm's state machine; [`FakeArm::step`] is one 1 ms cycle, no I/O, no allocation.
 #[derive(Debug, Clone)]
@@ -26,25 +49,25 @@ pub struct FakeArm {
     model: ArmDynamics,
     q: [f64; N_JOINTS],
     dq: [f64; N_JOINTS],
+    /// Torques applied, Nm.
     tau: [f64; N_JOINTS],
-    q_min: [f64; N_JOINTS],
-    q_max: [f64; N_JOINTS],
-    tau_max: [f64; N_JOINTS],
-    dt_s: f64,
+    /// Link-side torques over the last cycle (applied minus friction), Nm.
+    tau_link: [f64; N_JOINTS],
     seq: u64,
     mode: ArmMode,
     lost_in_a_row: u32,
-    max_lost: u32,
     received: [bool; SUCCESS_WINDOW],
     flags: u32,
-    /// Finger distance, m, and where it is going, m; moves at 0.1 m/s.
+    /// Finger distance, m, and where it is going, m.
     gripper_width_m: f64,
     gripper_goal_m: f64,
-    gripper_grasping: bool,
+    /// Width of the object the fingers are closing on, if any, m.
+    closing_on: Option<f64>,
+    objects: Vec<GraspableObject>,
 }
 
 impl FakeArm {
-    /// An idle arm at the home pose, with the project's Panda model.
+    /// An idle arm at the configured home pose with the project's Panda model.
     pub fn new(config: &Config) -> Result<Self, ModelError> {
         Ok(Self::with_model(config, ArmDynamics::new(panda()?)))
     }
@@ -56,20 +79,23 @@ impl FakeArm {
             q: config.robot.home_q_rad,
             dq: [0.0; N_JOINTS],
             tau: [0.0; N_JOINTS],
-            q_min: config.robot.q_min_rad,
-            q_max: config.robot.q_max_rad,
-            tau_max: config.robot.tau_max_nm,
-            dt_s: 1.0 / f64::from(config.controller.rate_hz),
+            tau_link: [0.0; N_JOINTS],
             seq: 0,
             mode: ArmMode::Idle,
             lost_in_a_row: 0,
-            max_lost: config.controller.max_lost_commands,
             received: [true; SUCCESS_WINDOW],
             flags: 0,
-            gripper_width_m: 0.08,
-            gripper_goal_m: 0.08,
-            gripper_grasping: false,
+            gripper_width_m: GRIPPER_MAX_WIDTH_M,
+            gripper_goal_m: GRIPPER_MAX_WIDTH_M,
+            closing_on: None,
+            objects: Vec::new(),
         }
+    }
+
+    /// The objects the gripper can close on.
+    pub fn with_objects(mut self, objects: Vec<GraspableObject>) -> Self {
+        self.objects = objects;
+        self
     }
 
     /// The current mode.
@@ -77,21 +103,38 @@ impl FakeArm {
         self.mode
     }
 
+    /// The latched reflexes, [`error_flags`] bits.
+    pub fn flags(&self) -> u32 {
+        self.flags
+    }
+
+    /// Clears the latched reflexes; the arm waits, braked, for its next command.
+    pub fn recover(&mut self) {
+        self.flags = 0;
+        self.lost_in_a_row = 0;
+        if self.mode == ArmMode::Braked {
+            self.mode = ArmMode::Idle;
+        }
+    }
+
     /// The state to publish now (before any command for it has arrived).
     pub fn state(&self) -> ArmState {
         let ok = self.received.iter().filter(|r| **r).count();
         ArmState {
             seq: self.seq,
-            robot_time_ns: (self.seq as f64 * self.dt_s * 1e9).round() as u64,
+            robot_time_ns: self.seq * CONTROL_PERIOD_NS,
             published_ns: 0,
             q: self.q,
             dq: self.dq,
-            tau_measured: self.tau,
+            tau_measured: self.tau_link,
             tau_commanded: self.tau,
             gripper_width_m: self.gripper_width_m,
             control_command_success_rate: ok as f64 / SUCCESS_WINDOW as f64,
             error_flags: self.flags,
-            grasped: u8::from(self.gripper_grasping && self.gripper_width_m == self.gripper_goal_m),
+            grasped: u8::from(
+                self.closing_on.is_some()
+                    && (self.gripper_width_m - self.gripper_goal_m).abs() < 1e-9,
+            ),
             reserved: [0; 3],
         }
     }
@@ -101,57 +144,97 @@ impl FakeArm {
     pub fn step(&mut self, command: Option<&TorqueCommand>) -> ArmState {
         let on_time = command.filter(|c| c.state_seq == self.seq);
         match (self.mode, on_time) {
+            (ArmMode::Braked, _) | (ArmMode::Idle, None) => {}
             (ArmMode::Idle, Some(c)) => {
                 self.mode = ArmMode::Controlled;
-                self.flags = 0;
                 self.apply(c);
             }
-            (ArmMode::Idle, None) => {}
             (ArmMode::Controlled, Some(c)) => self.apply(c),
             (ArmMode::Controlled, None) => self.lose(),
         }
-        match self.mode {
-            ArmMode::Controlled => {
-                if !arm_model::step(&self.model, &mut self.q, &mut self.dq, &self.tau, self.dt_s) {
-                    self.dq = [0.0; N_JOINTS];
-                }
+        let dt_s = CONTROL_PERIOD_NS as f64 * 1e-9;
+        if self.mode == ArmMode::Controlled {
+            let f = friction::torques(&self.dq);
+            self.tau_link = core::array::from_fn(|i| self.tau[i] - f[i]);
+            if !arm_model::step(&self.model, &mut self.q, &mut self.dq, &self.tau, dt_s) {
+                self.brake(error_flags::JOINT_VELOCITY_LIMIT);
             }
-            ArmMode::Idle => self.dq = [0.0; N_JOINTS],
+            self.check_motion_limits();
+        } else {
+            self.dq = [0.0; N_JOINTS];
+            self.tau_link = [0.0; N_JOINTS];
         }
-        self.enforce_position_limits();
-        let step = 0.1 * self.dt_s;
+        let step = GRIPPER_SPEED_M_PER_S * dt_s;
         self.gripper_width_m += (self.gripper_goal_m - self.gripper_width_m).clamp(-step, step);
         self.seq += 1;
         self.state()
     }
 
-    /// Moves the fingers towards `command.width_m` (a grasp holds there, as if on an object of
-    /// that width).
+    /// Commands the fingers. A grasp closes until the fingers meet the object between them (an
+    /// object whose box holds the TCP) or, with nothing there, until they close completely.
     pub fn command_gripper(&mut self, command: &GripperCommand) {
-        self.gripper_goal_m = command.width_m.clamp(0.0, 0.08);
-        self.gripper_grasping = command.action == GripperAction::Grasp as u8;
+        match command.action() {
+            Ok(GripperAction::Grasp) => {
+                let object = self.object_at_tcp();
+                self.closing_on = object;
+                self.gripper_goal_m = object.unwrap_or(0.0);
+            }
+            Ok(GripperAction::Move) => {
+                self.closing_on = None;
+                self.gripper_goal_m = command.width_m.clamp(0.0, GRIPPER_MAX_WIDTH_M);
+            }
+            Ok(GripperAction::Homing) => {
+                self.closing_on = None;
+                self.gripper_goal_m = GRIPPER_MAX_WIDTH_M;
+            }
+            Ok(GripperAction::Stop) => self.gripper_goal_m = self.gripper_width_m,
+            Err(_) => {}
+        }
+    }
+
+    /// Width across the fingers of the object between them, if any, m.
+    fn object_at_tcp(&self) -> Option<f64> {
+        let tcp = self.model.chain().forward(&self.q).tcp.translation.vector;
+        self.objects
+            .iter()
+            .find(|o| {
+                (0..3).all(|i| {
+                    (tcp[i] - o.centre_in_base_m[i]).abs() <= o.size_m[i] / 2.0 + GRASP_CAPTURE_M
+                })
+            })
+            .map(|o| o.size_m[0].min(o.size_m[1]).min(GRIPPER_MAX_WIDTH_M))
+    }
+
+    fn brake(&mut self, flag: u32) {
+        self.flags |= flag;
+        self.mode = ArmMode::Braked;
+        self.dq = [0.0; N_JOINTS];
+        self.tau = [0.0; N_JOINTS];
+        self.tau_link = [0.0; N_JOINTS];
     }
 
     fn apply(&mut self, command: &TorqueCommand) {
         self.lost_in_a_row = 0;
         self.record(true);
+        let max_step = PANDA.torque_rate_max_nm_per_s * CONTROL_PERIOD_NS as f64 * 1e-9;
         for i in 0..N_JOINTS {
-            if command.tau[i].abs() > self.tau_max[i] {
-                self.flags |= error_flags::TORQUE_LIMIT;
+            let tau = command.tau[i];
+            if !tau.is_finite() || tau.abs() > PANDA.tau_max_nm[i] + 1e-9 {
+                return self.brake(error_flags::TORQUE_LIMIT);
             }
-            self.tau[i] = command.tau[i].clamp(-self.tau_max[i], self.tau_max[i]);
+            if (tau - self.tau[i]).abs() > max_step + 1e-9 {
+                return self.brake(error_flags::TORQUE_RATE_LIMIT);
+            }
         }
+        self.tau = command.tau;
     }
 
     /// A missing command: the last torques stay applied, as on the real robot.
     fn lose(&mut self) {
         self.lost_in_a_row += 1;
         self.record(false);
-        if self.lost_in_a_row > self.max_lost {
-            self.mode = ArmMode::Idle;
-            self.flags |= error_flags::COMMUNICATION_CONSTRAINTS;
-            self.tau = [0.0; N_JOINTS];
-            self.lost_in_a_row = 0;
+        if self.lost_in_a_row > MAX_LOST_COMMANDS {
+            self.brake(error_flags::COMMUNICATION_CONSTRAINTS);
         }
     }
 
@@ -159,12 +242,14 @@ impl FakeArm {
         self.received[(self.seq as usize) % SUCCESS_WINDOW] = received;
     }
 
-    fn enforce_position_limits(&mut self) {
+    fn check_motion_limits(&mut self) {
         for i in 0..N_JOINTS {
-            if self.q[i] < self.q_min[i] || self.q[i] > self.q_max[i] {
-                self.q[i] = self.q[i].clamp(self.q_min[i], self.q_max[i]);
-                self.dq[i] = 0.0;
-                self.flags |= error_flags::JOINT_POSITION_LIMIT;
+            if self.q[i] < PANDA.q_min_rad[i] || self.q[i] > PANDA.q_max_rad[i] {
+                self.q[i] = self.q[i].clamp(PANDA.q_min_rad[i], PANDA.q_max_rad[i]);
+                return self.brake(error_flags::JOINT_POSITION_LIMIT);
+            }
+            if self.dq[i].abs() > PANDA.dq_max_rad_per_s[i] {
+                return self.brake(error_flags::JOINT_VELOCITY_LIMIT);
             }
         }
     }
@@ -199,7 +284,7 @@ mod tests {
     }
 
     #[test]
-    fn stale_commands_count_as_lost_and_too_many_stop_the_arm() {
+    fn too_many_lost_commands_brake_the_arm_until_recovered() {
         let mut a = arm();
         let s = a.step(None);
         let first = answer(&s, [0.0; N_JOINTS]);
@@ -209,23 +294,94 @@ mod tests {
             assert_eq!(a.mode(), ArmMode::Controlled);
         }
         let s = a.step(None);
-        assert_eq!(a.mode(), ArmMode::Idle);
+        assert_eq!(a.mode(), ArmMode::Braked);
         assert_ne!(s.error_flags & error_flags::COMMUNICATION_CONSTRAINTS, 0);
         assert!(
             (s.control_command_success_rate - 0.79).abs() < 1e-12,
             "{}",
             s.control_command_success_rate
         );
+        // Latched: good commands do not clear it.
+        for _ in 0..5 {
+            let s = a.state();
+            let s = a.step(Some(&answer(&s, [0.0; N_JOINTS])));
+            assert_ne!(s.error_flags, 0);
+            assert_eq!(a.mode(), ArmMode::Braked);
+        }
+        a.recover();
+        let s = a.step(None);
+        assert_eq!((s.error_flags, a.mode()), (0, ArmMode::Idle));
+        a.step(Some(&answer(&s, [0.0; N_JOINTS])));
+        assert_eq!(a.mode(), ArmMode::Controlled);
     }
 
     #[test]
-    fn joint_limits_stop_the_joint_and_raise_the_flag() {
+    fn a_torque_step_beyond_the_rate_limit_is_a_reflex() {
+        let mut a = arm();
+        let s = a.step(None);
+        let s = a.step(Some(&answer(&s, [0.5; N_JOINTS])));
+        assert_eq!(s.error_flags, 0);
+        let s = a.step(Some(&answer(&s, [2.0; N_JOINTS])));
+        assert_eq!(s.error_flags, error_flags::TORQUE_RATE_LIMIT);
+        assert_eq!((a.mode(), s.dq), (ArmMode::Braked, [0.0; N_JOINTS]));
+    }
+
+    #[test]
+    fn joint_limits_brake_the_arm_and_raise_the_flag() {
         let mut a = arm();
         let mut s = a.step(None);
+        let mut tau = [0.0f64; N_JOINTS];
         for _ in 0..3000 {
-            s = a.step(Some(&answer(&s, [0.0, 0.0, 0.0, 87.0, 0.0, 0.0, 0.0])));
+            tau[3] = (tau[3] + 1.0).min(87.0);
+            s = a.step(Some(&answer(&s, tau)));
+            if s.error_flags != 0 {
+                break;
+            }
         }
-        assert!((s.q[3] - Config::defaults().unwrap().robot.q_max_rad[3]).abs() < 1e-12);
-        assert_ne!(s.error_flags & error_flags::JOINT_POSITION_LIMIT, 0);
+        assert_ne!(
+            s.error_flags & (error_flags::JOINT_POSITION_LIMIT | error_flags::JOINT_VELOCITY_LIMIT),
+            0
+        );
+        assert_eq!(a.mode(), ArmMode::Braked);
+        assert!(s.q[3] <= PANDA.q_max_rad[3] + 1e-12);
+    }
+
+    #[test]
+    fn the_link_torque_is_what_the_motion_needs() {
+        let mut a = arm();
+        let model = ArmDynamics::new(panda().unwrap());
+        let s0 = a.step(None);
+        let s1 = a.step(Some(&answer(&s0, [0.8, -0.5, 0.3, 0.9, 0.2, -0.4, 0.1])));
+        let s2 = a.step(Some(&answer(&s1, [0.8, -0.5, 0.3, 0.9, 0.2, -0.4, 0.1])));
+        let ddq: [f64; N_JOINTS] = core::array::from_fn(|i| (s2.dq[i] - s1.dq[i]) / 1e-3);
+        let expected = model.rnea(&s1.q, &s1.dq, &ddq, false);
+        for i in 0..N_JOINTS {
+            assert!((s2.tau_measured[i] - expected[i]).abs() < 1e-6, "joint {i}");
+        }
+    }
+
+    #[test]
+    fn a_grasp_closes_on_the_object_under_the_tcp_or_on_nothing() {
+        let tcp = panda().unwrap().forward(&Config::defaults().unwrap().robot.home_q_rad).tcp;
+        let t = tcp.translation.vector;
+        let object = GraspableObject {
+            centre_in_base_m: [t.x, t.y, t.z],
+            size_m: [0.05, 0.06, 0.1],
+        };
+        let grasp = GripperCommand {
+            action: GripperAction::Grasp as u8,
+            width_m: 0.05,
+            ..Default::default()
+        };
+        for (objects, width, grasped) in [(vec![object], 0.05, 1), (vec![], 0.0, 0)] {
+            let mut a = arm().with_objects(objects);
+            a.command_gripper(&grasp);
+            let mut s = a.state();
+            for _ in 0..1000 {
+                s = a.step(None);
+            }
+            assert!((s.gripper_width_m - width).abs() < 1e-9, "{}", s.gripper_width_m);
+            assert_eq!(s.grasped, grasped);
+        }
     }
 }

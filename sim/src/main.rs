@@ -5,7 +5,7 @@ use core::time::Duration;
 use shm_types::pacer::Pacer;
 use shm_types::process::{CommonArgs, Process, ProcessError, exit_with};
 use shm_types::{
-    ArmState, CameraFrameHeader, DialogueAnswer, DialogueQuestion, GripperCommand, GroundingResult,
+    ArmRecovery, ArmState, CameraFrameHeader, DialogueAnswer, DialogueQuestion, GripperCommand, GroundingResult,
     PinholeCamera, Query, Stage, Text, TorqueCommand, monotonic_now_ns, vocabulary,
 };
 use sim::{FakeArm, Scene, SimulatedUser, TargetTruth};
@@ -25,7 +25,11 @@ struct Args {
 #[derive(Subcommand)]
 enum Role {
     /// The fake Panda: publishes its state at 1 kHz and applies torque commands.
-    Arm,
+    Arm {
+        /// Scene whose objects the gripper can close on (default: the embedded sim/scene.toml).
+        #[arg(long)]
+        scene: Option<PathBuf>,
+    },
     /// The RGB-D camera: publishes frames of the scene at the configured rate.
     Camera {
         /// Scene file (default: the embedded sim/scene.toml).
@@ -43,7 +47,7 @@ enum Role {
 fn main() -> ExitCode {
     let args = Args::parse();
     exit_with(match &args.role {
-        Role::Arm => run_arm(&args.common),
+        Role::Arm { scene } => load_scene(scene).and_then(|s| run_arm(&args.common, &s)),
         Role::Camera { scene } => load_scene(scene).and_then(|s| run_camera(&args.common, &s)),
         Role::User { scene } => load_scene(scene).and_then(|s| run_user(&args.common, &s)),
     })
@@ -57,25 +61,36 @@ fn load_scene(file: &Option<PathBuf>) -> Result<Scene, ProcessError> {
     .map_err(|e| ProcessError::Other(e.to_string()))
 }
 
-fn run_arm(common: &CommonArgs) -> Result<(), ProcessError> {
+fn run_arm(common: &CommonArgs, scene: &Scene) -> Result<(), ProcessError> {
     let p = Process::start("sim_arm", common)?;
     let states = p.ipc.publisher::<ArmState>()?;
     let mut commands = p.ipc.subscriber::<TorqueCommand>()?;
     let mut gripper = p.ipc.subscriber::<GripperCommand>()?;
-    let mut arm =
-        FakeArm::new(&p.config).map_err(|e| ProcessError::Other(format!("arm model: {e}")))?;
+    let mut recovery = p.ipc.subscriber::<ArmRecovery>()?;
+    let mut arm = FakeArm::new(&p.config)
+        .map_err(|e| ProcessError::Other(format!("arm model: {e}")))?
+        .with_objects(scene.graspable_objects());
     let mut pacer = Pacer::new(igrasp_config::hardware::CONTROL_PERIOD_NS);
     let mut state = arm.state();
+    let mut flags = 0;
     p.ready();
     for cycle in 0u64.. {
         state.published_ns = monotonic_now_ns();
         states.send(state)?;
+        if state.error_flags != flags {
+            flags = state.error_flags;
+            tracing::warn!(flags = format!("{flags:#x}"), "reflex");
+        }
         pacer.wait();
+        if recovery.receive_latest()?.is_some() {
+            tracing::info!("recovering from {:#x}", arm.flags());
+            arm.recover();
+        }
         if let Some(g) = gripper.receive_latest()? {
             arm.command_gripper(&g);
         }
         let command = commands.receive_latest()?;
-        state = arm.step(command.as_deref());
+        state = arm.step(command.as_ref());
         // Checking for SIGINT/SIGTERM costs a system call: do it every 10 ms.
         if cycle.is_multiple_of(10) && !p.ipc.wait(Duration::ZERO) {
             break;
@@ -148,7 +163,7 @@ fn run_user(common: &CommonArgs, scene: &Scene) -> Result<(), ProcessError> {
     let mut latest: Option<GroundingResult> = None;
     while p.ipc.wait(Duration::from_millis(5)) {
         if let Some(g) = groundings.receive_latest()? {
-            latest = Some(*g);
+            latest = Some(g);
         }
         while let Some(question) = questions.receive()? {
             let target_index = latest.as_ref().and_then(|g| nearest_object(g, centre));

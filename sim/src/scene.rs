@@ -104,6 +104,24 @@ pub struct Scene {
 }
 
 impl Scene {
+    /// The objects as the fake gripper sees them: boxes standing on the table (z = 0).
+    pub fn graspable_objects(&self) -> Vec<crate::GraspableObject> {
+        self.objects
+            .iter()
+            .map(|o| {
+                let s = o.size_m.map(f64::from);
+                crate::GraspableObject {
+                    centre_in_base_m: [
+                        f64::from(o.position_m[0]),
+                        f64::from(o.position_m[1]),
+                        s[2] / 2.0,
+                    ],
+                    size_m: s,
+                }
+            })
+            .collect()
+    }
+
     /// The default scene.
     pub fn default_scene() -> Result<Self, SceneError> {
         Self::parse(Path::new("<embedded sim/scene.toml>"), DEFAULT_SCENE_TOML)

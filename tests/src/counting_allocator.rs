@@ -9,6 +9,7 @@ use std::cell::Cell;
 
 thread_local! {
     static ALLOCATIONS: Cell<u64> = const { Cell::new(0) };
+    static FREES: Cell<u64> = const { Cell::new(0) };
 }
 
 /// Allocations (and reallocations) made by this thread so far.
@@ -16,9 +17,18 @@ pub fn allocations() -> u64 {
     ALLOCATIONS.with(Cell::get)
 }
 
+/// Deallocations made by this thread so far (freeing is not free either).
+pub fn frees() -> u64 {
+    FREES.with(Cell::get)
+}
+
 fn count() {
     // `try_with`: thread-local storage may already be gone while a thread exits.
     let _ = ALLOCATIONS.try_with(|n| n.set(n.get() + 1));
+}
+
+fn count_free() {
+    let _ = FREES.try_with(|n| n.set(n.get() + 1));
 }
 
 /// The system allocator, counting.
@@ -32,6 +42,7 @@ unsafe impl GlobalAlloc for CountingAllocator {
         unsafe { System.alloc(layout) }
     }
     unsafe fn dealloc(&self, ptr: *mut u8, layout: Layout) {
+        count_free();
         // SAFETY: same contract as the caller's.
         unsafe { System.dealloc(ptr, layout) }
     }

@@ -198,6 +198,16 @@ pub fn exits_0_on_sigterm_and_sigint(program: &Path, args: &[&str]) {
     }
 }
 
+/// A configuration for process tests on a shared, non-real-time machine running the whole suite
+/// in parallel: the fake arm can be descheduled for longer than a real robot ever is silent, so
+/// the arm-lost time-out is raised from 10 ms (the tests of that fault set their own).
+pub fn shared_machine_config() -> PathBuf {
+    temp_file(
+        "shared_machine.toml",
+        "[controller]\narm_lost_timeout_ms = 100\n",
+    )
+}
+
 /// Writes `text` to a fresh temporary file named after `name`.
 pub fn temp_file(name: &str, text: &str) -> PathBuf {
     static NEXT: AtomicU32 = AtomicU32::new(0);

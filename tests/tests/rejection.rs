@@ -27,7 +27,7 @@ fn rejects_then_admits<M: Message + PartialEq>(bad: M, good: M, why: impl Fn(&Re
     let deadline = Instant::now() + Duration::from_secs(10);
     let received = loop {
         if let Some(s) = subscriber.receive().unwrap() {
-            break *s;
+            break s;
         }
         assert!(Instant::now() < deadline, "nothing received");
     };

@@ -14,7 +14,7 @@ fn fresh_state(ipc: &Ipc, sub: &mut Subscriber<ArmState>, below: u64) -> ArmStat
         if let Some(s) = sub.receive().unwrap()
             && s.seq < below
         {
-            return *s;
+            return s;
         }
         assert!(Instant::now() < deadline, "no fresh arm state");
         ipc.wait(Duration::from_millis(1));

@@ -123,6 +123,15 @@ impl JointTrajectory {
         self.duration_s
     }
 
+    /// The same path taking `duration_s` (never shorter than planned, so it stays within the
+    /// limits: velocity scales with 1/T, acceleration 1/T^2, jerk 1/T^3).
+    pub fn slowed_to(&self, duration_s: f64) -> Self {
+        Self {
+            duration_s: self.duration_s.max(duration_s),
+            ..*self
+        }
+    }
+
     /// The goal, rad.
     pub fn goal(&self) -> [f64; DOF] {
         core::array::from_fn(|i| self.start[i] + self.delta[i])

@@ -183,12 +183,14 @@ pub enum Event {
         /// Object width asked for, m.
         expected_m: f64,
     },
-    /// A motion ended.
+    /// A motion ended; the controller holds `at`.
     Finished {
         /// The request.
         request_id: u64,
         /// How.
         outcome: Outcome,
+        /// The configuration held now, rad.
+        at: [f64; DOF],
     },
     /// A running motion was cancelled by a stop.
     Preempted {
@@ -199,6 +201,8 @@ pub enum Event {
     Stopped {
         /// Robot time from the (first) stop command to rest, s.
         stop_s: f64,
+        /// The configuration held now, rad.
+        at: [f64; DOF],
     },
     /// A command was refused.
     Refused {
@@ -219,10 +223,12 @@ pub enum Event {
         /// The recovery request.
         request_id: u64,
     },
-    /// The fault is cleared; the controller holds where the arm is.
+    /// The fault is cleared (or there was none); the controller holds `at`.
     Recovered {
         /// The recovery request.
         request_id: u64,
+        /// The configuration held now, rad (the measured one after a fault).
+        at: [f64; DOF],
     },
     /// The mode changed.
     ModeChanged {

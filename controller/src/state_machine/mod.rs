@@ -43,6 +43,10 @@ use shm_types::{ArmState, ControllerMode, FaultCode, Rejection, TorqueCommand};
 
 /// A plan starts only where the arm is held, to within this, rad.
 pub const START_TOLERANCE_RAD: f64 = 1e-6;
+/// A stop is done once every joint of the arm moves slower than this, rad/s.
+pub const REST_VELOCITY_RAD_PER_S: f64 = 0.01;
+/// How long after its profile a stop waits for the arm to come to rest, s.
+pub const REST_TIMEOUT_S: f64 = 1.0;
 
 /// The bounds the state machine enforces, from the configuration.
 #[derive(Debug, Clone, Copy, PartialEq)]
@@ -93,6 +97,8 @@ pub struct ControlStateMachine {
     recovering: Option<u64>,
     /// A stop is waiting for rest; robot time since it began, s.
     stopping_s: Option<f64>,
+    /// When the stop waiting for rest gives up on the arm settling, s after it began.
+    stop_deadline_s: f64,
     continuity: StateContinuity,
     observer: ExternalTorque,
     last: Option<ArmState>,
@@ -134,6 +140,7 @@ impl ControlStateMachine {
             fault: None,
             recovering: None,
             stopping_s: None,
+            stop_deadline_s: 0.0,
             continuity: StateContinuity::new(),
             observer: ExternalTorque::new(),
             last: None,
@@ -236,6 +243,13 @@ impl ControlStateMachine {
             _ => None,
         };
         let _ = events.push(Event::Faulted { fault, aborted });
+        if self.setpoint.is_none()
+            && let Some(stop_s) = self.stopping_s.take()
+        {
+            // The arm braked itself: a stop that was under way is over.
+            let at = state.map_or(self.desired.q, |s| s.q);
+            let _ = events.push(Event::Stopped { stop_s, at });
+        }
         self.set_mode(ControllerMode::Fault, events);
     }
 
@@ -248,7 +262,8 @@ impl ControlStateMachine {
             Command::Stop => self.stop(&mut events),
             Command::Recover { request_id } => {
                 if self.fault.is_none() {
-                    let _ = events.push(Event::Recovered { request_id });
+                    let at = self.desired.q;
+                    let _ = events.push(Event::Recovered { request_id, at });
                 } else {
                     // Recovery completes at the next healthy state (the arm may need to clear
                     // its own reflex first; asking a healthy arm is harmless).
@@ -294,19 +309,24 @@ impl ControlStateMachine {
                     request_id: r.request_id(),
                 });
                 self.retire(r.motion);
+                self.stop_deadline_s = profile.duration_s() + REST_TIMEOUT_S;
                 self.setpoint = Some(Setpoint::Stop { profile, t_s: 0.0 });
                 self.stopping_s = Some(0.0);
                 if self.fault.is_none() {
                     self.set_mode(ControllerMode::Stopping, events);
                 }
             }
-            Some(s @ Setpoint::Stop { .. }) => {
-                self.setpoint = Some(s);
-                self.stopping_s.get_or_insert(0.0);
+            Some(Setpoint::Stop { profile, t_s }) => {
+                if self.stopping_s.is_none() {
+                    self.stopping_s = Some(0.0);
+                    self.stop_deadline_s = profile.duration_s() - t_s + REST_TIMEOUT_S;
+                }
+                self.setpoint = Some(Setpoint::Stop { profile, t_s });
             }
             other => {
                 self.setpoint = other;
-                let _ = events.push(Event::Stopped { stop_s: 0.0 });
+                let at = self.desired.q;
+                let _ = events.push(Event::Stopped { stop_s: 0.0, at });
             }
         }
     }
@@ -427,7 +447,12 @@ impl ControlStateMachine {
                 let (sample, outcome) = r.advance(dt_s, state, events);
                 if let Some(outcome) = outcome {
                     let request_id = r.request_id();
-                    let _ = events.push(Event::Finished { request_id, outcome });
+                    let at = sample.q;
+                    let _ = events.push(Event::Finished {
+                        request_id,
+                        outcome,
+                        at,
+                    });
                     if let Some(Setpoint::Plan(r)) = self.setpoint.take() {
                         self.retire(r.motion);
                     }
@@ -451,10 +476,14 @@ impl ControlStateMachine {
         };
         if let Some(s) = self.stopping_s.as_mut() {
             *s += dt_s;
-            if matches!(self.setpoint, Some(Setpoint::Hold(_)) | None) {
+            // Done when the setpoint holds and the arm itself has come to rest (or, should it
+            // keep creeping, after a second more).
+            let still = state.dq.iter().all(|v| v.abs() <= REST_VELOCITY_RAD_PER_S);
+            let held = matches!(self.setpoint, Some(Setpoint::Hold(_)) | None);
+            if held && (still || self.setpoint.is_none() || *s > self.stop_deadline_s) {
                 let stop_s = *s;
                 self.stopping_s = None;
-                let _ = events.push(Event::Stopped { stop_s });
+                let _ = events.push(Event::Stopped { stop_s, at: sample.q });
             }
         }
         Some(sample)
@@ -525,7 +554,10 @@ impl ControlStateMachine {
         self.continuity.observe(state, self.limits.max_gap);
         self.setpoint = Some(Setpoint::Hold(state.q));
         self.stopping_s = None;
-        let _ = events.push(Event::Recovered { request_id });
+        let _ = events.push(Event::Recovered {
+            request_id,
+            at: state.q,
+        });
         self.set_mode(ControllerMode::Holding, events);
     }
 }

@@ -142,7 +142,7 @@ fn a_motion_runs_to_its_goal_and_the_controller_holds_there() {
     assert_eq!(
         events,
         [
-            Event::Finished { request_id: 9, outcome: Outcome::Done },
+            Event::Finished { request_id: 9, outcome: Outcome::Done, at: goal },
             Event::ModeChanged { mode: ControllerMode::Holding }
         ]
     );
@@ -181,8 +181,8 @@ fn stop_decelerates_to_rest_reports_it_and_a_new_plan_starts_from_there() {
         [Event::Preempted { request_id: 4 }, Event::ModeChanged { mode: ControllerMode::Stopping }]
     );
     let events = run(&mut m, &mut arm, 2000);
-    let Some(stop_s) = events.iter().find_map(|e| match e {
-        Event::Stopped { stop_s } => Some(*stop_s),
+    let Some((stop_s, at)) = events.iter().find_map(|e| match e {
+        Event::Stopped { stop_s, at } => Some((*stop_s, *at)),
         _ => None,
     }) else {
         panic!("{events:?}")
@@ -191,6 +191,7 @@ fn stop_decelerates_to_rest_reports_it_and_a_new_plan_starts_from_there() {
     assert!(stop_s > 0.0 && stop_s < 1.0, "{stop_s}");
     assert_eq!(m.mode(), ControllerMode::Holding);
     let rest = m.desired().q;
+    assert_eq!(at, rest);
     assert!(m.desired().dq.iter().all(|v| *v == 0.0));
     // The stop travelled forward along the motion, not back.
     assert!(rest[0] > moving.q[0]);
@@ -201,7 +202,10 @@ fn stop_decelerates_to_rest_reports_it_and_a_new_plan_starts_from_there() {
 #[test]
 fn stop_while_holding_is_done_at_once() {
     let (mut m, _) = holding_at_ready();
-    assert_eq!(m.apply(Command::Stop).as_slice(), [Event::Stopped { stop_s: 0.0 }]);
+    assert_eq!(
+        m.apply(Command::Stop).as_slice(),
+        [Event::Stopped { stop_s: 0.0, at: READY_Q }]
+    );
     assert_eq!(m.mode(), ControllerMode::Holding);
 }
 
@@ -234,7 +238,10 @@ fn an_arm_reflex_latches_stops_commanding_and_only_recovery_clears_it() {
     let (command, events) = m.process(&state);
     assert_eq!(
         events.as_slice(),
-        [Event::Recovered { request_id: 8 }, Event::ModeChanged { mode: ControllerMode::Holding }]
+        [
+            Event::Recovered { request_id: 8, at: state.q },
+            Event::ModeChanged { mode: ControllerMode::Holding }
+        ]
     );
     assert_eq!(m.desired().q, state.q);
     assert!(command.is_some());
@@ -395,17 +402,24 @@ fn a_grasp_that_holds_the_object_is_done() {
         })
         .collect();
     assert_eq!(grippers, [GripperAction::Move, GripperAction::Grasp]);
-    assert!(events.contains(&Event::Finished { request_id: 11, outcome: Outcome::Done }));
+    assert!(events.iter().any(|e| matches!(
+        e,
+        Event::Finished { request_id: 11, outcome: Outcome::Done, .. }
+    )));
 }
 
 #[test]
 fn a_grasp_that_closes_on_nothing_retreats_and_is_reported_missed() {
     let events = grasp_with(0.0, false);
     assert!(events.contains(&Event::GraspMissed { request_id: 11, width_m: 0.0, expected_m: 0.05 }));
-    assert!(events.contains(&Event::Finished {
-        request_id: 11,
-        outcome: Outcome::GraspMissed { width_m: 0.0, expected_m: 0.05, grasped: false }
-    }));
+    assert!(events.iter().any(|e| matches!(
+        e,
+        Event::Finished {
+            request_id: 11,
+            outcome: Outcome::GraspMissed { width_m: 0.0, expected_m: 0.05, grasped: false },
+            ..
+        }
+    )));
 }
 
 #[test]

@@ -105,14 +105,14 @@ fn check<M: Message + PartialEq>(
     if let Some(sample) = sub.receive()? {
         *seen = true;
         let name = M::TOPIC.service_name();
-        if *sample == *fixture
-            && bytes_of(&*sample) == bytes_of(fixture)
+        if sample == *fixture
+            && bytes_of(&sample) == bytes_of(fixture)
             && sample.validate().is_ok()
         {
             println!("match {name}");
         } else {
             *mismatches += 1;
-            println!("MISMATCH {name}:\n got  {:?}\n want {:?}", *sample, fixture);
+            println!("MISMATCH {name}:\n got  {:?}\n want {:?}", sample, fixture);
         }
     }
     Ok(())

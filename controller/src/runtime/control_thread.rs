@@ -1,0 +1,254 @@
+//! The 1 kHz thread: nothing but control. Each poll takes the newest arm state (older ones are
+//! skipped and counted), runs the state machine, sends the torque command, and hands events,
+//! snapshots and finished motions to the non-real-time thread through preallocated
+//! single-producer single-consumer queues. No logging, formatting, locks or allocation here; the
+//! only system calls are the IPC's (and iceoryx2 0.10 allocates one handle per loaned sample,
+//! which no 0.10 API avoids: `tests/tests/allocation.rs` pins that to exactly one per command).
+
+use crate::state_machine::{Command, ControlStateMachine, Event, Motion, Snapshot};
+use heapless::spsc::{Consumer, Producer, Queue};
+use shm_types::{ArmState, LatencyReport, Rejection, TorqueCommand, monotonic_now_ns};
+
+/// Capacity of the queue of commands to the control thread.
+pub const COMMAND_QUEUE: usize = 8;
+/// Capacity of the queue of events from it.
+pub const EVENT_QUEUE: usize = 128;
+/// Capacity of the queue of snapshots from it (the newest matter; a full queue drops one).
+pub const SNAPSHOT_QUEUE: usize = 8;
+/// Capacity of the queue of motions to free off the control path.
+pub const RETIRED_QUEUE: usize = 8;
+/// A snapshot every this many cycles (and on every cycle with events).
+pub const SNAPSHOT_EVERY: u64 = 10;
+
+/// The arm as the control thread sees it: the newest valid state, and a place for commands.
+pub trait ArmLink {
+    /// Why the link failed.
+    type Error;
+    /// The newest valid state since the last call, if any.
+    fn latest(&mut self) -> Result<Option<ArmState>, Self::Error>;
+    /// States rejected by validation so far, and the last reason.
+    fn rejected(&self) -> (u64, Option<Rejection>);
+    /// Valid states skipped for a newer one so far.
+    fn skipped(&self) -> u64;
+    /// Sends a command.
+    fn send(&mut self, command: TorqueCommand) -> Result<(), Self::Error>;
+}
+
+/// The four queues between the threads, allocated once.
+pub struct Queues {
+    /// Commands to the control thread.
+    pub commands: Queue<Command, COMMAND_QUEUE>,
+    /// Events from it.
+    pub events: Queue<Event, EVENT_QUEUE>,
+    /// Snapshots from it.
+    pub snapshots: Queue<Snapshot, SNAPSHOT_QUEUE>,
+    /// Motions to free.
+    pub retired: Queue<Motion, RETIRED_QUEUE>,
+}
+
+impl Queues {
+    /// Empty queues, on the heap (they are a few tens of kB).
+    pub fn new() -> Box<Self> {
+        Box::new(Self {
+            commands: Queue::new(),
+            events: Queue::new(),
+            snapshots: Queue::new(),
+            retired: Queue::new(),
+        })
+    }
+
+    /// Splits into the control thread's ends and the other thread's ends.
+    pub fn split(&mut self) -> (RtEnds<'_>, IoEnds<'_>) {
+        let (command_tx, command_rx) = self.commands.split();
+        let (event_tx, event_rx) = self.events.split();
+        let (snapshot_tx, snapshot_rx) = self.snapshots.split();
+        let (retired_tx, retired_rx) = self.retired.split();
+        (
+            RtEnds {
+                commands: command_rx,
+                events: event_tx,
+                snapshots: snapshot_tx,
+                retired: retired_tx,
+            },
+            IoEnds {
+                commands: command_tx,
+                events: event_rx,
+                snapshots: snapshot_rx,
+                retired: retired_rx,
+            },
+        )
+    }
+}
+
+/// The control thread's ends of the queues.
+pub struct RtEnds<'q> {
+    commands: Consumer<'q, Command>,
+    events: Producer<'q, Event>,
+    snapshots: Producer<'q, Snapshot>,
+    retired: Producer<'q, Motion>,
+}
+
+/// The non-real-time thread's ends of the queues.
+pub struct IoEnds<'q> {
+    /// Commands to the control thread.
+    pub commands: Producer<'q, Command>,
+    /// Events from it.
+    pub events: Consumer<'q, Event>,
+    /// Snapshots from it.
+    pub snapshots: Consumer<'q, Snapshot>,
+    /// Motions to free.
+    pub retired: Consumer<'q, Motion>,
+}
+
+/// Counters of the control thread, read when it stops.
+#[derive(Debug, Clone, Copy, Default, PartialEq, Eq)]
+pub struct ControlCounters {
+    /// States answered.
+    pub cycles: u64,
+    /// Events that found the queue full (never expected; counted, not blocked on).
+    pub events_dropped: u64,
+    /// Snapshots that found the queue full.
+    pub snapshots_dropped: u64,
+    /// Motions freed on this thread because their queue was full.
+    pub freed_here: u64,
+}
+
+/// The control thread's state.
+pub struct ControlThread<'q> {
+    machine: ControlStateMachine,
+    ends: RtEnds<'q>,
+    last_state_ns: Option<u64>,
+    rejected_seen: u64,
+    pending_retired: Option<Motion>,
+    counters: ControlCounters,
+    /// Arm state published -> torque command sent: the controller's share of the 1 ms budget.
+    reaction: LatencyReport,
+    /// Time from receipt of a state to the command, ns.
+    compute: LatencyReport,
+}
+
+impl<'q> ControlThread<'q> {
+    /// A control thread running `machine`.
+    pub fn new(machine: ControlStateMachine, ends: RtEnds<'q>) -> Self {
+        Self {
+            machine,
+            ends,
+            last_state_ns: None,
+            rejected_seen: 0,
+            pending_retired: None,
+            counters: ControlCounters::default(),
+            reaction: LatencyReport::new("state->command"),
+            compute: LatencyReport::new("compute"),
+        }
+    }
+
+    /// One poll at host time `now_ns`: true when a state was answered. Allocation-free apart
+    /// from the link's own sends.
+    pub fn poll<L: ArmLink>(&mut self, link: &mut L, now_ns: u64) -> Result<bool, L::Error> {
+        while let Some(command) = self.ends.commands.dequeue() {
+            let events = self.machine.apply(command);
+            self.emit(&events);
+        }
+        let state = link.latest()?;
+        let (rejected, why) = link.rejected();
+        if rejected > self.rejected_seen {
+            self.rejected_seen = rejected;
+            let events = self
+                .machine
+                .on_invalid_state(why.unwrap_or(Rejection::UnknownCode {
+                    field: "arm",
+                    value: 0,
+                }));
+            self.emit(&events);
+        }
+        let answered = match state {
+            Some(state) => {
+                let received_ns = monotonic_now_ns();
+                self.last_state_ns = Some(received_ns);
+                let (command, events) = self.machine.process(&state);
+                if let Some(mut command) = command {
+                    command.published_ns = monotonic_now_ns();
+                    link.send(command)?;
+                    self.reaction
+                        .record_since(state.published_ns, command.published_ns);
+                    self.compute
+                        .record_since(received_ns, command.published_ns);
+                }
+                self.counters.cycles += 1;
+                let with_events = !events.is_empty();
+                self.emit(&events);
+                if with_events || self.counters.cycles.is_multiple_of(SNAPSHOT_EVERY) {
+                    self.snapshot();
+                }
+                true
+            }
+            None => {
+                if let Some(last) = self.last_state_ns {
+                    let events = self.machine.on_silence(now_ns.saturating_sub(last));
+                    if !events.is_empty() {
+                        self.emit(&events);
+                        self.snapshot();
+                    }
+                }
+                false
+            }
+        };
+        self.hand_back_retired();
+        Ok(answered)
+    }
+
+    fn emit(&mut self, events: &[Event]) {
+        for e in events {
+            if self.ends.events.enqueue(*e).is_err() {
+                self.counters.events_dropped += 1;
+            }
+        }
+    }
+
+    fn snapshot(&mut self) {
+        if self.ends.snapshots.enqueue(self.machine.snapshot()).is_err() {
+            self.counters.snapshots_dropped += 1;
+        }
+    }
+
+    /// Passes finished motions to the other thread to free. A full queue keeps one back for the
+    /// next poll; only beyond that is one freed here (counted: it never happens in practice).
+    fn hand_back_retired(&mut self) {
+        if let Some(m) = self.pending_retired.take()
+            && let Err(m) = self.ends.retired.enqueue(m)
+        {
+            self.pending_retired = Some(m);
+            return;
+        }
+        while let Some(m) = self.machine.take_retired() {
+            if let Err(m) = self.ends.retired.enqueue(m) {
+                if self.pending_retired.is_none() {
+                    self.pending_retired = Some(m);
+                } else {
+                    self.counters.freed_here += 1;
+                    drop(m);
+                }
+            }
+        }
+    }
+
+    /// The state machine (for tests and the final report).
+    pub fn machine(&self) -> &ControlStateMachine {
+        &self.machine
+    }
+
+    /// Counters so far.
+    pub fn counters(&self) -> ControlCounters {
+        self.counters
+    }
+
+    /// The latency series (state published -> command sent; state received -> command sent).
+    pub fn reports(&self) -> (&LatencyReport, &LatencyReport) {
+        (&self.reaction, &self.compute)
+    }
+
+    /// Ends the thread: its counters and latency series.
+    pub fn finish(self) -> (ControlCounters, LatencyReport, LatencyReport) {
+        (self.counters, self.reaction, self.compute)
+    }
+}

@@ -1,0 +1,419 @@
+//! The non-real-time half of the controller, as a pure type: motion and stop requests in,
+//! plan jobs and commands for the control thread out; the control thread's events in, statuses,
+//! gripper commands and arm recoveries out. No I/O: `main` publishes what it returns.
+//!
+//! Rules: a motion is planned only from the configuration the controller holds at rest, so it
+//! starts exactly where the arm is; a request that arrives while a motion runs first stops it
+//! (jerk-bounded) and is planned from where the arm came to rest; a stop cancels every queued
+//! and in-flight plan (a plan that comes back from an older epoch is discarded) and is reported
+//! done only at rest; in a fault every motion request is refused until a recovery.
+
+use crate::model::DOF;
+use crate::motion::GRASP_EPSILON_M;
+use crate::planning::PlanFailure;
+use crate::state_machine::{Command, Event, FaultRecord, Motion, Outcome, Refusal, Snapshot};
+use shm_types::{
+    ArmRecovery, ControllerMode, FailureReason, GripperCommand, LatencyTrail,
+    MotionKind, MotionRequest, MotionState, MotionStatus, Stage, StopRequest, Text,
+    monotonic_now_ns,
+};
+
+/// Requests whose latency trails are remembered at once (the oldest is forgotten beyond).
+pub const TRAIL_CAPACITY: usize = 32;
+
+/// Something to publish or hand on.
+#[derive(Debug)]
+pub enum Output {
+    /// Publish a motion status.
+    Status(MotionStatus),
+    /// Publish a gripper command.
+    Gripper(GripperCommand),
+    /// Plan `request` from `from_q` (rad) on the planning thread, tagged with `epoch`.
+    Plan {
+        /// The request.
+        request: MotionRequest,
+        /// Where the motion starts, rad.
+        from_q: [f64; DOF],
+        /// The cancellation epoch it belongs to.
+        epoch: u64,
+    },
+    /// Hand a command to the control thread.
+    Control(Command),
+    /// Publish an arm recovery request.
+    RecoverArm(ArmRecovery),
+    /// The mode changed: publish the controller state now.
+    PublishState,
+}
+
+/// The dispatcher's memory.
+#[derive(Debug, Default)]
+pub struct Dispatcher {
+    trails: heapless::Vec<(u64, LatencyTrail), TRAIL_CAPACITY>,
+    hold_q: Option<[f64; DOF]>,
+    fault: Option<FaultRecord>,
+    mode: Option<ControllerMode>,
+    running: Option<u64>,
+    /// A stop was sent and rest not yet reported.
+    stopping: bool,
+    /// Stops waiting for rest, with the request that asked.
+    pending_stops: Vec<u64>,
+    /// The request on the planning thread, and its epoch.
+    in_flight: Option<MotionRequest>,
+    /// A request to plan once the arm is at rest.
+    waiting: Option<MotionRequest>,
+    /// The request the running motion will be preempted for.
+    preempting_for: Option<u64>,
+    /// The request whose plan was handed to the control thread, until it starts.
+    starting: Option<MotionRequest>,
+    /// A request re-planned once because the held configuration moved meanwhile.
+    replanned: Option<u64>,
+    epoch: u64,
+    next_gripper_id: u64,
+    next_recovery_id: u64,
+}
+
+fn status(
+    request_id: u64,
+    state: MotionState,
+    reason: FailureReason,
+    detail: &str,
+    mut trail: LatencyTrail,
+) -> Output {
+    trail.stamp(match state {
+        MotionState::Running => Stage::MotionStarted,
+        _ => Stage::MotionDone,
+    });
+    Output::Status(MotionStatus {
+        request_id,
+        stamp_ns: monotonic_now_ns(),
+        progress: if state == MotionState::Running { 0.0 } else { 1.0 },
+        trail,
+        state: state as u8,
+        reason: reason as u8,
+        detail: Text::new(detail),
+        ..Default::default()
+    })
+}
+
+/// The words for how a motion ended.
+pub fn describe(outcome: &Outcome) -> (MotionState, FailureReason, String) {
+    match *outcome {
+        Outcome::Done => (MotionState::Done, FailureReason::None, "done".into()),
+        Outcome::NotReached { joint, error_rad } => (
+            MotionState::Failed,
+            FailureReason::ControllerFault,
+            format!("the arm did not reach the goal: joint {joint} is {error_rad:.3} rad off"),
+        ),
+        Outcome::GraspMissed {
+            width_m,
+            expected_m,
+            grasped,
+        } => (
+            MotionState::Failed,
+            FailureReason::GraspMissed,
+            format!(
+                "grasp missed: fingers stopped at {width_m:.4} m, expected {expected_m:.4} ± {GRASP_EPSILON_M} m{}",
+                if grasped { "" } else { " (nothing held)" }
+            ),
+        ),
+        Outcome::GripperNotOpen { width_m, needed_m } => (
+            MotionState::Failed,
+            FailureReason::ControllerFault,
+            format!("the gripper did not open: {width_m:.4} m, the approach needs {needed_m:.4} m"),
+        ),
+    }
+}
+
+impl Dispatcher {
+    /// A dispatcher that knows nothing yet.
+    pub fn new() -> Self {
+        Self::default()
+    }
+
+    /// The configuration held at rest, if known.
+    pub fn hold_q(&self) -> Option<[f64; DOF]> {
+        self.hold_q
+    }
+
+    /// The cancellation epoch: plans tagged with an older one are discarded.
+    pub fn epoch(&self) -> u64 {
+        self.epoch
+    }
+
+    fn remember(&mut self, request_id: u64, trail: LatencyTrail) {
+        if self.trails.is_full() {
+            self.trails.remove(0);
+        }
+        let _ = self.trails.push((request_id, trail));
+    }
+
+    /// The stamps of a request that has ended, forgetting them (default if unknown).
+    fn take_trail(&mut self, request_id: u64) -> LatencyTrail {
+        match self.trails.iter().position(|(r, _)| *r == request_id) {
+            Some(i) => self.trails.remove(i).1,
+            None => LatencyTrail::default(),
+        }
+    }
+
+    fn trail_of(&self, request_id: u64) -> LatencyTrail {
+        self.trails
+            .iter()
+            .find(|(r, _)| *r == request_id)
+            .map_or_else(LatencyTrail::default, |(_, t)| *t)
+    }
+
+    fn fail(&mut self, request_id: u64, reason: FailureReason, detail: &str) -> Output {
+        let trail = self.take_trail(request_id);
+        status(request_id, MotionState::Failed, reason, detail, trail)
+    }
+
+    /// Cancels the queued and in-flight requests, reporting them with `detail`.
+    fn cancel_queued(&mut self, reason: FailureReason, detail: &str, out: &mut Vec<Output>) {
+        self.epoch += 1;
+        for request in [self.in_flight.take(), self.waiting.take()].into_iter().flatten() {
+            out.push(self.fail(request.request_id, reason, detail));
+        }
+    }
+
+    /// A motion request from the planner or an operator.
+    pub fn on_request(&mut self, request: &MotionRequest) -> Vec<Output> {
+        let mut out = Vec::new();
+        let mut trail = request.trail;
+        trail.stamp(Stage::MotionAccepted);
+        let id = request.request_id;
+        match request.kind() {
+            Ok(MotionKind::Stop) => return self.stop(id, trail),
+            Ok(MotionKind::Recover) => {
+                self.remember(id, trail);
+                out.push(Output::Control(Command::Recover { request_id: id }));
+                return out;
+            }
+            Ok(_) => {}
+            Err(e) => {
+                out.push(status(id, MotionState::Failed, FailureReason::Rejected, &e.to_string(), trail));
+                return out;
+            }
+        }
+        self.remember(id, trail);
+        if let Some(f) = self.fault {
+            let detail = format!("the controller is in a fault ({f}); recover first");
+            out.push(self.fail(id, FailureReason::Rejected, &detail));
+            return out;
+        }
+        let Some(from_q) = self.hold_q else {
+            out.push(self.fail(id, FailureReason::ControllerFault, "no arm state yet"));
+            return out;
+        };
+        let superseded = format!("superseded by request {id}");
+        self.cancel_queued(FailureReason::Preempted, &superseded, &mut out);
+        if self.running.is_some() || self.stopping {
+            self.waiting = Some(*request);
+            if self.running.is_some() && !self.stopping {
+                self.preempting_for = Some(id);
+                self.stopping = true;
+                out.push(Output::Control(Command::Stop));
+            }
+            return out;
+        }
+        self.in_flight = Some(*request);
+        out.push(Output::Plan {
+            request: *request,
+            from_q,
+            epoch: self.epoch,
+        });
+        out
+    }
+
+    /// A stop request (from its own, lossless service, or a `Stop` motion request).
+    pub fn on_stop(&mut self, stop: &StopRequest) -> Vec<Output> {
+        let mut trail = stop.trail;
+        trail.stamp(Stage::MotionAccepted);
+        self.stop(stop.request_id, trail)
+    }
+
+    fn stop(&mut self, id: u64, trail: LatencyTrail) -> Vec<Output> {
+        let mut out = Vec::new();
+        self.remember(id, trail);
+        self.cancel_queued(FailureReason::Preempted, &format!("cancelled by stop {id}"), &mut out);
+        self.preempting_for = None;
+        self.pending_stops.push(id);
+        self.stopping = true;
+        out.push(Output::Control(Command::Stop));
+        out
+    }
+
+    /// A plan came back from the planning thread.
+    pub fn on_plan(&mut self, epoch: u64, result: Result<Motion, PlanFailure>) -> Vec<Output> {
+        let mut out = Vec::new();
+        let id = match &result {
+            Ok(m) => m.request_id,
+            Err(f) => f.request_id,
+        };
+        // Cancelled meanwhile (and already reported): drop it.
+        if epoch != self.epoch || self.in_flight.map(|r| r.request_id) != Some(id) {
+            return out;
+        }
+        let request = self.in_flight.take();
+        match result {
+            Ok(motion) => {
+                self.starting = request;
+                out.push(Output::Control(Command::Start(motion)));
+            }
+            Err(f) => out.push(self.fail(id, f.reason, &f.detail)),
+        }
+        out
+    }
+
+    fn plan_waiting(&mut self, out: &mut Vec<Output>) {
+        if self.running.is_some() || self.stopping || self.fault.is_some() {
+            return;
+        }
+        let (Some(request), Some(from_q)) = (self.waiting.take(), self.hold_q) else {
+            return;
+        };
+        self.in_flight = Some(request);
+        out.push(Output::Plan {
+            request,
+            from_q,
+            epoch: self.epoch,
+        });
+    }
+
+    /// An event of the control thread.
+    pub fn on_event(&mut self, event: &Event) -> Vec<Output> {
+        let mut out = Vec::new();
+        match *event {
+            Event::Started { request_id } => {
+                self.running = Some(request_id);
+                self.starting = None;
+                let trail = self.trail_of(request_id);
+                out.push(status(request_id, MotionState::Running, FailureReason::None, "started", trail));
+            }
+            Event::Gripper {
+                action,
+                width_m,
+                force_n,
+                ..
+            } => {
+                self.next_gripper_id += 1;
+                out.push(Output::Gripper(GripperCommand {
+                    command_id: self.next_gripper_id,
+                    width_m,
+                    force_n,
+                    epsilon_inner_m: GRASP_EPSILON_M,
+                    epsilon_outer_m: GRASP_EPSILON_M,
+                    action: action as u8,
+                    ..Default::default()
+                }));
+            }
+            Event::GraspMissed {
+                request_id,
+                width_m,
+                expected_m,
+            } => {
+                let detail = format!(
+                    "grasp missed (fingers at {width_m:.4} m, expected {expected_m:.4} m); retreating"
+                );
+                let trail = self.trail_of(request_id);
+                out.push(status(request_id, MotionState::Running, FailureReason::GraspMissed, &detail, trail));
+            }
+            Event::Finished {
+                request_id,
+                outcome,
+                at,
+            } => {
+                self.running = None;
+                self.hold_q = Some(at);
+                let (state, reason, detail) = describe(&outcome);
+                let trail = self.take_trail(request_id);
+                out.push(status(request_id, state, reason, &detail, trail));
+                self.plan_waiting(&mut out);
+            }
+            Event::Preempted { request_id } => {
+                self.running = None;
+                let detail = match self.preempting_for.take() {
+                    Some(by) => format!("superseded by request {by}"),
+                    None => "stopped".to_owned(),
+                };
+                out.push(self.fail(request_id, FailureReason::Preempted, &detail));
+            }
+            Event::Stopped { stop_s, at } => {
+                self.stopping = false;
+                self.hold_q = Some(at);
+                let detail = format!("at rest after {:.1} ms", stop_s * 1e3);
+                for id in std::mem::take(&mut self.pending_stops) {
+                    let trail = self.take_trail(id);
+                    out.push(status(id, MotionState::Done, FailureReason::None, &detail, trail));
+                }
+                self.plan_waiting(&mut out);
+            }
+            Event::Refused { request_id, why } => match (why, self.starting.take(), self.hold_q) {
+                (Refusal::StartMismatch { .. }, Some(request), Some(from_q))
+                    if request.request_id == request_id && self.replanned != Some(request_id) =>
+                {
+                    // The held configuration moved between planning and starting: plan again,
+                    // once, from where the arm is held now.
+                    self.replanned = Some(request_id);
+                    self.in_flight = Some(request);
+                    out.push(Output::Plan {
+                        request,
+                        from_q,
+                        epoch: self.epoch,
+                    });
+                }
+                (other, _, _) => {
+                    let detail = match other {
+                        Refusal::InFault(code) => {
+                            format!("the controller is in a fault ({}); recover first", code.name())
+                        }
+                        Refusal::Busy => "another motion is running; stop it first".to_owned(),
+                        Refusal::NoArm => "no arm state yet".to_owned(),
+                        Refusal::StartMismatch { joint, by_rad } => format!(
+                            "the plan starts {by_rad:.2e} rad away from the held configuration at joint {joint}"
+                        ),
+                    };
+                    out.push(self.fail(request_id, FailureReason::Rejected, &detail));
+                }
+            },
+            Event::Faulted { fault, aborted } => {
+                self.fault = Some(fault);
+                self.running = None;
+                let detail = format!("controller fault: {fault}");
+                if let Some(id) = aborted {
+                    out.push(self.fail(id, FailureReason::ControllerFault, &detail));
+                }
+                self.cancel_queued(FailureReason::ControllerFault, &detail, &mut out);
+            }
+            Event::RecoverArm { .. } => {
+                self.next_recovery_id += 1;
+                out.push(Output::RecoverArm(ArmRecovery {
+                    command_id: self.next_recovery_id,
+                    stamp_ns: monotonic_now_ns(),
+                }));
+            }
+            Event::Recovered { request_id, at } => {
+                self.fault = None;
+                self.hold_q = Some(at);
+                let trail = self.take_trail(request_id);
+                out.push(status(request_id, MotionState::Done, FailureReason::None, "recovered; holding", trail));
+            }
+            Event::ModeChanged { mode } => {
+                self.mode = Some(mode);
+                out.push(Output::PublishState);
+            }
+        }
+        out
+    }
+
+    /// A snapshot of the control thread: the held configuration while holding at rest.
+    pub fn on_snapshot(&mut self, snapshot: &Snapshot) {
+        if snapshot.mode == ControllerMode::Holding
+            && snapshot.at_rest
+            && self.running.is_none()
+            && !self.stopping
+            && self.hold_q.is_none()
+        {
+            self.hold_q = Some(snapshot.q_desired);
+        }
+    }
+}

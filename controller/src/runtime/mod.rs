@@ -1,0 +1,17 @@
+//! The controller process's two halves: the 1 kHz [`ControlThread`] that does nothing but
+//! control, and the [`Dispatcher`] that turns requests into plans and events into statuses on a
+//! thread that may block, log and allocate. They meet only in preallocated lock-free queues
+//! ([`Queues`]).
+
+mod control_thread;
+mod dispatcher;
+mod report;
+mod shm_link;
+
+pub use control_thread::{
+    ArmLink, COMMAND_QUEUE, ControlCounters, ControlThread, EVENT_QUEUE, IoEnds, Queues,
+    RETIRED_QUEUE, RtEnds, SNAPSHOT_EVERY, SNAPSHOT_QUEUE,
+};
+pub use dispatcher::{Dispatcher, Output, TRAIL_CAPACITY, describe};
+pub use report::{controller_state, log_event};
+pub use shm_link::{ControlReport, ControlThreadError, ShmArm, run_control_thread};

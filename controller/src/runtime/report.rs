@@ -1,0 +1,52 @@
+//! The controller's state as published for the planner and operators, from the control thread's
+//! snapshot.
+
+use crate::model::ArmChain;
+use crate::state_machine::{Event, Snapshot};
+use shm_types::{ControllerState, FaultCode, Text, monotonic_now_ns};
+
+/// The wire form of `snapshot`, with the TCP from `chain`'s forward kinematics.
+pub fn controller_state(snapshot: &Snapshot, chain: &ArmChain) -> ControllerState {
+    let tcp = chain.forward(&snapshot.q).tcp.translation.vector;
+    let fault = snapshot.fault;
+    ControllerState {
+        stamp_ns: monotonic_now_ns(),
+        arm_seq: snapshot.arm_seq,
+        request_id: snapshot.request_id,
+        q_rad: snapshot.q,
+        q_desired_rad: snapshot.q_desired,
+        tcp_in_base_m: [tcp.x, tcp.y, tcp.z],
+        gripper_width_m: snapshot.gripper_width_m.clamp(0.0, 0.1),
+        fault_value: fault.map_or(0.0, |f| if f.value.is_finite() { f.value } else { 0.0 }),
+        lost_states: snapshot.lost_states,
+        rejected_states: 0,
+        arm_error_flags: snapshot.arm_flags,
+        mode: snapshot.mode as u8,
+        fault: fault.map_or(FaultCode::None, |f| f.code) as u8,
+        fault_joint: fault.map_or(0, |f| f.joint),
+        grasped: u8::from(snapshot.grasped),
+        detail: Text::new(&fault.map_or_else(String::new, |f| f.to_string())),
+        ..Default::default()
+    }
+}
+
+/// Logs what the control thread did (on the non-real-time thread).
+pub fn log_event(event: &Event) {
+    match event {
+        Event::Faulted { fault, aborted } => {
+            tracing::error!(aborted = ?aborted, code = fault.code.name(), "fault: {fault}")
+        }
+        Event::ModeChanged { mode } => tracing::info!(mode = mode.name(), "mode"),
+        Event::Stopped { stop_s, .. } => tracing::info!(stop_ms = stop_s * 1e3, "at rest"),
+        Event::Refused { request_id, why } => {
+            tracing::warn!(request = request_id, why = ?why, "refused")
+        }
+        Event::GraspMissed {
+            request_id,
+            width_m,
+            expected_m,
+        } => tracing::warn!(request = request_id, width_m, expected_m, "grasp missed"),
+        Event::Recovered { request_id, .. } => tracing::info!(request = request_id, "recovered"),
+        other => tracing::debug!(event = ?other, "control"),
+    }
+}

@@ -1,0 +1,242 @@
+//! `igrasp arm status|point|home|stop|recover`: what a person at the robot uses to check it
+//! before a dialogue runs, talking to a running controller over its services (same
+//! configuration and `IGRASP_IPC_PREFIX`). Every command prints one JSON object as its last line.
+
+use controller::model::{DOF, panda};
+use controller::motion::POINT_HEIGHT_M;
+use serde_json::{Value, json};
+use shm_types::ipc::{Ipc, IpcError, Subscriber};
+use shm_types::{
+    ControllerMode, ControllerState, FaultCode, MotionKind, MotionRequest, MotionState,
+    MotionStatus, Pose, StopRequest, monotonic_now_ns,
+};
+use std::time::{Duration, Instant};
+
+/// How long a command waits for the controller to show itself.
+pub const STATE_TIMEOUT: Duration = Duration::from_secs(3);
+/// How long a motion may take before the command gives up waiting.
+pub const MOTION_TIMEOUT: Duration = Duration::from_secs(60);
+
+/// What the command does.
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub enum ArmAction {
+    /// Print the controller's state.
+    Status,
+    /// Point at a base-frame position (m).
+    Point {
+        /// The position, base frame, m.
+        at: [f64; 3],
+    },
+    /// Go to the home pose.
+    Home,
+    /// Stop and report the time to rest.
+    Stop,
+    /// Leave a fault.
+    Recover,
+}
+
+/// Why a command could not be carried out (exit 1).
+#[derive(Debug, thiserror::Error)]
+pub enum ArmCliError {
+    /// IPC failed.
+    #[error(transparent)]
+    Ipc(#[from] IpcError),
+    /// No controller answered.
+    #[error("no controller state within {0:?}: is the controller running with this configuration and IGRASP_IPC_PREFIX?")]
+    NoController(Duration),
+    /// The request got no final status.
+    #[error("request {0}: no final status within {1:?}")]
+    NoStatus(u64, Duration),
+    /// The arm model did not load.
+    #[error("arm model: {0}")]
+    Model(String),
+}
+
+/// The result: the JSON to print and whether the request ended done.
+#[derive(Debug)]
+pub struct ArmReport {
+    /// The JSON object.
+    pub json: Value,
+    /// Exit 0 when true.
+    pub ok: bool,
+}
+
+/// A request id unique on this host for this run: the monotonic clock, ns.
+fn fresh_id() -> u64 {
+    monotonic_now_ns()
+}
+
+fn latest_state(sub: &mut Subscriber<ControllerState>, ipc: &Ipc, after_ns: u64) -> Result<ControllerState, ArmCliError> {
+    let deadline = Instant::now() + STATE_TIMEOUT;
+    let mut newest: Option<ControllerState> = None;
+    while Instant::now() < deadline {
+        while let Some(s) = sub.receive()? {
+            newest = Some(s);
+        }
+        if let Some(s) = newest.filter(|s| s.stamp_ns >= after_ns) {
+            return Ok(s);
+        }
+        if !ipc.wait(Duration::from_millis(5)) {
+            break;
+        }
+    }
+    Err(ArmCliError::NoController(STATE_TIMEOUT))
+}
+
+/// The first status of `request_id` (any, when `first`), else its final one.
+fn await_status(
+    sub: &mut Subscriber<MotionStatus>,
+    ipc: &Ipc,
+    request_id: u64,
+    first: bool,
+) -> Result<MotionStatus, ArmCliError> {
+    let deadline = Instant::now() + MOTION_TIMEOUT;
+    while Instant::now() < deadline {
+        while let Some(s) = sub.receive()? {
+            if s.request_id == request_id
+                && (first || !matches!(s.state(), Ok(MotionState::Running)))
+            {
+                return Ok(s);
+            }
+        }
+        if !ipc.wait(Duration::from_millis(2)) {
+            break;
+        }
+    }
+    Err(ArmCliError::NoStatus(request_id, MOTION_TIMEOUT))
+}
+
+fn mode_name(s: &ControllerState) -> &'static str {
+    s.mode().map_or("unknown", ControllerMode::name)
+}
+
+fn fault_value(s: &ControllerState) -> Value {
+    match s.fault() {
+        Ok(FaultCode::None) | Err(_) => Value::Null,
+        Ok(f) => Value::from(f.name()),
+    }
+}
+
+fn status_json(s: &ControllerState) -> Value {
+    json!({
+        "state": mode_name(s),
+        "fault": fault_value(s),
+        "fault_detail": s.detail.as_str(),
+        "q": s.q_rad,
+        "tcp_in_base": s.tcp_in_base_m,
+        "gripper_width_m": s.gripper_width_m,
+        "arm_seq": s.arm_seq,
+    })
+}
+
+/// Carries out `action` on node `ipc`; `home_q` (rad) is the configured home pose.
+pub fn run(
+    ipc: &Ipc,
+    action: ArmAction,
+    wait: bool,
+    speed_fraction: f64,
+    home_q: &[f64; DOF],
+) -> Result<ArmReport, ArmCliError> {
+    let mut states = ipc.subscriber::<ControllerState>()?;
+    let mut statuses = ipc.subscriber::<MotionStatus>()?;
+    // The controller must be there before anything is sent.
+    let before = latest_state(&mut states, ipc, 0)?;
+    let (kind, target) = match action {
+        ArmAction::Status => {
+            return Ok(ArmReport {
+                json: status_json(&before),
+                ok: true,
+            });
+        }
+        ArmAction::Stop => {
+            let stops = ipc.publisher::<StopRequest>()?;
+            let request_id = fresh_id();
+            let sent = monotonic_now_ns();
+            stops.send(StopRequest {
+                request_id,
+                stamp_ns: sent,
+                ..Default::default()
+            })?;
+            let status = await_status(&mut statuses, ipc, request_id, false)?;
+            let stop_ms = status.stamp_ns.saturating_sub(sent) as f64 * 1e-6;
+            // At rest: two states 100 ms apart show the same configuration.
+            let a = latest_state(&mut states, ipc, status.stamp_ns)?;
+            std::thread::sleep(Duration::from_millis(100));
+            let b = latest_state(&mut states, ipc, a.stamp_ns + 1)?;
+            let still = (0..DOF).all(|i| (a.q_rad[i] - b.q_rad[i]).abs() < 1e-4);
+            let done = status.state() == Ok(MotionState::Done);
+            return Ok(ArmReport {
+                json: json!({
+                    "request_id": request_id,
+                    "state": mode_name(&b),
+                    "at_rest": done && still,
+                    "stop_ms": stop_ms,
+                    "detail": status.detail.as_str(),
+                }),
+                ok: done,
+            });
+        }
+        ArmAction::Recover => (MotionKind::Recover, None),
+        ArmAction::Home => (MotionKind::GoHome, None),
+        ArmAction::Point { at } => (MotionKind::PointAt, Some(at)),
+    };
+    let requests = ipc.publisher::<MotionRequest>()?;
+    let request_id = fresh_id();
+    requests.send(MotionRequest {
+        request_id,
+        target_in_base: Pose {
+            translation_m: target.unwrap_or([0.0; 3]),
+            ..Pose::IDENTITY
+        },
+        speed_fraction,
+        kind: kind as u8,
+        ..Default::default()
+    })?;
+    // Even without waiting for the end, wait for the controller to take the request: a sample
+    // whose publisher is gone before the subscriber connected is never delivered.
+    let status = await_status(&mut statuses, ipc, request_id, !wait)?;
+    if !wait {
+        let state = status.state().map_or("unknown".to_owned(), |s| format!("{s:?}").to_lowercase());
+        return Ok(ArmReport {
+            json: json!({ "request_id": request_id, "state": state, "detail": status.detail.as_str() }),
+            ok: status.state() != Ok(MotionState::Failed),
+        });
+    }
+    let after = latest_state(&mut states, ipc, status.stamp_ns)?;
+    let done = status.state() == Ok(MotionState::Done);
+    let reason = status.reason().map_or("unknown".to_owned(), |r| format!("{r:?}").to_lowercase());
+    let mut report = json!({
+        "request_id": request_id,
+        "state": if done { "done" } else { "failed" },
+        "reason": reason,
+        "detail": status.detail.as_str(),
+        "controller": mode_name(&after),
+    });
+    if kind == MotionKind::Recover {
+        report["state"] = Value::from(mode_name(&after));
+        report["fault"] = fault_value(&after);
+    } else {
+        let chain = panda().map_err(|e| ArmCliError::Model(e.to_string()))?;
+        let goal = match target {
+            Some([x, y, z]) => [x, y, z + POINT_HEIGHT_M],
+            None => chain.forward(home_q).tcp.translation.vector.into(),
+        };
+        let e: f64 = (0..3).map(|i| (after.tcp_in_base_m[i] - goal[i]).powi(2)).sum::<f64>().sqrt();
+        report["tcp_error_mm"] = Value::from(e * 1e3);
+    }
+    Ok(ArmReport { json: report, ok: done })
+}
+
+/// Parses "x,y,z" (m).
+pub fn parse_point(text: &str) -> Result<[f64; 3], String> {
+    let values: Result<Vec<f64>, _> = text.split(',').map(|s| s.trim().parse::<f64>()).collect();
+    let values = values.map_err(|e| format!("--at {text:?}: {e}"))?;
+    let p: [f64; 3] = values
+        .as_slice()
+        .try_into()
+        .map_err(|_| format!("--at needs x,y,z in metres, got {} values", values.len()))?;
+    if p.iter().any(|v| !v.is_finite()) {
+        return Err(format!("--at {text:?}: not finite"));
+    }
+    Ok(p)
+}

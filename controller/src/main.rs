@@ -162,7 +162,14 @@ impl IoSide {
         while let Some(output) = pending.pop_front() {
             match output {
                 Output::Status(s) => {
-                    tracing::info!(request = s.request_id, state = ?s.state(), reason = ?s.reason(), detail = s.detail.as_str(), "motion status");
+                    let (state, reason) = (s.state().ok(), s.reason().ok());
+                    tracing::info!(
+                        request = s.request_id,
+                        state = %state.map_or("?".into(), |x| format!("{x:?}")),
+                        reason = %reason.map_or("?".into(), |x| format!("{x:?}")),
+                        detail = s.detail.as_str(),
+                        "motion status"
+                    );
                     self.statuses.send(s)?;
                 }
                 Output::Gripper(g) => {

@@ -193,6 +193,46 @@ pub fn gripper_command() -> GripperCommand {
     }
 }
 
+/// A stop request.
+pub fn stop_request() -> StopRequest {
+    StopRequest {
+        request_id: 77,
+        stamp_ns: 7_777_777,
+        trail: trail(7),
+    }
+}
+
+/// A controller state in a fault.
+pub fn controller_state() -> ControllerState {
+    ControllerState {
+        stamp_ns: 8_888_888,
+        arm_seq: 123_457,
+        request_id: 3,
+        q_rad: core::array::from_fn(|i| -0.4 + 0.1 * i as f64),
+        q_desired_rad: core::array::from_fn(|i| -0.41 + 0.1 * i as f64),
+        tcp_in_base_m: [0.45, -0.05, 0.31],
+        gripper_width_m: 0.031,
+        fault_value: 0.125,
+        lost_states: 12,
+        rejected_states: 2,
+        arm_error_flags: error_flags::COLLISION,
+        mode: ControllerMode::Fault as u8,
+        fault: FaultCode::FollowingError as u8,
+        fault_joint: 4,
+        grasped: 1,
+        detail: text(5),
+        ..Default::default()
+    }
+}
+
+/// An arm recovery request.
+pub fn arm_recovery() -> ArmRecovery {
+    ArmRecovery {
+        command_id: 9,
+        stamp_ns: 9_999_999,
+    }
+}
+
 /// The bytes of a padding-free wire value (every wire type is; `shm_types` asserts the sizes).
 pub fn bytes_of<T: Copy>(value: &T) -> &[u8] {
     // SAFETY: wire types are repr(C) without implicit padding, so every byte is initialised.
@@ -221,5 +261,8 @@ mod tests {
         assert_eq!(arm_state().validate(), Ok(()));
         assert_eq!(torque_command().validate(), Ok(()));
         assert_eq!(gripper_command().validate(), Ok(()));
+        assert_eq!(stop_request().validate(), Ok(()));
+        assert_eq!(controller_state().validate(), Ok(()));
+        assert_eq!(arm_recovery().validate(), Ok(()));
     }
 }

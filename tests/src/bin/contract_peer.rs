@@ -75,6 +75,9 @@ fn send() -> Result<ExitCode, Box<dyn std::error::Error>> {
     let arm = ipc.publisher()?;
     let tau = ipc.publisher()?;
     let grip = ipc.publisher()?;
+    let stop = ipc.publisher()?;
+    let ctl = ipc.publisher()?;
+    let rec = ipc.publisher()?;
     let payload = fixtures::camera_payload();
     eprintln!("contract_sender: ready process=contract_sender");
     while ipc.wait(Duration::from_millis(10)) {
@@ -88,6 +91,9 @@ fn send() -> Result<ExitCode, Box<dyn std::error::Error>> {
         arm.send(fixtures::arm_state())?;
         tau.send(fixtures::torque_command())?;
         grip.send(fixtures::gripper_command())?;
+        stop.send(fixtures::stop_request())?;
+        ctl.send(fixtures::controller_state())?;
+        rec.send(fixtures::arm_recovery())?;
     }
     Ok(ExitCode::SUCCESS)
 }
@@ -100,6 +106,8 @@ fn check<M: Message + PartialEq>(
     mismatches: &mut u32,
 ) -> Result<(), IpcError> {
     if *seen {
+        // Keep draining: a lossless service makes its sender wait on a full buffer.
+        while sub.receive()?.is_some() {}
         return Ok(());
     }
     if let Some(sample) = sub.receive()? {
@@ -130,8 +138,11 @@ fn expect() -> Result<ExitCode, Box<dyn std::error::Error>> {
     let mut arm = ipc.subscriber()?;
     let mut tau = ipc.subscriber()?;
     let mut grip = ipc.subscriber()?;
+    let mut stop = ipc.subscriber()?;
+    let mut ctl = ipc.subscriber()?;
+    let mut rec = ipc.subscriber()?;
     eprintln!("contract_receiver: ready process=contract_receiver");
-    let mut seen = [false; 10];
+    let mut seen = [false; 13];
     let mut mismatches = 0;
     let deadline = Instant::now() + Duration::from_secs(30);
     let (header, payload) = (fixtures::camera_header(), fixtures::camera_payload());
@@ -195,6 +206,9 @@ fn expect() -> Result<ExitCode, Box<dyn std::error::Error>> {
             &mut seen[9],
             &mut mismatches,
         )?;
+        check(&mut stop, &fixtures::stop_request(), &mut seen[10], &mut mismatches)?;
+        check(&mut ctl, &fixtures::controller_state(), &mut seen[11], &mut mismatches)?;
+        check(&mut rec, &fixtures::arm_recovery(), &mut seen[12], &mut mismatches)?;
     }
     if mismatches > 0 {
         return Ok(ExitCode::FAILURE);

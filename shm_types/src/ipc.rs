@@ -10,6 +10,7 @@ use crate::services::{Message, Topic};
 use crate::validate::{Gate, Rejection};
 use core::time::Duration;
 use iceoryx2::port::publisher::Publisher as IoxPublisher;
+use iceoryx2::node::NodeWaitFailure;
 use iceoryx2::port::{BackpressureAction, BackpressureInfo};
 use iceoryx2::port::subscriber::Subscriber as IoxSubscriber;
 use iceoryx2::prelude::*;
@@ -147,7 +148,13 @@ impl Ipc {
 
     /// Sleeps `cycle`; `false` once SIGINT or SIGTERM has been received.
     pub fn wait(&self, cycle: Duration) -> bool {
-        self.node.wait(cycle).is_ok()
+        match self.node.wait(cycle) {
+            Ok(()) => true,
+            // Any signal cuts the sleep short (SIGCONT after a SIGSTOP, SIGCHLD, ...): only a
+            // termination request, which iceoryx2 records, ends the loop.
+            Err(NodeWaitFailure::Interrupt) => self.node.wait(Duration::ZERO).is_ok(),
+            Err(NodeWaitFailure::TerminationRequest) => false,
+        }
     }
 
     fn qos(&self, topic: Topic) -> ServiceQos {

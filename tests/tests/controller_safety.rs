@@ -1,0 +1,359 @@
+//! The controller's safety behaviour with real processes: the controller binary against the fake
+//! arm binary (or against this test acting as a misbehaving arm), driven over the same services
+//! the planner and the operator use. Time limits here bound how long a broken test hangs; every
+//! assertion is on behaviour (states, statuses, robot-time counts), never on wall-clock speed.
+
+use controller::motion::{JointLimits, StopProfile};
+use igrasp_config::Config;
+use igrasp_tests::harness::{Spawned, shared_machine_config, unique_prefix, workspace_bin};
+use shm_types::ipc::{Ipc, Publisher, Subscriber};
+use shm_types::{
+    ArmState, ControllerMode, ControllerState, FailureReason, FaultCode, MotionKind,
+    MotionRequest, MotionState, MotionStatus, Pose, StopRequest, TorqueCommand, error_flags,
+};
+use std::time::{Duration, Instant};
+
+const WAIT: Duration = Duration::from_secs(30);
+
+/// The controller (and, unless the test is the arm, the fake arm) on a prefix of their own.
+struct Rig {
+    _arm: Option<Spawned>,
+    controller: Spawned,
+    ipc: Ipc,
+    requests: Publisher<MotionRequest>,
+    stops: Publisher<StopRequest>,
+    statuses: Subscriber<MotionStatus>,
+    states: Subscriber<ControllerState>,
+    arm_states: Subscriber<ArmState>,
+    seen: Vec<MotionStatus>,
+}
+
+impl Rig {
+    fn start(tag: &str, with_arm: bool) -> Self {
+        let prefix = unique_prefix(tag);
+        let config = shared_machine_config();
+        let config = config.to_str().unwrap().to_owned();
+        let arm = with_arm.then(|| {
+            let mut a = Spawned::start(&workspace_bin("sim"), &["arm", "--config", &config], &prefix);
+            a.wait_ready();
+            a
+        });
+        let mut controller =
+            Spawned::start(&workspace_bin("controller"), &["--config", &config], &prefix);
+        controller.wait_ready();
+        let mut c = Config::defaults().unwrap();
+        c.ipc.prefix = prefix;
+        let ipc = Ipc::open("safety_test", &c.ipc).unwrap();
+        Self {
+            _arm: arm,
+            controller,
+            requests: ipc.publisher().unwrap(),
+            stops: ipc.publisher().unwrap(),
+            statuses: ipc.subscriber().unwrap(),
+            states: ipc.subscriber().unwrap(),
+            arm_states: ipc.subscriber().unwrap(),
+            ipc,
+            seen: Vec::new(),
+        }
+    }
+
+    fn log(&mut self) -> String {
+        self.controller.log_text()
+    }
+
+    /// Polls until `done` holds for the newest controller state, or panics with the log.
+    fn until_state(&mut self, what: &str, done: impl Fn(&ControllerState) -> bool) -> ControllerState {
+        let deadline = Instant::now() + WAIT;
+        while Instant::now() < deadline {
+            while let Some(s) = self.states.receive().unwrap() {
+                if done(&s) {
+                    return s;
+                }
+            }
+            self.pump();
+            std::thread::sleep(Duration::from_millis(2));
+        }
+        panic!("no controller state {what}:\n{}", self.log());
+    }
+
+    fn pump(&mut self) {
+        while let Some(s) = self.statuses.receive().unwrap() {
+            self.seen.push(s);
+        }
+    }
+
+    /// The final status of `request_id`.
+    fn final_status(&mut self, request_id: u64) -> MotionStatus {
+        let deadline = Instant::now() + WAIT;
+        while Instant::now() < deadline {
+            self.pump();
+            if let Some(s) = self
+                .seen
+                .iter()
+                .find(|s| s.request_id == request_id && s.state() != Ok(MotionState::Running))
+            {
+                return *s;
+            }
+            std::thread::sleep(Duration::from_millis(2));
+        }
+        panic!("no final status for request {request_id}:\n{}", self.log());
+    }
+
+    fn running(&mut self, request_id: u64) {
+        let deadline = Instant::now() + WAIT;
+        while Instant::now() < deadline {
+            self.pump();
+            if self.seen.iter().any(|s| s.request_id == request_id) {
+                return;
+            }
+            std::thread::sleep(Duration::from_millis(2));
+        }
+        panic!("request {request_id} never started:\n{}", self.log());
+    }
+
+    fn send(&self, request_id: u64, kind: MotionKind, at: [f64; 3]) {
+        self.requests
+            .send(MotionRequest {
+                request_id,
+                // Grasps point the TCP straight down (a half turn about x).
+                target_in_base: Pose {
+                    translation_m: at,
+                    rotation_xyzw: [1.0, 0.0, 0.0, 0.0],
+                },
+                gripper_width_m: 0.05,
+                grasp_force_n: 40.0,
+                speed_fraction: 0.5,
+                kind: kind as u8,
+                ..Default::default()
+            })
+            .unwrap();
+    }
+
+    /// Every arm state published since the last call.
+    fn arm_states(&mut self) -> Vec<ArmState> {
+        let mut out = Vec::new();
+        while let Some(s) = self.arm_states.receive().unwrap() {
+            out.push(s);
+        }
+        out
+    }
+
+    /// Arm states for `cycles` cycles of robot time.
+    fn record(&mut self, cycles: u64) -> Vec<ArmState> {
+        let mut out = self.arm_states();
+        let start = out.last().map_or(0, |s| s.seq);
+        let deadline = Instant::now() + WAIT;
+        while out.last().is_none_or(|s| s.seq < start + cycles) && Instant::now() < deadline {
+            std::thread::sleep(Duration::from_millis(1));
+            out.extend(self.arm_states());
+            let _ = self.ipc.wait(Duration::ZERO);
+        }
+        out
+    }
+}
+
+fn holding(s: &ControllerState) -> bool {
+    s.mode() == Ok(ControllerMode::Holding)
+}
+
+#[test]
+fn stop_mid_motion_brings_the_arm_to_rest_as_predicted_and_nothing_starts_after() {
+    let mut rig = Rig::start("stop", true);
+    rig.until_state("holding", holding);
+    rig.send(1, MotionKind::PointAt, [0.5, 0.3, 0.05]);
+    rig.running(1);
+    // Half a second into the motion: moving fast.
+    let before = rig.record(500);
+    let at_stop = *before.last().unwrap();
+    assert!(at_stop.dq.iter().any(|v| v.abs() > 0.05), "moving at the stop: {:?}", at_stop.dq);
+    rig.stops
+        .send(StopRequest {
+            request_id: 2,
+            ..Default::default()
+        })
+        .unwrap();
+    let stop = rig.final_status(2);
+    assert_eq!(stop.state(), Ok(MotionState::Done), "{stop:?}");
+    let point = rig.final_status(1);
+    assert_eq!(point.reason(), Ok(FailureReason::Preempted), "{point:?}");
+    let after = rig.record(1500);
+
+    // What the deceleration predicts from the measured state (the profile at the robot's
+    // limits), plus the impedance controller's tracking error.
+    let limits = JointLimits::from_config(&Config::defaults().unwrap().robot, 1.0);
+    let predicted = StopProfile::plan(&at_stop.q, &at_stop.dq, &[0.0; 7], &limits);
+    let rest = after.last().unwrap();
+    for i in 0..7 {
+        let travel = (rest.q[i] - at_stop.q[i]).abs();
+        let expected = (predicted.rest()[i] - at_stop.q[i]).abs();
+        assert!(travel <= expected + 0.02, "joint {} travelled {travel} rad, predicted {expected}", i + 1);
+    }
+    // At rest within the stop's duration plus settling, in robot time.
+    let settled = after
+        .iter()
+        .find(|s| s.dq.iter().all(|v| v.abs() < 0.01))
+        .expect("the arm comes to rest");
+    let stop_cycles = settled.seq - at_stop.seq;
+    assert!(
+        (stop_cycles as f64) < (predicted.duration_s() + 0.5) * 1e3,
+        "{stop_cycles} cycles to rest, the profile takes {} s",
+        predicted.duration_s()
+    );
+    // Nothing moves afterwards: the cancelled motion never resumes.
+    let tail = &after[after.len() - 500..];
+    for s in tail {
+        for i in 0..7 {
+            assert!((s.q[i] - rest.q[i]).abs() < 1e-3, "moved after the stop");
+        }
+    }
+    rig.pump();
+    assert!(
+        !rig.seen.iter().any(|s| s.request_id == 1 && s.state() == Ok(MotionState::Done)),
+        "the stopped motion finished anyway"
+    );
+    assert!(holding(&rig.until_state("holding after the stop", holding)));
+}
+
+#[test]
+fn a_stalled_controller_faults_without_a_lunge_and_runs_again_after_recovery() {
+    let mut rig = Rig::start("stall", true);
+    rig.until_state("holding", holding);
+    rig.send(1, MotionKind::PointAt, [0.5, -0.3, 0.05]);
+    rig.running(1);
+    rig.record(400);
+    rig.controller.signal(libc::SIGSTOP);
+    std::thread::sleep(Duration::from_millis(50));
+    rig.controller.signal(libc::SIGCONT);
+    let resumed = rig.record(5);
+    let after = rig.record(1000);
+    // The arm raised its communication reflex and braked; nothing pushed it afterwards.
+    let braked: Vec<_> = after.iter().filter(|s| s.error_flags != 0).collect();
+    assert!(!braked.is_empty(), "the arm latched a reflex");
+    assert!(braked.iter().all(|s| s.error_flags & error_flags::COMMUNICATION_CONSTRAINTS != 0));
+    let peak_tau = after
+        .iter()
+        .flat_map(|s| s.tau_commanded)
+        .fold(0.0f64, |m, t| m.max(t.abs()));
+    assert_eq!(peak_tau, 0.0, "a braked arm applies nothing");
+    let chain = controller::model::panda().unwrap();
+    let tcp = |q: &[f64; 7]| chain.forward(q).tcp.translation.vector;
+    let start = tcp(&resumed.last().unwrap().q);
+    let travel = after.iter().map(|s| (tcp(&s.q) - start).norm()).fold(0.0, f64::max);
+    assert!(travel < 1e-3, "the TCP moved {travel} m after the resume");
+    let fault = rig.until_state("in fault", |s| s.mode() == Ok(ControllerMode::Fault));
+    assert!(
+        matches!(fault.fault(), Ok(FaultCode::ArmReflex | FaultCode::StateGap)),
+        "{fault:?}"
+    );
+    assert_eq!(rig.final_status(1).reason(), Ok(FailureReason::ControllerFault));
+    // Refused while in fault, accepted after a recovery.
+    rig.send(2, MotionKind::GoHome, [0.0; 3]);
+    assert_eq!(rig.final_status(2).reason(), Ok(FailureReason::Rejected));
+    rig.send(3, MotionKind::Recover, [0.0; 3]);
+    assert_eq!(rig.final_status(3).state(), Ok(MotionState::Done));
+    rig.until_state("holding after recovery", holding);
+    rig.send(4, MotionKind::GoHome, [0.0; 3]);
+    let home = rig.final_status(4);
+    assert_eq!(home.state(), Ok(MotionState::Done), "{home:?}\n{}", rig.log());
+}
+
+/// This test is the arm: it publishes states itself.
+struct FakeStates {
+    out: Publisher<ArmState>,
+    commands: Subscriber<TorqueCommand>,
+    state: ArmState,
+}
+
+impl FakeStates {
+    fn new(rig: &Rig) -> Self {
+        Self {
+            out: rig.ipc.publisher().unwrap(),
+            commands: rig.ipc.subscriber().unwrap(),
+            state: ArmState {
+                q: Config::defaults().unwrap().robot.home_q_rad,
+                control_command_success_rate: 1.0,
+                ..Default::default()
+            },
+        }
+    }
+
+    /// Publishes `n` states 1 ms apart (as a state would be, `edit` applied to each), and returns
+    /// the commands that came back.
+    fn run(&mut self, n: u64, edit: impl Fn(&mut ArmState)) -> Vec<TorqueCommand> {
+        let mut commands = Vec::new();
+        for _ in 0..n {
+            self.state.seq += 1;
+            self.state.robot_time_ns += 1_000_000;
+            let mut s = self.state;
+            edit(&mut s);
+            s.published_ns = shm_types::monotonic_now_ns();
+            self.out.send(s).unwrap();
+            std::thread::sleep(Duration::from_millis(1));
+            while let Some(c) = self.commands.receive().unwrap() {
+                commands.push(c);
+            }
+        }
+        commands
+    }
+}
+
+#[test]
+fn a_state_with_a_huge_velocity_and_a_state_gap_are_faults_and_no_command_is_ever_nan() {
+    let mut rig = Rig::start("inject", false);
+    let mut arm = FakeStates::new(&rig);
+    let mut commands = arm.run(100, |_| {});
+    rig.until_state("holding", holding);
+    // One state whose velocity would overflow the dynamics.
+    commands.extend(arm.run(1, |s| s.dq[2] = 1e300));
+    commands.extend(arm.run(50, |_| {}));
+    let fault = rig.until_state("in fault", |s| s.mode() == Ok(ControllerMode::Fault));
+    assert_eq!(fault.fault(), Ok(FaultCode::InvalidState), "{fault:?}");
+    assert!(fault.detail.as_str().contains("arm.dq"), "{}", fault.detail.as_str());
+    // Recovery completes at the next healthy state.
+    rig.send(1, MotionKind::Recover, [0.0; 3]);
+    commands.extend(arm.run(50, |_| {}));
+    assert_eq!(rig.final_status(1).state(), Ok(MotionState::Done));
+    rig.until_state("holding after recovery", holding);
+    // A jump of 50 states: more than the robot tolerates.
+    arm.state.seq += 50;
+    arm.state.robot_time_ns += 50_000_000;
+    commands.extend(arm.run(50, |_| {}));
+    let fault = rig.until_state("in fault", |s| s.fault() == Ok(FaultCode::StateGap));
+    assert!(fault.fault_value >= 50.0, "{fault:?}");
+    assert!(commands.len() > 100, "the controller answered: {}", commands.len());
+    assert!(
+        commands.iter().all(|c| c.tau.iter().all(|t| t.is_finite())),
+        "a command was not finite"
+    );
+}
+
+#[test]
+fn a_grasp_on_an_empty_spot_is_reported_missed() {
+    let mut rig = Rig::start("empty", true);
+    rig.until_state("holding", holding);
+    rig.send(1, MotionKind::Grasp, [0.5, 0.0, 0.035]);
+    let status = rig.final_status(1);
+    assert_eq!(status.reason(), Ok(FailureReason::GraspMissed), "{status:?}\n{}", rig.log());
+    assert!(status.detail.as_str().contains("nothing held"), "{}", status.detail.as_str());
+    // The arm retreated: back home and holding.
+    rig.until_state("holding", holding);
+}
+
+#[test]
+fn a_motion_out_of_the_workspace_or_into_the_table_is_refused_naming_why() {
+    let mut rig = Rig::start("refuse", true);
+    rig.until_state("holding", holding);
+    rig.send(1, MotionKind::PointAt, [0.5, 0.0, -0.4]);
+    let below = rig.final_status(1);
+    assert_eq!(below.reason(), Ok(FailureReason::Workspace), "{below:?}");
+    assert!(below.detail.as_str().contains("workspace"), "{}", below.detail.as_str());
+    // A grasp with the TCP at the table top puts the fingertips into the table.
+    rig.send(2, MotionKind::Grasp, [0.5, 0.0, 0.0]);
+    let into = rig.final_status(2);
+    assert_eq!(into.reason(), Ok(FailureReason::Collision), "{into:?}");
+    assert!(into.detail.as_str().contains("table"), "{}", into.detail.as_str());
+    // Nothing moved.
+    let s = rig.until_state("holding", holding);
+    let home = Config::defaults().unwrap().robot.home_q_rad;
+    assert!((0..7).all(|i| (s.q_rad[i] - home[i]).abs() < 1e-3));
+}

@@ -4,6 +4,7 @@
 
 use controller::model::{DOF, panda};
 use controller::motion::POINT_HEIGHT_M;
+use controller::state_machine::REST_VELOCITY_RAD_PER_S;
 use serde_json::{Value, json};
 use shm_types::ipc::{Ipc, IpcError, Subscriber};
 use shm_types::{
@@ -159,11 +160,15 @@ pub fn run(
             })?;
             let status = await_status(&mut statuses, ipc, request_id, false)?;
             let stop_ms = status.stamp_ns.saturating_sub(sent) as f64 * 1e-6;
-            // At rest: two states 100 ms apart show the same configuration.
+            // At rest: over 100 ms no joint drifts faster than twice the velocity below which
+            // the controller declared rest (an impedance-held arm settles exponentially).
             let a = latest_state(&mut states, ipc, status.stamp_ns)?;
             std::thread::sleep(Duration::from_millis(100));
             let b = latest_state(&mut states, ipc, a.stamp_ns + 1)?;
-            let still = (0..DOF).all(|i| (a.q_rad[i] - b.q_rad[i]).abs() < 1e-4);
+            let dt_s = b.stamp_ns.saturating_sub(a.stamp_ns) as f64 * 1e-9;
+            let bound = 2.0 * REST_VELOCITY_RAD_PER_S * dt_s.max(1e-3);
+            let drift = (0..DOF).map(|i| (a.q_rad[i] - b.q_rad[i]).abs()).fold(0.0, f64::max);
+            let still = drift <= bound;
             let done = status.state() == Ok(MotionState::Done);
             return Ok(ArmReport {
                 json: json!({
@@ -171,6 +176,7 @@ pub fn run(
                     "state": mode_name(&b),
                     "at_rest": done && still,
                     "stop_ms": stop_ms,
+                    "drift_rad_per_s": drift / dt_s.max(1e-3),
                     "detail": status.detail.as_str(),
                 }),
                 ok: done,

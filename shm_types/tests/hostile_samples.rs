@@ -39,6 +39,12 @@ fn exercise_all(bytes: &[u8]) {
     let _ = t.validate();
     let gc: GripperCommand = from_bytes(bytes);
     let _ = (gc.validate(), gc.action());
+    let c: ControllerState = from_bytes(bytes);
+    let _ = (c.validate(), c.mode(), c.fault(), c.detail.as_str().len());
+    let _ = (
+        from_bytes::<StopRequest>(bytes).validate(),
+        from_bytes::<ArmRecovery>(bytes).validate(),
+    );
     let h: CameraFrameHeader = from_bytes(bytes);
     let _ = h.validate();
     // The payload that came with the header may have any length.

@@ -45,6 +45,9 @@ use shm_types::{ArmState, ControllerMode, FaultCode, Rejection, TorqueCommand};
 pub const START_TOLERANCE_RAD: f64 = 1e-6;
 /// A stop is done once every joint of the arm moves slower than this, rad/s.
 pub const REST_VELOCITY_RAD_PER_S: f64 = 0.01;
+/// Cycles in a row the arm must stay below the rest velocity (a velocity that only crosses zero
+/// while the arm settles is not rest).
+pub const REST_CYCLES: u32 = 30;
 /// How long after its profile a stop waits for the arm to come to rest, s.
 pub const REST_TIMEOUT_S: f64 = 1.0;
 
@@ -99,6 +102,8 @@ pub struct ControlStateMachine {
     stopping_s: Option<f64>,
     /// When the stop waiting for rest gives up on the arm settling, s after it began.
     stop_deadline_s: f64,
+    /// Cycles in a row the arm has been below the rest velocity.
+    still_cycles: u32,
     continuity: StateContinuity,
     observer: ExternalTorque,
     last: Option<ArmState>,
@@ -141,6 +146,7 @@ impl ControlStateMachine {
             recovering: None,
             stopping_s: None,
             stop_deadline_s: 0.0,
+            still_cycles: 0,
             continuity: StateContinuity::new(),
             observer: ExternalTorque::new(),
             last: None,
@@ -478,9 +484,11 @@ impl ControlStateMachine {
             *s += dt_s;
             // Done when the setpoint holds and the arm itself has come to rest (or, should it
             // keep creeping, after a second more).
-            let still = state.dq.iter().all(|v| v.abs() <= REST_VELOCITY_RAD_PER_S);
             let held = matches!(self.setpoint, Some(Setpoint::Hold(_)) | None);
-            if held && (still || self.setpoint.is_none() || *s > self.stop_deadline_s) {
+            let still = held && state.dq.iter().all(|v| v.abs() <= REST_VELOCITY_RAD_PER_S);
+            self.still_cycles = if still { self.still_cycles + 1 } else { 0 };
+            let settled = self.still_cycles >= REST_CYCLES;
+            if held && (settled || self.setpoint.is_none() || *s > self.stop_deadline_s) {
                 let stop_s = *s;
                 self.stopping_s = None;
                 let _ = events.push(Event::Stopped { stop_s, at: sample.q });

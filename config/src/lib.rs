@@ -191,20 +191,43 @@ mod tests {
 
     #[test]
     fn hardware_limits_may_be_tightened_but_never_loosened() {
-        let tighter = load_str("[robot]\ntau_max_nm = [40.0, 40.0, 40.0, 40.0, 6.0, 6.0, 6.0]\n").unwrap();
+        let tighter =
+            load_str("[robot]\ntau_max_nm = [40.0, 40.0, 40.0, 40.0, 6.0, 6.0, 6.0]\n").unwrap();
         assert_eq!(tighter.robot.tau_max_nm[0], 40.0);
         for (text, key, limit) in [
-            ("[robot]\ntau_max_nm = [100.0, 87.0, 87.0, 87.0, 12.0, 12.0, 12.0]\n", "robot.tau_max_nm[0]", "87"),
-            ("[robot]\ntorque_rate_max_nm_per_s = 10000.0\n", "robot.torque_rate_max_nm_per_s", "1000"),
-            ("[robot]\ndq_max_rad_per_s = [2.175, 2.175, 2.175, 2.175, 2.61, 2.61, 3.0]\n", "robot.dq_max_rad_per_s[6]", "2.61"),
+            (
+                "[robot]\ntau_max_nm = [100.0, 87.0, 87.0, 87.0, 12.0, 12.0, 12.0]\n",
+                "robot.tau_max_nm[0]",
+                "87",
+            ),
+            (
+                "[robot]\ntorque_rate_max_nm_per_s = 10000.0\n",
+                "robot.torque_rate_max_nm_per_s",
+                "1000",
+            ),
+            (
+                "[robot]\ndq_max_rad_per_s = [2.175, 2.175, 2.175, 2.175, 2.61, 2.61, 3.0]\n",
+                "robot.dq_max_rad_per_s[6]",
+                "2.61",
+            ),
         ] {
             let e = load_str(text).unwrap_err().to_string();
-            assert!(e.contains(key) && e.contains("looser than the Panda's hardware limit") && e.contains(limit), "{e}");
+            assert!(
+                e.contains(key)
+                    && e.contains("looser than the Panda's hardware limit")
+                    && e.contains(limit),
+                "{e}"
+            );
         }
-        let e = load_str("[robot]\nq_min_rad = [-3.0, -1.7628, -2.8973, -3.0718, -2.8973, -0.0175, -2.8973]\n")
-            .unwrap_err()
-            .to_string();
-        assert!(e.contains("robot.q_min_rad[0]") && e.contains("[-2.8973, 2.8973]"), "{e}");
+        let e = load_str(
+            "[robot]\nq_min_rad = [-3.0, -1.7628, -2.8973, -3.0718, -2.8973, -0.0175, -2.8973]\n",
+        )
+        .unwrap_err()
+        .to_string();
+        assert!(
+            e.contains("robot.q_min_rad[0]") && e.contains("[-2.8973, 2.8973]"),
+            "{e}"
+        );
     }
 
     #[test]

@@ -33,8 +33,18 @@ impl RobotConfig {
     fn check(&self, c: &Checker) -> Result<(), ConfigError> {
         for i in 0..N_JOINTS {
             let (lower, upper) = (PANDA.q_min_rad[i], PANDA.q_max_rad[i]);
-            c.range(&format!("robot.q_min_rad[{i}]"), self.q_min_rad[i], lower, upper)?;
-            c.range(&format!("robot.q_max_rad[{i}]"), self.q_max_rad[i], lower, upper)?;
+            c.range(
+                &format!("robot.q_min_rad[{i}]"),
+                self.q_min_rad[i],
+                lower,
+                upper,
+            )?;
+            c.range(
+                &format!("robot.q_max_rad[{i}]"),
+                self.q_max_rad[i],
+                lower,
+                upper,
+            )?;
             c.holds(
                 &format!("robot.q_max_rad[{i}]"),
                 self.q_max_rad[i] > self.q_min_rad[i],
@@ -52,7 +62,12 @@ impl RobotConfig {
                 self.q_max_rad[i],
             )?;
         }
-        tightens(c, "robot.dq_max_rad_per_s", &self.dq_max_rad_per_s, &PANDA.dq_max_rad_per_s)?;
+        tightens(
+            c,
+            "robot.dq_max_rad_per_s",
+            &self.dq_max_rad_per_s,
+            &PANDA.dq_max_rad_per_s,
+        )?;
         tightens(
             c,
             "robot.ddq_max_rad_per_s2",
@@ -231,10 +246,20 @@ impl WorkspaceConfig {
             c.holds(
                 &format!("workspace.box_max_m[{i}]"),
                 self.box_max_m[i] > self.box_min_m[i],
-                || format!("{} is not above box_min_m[{i}] = {}", self.box_max_m[i], self.box_min_m[i]),
+                || {
+                    format!(
+                        "{} is not above box_min_m[{i}] = {}",
+                        self.box_max_m[i], self.box_min_m[i]
+                    )
+                },
             )?;
         }
-        c.range("workspace.collision_margin_m", self.collision_margin_m, 0.0, 0.1)?;
+        c.range(
+            "workspace.collision_margin_m",
+            self.collision_margin_m,
+            0.0,
+            0.1,
+        )?;
         c.above("workspace.check_step_m", self.check_step_m, 0.0, 0.05)?;
         c.above("workspace.check_step_rad", self.check_step_rad, 0.0, 0.1)
     }

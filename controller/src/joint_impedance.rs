@@ -128,7 +128,9 @@ mod tests {
         let dq = [0.0, 0.01, 0.0, 0.0, 0.0, 0.0, 0.0];
         let mut tau = [0.0; 7];
         for _ in 0..200 {
-            tau = l.process(&q_d, &[0.0; 7], &dq, &[0.0; 7], &tau, DT).unwrap();
+            tau = l
+                .process(&q_d, &[0.0; 7], &dq, &[0.0; 7], &tau, DT)
+                .unwrap();
         }
         assert!((tau[0] - 0.6).abs() < 1e-9, "{tau:?}");
         assert!((tau[1] + 0.5).abs() < 1e-9, "{tau:?}");
@@ -140,7 +142,9 @@ mod tests {
         let q_d = [10.0; 7];
         let mut tau = [0.0; 7];
         for _ in 0..500 {
-            let next = l.process(&q_d, &[0.0; 7], &[0.0; 7], &[0.0; 7], &tau, DT).unwrap();
+            let next = l
+                .process(&q_d, &[0.0; 7], &[0.0; 7], &[0.0; 7], &tau, DT)
+                .unwrap();
             for i in 0..7 {
                 assert!(
                     (next[i] - tau[i]).abs() <= 1.0 + 1e-12,
@@ -156,7 +160,10 @@ mod tests {
     fn the_step_follows_robot_time_and_never_exceeds_one_cycle() {
         let l = law();
         assert!((l.max_step_nm(DT / 2) - 0.5).abs() < 1e-12);
-        assert!((l.max_step_nm(50 * DT) - 1.0).abs() < 1e-12, "a stall buys no larger step");
+        assert!(
+            (l.max_step_nm(50 * DT) - 1.0).abs() < 1e-12,
+            "a stall buys no larger step"
+        );
         assert_eq!(l.max_step_nm(0), 0.0);
     }
 

@@ -10,8 +10,8 @@
 //! ([`planning`]) with the Panda model ([`model`]) and the motion generators ([`motion`]); the
 //! loop only samples finished plans.
 
-mod joint_impedance;
 pub mod collision;
+mod joint_impedance;
 pub mod model;
 pub mod motion;
 pub mod planning;

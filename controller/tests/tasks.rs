@@ -88,8 +88,16 @@ fn grasp_approaches_in_a_straight_line_closes_lifts_and_goes_home() {
     let segments = task.segments();
     // Open, to the pre-grasp, wait for the fingers, approach, close, check, lift, home.
     assert_eq!(segments.len(), 8);
-    assert!(matches!(segments[0], Segment::Gripper { command: GripperMove::Open, .. }));
-    assert!(matches!(segments[2], Segment::AwaitOpen { min_width_m, .. } if (min_width_m - 0.06).abs() < 1e-12));
+    assert!(matches!(
+        segments[0],
+        Segment::Gripper {
+            command: GripperMove::Open,
+            ..
+        }
+    ));
+    assert!(
+        matches!(segments[2], Segment::AwaitOpen { min_width_m, .. } if (min_width_m - 0.06).abs() < 1e-12)
+    );
     let fk = |q: &[f64; DOF]| chain.forward(q).tcp;
     // Pre-grasp: 0.10 m back along the approach (TCP z) axis.
     let Segment::Line(approach) = &segments[3] else {

@@ -43,7 +43,9 @@ pub enum ArmCliError {
     #[error(transparent)]
     Ipc(#[from] IpcError),
     /// No controller answered.
-    #[error("no controller state within {0:?}: is the controller running with this configuration and IGRASP_IPC_PREFIX?")]
+    #[error(
+        "no controller state within {0:?}: is the controller running with this configuration and IGRASP_IPC_PREFIX?"
+    )]
     NoController(Duration),
     /// The request got no final status.
     #[error("request {0}: no final status within {1:?}")]
@@ -67,7 +69,11 @@ fn fresh_id() -> u64 {
     monotonic_now_ns()
 }
 
-fn latest_state(sub: &mut Subscriber<ControllerState>, ipc: &Ipc, after_ns: u64) -> Result<ControllerState, ArmCliError> {
+fn latest_state(
+    sub: &mut Subscriber<ControllerState>,
+    ipc: &Ipc,
+    after_ns: u64,
+) -> Result<ControllerState, ArmCliError> {
     let deadline = Instant::now() + STATE_TIMEOUT;
     let mut newest: Option<ControllerState> = None;
     while Instant::now() < deadline {
@@ -167,7 +173,9 @@ pub fn run(
             let b = latest_state(&mut states, ipc, a.stamp_ns + 1)?;
             let dt_s = b.stamp_ns.saturating_sub(a.stamp_ns) as f64 * 1e-9;
             let bound = 2.0 * REST_VELOCITY_RAD_PER_S * dt_s.max(1e-3);
-            let drift = (0..DOF).map(|i| (a.q_rad[i] - b.q_rad[i]).abs()).fold(0.0, f64::max);
+            let drift = (0..DOF)
+                .map(|i| (a.q_rad[i] - b.q_rad[i]).abs())
+                .fold(0.0, f64::max);
             let still = drift <= bound;
             let done = status.state() == Ok(MotionState::Done);
             return Ok(ArmReport {
@@ -202,7 +210,9 @@ pub fn run(
     // whose publisher is gone before the subscriber connected is never delivered.
     let status = await_status(&mut statuses, ipc, request_id, !wait)?;
     if !wait {
-        let state = status.state().map_or("unknown".to_owned(), |s| format!("{s:?}").to_lowercase());
+        let state = status
+            .state()
+            .map_or("unknown".to_owned(), |s| format!("{s:?}").to_lowercase());
         return Ok(ArmReport {
             json: json!({ "request_id": request_id, "state": state, "detail": status.detail.as_str() }),
             ok: status.state() != Ok(MotionState::Failed),
@@ -210,7 +220,9 @@ pub fn run(
     }
     let after = latest_state(&mut states, ipc, status.stamp_ns)?;
     let done = status.state() == Ok(MotionState::Done);
-    let reason = status.reason().map_or("unknown".to_owned(), |r| format!("{r:?}").to_lowercase());
+    let reason = status
+        .reason()
+        .map_or("unknown".to_owned(), |r| format!("{r:?}").to_lowercase());
     let mut report = json!({
         "request_id": request_id,
         "state": if done { "done" } else { "failed" },
@@ -227,10 +239,16 @@ pub fn run(
             Some([x, y, z]) => [x, y, z + POINT_HEIGHT_M],
             None => chain.forward(home_q).tcp.translation.vector.into(),
         };
-        let e: f64 = (0..3).map(|i| (after.tcp_in_base_m[i] - goal[i]).powi(2)).sum::<f64>().sqrt();
+        let e: f64 = (0..3)
+            .map(|i| (after.tcp_in_base_m[i] - goal[i]).powi(2))
+            .sum::<f64>()
+            .sqrt();
         report["tcp_error_mm"] = Value::from(e * 1e3);
     }
-    Ok(ArmReport { json: report, ok: done })
+    Ok(ArmReport {
+        json: report,
+        ok: done,
+    })
 }
 
 /// Parses "x,y,z" (m).

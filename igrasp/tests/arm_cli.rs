@@ -16,10 +16,17 @@ struct System {
 fn system(tag: &str) -> System {
     let prefix = unique_prefix(tag);
     let config = shared_machine_config().to_str().unwrap().to_owned();
-    let mut arm = Spawned::start(&workspace_bin("sim"), &["arm", "--config", &config], &prefix);
+    let mut arm = Spawned::start(
+        &workspace_bin("sim"),
+        &["arm", "--config", &config],
+        &prefix,
+    );
     arm.wait_ready();
-    let mut controller =
-        Spawned::start(&workspace_bin("controller"), &["--config", &config], &prefix);
+    let mut controller = Spawned::start(
+        &workspace_bin("controller"),
+        &["--config", &config],
+        &prefix,
+    );
     controller.wait_ready();
     System {
         prefix,
@@ -58,7 +65,10 @@ fn status_point_stop_home_and_recover_report_what_they_did() {
     assert!(status["fault"].is_null());
     assert_eq!(status["q"].as_array().unwrap().len(), 7);
     let tcp = status["tcp_in_base"].as_array().unwrap();
-    assert!((tcp[0].as_f64().unwrap() - 0.306891).abs() < 1e-3, "{status}");
+    assert!(
+        (tcp[0].as_f64().unwrap() - 0.306891).abs() < 1e-3,
+        "{status}"
+    );
     assert!((status["gripper_width_m"].as_f64().unwrap() - 0.08).abs() < 1e-9);
 
     let (code, point) = arm(&s, &["point", "--at", "0.5,0.15,0.05"]);
@@ -69,7 +79,11 @@ fn status_point_stop_home_and_recover_report_what_they_did() {
 
     // A stop mid-motion: at rest, with the time it took.
     let (code, sent) = arm(&s, &["point", "--at", "0.5,-0.3,0.05", "--no-wait"]);
-    assert_eq!((code, sent["state"].as_str()), (0, Some("running")), "{sent}");
+    assert_eq!(
+        (code, sent["state"].as_str()),
+        (0, Some("running")),
+        "{sent}"
+    );
     std::thread::sleep(Duration::from_millis(300));
     let (code, stop) = arm(&s, &["stop"]);
     assert_eq!(code, 0, "{stop}");
@@ -83,7 +97,11 @@ fn status_point_stop_home_and_recover_report_what_they_did() {
 
     // Refused: out of the workspace; exit 1 with the reason.
     let (code, refused) = arm(&s, &["point", "--at", "0.5,0,-0.5"]);
-    assert_eq!((code, refused["state"].as_str()), (1, Some("failed")), "{refused}");
+    assert_eq!(
+        (code, refused["state"].as_str()),
+        (1, Some("failed")),
+        "{refused}"
+    );
     assert_eq!(refused["reason"], "workspace");
 
     let (code, recovered) = arm(&s, &["recover"]);

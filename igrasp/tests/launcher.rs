@@ -64,7 +64,15 @@ fn a_dead_process_stops_the_rest_and_is_named() {
 fn the_demo_profile_runs_the_pipeline_end_to_end() {
     let config = shared_machine_config();
     let config = config.to_str().unwrap();
-    let mut l = launcher(&["run", "--profile", "demo", "--duration", "30", "--config", config]);
+    let mut l = launcher(&[
+        "run",
+        "--profile",
+        "demo",
+        "--duration",
+        "30",
+        "--config",
+        config,
+    ]);
     let status = l.wait_exit(Duration::from_secs(90));
     let log = l.log_text();
     assert_eq!(status.code(), Some(0), "{log}");

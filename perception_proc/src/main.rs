@@ -22,9 +22,10 @@ fn main() -> ExitCode {
 fn run(args: &Args) -> Result<(), ProcessError> {
     let p = Process::start("perception", &args.common)?;
     let camera = &p.config.camera;
-    let mut frames = p
-        .ipc
-        .frame_subscriber(shm_types::frame_payload_len(camera.width_px, camera.height_px))?;
+    let mut frames = p.ipc.frame_subscriber(shm_types::frame_payload_len(
+        camera.width_px,
+        camera.height_px,
+    ))?;
     let mut queries = p.ipc.subscriber::<Query>()?;
     let groundings = p.ipc.publisher::<GroundingResult>()?;
     let mut segmenter = Segmenter::new(

@@ -122,8 +122,18 @@ impl Validate for ArmState {
             .map_err(|e| at_joint(e, i))?;
         }
         bounded("arm.dq", &self.dq, &hw.dq_max_rad_per_s, VELOCITY_MARGIN)?;
-        bounded("arm.tau_measured", &self.tau_measured, &hw.tau_max_nm, TORQUE_MARGIN)?;
-        bounded("arm.tau_commanded", &self.tau_commanded, &hw.tau_max_nm, TORQUE_MARGIN)?;
+        bounded(
+            "arm.tau_measured",
+            &self.tau_measured,
+            &hw.tau_max_nm,
+            TORQUE_MARGIN,
+        )?;
+        bounded(
+            "arm.tau_commanded",
+            &self.tau_commanded,
+            &hw.tau_max_nm,
+            TORQUE_MARGIN,
+        )?;
         within("arm.gripper_width_m", &[self.gripper_width_m], 0.0, 0.1)?;
         within(
             "arm.control_command_success_rate",
@@ -303,13 +313,21 @@ mod tests {
         s.q[3] = 0.5; // joint 4 cannot bend this way
         assert!(matches!(
             s.validate(),
-            Err(Rejection::OutOfRange { field: "arm.q", index: 3, .. })
+            Err(Rejection::OutOfRange {
+                field: "arm.q",
+                index: 3,
+                ..
+            })
         ));
         let mut s = ok;
         s.dq[1] = 1e300;
         assert!(matches!(
             s.validate(),
-            Err(Rejection::OutOfRange { field: "arm.dq", index: 1, .. })
+            Err(Rejection::OutOfRange {
+                field: "arm.dq",
+                index: 1,
+                ..
+            })
         ));
         s.dq[1] = 1.5 * 2.175; // at the margin: still a state
         assert!(s.validate().is_ok());
@@ -317,7 +335,11 @@ mod tests {
         s.tau_commanded[6] = -25.0;
         assert!(matches!(
             s.validate(),
-            Err(Rejection::OutOfRange { field: "arm.tau_commanded", index: 6, .. })
+            Err(Rejection::OutOfRange {
+                field: "arm.tau_commanded",
+                index: 6,
+                ..
+            })
         ));
     }
 

@@ -163,9 +163,18 @@ impl Validate for ControllerState {
         finite("controller.q_rad", &self.q_rad)?;
         finite("controller.q_desired_rad", &self.q_desired_rad)?;
         finite("controller.tcp_in_base_m", &self.tcp_in_base_m)?;
-        within("controller.gripper_width_m", &[self.gripper_width_m], 0.0, 0.1)?;
+        within(
+            "controller.gripper_width_m",
+            &[self.gripper_width_m],
+            0.0,
+            0.1,
+        )?;
         finite("controller.fault_value", &[self.fault_value])?;
-        crate::validate::count("controller.fault_joint", u64::from(self.fault_joint), N_JOINTS)?;
+        crate::validate::count(
+            "controller.fault_joint",
+            u64::from(self.fault_joint),
+            N_JOINTS,
+        )?;
         if self.grasped > 1 {
             return Err(Rejection::UnknownCode {
                 field: "controller.grasped",
@@ -223,7 +232,13 @@ mod tests {
         let mut s = ControllerState::default();
         assert!(s.validate().is_ok());
         s.fault = 42;
-        assert!(matches!(s.validate(), Err(Rejection::UnknownCode { field: "controller.fault", .. })));
+        assert!(matches!(
+            s.validate(),
+            Err(Rejection::UnknownCode {
+                field: "controller.fault",
+                ..
+            })
+        ));
         s.fault = FaultCode::FollowingError as u8;
         s.fault_joint = 8;
         assert!(s.validate().is_err());

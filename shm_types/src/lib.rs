@@ -33,8 +33,8 @@ pub mod vocabulary;
 pub mod wire_code;
 
 pub use arm::{ArmState, GripperAction, GripperCommand, N_JOINTS, TorqueCommand, error_flags};
-pub use controller::{ArmRecovery, ControllerMode, ControllerState, FaultCode, StopRequest};
 pub use camera::{CameraFrameHeader, FrameView, Intrinsics, PinholeCamera, frame_payload_len};
+pub use controller::{ArmRecovery, ControllerMode, ControllerState, FaultCode, StopRequest};
 pub use dialogue::{AnswerKind, DialogueAnswer, DialogueQuestion, NO_OBJECT, Query, QuestionKind};
 pub use grounding::{GroundingResult, MAX_OBJECTS, ObjectGrounding};
 pub use latency::{LatencyTrail, Stage, monotonic_now_ns};

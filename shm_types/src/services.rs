@@ -2,7 +2,8 @@
 
 use crate::{
     ArmRecovery, ArmState, CameraFrameHeader, ControllerState, DialogueAnswer, DialogueQuestion,
-    GripperCommand, GroundingResult, MotionRequest, MotionStatus, Query, StopRequest, TorqueCommand,
+    GripperCommand, GroundingResult, MotionRequest, MotionStatus, Query, StopRequest,
+    TorqueCommand,
 };
 use igrasp_config::{QosTable, ServiceQos};
 

@@ -106,7 +106,9 @@ fn a_frame_header_rewritten_in_shared_memory_cannot_move_the_bounds() {
         (*header_in_shm).height = 10_000;
     }
     assert_eq!((frame.header().width, frame.header().height), (w, h));
-    let view = frame.view().expect("bounds from the copy still match the payload");
+    let view = frame
+        .view()
+        .expect("bounds from the copy still match the payload");
     assert_eq!(view.rgb_at(w - 1, h - 1).unwrap(), [7, 7, 7]);
     assert!(view.rgb_at(w, 0).is_err(), "outside the copied bounds");
 }

@@ -362,7 +362,10 @@ mod tests {
 
     #[test]
     fn a_grasp_closes_on_the_object_under_the_tcp_or_on_nothing() {
-        let tcp = panda().unwrap().forward(&Config::defaults().unwrap().robot.home_q_rad).tcp;
+        let tcp = panda()
+            .unwrap()
+            .forward(&Config::defaults().unwrap().robot.home_q_rad)
+            .tcp;
         let t = tcp.translation.vector;
         let object = GraspableObject {
             centre_in_base_m: [t.x, t.y, t.z],
@@ -380,7 +383,11 @@ mod tests {
             for _ in 0..1000 {
                 s = a.step(None);
             }
-            assert!((s.gripper_width_m - width).abs() < 1e-9, "{}", s.gripper_width_m);
+            assert!(
+                (s.gripper_width_m - width).abs() < 1e-9,
+                "{}",
+                s.gripper_width_m
+            );
             assert_eq!(s.grasped, grasped);
         }
     }

@@ -5,8 +5,9 @@ use core::time::Duration;
 use shm_types::pacer::Pacer;
 use shm_types::process::{CommonArgs, Process, ProcessError, exit_with};
 use shm_types::{
-    ArmRecovery, ArmState, CameraFrameHeader, DialogueAnswer, DialogueQuestion, GripperCommand, GroundingResult,
-    PinholeCamera, Query, Stage, Text, TorqueCommand, monotonic_now_ns, vocabulary,
+    ArmRecovery, ArmState, CameraFrameHeader, DialogueAnswer, DialogueQuestion, GripperCommand,
+    GroundingResult, PinholeCamera, Query, Stage, Text, TorqueCommand, monotonic_now_ns,
+    vocabulary,
 };
 use sim::{FakeArm, Scene, SimulatedUser, TargetTruth};
 use std::path::PathBuf;

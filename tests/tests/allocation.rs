@@ -144,22 +144,41 @@ fn the_control_thread_allocates_and_frees_nothing_through_a_grasp_and_a_stop() {
     // Warm-up: the first state, holding.
     drive(&mut thread, &mut link, &mut io, 5, |_, _, _, _| {});
     io.commands.enqueue(Command::Start(grasp)).unwrap();
-    let (allocated, freed, seen) = drive(&mut thread, &mut link, &mut io, CYCLES, |_, link, _, outputs| {
-        for o in outputs {
-            if let Output::Gripper(g) = o {
-                link.arm.command_gripper(g);
+    let (allocated, freed, seen) = drive(
+        &mut thread,
+        &mut link,
+        &mut io,
+        CYCLES,
+        |_, link, _, outputs| {
+            for o in outputs {
+                if let Output::Gripper(g) = o {
+                    link.arm.command_gripper(g);
+                }
             }
-        }
-    });
-    assert_eq!((allocated, freed), (0, 0), "the control thread allocated or freed");
+        },
+    );
+    assert_eq!(
+        (allocated, freed),
+        (0, 0),
+        "the control thread allocated or freed"
+    );
     assert!(
         seen.iter().any(|e| matches!(
             e,
-            Event::Finished { request_id: 1, outcome: controller::state_machine::Outcome::Done, .. }
+            Event::Finished {
+                request_id: 1,
+                outcome: controller::state_machine::Outcome::Done,
+                ..
+            }
         )),
         "the grasp ran to the end inside the window: {seen:?}"
     );
-    assert!(seen.iter().filter(|e| matches!(e, Event::Gripper { .. })).count() >= 2);
+    assert!(
+        seen.iter()
+            .filter(|e| matches!(e, Event::Gripper { .. }))
+            .count()
+            >= 2
+    );
 
     // A motion stopped half-way: preempted, brought to rest, its plan handed back to be freed.
     io.commands.enqueue(Command::Start(point)).unwrap();
@@ -168,9 +187,19 @@ fn the_control_thread_allocates_and_frees_nothing_through_a_grasp_and_a_stop() {
             io.commands.enqueue(Command::Stop).unwrap();
         }
     });
-    assert_eq!((allocated, freed), (0, 0), "the control thread allocated or freed");
-    assert!(seen.contains(&Event::Preempted { request_id: 2 }), "{seen:?}");
-    assert!(seen.iter().any(|e| matches!(e, Event::Stopped { stop_s, .. } if *stop_s > 0.0)));
+    assert_eq!(
+        (allocated, freed),
+        (0, 0),
+        "the control thread allocated or freed"
+    );
+    assert!(
+        seen.contains(&Event::Preempted { request_id: 2 }),
+        "{seen:?}"
+    );
+    assert!(
+        seen.iter()
+            .any(|e| matches!(e, Event::Stopped { stop_s, .. } if *stop_s > 0.0))
+    );
 }
 
 #[test]

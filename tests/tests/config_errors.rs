@@ -28,13 +28,19 @@ fn unknown_key_wrong_type_and_bad_syntax_are_named() {
 
 #[test]
 fn a_site_file_cannot_loosen_a_hardware_limit_of_the_controller_or_the_fake_arm() {
-    let file = temp_file("looser.toml", "[robot]\ntau_max_nm = [500.0, 87.0, 87.0, 87.0, 12.0, 12.0, 12.0]\n");
+    let file = temp_file(
+        "looser.toml",
+        "[robot]\ntau_max_nm = [500.0, 87.0, 87.0, 87.0, 12.0, 12.0, 12.0]\n",
+    );
     for (binary, args) in [("controller", &[][..]), ("sim", &["arm"][..])] {
         fails_on_config(
             &workspace_bin(binary),
             args,
             &file,
-            &["robot.tau_max_nm[0]", "looser than the Panda's hardware limit 87"],
+            &[
+                "robot.tau_max_nm[0]",
+                "looser than the Panda's hardware limit 87",
+            ],
         );
     }
 }

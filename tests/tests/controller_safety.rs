@@ -8,8 +8,8 @@ use igrasp_config::Config;
 use igrasp_tests::harness::{Spawned, shared_machine_config, unique_prefix, workspace_bin};
 use shm_types::ipc::{Ipc, Publisher, Subscriber};
 use shm_types::{
-    ArmState, ControllerMode, ControllerState, FailureReason, FaultCode, MotionKind,
-    MotionRequest, MotionState, MotionStatus, Pose, StopRequest, TorqueCommand, error_flags,
+    ArmState, ControllerMode, ControllerState, FailureReason, FaultCode, MotionKind, MotionRequest,
+    MotionState, MotionStatus, Pose, StopRequest, TorqueCommand, error_flags,
 };
 use std::time::{Duration, Instant};
 
@@ -34,12 +34,19 @@ impl Rig {
         let config = shared_machine_config();
         let config = config.to_str().unwrap().to_owned();
         let arm = with_arm.then(|| {
-            let mut a = Spawned::start(&workspace_bin("sim"), &["arm", "--config", &config], &prefix);
+            let mut a = Spawned::start(
+                &workspace_bin("sim"),
+                &["arm", "--config", &config],
+                &prefix,
+            );
             a.wait_ready();
             a
         });
-        let mut controller =
-            Spawned::start(&workspace_bin("controller"), &["--config", &config], &prefix);
+        let mut controller = Spawned::start(
+            &workspace_bin("controller"),
+            &["--config", &config],
+            &prefix,
+        );
         controller.wait_ready();
         let mut c = Config::defaults().unwrap();
         c.ipc.prefix = prefix;
@@ -62,7 +69,11 @@ impl Rig {
     }
 
     /// Polls until `done` holds for the newest controller state, or panics with the log.
-    fn until_state(&mut self, what: &str, done: impl Fn(&ControllerState) -> bool) -> ControllerState {
+    fn until_state(
+        &mut self,
+        what: &str,
+        done: impl Fn(&ControllerState) -> bool,
+    ) -> ControllerState {
         let deadline = Instant::now() + WAIT;
         while Instant::now() < deadline {
             while let Some(s) = self.states.receive().unwrap() {
@@ -165,7 +176,11 @@ fn stop_mid_motion_brings_the_arm_to_rest_as_predicted_and_nothing_starts_after(
     // Half a second into the motion: moving fast.
     let before = rig.record(500);
     let at_stop = *before.last().unwrap();
-    assert!(at_stop.dq.iter().any(|v| v.abs() > 0.05), "moving at the stop: {:?}", at_stop.dq);
+    assert!(
+        at_stop.dq.iter().any(|v| v.abs() > 0.05),
+        "moving at the stop: {:?}",
+        at_stop.dq
+    );
     rig.stops
         .send(StopRequest {
             request_id: 2,
@@ -186,7 +201,11 @@ fn stop_mid_motion_brings_the_arm_to_rest_as_predicted_and_nothing_starts_after(
     for i in 0..7 {
         let travel = (rest.q[i] - at_stop.q[i]).abs();
         let expected = (predicted.rest()[i] - at_stop.q[i]).abs();
-        assert!(travel <= expected + 0.02, "joint {} travelled {travel} rad, predicted {expected}", i + 1);
+        assert!(
+            travel <= expected + 0.02,
+            "joint {} travelled {travel} rad, predicted {expected}",
+            i + 1
+        );
     }
     // At rest within the stop's duration plus settling, in robot time.
     let settled = after
@@ -208,7 +227,9 @@ fn stop_mid_motion_brings_the_arm_to_rest_as_predicted_and_nothing_starts_after(
     }
     rig.pump();
     assert!(
-        !rig.seen.iter().any(|s| s.request_id == 1 && s.state() == Ok(MotionState::Done)),
+        !rig.seen
+            .iter()
+            .any(|s| s.request_id == 1 && s.state() == Ok(MotionState::Done)),
         "the stopped motion finished anyway"
     );
     assert!(holding(&rig.until_state("holding after the stop", holding)));
@@ -229,7 +250,11 @@ fn a_stalled_controller_faults_without_a_lunge_and_runs_again_after_recovery() {
     // The arm raised its communication reflex and braked; nothing pushed it afterwards.
     let braked: Vec<_> = after.iter().filter(|s| s.error_flags != 0).collect();
     assert!(!braked.is_empty(), "the arm latched a reflex");
-    assert!(braked.iter().all(|s| s.error_flags & error_flags::COMMUNICATION_CONSTRAINTS != 0));
+    assert!(
+        braked
+            .iter()
+            .all(|s| s.error_flags & error_flags::COMMUNICATION_CONSTRAINTS != 0)
+    );
     let peak_tau = after
         .iter()
         .flat_map(|s| s.tau_commanded)
@@ -238,14 +263,23 @@ fn a_stalled_controller_faults_without_a_lunge_and_runs_again_after_recovery() {
     let chain = controller::model::panda().unwrap();
     let tcp = |q: &[f64; 7]| chain.forward(q).tcp.translation.vector;
     let start = tcp(&resumed.last().unwrap().q);
-    let travel = after.iter().map(|s| (tcp(&s.q) - start).norm()).fold(0.0, f64::max);
+    let travel = after
+        .iter()
+        .map(|s| (tcp(&s.q) - start).norm())
+        .fold(0.0, f64::max);
     assert!(travel < 1e-3, "the TCP moved {travel} m after the resume");
     let fault = rig.until_state("in fault", |s| s.mode() == Ok(ControllerMode::Fault));
     assert!(
-        matches!(fault.fault(), Ok(FaultCode::ArmReflex | FaultCode::StateGap)),
+        matches!(
+            fault.fault(),
+            Ok(FaultCode::ArmReflex | FaultCode::StateGap)
+        ),
         "{fault:?}"
     );
-    assert_eq!(rig.final_status(1).reason(), Ok(FailureReason::ControllerFault));
+    assert_eq!(
+        rig.final_status(1).reason(),
+        Ok(FailureReason::ControllerFault)
+    );
     // Refused while in fault, accepted after a recovery.
     rig.send(2, MotionKind::GoHome, [0.0; 3]);
     assert_eq!(rig.final_status(2).reason(), Ok(FailureReason::Rejected));
@@ -254,7 +288,12 @@ fn a_stalled_controller_faults_without_a_lunge_and_runs_again_after_recovery() {
     rig.until_state("holding after recovery", holding);
     rig.send(4, MotionKind::GoHome, [0.0; 3]);
     let home = rig.final_status(4);
-    assert_eq!(home.state(), Ok(MotionState::Done), "{home:?}\n{}", rig.log());
+    assert_eq!(
+        home.state(),
+        Ok(MotionState::Done),
+        "{home:?}\n{}",
+        rig.log()
+    );
 }
 
 /// This test is the arm: it publishes states itself.
@@ -308,7 +347,11 @@ fn a_state_with_a_huge_velocity_and_a_state_gap_are_faults_and_no_command_is_eve
     commands.extend(arm.run(50, |_| {}));
     let fault = rig.until_state("in fault", |s| s.mode() == Ok(ControllerMode::Fault));
     assert_eq!(fault.fault(), Ok(FaultCode::InvalidState), "{fault:?}");
-    assert!(fault.detail.as_str().contains("arm.dq"), "{}", fault.detail.as_str());
+    assert!(
+        fault.detail.as_str().contains("arm.dq"),
+        "{}",
+        fault.detail.as_str()
+    );
     // Recovery completes at the next healthy state.
     rig.send(1, MotionKind::Recover, [0.0; 3]);
     commands.extend(arm.run(50, |_| {}));
@@ -320,7 +363,11 @@ fn a_state_with_a_huge_velocity_and_a_state_gap_are_faults_and_no_command_is_eve
     commands.extend(arm.run(50, |_| {}));
     let fault = rig.until_state("in fault", |s| s.fault() == Ok(FaultCode::StateGap));
     assert!(fault.fault_value >= 50.0, "{fault:?}");
-    assert!(commands.len() > 100, "the controller answered: {}", commands.len());
+    assert!(
+        commands.len() > 100,
+        "the controller answered: {}",
+        commands.len()
+    );
     assert!(
         commands.iter().all(|c| c.tau.iter().all(|t| t.is_finite())),
         "a command was not finite"
@@ -333,8 +380,17 @@ fn a_grasp_on_an_empty_spot_is_reported_missed() {
     rig.until_state("holding", holding);
     rig.send(1, MotionKind::Grasp, [0.5, 0.0, 0.035]);
     let status = rig.final_status(1);
-    assert_eq!(status.reason(), Ok(FailureReason::GraspMissed), "{status:?}\n{}", rig.log());
-    assert!(status.detail.as_str().contains("nothing held"), "{}", status.detail.as_str());
+    assert_eq!(
+        status.reason(),
+        Ok(FailureReason::GraspMissed),
+        "{status:?}\n{}",
+        rig.log()
+    );
+    assert!(
+        status.detail.as_str().contains("nothing held"),
+        "{}",
+        status.detail.as_str()
+    );
     // The arm retreated: back home and holding.
     rig.until_state("holding", holding);
 }
@@ -346,12 +402,20 @@ fn a_motion_out_of_the_workspace_or_into_the_table_is_refused_naming_why() {
     rig.send(1, MotionKind::PointAt, [0.5, 0.0, -0.4]);
     let below = rig.final_status(1);
     assert_eq!(below.reason(), Ok(FailureReason::Workspace), "{below:?}");
-    assert!(below.detail.as_str().contains("workspace"), "{}", below.detail.as_str());
+    assert!(
+        below.detail.as_str().contains("workspace"),
+        "{}",
+        below.detail.as_str()
+    );
     // A grasp with the TCP at the table top puts the fingertips into the table.
     rig.send(2, MotionKind::Grasp, [0.5, 0.0, 0.0]);
     let into = rig.final_status(2);
     assert_eq!(into.reason(), Ok(FailureReason::Collision), "{into:?}");
-    assert!(into.detail.as_str().contains("table"), "{}", into.detail.as_str());
+    assert!(
+        into.detail.as_str().contains("table"),
+        "{}",
+        into.detail.as_str()
+    );
     // Nothing moved.
     let s = rig.until_state("holding", holding);
     let home = Config::defaults().unwrap().robot.home_q_rad;

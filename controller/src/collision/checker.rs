@@ -79,7 +79,11 @@ fn to_pose(iso: &Isometry3<f64>) -> Pose {
 
 impl CollisionChecker {
     /// The checker of `chain`, whose URDF is `urdf`, in `workspace`.
-    pub fn new(chain: &ArmChain, urdf: &str, workspace: &WorkspaceConfig) -> Result<Self, ModelError> {
+    pub fn new(
+        chain: &ArmChain,
+        urdf: &str,
+        workspace: &WorkspaceConfig,
+    ) -> Result<Self, ModelError> {
         let shapes = link_shapes(urdf, chain)?;
         // Neighbouring bodies touch by construction; pairs that touch in the ready pose are
         // part of the arm's shape, not a collision (as MoveIt's "default" disabled pairs).
@@ -133,8 +137,13 @@ impl CollisionChecker {
 
     fn close(&self, a: usize, pa: &Pose, b: usize, pb: &Pose) -> bool {
         let margin = self.workspace.collision_margin_m as f32;
-        query::distance(pa, self.shapes[a].shape.as_ref(), pb, self.shapes[b].shape.as_ref())
-            .map_or(true, |d| d.distance < margin)
+        query::distance(
+            pa,
+            self.shapes[a].shape.as_ref(),
+            pb,
+            self.shapes[b].shape.as_ref(),
+        )
+        .map_or(true, |d| d.distance < margin)
     }
 
     /// Checks one configuration against the table, itself, `obstacles` and the workspace.
@@ -151,9 +160,16 @@ impl CollisionChecker {
         for (i, s) in self.shapes.iter().enumerate() {
             // The base and the first link stand on the table.
             if s.body >= 2 {
-                let d = query::distance(&poses[i], s.shape.as_ref(), &self.table.0, self.table.1.as_ref());
+                let d = query::distance(
+                    &poses[i],
+                    s.shape.as_ref(),
+                    &self.table.0,
+                    self.table.1.as_ref(),
+                );
                 if d.map_or(true, |d| d.distance < margin) {
-                    return Err(Contact::Table { link: s.link.clone() });
+                    return Err(Contact::Table {
+                        link: s.link.clone(),
+                    });
                 }
             }
         }
@@ -205,14 +221,23 @@ impl CollisionChecker {
         match segment {
             Segment::Joint(j) => {
                 let (start, goal) = (segment.start(), j.goal());
-                let widest = (0..DOF).map(|i| (goal[i] - start[i]).abs()).fold(0.0, f64::max);
+                let widest = (0..DOF)
+                    .map(|i| (goal[i] - start[i]).abs())
+                    .fold(0.0, f64::max);
                 let n = (widest / self.workspace.check_step_rad).ceil().max(1.0) as usize;
                 let at = |s: f64| -> [f64; DOF] {
                     core::array::from_fn(|i| start[i] + (goal[i] - start[i]) * s)
                 };
                 self.check(&start, obstacles)?;
                 for k in 1..=n {
-                    self.check_between(&at((k - 1) as f64 / n as f64), (k - 1) as f64 / n as f64, k as f64 / n as f64, &at, obstacles, 0)?;
+                    self.check_between(
+                        &at((k - 1) as f64 / n as f64),
+                        (k - 1) as f64 / n as f64,
+                        k as f64 / n as f64,
+                        &at,
+                        obstacles,
+                        0,
+                    )?;
                 }
                 Ok(())
             }
@@ -233,9 +258,9 @@ impl CollisionChecker {
                 }
                 Ok(())
             }
-            Segment::Gripper { q, .. } | Segment::AwaitOpen { q, .. } | Segment::CheckGrasp { q, .. } => {
-                self.check(q, obstacles)
-            }
+            Segment::Gripper { q, .. }
+            | Segment::AwaitOpen { q, .. }
+            | Segment::CheckGrasp { q, .. } => self.check(q, obstacles),
         }
     }
 
@@ -270,7 +295,12 @@ mod tests {
     use igrasp_config::Config;
 
     fn checker() -> CollisionChecker {
-        CollisionChecker::new(&panda().unwrap(), PANDA_URDF, &Config::defaults().unwrap().workspace).unwrap()
+        CollisionChecker::new(
+            &panda().unwrap(),
+            PANDA_URDF,
+            &Config::defaults().unwrap().workspace,
+        )
+        .unwrap()
     }
 
     #[test]
@@ -287,7 +317,11 @@ mod tests {
         let c = checker();
         let mut q = READY_Q;
         q[1] = 1.2; // shoulder forward and down: the hand goes into the table
-        assert!(matches!(c.check(&q, &[]), Err(Contact::Table { .. })), "{:?}", c.check(&q, &[]));
+        assert!(
+            matches!(c.check(&q, &[]), Err(Contact::Table { .. })),
+            "{:?}",
+            c.check(&q, &[])
+        );
     }
 
     #[test]
@@ -295,7 +329,10 @@ mod tests {
         let c = checker();
         let q = [0.0, -1.76, 0.0, -3.07, 0.0, 0.5, 0.8];
         assert!(
-            matches!(c.check(&q, &[]), Err(Contact::SelfCollision { .. } | Contact::Table { .. })),
+            matches!(
+                c.check(&q, &[]),
+                Err(Contact::SelfCollision { .. } | Contact::Table { .. })
+            ),
             "{:?}",
             c.check(&q, &[])
         );

@@ -91,7 +91,9 @@ pub fn link_shapes(text: &str, chain: &ArmChain) -> Result<Vec<LinkShape>, Model
                     // Fixed, or movable but off the chain (a finger): fully open.
                     let open = match j.joint_type {
                         urdf_rs::JointType::Prismatic => Isometry3::from_parts(
-                            Translation3::from(nalgebra::Vector3::from(j.axis.xyz.0) * j.limit.upper),
+                            Translation3::from(
+                                nalgebra::Vector3::from(j.axis.xyz.0) * j.limit.upper,
+                            ),
                             UnitQuaternion::identity(),
                         ),
                         _ => Isometry3::identity(),
@@ -142,7 +144,10 @@ fn primitive(
             // URDF cylinders run along z, parry's along y.
             Isometry3::from_parts(
                 Translation3::identity(),
-                UnitQuaternion::from_axis_angle(&nalgebra::Vector3::x_axis(), core::f64::consts::FRAC_PI_2),
+                UnitQuaternion::from_axis_angle(
+                    &nalgebra::Vector3::x_axis(),
+                    core::f64::consts::FRAC_PI_2,
+                ),
             ),
         ),
         urdf_rs::Geometry::Sphere { radius } => (

@@ -71,12 +71,7 @@ impl StopProfile {
     /// `a0` (rad/s^2), within `limits` (dq, ddq, jerk; positions are not checked: a stop goes
     /// where its momentum takes it). Allocation-free and bounded: at most a few hundred
     /// evaluations of closed forms.
-    pub fn plan(
-        q0: &[f64; DOF],
-        v0: &[f64; DOF],
-        a0: &[f64; DOF],
-        limits: &JointLimits,
-    ) -> Self {
+    pub fn plan(q0: &[f64; DOF], v0: &[f64; DOF], a0: &[f64; DOF], limits: &JointLimits) -> Self {
         let at_rest = v0.iter().chain(a0).all(|x| x.abs() < 1e-12);
         let mut profile = Self {
             q0: *q0,
@@ -92,7 +87,9 @@ impl StopProfile {
             (0..DOF).all(|i| {
                 let (v, a, j) = peaks(v0[i], a0[i], t);
                 let slack = 1.0 + 1e-9;
-                v <= limits.dq[i] * slack && a <= limits.ddq[i] * slack && j <= limits.jerk[i] * slack
+                v <= limits.dq[i] * slack
+                    && a <= limits.ddq[i] * slack
+                    && j <= limits.jerk[i] * slack
             })
         };
         let mut t = SHORTEST_S;

@@ -94,13 +94,13 @@ impl Segment {
         match self {
             Segment::Joint(j) => j.sample(t),
             Segment::Line(l) => l.sample(t),
-            Segment::Gripper { q, .. } | Segment::AwaitOpen { q, .. } | Segment::CheckGrasp { q, .. } => {
-                JointSample {
-                    q: *q,
-                    dq: [0.0; DOF],
-                    ddq: [0.0; DOF],
-                }
-            }
+            Segment::Gripper { q, .. }
+            | Segment::AwaitOpen { q, .. }
+            | Segment::CheckGrasp { q, .. } => JointSample {
+                q: *q,
+                dq: [0.0; DOF],
+                ddq: [0.0; DOF],
+            },
         }
     }
 
@@ -114,7 +114,9 @@ impl Segment {
         match self {
             Segment::Joint(j) => j.goal(),
             Segment::Line(l) => l.goal(),
-            Segment::Gripper { q, .. } | Segment::AwaitOpen { q, .. } | Segment::CheckGrasp { q, .. } => *q,
+            Segment::Gripper { q, .. }
+            | Segment::AwaitOpen { q, .. }
+            | Segment::CheckGrasp { q, .. } => *q,
         }
     }
 }

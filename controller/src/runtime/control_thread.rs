@@ -171,8 +171,7 @@ impl<'q> ControlThread<'q> {
                     link.send(command)?;
                     self.reaction
                         .record_since(state.published_ns, command.published_ns);
-                    self.compute
-                        .record_since(received_ns, command.published_ns);
+                    self.compute.record_since(received_ns, command.published_ns);
                 }
                 self.counters.cycles += 1;
                 let with_events = !events.is_empty();
@@ -206,7 +205,12 @@ impl<'q> ControlThread<'q> {
     }
 
     fn snapshot(&mut self) {
-        if self.ends.snapshots.enqueue(self.machine.snapshot()).is_err() {
+        if self
+            .ends
+            .snapshots
+            .enqueue(self.machine.snapshot())
+            .is_err()
+        {
             self.counters.snapshots_dropped += 1;
         }
     }

@@ -13,9 +13,8 @@ use crate::motion::GRASP_EPSILON_M;
 use crate::planning::PlanFailure;
 use crate::state_machine::{Command, Event, FaultRecord, Motion, Outcome, Refusal, Snapshot};
 use shm_types::{
-    ArmRecovery, ControllerMode, FailureReason, GripperCommand, LatencyTrail,
-    MotionKind, MotionRequest, MotionState, MotionStatus, Stage, StopRequest, Text,
-    monotonic_now_ns,
+    ArmRecovery, ControllerMode, FailureReason, GripperCommand, LatencyTrail, MotionKind,
+    MotionRequest, MotionState, MotionStatus, Stage, StopRequest, Text, monotonic_now_ns,
 };
 
 /// Requests whose latency trails are remembered at once (the oldest is forgotten beyond).
@@ -86,7 +85,11 @@ fn status(
     Output::Status(MotionStatus {
         request_id,
         stamp_ns: monotonic_now_ns(),
-        progress: if state == MotionState::Running { 0.0 } else { 1.0 },
+        progress: if state == MotionState::Running {
+            0.0
+        } else {
+            1.0
+        },
         trail,
         state: state as u8,
         reason: reason as u8,
@@ -170,7 +173,10 @@ impl Dispatcher {
     /// Cancels the queued and in-flight requests, reporting them with `detail`.
     fn cancel_queued(&mut self, reason: FailureReason, detail: &str, out: &mut Vec<Output>) {
         self.epoch += 1;
-        for request in [self.in_flight.take(), self.waiting.take()].into_iter().flatten() {
+        for request in [self.in_flight.take(), self.waiting.take()]
+            .into_iter()
+            .flatten()
+        {
             out.push(self.fail(request.request_id, reason, detail));
         }
     }
@@ -190,7 +196,13 @@ impl Dispatcher {
             }
             Ok(_) => {}
             Err(e) => {
-                out.push(status(id, MotionState::Failed, FailureReason::Rejected, &e.to_string(), trail));
+                out.push(status(
+                    id,
+                    MotionState::Failed,
+                    FailureReason::Rejected,
+                    &e.to_string(),
+                    trail,
+                ));
                 return out;
             }
         }
@@ -234,7 +246,11 @@ impl Dispatcher {
     fn stop(&mut self, id: u64, trail: LatencyTrail) -> Vec<Output> {
         let mut out = Vec::new();
         self.remember(id, trail);
-        self.cancel_queued(FailureReason::Preempted, &format!("cancelled by stop {id}"), &mut out);
+        self.cancel_queued(
+            FailureReason::Preempted,
+            &format!("cancelled by stop {id}"),
+            &mut out,
+        );
         self.preempting_for = None;
         self.pending_stops.push(id);
         self.stopping = true;
@@ -287,7 +303,13 @@ impl Dispatcher {
                 self.running = Some(request_id);
                 self.starting = None;
                 let trail = self.trail_of(request_id);
-                out.push(status(request_id, MotionState::Running, FailureReason::None, "started", trail));
+                out.push(status(
+                    request_id,
+                    MotionState::Running,
+                    FailureReason::None,
+                    "started",
+                    trail,
+                ));
             }
             Event::Gripper {
                 action,
@@ -315,7 +337,13 @@ impl Dispatcher {
                     "grasp missed (fingers at {width_m:.4} m, expected {expected_m:.4} m); retreating"
                 );
                 let trail = self.trail_of(request_id);
-                out.push(status(request_id, MotionState::Running, FailureReason::GraspMissed, &detail, trail));
+                out.push(status(
+                    request_id,
+                    MotionState::Running,
+                    FailureReason::GraspMissed,
+                    &detail,
+                    trail,
+                ));
             }
             Event::Finished {
                 request_id,
@@ -343,7 +371,13 @@ impl Dispatcher {
                 let detail = format!("at rest after {:.1} ms", stop_s * 1e3);
                 for id in std::mem::take(&mut self.pending_stops) {
                     let trail = self.take_trail(id);
-                    out.push(status(id, MotionState::Done, FailureReason::None, &detail, trail));
+                    out.push(status(
+                        id,
+                        MotionState::Done,
+                        FailureReason::None,
+                        &detail,
+                        trail,
+                    ));
                 }
                 self.plan_waiting(&mut out);
             }
@@ -364,7 +398,10 @@ impl Dispatcher {
                 (other, _, _) => {
                     let detail = match other {
                         Refusal::InFault(code) => {
-                            format!("the controller is in a fault ({}); recover first", code.name())
+                            format!(
+                                "the controller is in a fault ({}); recover first",
+                                code.name()
+                            )
                         }
                         Refusal::Busy => "another motion is running; stop it first".to_owned(),
                         Refusal::NoArm => "no arm state yet".to_owned(),
@@ -395,7 +432,13 @@ impl Dispatcher {
                 self.fault = None;
                 self.hold_q = Some(at);
                 let trail = self.take_trail(request_id);
-                out.push(status(request_id, MotionState::Done, FailureReason::None, "recovered; holding", trail));
+                out.push(status(
+                    request_id,
+                    MotionState::Done,
+                    FailureReason::None,
+                    "recovered; holding",
+                    trail,
+                ));
             }
             Event::ModeChanged { mode } => {
                 self.mode = Some(mode);

@@ -101,15 +101,36 @@ mod tests {
     fn classifies_next_gaps_repeats_and_restarts() {
         let mut c = StateContinuity::new();
         assert_eq!(c.observe(&state(5), 20), Continuity::First);
-        assert_eq!(c.observe(&state(6), 20), Continuity::Next { lost: 0, dt_ns: 1_000_000 });
+        assert_eq!(
+            c.observe(&state(6), 20),
+            Continuity::Next {
+                lost: 0,
+                dt_ns: 1_000_000
+            }
+        );
         assert_eq!(c.observe(&state(6), 20), Continuity::Repeated);
-        assert_eq!(c.observe(&state(9), 20), Continuity::Next { lost: 2, dt_ns: 3_000_000 });
+        assert_eq!(
+            c.observe(&state(9), 20),
+            Continuity::Next {
+                lost: 2,
+                dt_ns: 3_000_000
+            }
+        );
         assert_eq!(c.lost(), 2);
-        assert_eq!(c.observe(&state(30), 20), Continuity::Next { lost: 20, dt_ns: 21_000_000 });
+        assert_eq!(
+            c.observe(&state(30), 20),
+            Continuity::Next {
+                lost: 20,
+                dt_ns: 21_000_000
+            }
+        );
         assert_eq!(c.observe(&state(52), 20), Continuity::Gap { missing: 21 });
         assert_eq!(
             c.observe(&state(0), 20),
-            Continuity::Restarted { previous_seq: 52, seq: 0 }
+            Continuity::Restarted {
+                previous_seq: 52,
+                seq: 0
+            }
         );
         c.reset();
         assert_eq!(c.observe(&state(0), 20), Continuity::First);

@@ -123,9 +123,10 @@ fn rest(q: [f64; DOF]) -> JointSample {
 
 /// Index (0-based) and value of the largest element.
 fn largest(values: impl Iterator<Item = f64>) -> (usize, f64) {
-    values
-        .enumerate()
-        .fold((0, f64::NEG_INFINITY), |best, v| if v.1 > best.1 { v } else { best })
+    values.enumerate().fold(
+        (0, f64::NEG_INFINITY),
+        |best, v| if v.1 > best.1 { v } else { best },
+    )
 }
 
 impl ControlStateMachine {
@@ -187,7 +188,12 @@ impl ControlStateMachine {
     /// What the operator sees.
     pub fn snapshot(&self) -> Snapshot {
         let last = self.last.unwrap_or_default();
-        let at_rest = self.desired.dq.iter().chain(&self.desired.ddq).all(|v| *v == 0.0);
+        let at_rest = self
+            .desired
+            .dq
+            .iter()
+            .chain(&self.desired.ddq)
+            .all(|v| *v == 0.0);
         Snapshot {
             mode: self.mode,
             fault: self.fault,
@@ -491,7 +497,10 @@ impl ControlStateMachine {
             if held && (settled || self.setpoint.is_none() || *s > self.stop_deadline_s) {
                 let stop_s = *s;
                 self.stopping_s = None;
-                let _ = events.push(Event::Stopped { stop_s, at: sample.q });
+                let _ = events.push(Event::Stopped {
+                    stop_s,
+                    at: sample.q,
+                });
             }
         }
         Some(sample)
@@ -541,7 +550,9 @@ impl ControlStateMachine {
         let max_step = self.law.max_step_nm(step_ns) + 1e-9;
         let tau_max = self.law.tau_max();
         let bad = (0..DOF).find(|&i| {
-            !tau[i].is_finite() || tau[i].abs() > tau_max[i] || (tau[i] - applied[i]).abs() > max_step
+            !tau[i].is_finite()
+                || tau[i].abs() > tau_max[i]
+                || (tau[i] - applied[i]).abs() > max_step
         })?;
         let mut f = FaultRecord::plain(FaultCode::BadCommand);
         f.joint = bad as u8 + 1;

@@ -73,12 +73,11 @@ impl Running {
             if let Segment::AwaitOpen { q, min_width_m } = segment {
                 if arm.gripper_width_m < *min_width_m {
                     self.waited_s += remaining;
-                    let outcome = (self.waited_s > OPEN_TIMEOUT_S).then_some(
-                        Outcome::GripperNotOpen {
+                    let outcome =
+                        (self.waited_s > OPEN_TIMEOUT_S).then_some(Outcome::GripperNotOpen {
                             width_m: arm.gripper_width_m,
                             needed_m: *min_width_m,
-                        },
-                    );
+                        });
                     return (at_rest(*q), outcome);
                 }
             } else {
@@ -117,7 +116,12 @@ impl Running {
 }
 
 /// Fires `segment`'s action on entering it; returns the miss when it is a failed grasp check.
-fn enter(segment: &Segment, request_id: u64, arm: &ArmState, events: &mut Events) -> Option<Outcome> {
+fn enter(
+    segment: &Segment,
+    request_id: u64,
+    arm: &ArmState,
+    events: &mut Events,
+) -> Option<Outcome> {
     let open = shm_types::motion::MAX_GRIPPER_WIDTH_M;
     match segment {
         Segment::Gripper { command, .. } => {

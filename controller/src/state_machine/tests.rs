@@ -100,7 +100,12 @@ fn holding_at_ready() -> (ControlStateMachine, IdealArm) {
     let mut m = ControlStateMachine::new(&config()).unwrap();
     let mut arm = IdealArm::at(READY_Q);
     let events = run(&mut m, &mut arm, 3);
-    assert_eq!(events, [Event::ModeChanged { mode: ControllerMode::Holding }]);
+    assert_eq!(
+        events,
+        [Event::ModeChanged {
+            mode: ControllerMode::Holding
+        }]
+    );
     (m, arm)
 }
 
@@ -121,9 +126,17 @@ fn the_first_state_starts_holding_and_every_command_answers_its_state() {
     let arm = IdealArm::at(READY_Q);
     let (command, events) = m.process(&arm.state);
     assert_eq!(m.mode(), ControllerMode::Holding);
-    assert_eq!(events.as_slice(), [Event::ModeChanged { mode: ControllerMode::Holding }]);
+    assert_eq!(
+        events.as_slice(),
+        [Event::ModeChanged {
+            mode: ControllerMode::Holding
+        }]
+    );
     let command = command.expect("holding commands");
-    assert_eq!((command.state_seq, command.tau), (arm.state.seq, [0.0; DOF]));
+    assert_eq!(
+        (command.state_seq, command.tau),
+        (arm.state.seq, [0.0; DOF])
+    );
     // The same state again is not answered twice.
     assert_eq!(m.process(&arm.state).0, None);
 }
@@ -135,19 +148,33 @@ fn a_motion_runs_to_its_goal_and_the_controller_holds_there() {
     let events = m.apply(Command::Start(move_to(9, &READY_Q, &goal)));
     assert_eq!(
         events.as_slice(),
-        [Event::Started { request_id: 9 }, Event::ModeChanged { mode: ControllerMode::Moving }]
+        [
+            Event::Started { request_id: 9 },
+            Event::ModeChanged {
+                mode: ControllerMode::Moving
+            }
+        ]
     );
     assert_eq!(m.running(), Some(9));
     let events = run(&mut m, &mut arm, 5000);
     assert_eq!(
         events,
         [
-            Event::Finished { request_id: 9, outcome: Outcome::Done, at: goal },
-            Event::ModeChanged { mode: ControllerMode::Holding }
+            Event::Finished {
+                request_id: 9,
+                outcome: Outcome::Done,
+                at: goal
+            },
+            Event::ModeChanged {
+                mode: ControllerMode::Holding
+            }
         ]
     );
     assert_eq!(m.desired().q, goal);
-    assert!(m.take_retired().is_none(), "run() freed the finished motion");
+    assert!(
+        m.take_retired().is_none(),
+        "run() freed the finished motion"
+    );
 }
 
 #[test]
@@ -158,13 +185,25 @@ fn a_plan_from_elsewhere_and_a_second_plan_while_moving_are_refused() {
     let events = m.apply(Command::Start(move_to(1, &elsewhere, &goal_from_ready())));
     assert!(matches!(
         events.as_slice(),
-        [Event::Refused { request_id: 1, why: Refusal::StartMismatch { joint: 3, .. } }]
+        [Event::Refused {
+            request_id: 1,
+            why: Refusal::StartMismatch { joint: 3, .. }
+        }]
     ));
-    assert!(m.take_retired().is_some(), "the refused plan is handed back to be freed");
+    assert!(
+        m.take_retired().is_some(),
+        "the refused plan is handed back to be freed"
+    );
     m.apply(Command::Start(move_to(2, &READY_Q, &goal_from_ready())));
     run(&mut m, &mut arm, 10);
     let events = m.apply(Command::Start(move_to(3, &READY_Q, &READY_Q)));
-    assert_eq!(events.as_slice(), [Event::Refused { request_id: 3, why: Refusal::Busy }]);
+    assert_eq!(
+        events.as_slice(),
+        [Event::Refused {
+            request_id: 3,
+            why: Refusal::Busy
+        }]
+    );
     assert_eq!(m.running(), Some(2));
 }
 
@@ -178,7 +217,12 @@ fn stop_decelerates_to_rest_reports_it_and_a_new_plan_starts_from_there() {
     let events = m.apply(Command::Stop);
     assert_eq!(
         events.as_slice(),
-        [Event::Preempted { request_id: 4 }, Event::ModeChanged { mode: ControllerMode::Stopping }]
+        [
+            Event::Preempted { request_id: 4 },
+            Event::ModeChanged {
+                mode: ControllerMode::Stopping
+            }
+        ]
     );
     let events = run(&mut m, &mut arm, 2000);
     let Some((stop_s, at)) = events.iter().find_map(|e| match e {
@@ -187,7 +231,12 @@ fn stop_decelerates_to_rest_reports_it_and_a_new_plan_starts_from_there() {
     }) else {
         panic!("{events:?}")
     };
-    assert_eq!(events[0], Event::ModeChanged { mode: ControllerMode::Holding });
+    assert_eq!(
+        events[0],
+        Event::ModeChanged {
+            mode: ControllerMode::Holding
+        }
+    );
     assert!(stop_s > 0.0 && stop_s < 1.0, "{stop_s}");
     assert_eq!(m.mode(), ControllerMode::Holding);
     let rest = m.desired().q;
@@ -204,7 +253,10 @@ fn stop_while_holding_is_done_at_once() {
     let (mut m, _) = holding_at_ready();
     assert_eq!(
         m.apply(Command::Stop).as_slice(),
-        [Event::Stopped { stop_s: 0.0, at: READY_Q }]
+        [Event::Stopped {
+            stop_s: 0.0,
+            at: READY_Q
+        }]
     );
     assert_eq!(m.mode(), ControllerMode::Holding);
 }
@@ -226,10 +278,16 @@ fn an_arm_reflex_latches_stops_commanding_and_only_recovery_clears_it() {
     let refused = m.apply(Command::Start(move_to(7, &READY_Q, &READY_Q)));
     assert_eq!(
         refused.as_slice(),
-        [Event::Refused { request_id: 7, why: Refusal::InFault(FaultCode::ArmReflex) }]
+        [Event::Refused {
+            request_id: 7,
+            why: Refusal::InFault(FaultCode::ArmReflex)
+        }]
     );
     // Still latched while the arm reports its error, even after a recovery request.
-    assert_eq!(m.apply(Command::Recover { request_id: 8 }).as_slice(), [Event::RecoverArm { request_id: 8 }]);
+    assert_eq!(
+        m.apply(Command::Recover { request_id: 8 }).as_slice(),
+        [Event::RecoverArm { request_id: 8 }]
+    );
     assert_eq!(m.process(&arm.tick()).0, None);
     assert_eq!(m.mode(), ControllerMode::Fault);
     // The arm cleared its reflex: hold where it is, filter reset.
@@ -239,8 +297,13 @@ fn an_arm_reflex_latches_stops_commanding_and_only_recovery_clears_it() {
     assert_eq!(
         events.as_slice(),
         [
-            Event::Recovered { request_id: 8, at: state.q },
-            Event::ModeChanged { mode: ControllerMode::Holding }
+            Event::Recovered {
+                request_id: 8,
+                at: state.q
+            },
+            Event::ModeChanged {
+                mode: ControllerMode::Holding
+            }
         ]
     );
     assert_eq!(m.desired().q, state.q);
@@ -279,7 +342,10 @@ fn a_restarted_arm_and_a_long_gap_are_faults_a_short_gap_is_counted() {
     arm.state.robot_time_ns = 0;
     let (command, events) = m.process(&arm.tick());
     assert_eq!(faults(&events), [FaultCode::ArmRestarted]);
-    assert_eq!(command, None, "a restarted arm is not commanded before a recovery");
+    assert_eq!(
+        command, None,
+        "a restarted arm is not commanded before a recovery"
+    );
     m.apply(Command::Recover { request_id: 1 });
     let (command, _) = m.process(&arm.tick());
     assert_eq!(m.mode(), ControllerMode::Holding);
@@ -298,7 +364,10 @@ fn silence_beyond_the_time_out_is_arm_lost() {
 #[test]
 fn an_invalid_state_is_a_fault() {
     let (mut m, _) = holding_at_ready();
-    let why = Rejection::NonFinite { field: "arm.dq", index: 2 };
+    let why = Rejection::NonFinite {
+        field: "arm.dq",
+        index: 2,
+    };
     let events = m.on_invalid_state(why);
     assert_eq!(faults(&events), [FaultCode::InvalidState]);
     assert_eq!(m.fault().unwrap().rejection, Some(why));
@@ -374,7 +443,10 @@ fn grasp_with(closes_to: f64, grasped: bool) -> Vec<Event> {
     for _ in 0..30_000 {
         let (command, events) = m.process(&state);
         for e in &events {
-            if let Event::Gripper { action, width_m, .. } = e {
+            if let Event::Gripper {
+                action, width_m, ..
+            } = e
+            {
                 (arm.state.gripper_width_m, arm.state.grasped) = match action {
                     GripperAction::Grasp => (closes_to, u8::from(grasped)),
                     _ => (*width_m, 0),
@@ -404,19 +476,31 @@ fn a_grasp_that_holds_the_object_is_done() {
     assert_eq!(grippers, [GripperAction::Move, GripperAction::Grasp]);
     assert!(events.iter().any(|e| matches!(
         e,
-        Event::Finished { request_id: 11, outcome: Outcome::Done, .. }
+        Event::Finished {
+            request_id: 11,
+            outcome: Outcome::Done,
+            ..
+        }
     )));
 }
 
 #[test]
 fn a_grasp_that_closes_on_nothing_retreats_and_is_reported_missed() {
     let events = grasp_with(0.0, false);
-    assert!(events.contains(&Event::GraspMissed { request_id: 11, width_m: 0.0, expected_m: 0.05 }));
+    assert!(events.contains(&Event::GraspMissed {
+        request_id: 11,
+        width_m: 0.0,
+        expected_m: 0.05
+    }));
     assert!(events.iter().any(|e| matches!(
         e,
         Event::Finished {
             request_id: 11,
-            outcome: Outcome::GraspMissed { width_m: 0.0, expected_m: 0.05, grasped: false },
+            outcome: Outcome::GraspMissed {
+                width_m: 0.0,
+                expected_m: 0.05,
+                grasped: false
+            },
             ..
         }
     )));
@@ -438,7 +522,9 @@ fn the_approach_waits_for_the_fingers_to_open() {
         }));
         state = arm.follow(&m, command.as_ref());
     }
-    assert!(matches!(finished, Some(Outcome::GripperNotOpen { needed_m, .. }) if (needed_m - 0.06).abs() < 1e-12));
+    assert!(
+        matches!(finished, Some(Outcome::GripperNotOpen { needed_m, .. }) if (needed_m - 0.06).abs() < 1e-12)
+    );
 }
 
 proptest! {

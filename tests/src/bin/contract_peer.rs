@@ -113,9 +113,7 @@ fn check<M: Message + PartialEq>(
     if let Some(sample) = sub.receive()? {
         *seen = true;
         let name = M::TOPIC.service_name();
-        if sample == *fixture
-            && bytes_of(&sample) == bytes_of(fixture)
-            && sample.validate().is_ok()
+        if sample == *fixture && bytes_of(&sample) == bytes_of(fixture) && sample.validate().is_ok()
         {
             println!("match {name}");
         } else {
@@ -206,9 +204,24 @@ fn expect() -> Result<ExitCode, Box<dyn std::error::Error>> {
             &mut seen[9],
             &mut mismatches,
         )?;
-        check(&mut stop, &fixtures::stop_request(), &mut seen[10], &mut mismatches)?;
-        check(&mut ctl, &fixtures::controller_state(), &mut seen[11], &mut mismatches)?;
-        check(&mut rec, &fixtures::arm_recovery(), &mut seen[12], &mut mismatches)?;
+        check(
+            &mut stop,
+            &fixtures::stop_request(),
+            &mut seen[10],
+            &mut mismatches,
+        )?;
+        check(
+            &mut ctl,
+            &fixtures::controller_state(),
+            &mut seen[11],
+            &mut mismatches,
+        )?;
+        check(
+            &mut rec,
+            &fixtures::arm_recovery(),
+            &mut seen[12],
+            &mut mismatches,
+        )?;
     }
     if mismatches > 0 {
         return Ok(ExitCode::FAILURE);

@@ -76,33 +76,9 @@ fn bounded(
 ) -> Result<(), Rejection> {
     for i in 0..N_JOINTS {
         let max = scale * limits[i];
-        within(field, &values[i..=i], -max, max).map_err(|e| at_joint(e, i))?;
+        within(field, &values[i..=i], -max, max).map_err(|e| e.at_index(i))?;
     }
     Ok(())
-}
-
-/// The rejection of a one-element check, re-indexed to joint `i`.
-fn at_joint(e: Rejection, i: usize) -> Rejection {
-    match e {
-        Rejection::NonFinite { field, .. } => Rejection::NonFinite {
-            field,
-            index: i as u32,
-        },
-        Rejection::OutOfRange {
-            field,
-            value,
-            min,
-            max,
-            ..
-        } => Rejection::OutOfRange {
-            field,
-            index: i as u32,
-            value,
-            min,
-            max,
-        },
-        other => other,
-    }
 }
 
 impl Validate for ArmState {
@@ -119,7 +95,7 @@ impl Validate for ArmState {
                 hw.q_min_rad[i] - JOINT_LIMIT_MARGIN_RAD,
                 hw.q_max_rad[i] + JOINT_LIMIT_MARGIN_RAD,
             )
-            .map_err(|e| at_joint(e, i))?;
+            .map_err(|e| e.at_index(i))?;
         }
         bounded("arm.dq", &self.dq, &hw.dq_max_rad_per_s, VELOCITY_MARGIN)?;
         bounded(

@@ -140,33 +140,9 @@ impl Validate for GroundingResult {
             }
         }
         for (i, object) in self.objects().iter().enumerate() {
-            object.check().map_err(|why| at_object(why, i))?;
+            object.check().map_err(|why| why.at_index(i))?;
         }
         Ok(())
-    }
-}
-
-/// Replaces the element index of a per-object rejection by the object index.
-fn at_object(why: Rejection, object: usize) -> Rejection {
-    match why {
-        Rejection::NonFinite { field, .. } => Rejection::NonFinite {
-            field,
-            index: object as u32,
-        },
-        Rejection::OutOfRange {
-            field,
-            value,
-            min,
-            max,
-            ..
-        } => Rejection::OutOfRange {
-            field,
-            index: object as u32,
-            value,
-            min,
-            max,
-        },
-        other => other,
     }
 }
 

@@ -85,6 +85,31 @@ pub enum Rejection {
     },
 }
 
+impl Rejection {
+    /// The same rejection naming element `index` (a joint, an object) instead of the index the
+    /// check saw, for checks run on one element at a time.
+    pub fn at_index(self, index: usize) -> Rejection {
+        let index = index as u32;
+        match self {
+            Rejection::NonFinite { field, .. } => Rejection::NonFinite { field, index },
+            Rejection::OutOfRange {
+                field,
+                value,
+                min,
+                max,
+                ..
+            } => Rejection::OutOfRange {
+                field,
+                index,
+                value,
+                min,
+                max,
+            },
+            other => other,
+        }
+    }
+}
+
 /// A wire type that can check itself. Implementations must not allocate or panic.
 pub trait Validate {
     /// Checks every field that a reader could misinterpret.

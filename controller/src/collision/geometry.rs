@@ -3,7 +3,7 @@
 //! moves with joint i. Fixed joints are folded in; movable joints off the chain (the fingers)
 //! are taken fully open, so the envelope covers every opening.
 
-use crate::model::{ArmChain, DOF, ModelError};
+use crate::model::{ArmChain, DOF, ModelError, urdf_pose as pose};
 use nalgebra::{Isometry3, Translation3, UnitQuaternion};
 use parry3d::shape::{Ball, Cuboid, Cylinder, SharedShape};
 use std::collections::HashMap;
@@ -28,15 +28,6 @@ impl core::fmt::Debug for LinkShape {
             .field("body", &self.body)
             .finish_non_exhaustive()
     }
-}
-
-fn pose(p: &urdf_rs::Pose) -> Isometry3<f64> {
-    let [x, y, z] = p.xyz.0;
-    let [roll, pitch, yaw] = p.rpy.0;
-    Isometry3::from_parts(
-        Translation3::new(x, y, z),
-        UnitQuaternion::from_euler_angles(roll, pitch, yaw),
-    )
 }
 
 /// The shapes of every link of `text` (a URDF) for `chain`, which was loaded from it.

@@ -169,7 +169,8 @@ pub struct ArmChain {
     pub tcp_link: String,
 }
 
-fn pose(p: &urdf_rs::Pose) -> Isometry3<f64> {
+/// A URDF origin (xyz, then roll-pitch-yaw) as an isometry.
+pub(crate) fn pose(p: &urdf_rs::Pose) -> Isometry3<f64> {
     let [x, y, z] = p.xyz.0;
     let [roll, pitch, yaw] = p.rpy.0;
     Isometry3::from_parts(

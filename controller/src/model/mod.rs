@@ -7,6 +7,7 @@ mod dynamics;
 mod ik;
 mod kinematics;
 
+pub(crate) use chain::pose as urdf_pose;
 pub use chain::{ArmChain, BodyInertia, DOF, JointModel, ModelError};
 pub use dynamics::{ArmDynamics, GRAVITY, Payload, friction};
 pub use ik::{IkConfig, IkSolution, Unreachable};

@@ -31,6 +31,8 @@ struct Args {
 
 /// How often the controller state is published when nothing changes, ns.
 const STATE_PERIOD_NS: u64 = 50_000_000;
+/// How long an exiting controller waits for the arm to come to rest.
+const EXIT_STOP_TIMEOUT: Duration = Duration::from_secs(3);
 
 fn main() -> ExitCode {
     exit_with(run(&Args::parse()))
@@ -65,6 +67,10 @@ fn run(args: &Args) -> Result<(), ProcessError> {
                 outcome = Err(e);
                 break;
             }
+        }
+        // Leaving: bring a moving arm to rest first rather than abandon it to its reflexes.
+        if running.load(Ordering::Relaxed) {
+            side.stop_before_exit(&planning, &mut io);
         }
         running.store(false, Ordering::Relaxed);
         let report = control
@@ -124,14 +130,15 @@ impl IoSide {
 
     fn poll(&mut self, planning: &Planning, io: &mut IoEnds<'_>) -> Result<(), ProcessError> {
         let mut outputs = Vec::new();
-        // Stops first: nothing queued behind them may start.
-        while let Some(s) = self.stops.receive()? {
-            tracing::info!(request = s.request_id, "stop requested");
-            outputs.extend(self.dispatcher.on_stop(&s));
-        }
+        // Requests, then stops: a stop cancels everything that arrived before it in this poll
+        // (and, conservatively, anything that arrived in the same poll).
         while let Some(r) = self.requests.receive()? {
             tracing::info!(request = r.request_id, kind = ?r.kind(), "motion requested");
             outputs.extend(self.dispatcher.on_request(&r));
+        }
+        while let Some(s) = self.stops.receive()? {
+            tracing::info!(request = s.request_id, "stop requested");
+            outputs.extend(self.dispatcher.on_stop(&s));
         }
         if let Some(g) = self.groundings.receive_latest()? {
             self.scene = g
@@ -144,9 +151,17 @@ impl IoSide {
                 })
                 .collect();
         }
-        while let Some((epoch, plan)) = planning.poll() {
+        while let Some((epoch, plan)) = planning.poll().map_err(other)? {
             outputs.extend(self.dispatcher.on_plan(epoch, plan));
         }
+        outputs.extend(self.drain(io));
+        self.handle(outputs, planning, io);
+        Ok(())
+    }
+
+    /// What the control thread reported since the last poll.
+    fn drain(&mut self, io: &mut IoEnds<'_>) -> Vec<Output> {
+        let mut outputs = Vec::new();
         while let Some(e) = io.events.dequeue() {
             log_event(&e);
             outputs.extend(self.dispatcher.on_event(&e));
@@ -157,6 +172,12 @@ impl IoSide {
         }
         // Finished plans are freed here, off the control path.
         while io.retired.dequeue().is_some() {}
+        outputs
+    }
+
+    /// Publishes and hands on `outputs`. A failed send is logged, never the end of the process:
+    /// the control thread must go on holding the arm.
+    fn handle(&mut self, outputs: Vec<Output>, planning: &Planning, io: &mut IoEnds<'_>) {
         let mut publish_state = false;
         let mut pending = VecDeque::from(outputs);
         while let Some(output) = pending.pop_front() {
@@ -170,11 +191,9 @@ impl IoSide {
                         detail = s.detail.as_str(),
                         "motion status"
                     );
-                    self.statuses.send(s)?;
+                    report(self.statuses.send(s), "motion status");
                 }
-                Output::Gripper(g) => {
-                    self.gripper.send(g)?;
-                }
+                Output::Gripper(g) => report(self.gripper.send(g), "gripper command"),
                 Output::Plan {
                     request,
                     from_q,
@@ -188,19 +207,19 @@ impl IoSide {
                         .filter(|o| !grasp || o.id != request.object_id)
                         .copied()
                         .collect();
-                    if !planning.submit(request, from_q, epoch, obstacles) {
-                        let full = PlanFailure {
+                    if let Err(e) = planning.submit(request, from_q, epoch, obstacles) {
+                        let refused = PlanFailure {
                             request_id: request.request_id,
                             reason: FailureReason::Rejected,
-                            detail: "the planning queue is full".into(),
+                            detail: e.to_string(),
                         };
-                        pending.extend(self.dispatcher.on_plan(epoch, Err(full)));
+                        pending.extend(self.dispatcher.on_plan(epoch, Err(refused)));
                     }
                 }
                 Output::Control(c) => self.backlog.push_back(c),
                 Output::RecoverArm(r) => {
                     tracing::info!("asking the arm to recover");
-                    self.recovery.send(r)?;
+                    report(self.recovery.send(r), "arm recovery");
                 }
                 Output::PublishState => publish_state = true,
             }
@@ -216,9 +235,43 @@ impl IoSide {
         if let Some(s) = &self.snapshot
             && (publish_state || now.saturating_sub(self.last_state_ns) > STATE_PERIOD_NS)
         {
-            self.state_out.send(controller_state(s, &self.chain))?;
+            report(
+                self.state_out.send(controller_state(s, &self.chain)),
+                "controller state",
+            );
             self.last_state_ns = now;
         }
-        Ok(())
+    }
+
+    /// Stops the arm and waits (at most [`EXIT_STOP_TIMEOUT`]) until it is at rest.
+    fn stop_before_exit(&mut self, planning: &Planning, io: &mut IoEnds<'_>) {
+        let stop = StopRequest {
+            request_id: 0,
+            stamp_ns: monotonic_now_ns(),
+            ..Default::default()
+        };
+        let outputs = self.dispatcher.on_stop(&stop);
+        self.handle(outputs, planning, io);
+        let deadline = std::time::Instant::now() + EXIT_STOP_TIMEOUT;
+        while std::time::Instant::now() < deadline {
+            let outputs = self.drain(io);
+            let done = outputs
+                .iter()
+                .any(|o| matches!(o, Output::Status(s) if s.request_id == 0));
+            self.handle(outputs, planning, io);
+            if done {
+                tracing::info!("at rest; stopping");
+                return;
+            }
+            std::thread::sleep(Duration::from_millis(1));
+        }
+        tracing::warn!("the arm did not come to rest before the exit");
+    }
+}
+
+/// Logs a failed send (the process goes on: the arm must stay controlled).
+fn report(result: Result<usize, shm_types::ipc::IpcError>, what: &str) {
+    if let Err(e) = result {
+        tracing::error!("cannot publish the {what}: {e}");
     }
 }

@@ -12,7 +12,7 @@ use crate::collision::{CollisionChecker, Contact, Obstacle};
 use crate::model::{ArmChain, DOF, IkConfig, ModelError, PANDA_URDF, panda};
 use crate::motion::{CartesianLimits, JointLimits, PlanError, Segment, Task, TaskPlanner};
 use crate::state_machine::Motion;
-use crossbeam_channel::{Receiver, Sender, TrySendError, bounded};
+use crossbeam_channel::{Receiver, Sender, TryRecvError, TrySendError, bounded};
 use igrasp_config::Config;
 use igrasp_config::hardware::CONTROL_PERIOD_NS;
 use nalgebra::{Isometry3, Quaternion, Translation3, UnitQuaternion, Vector3};
@@ -46,6 +46,17 @@ pub enum PlanningError {
     /// The OS refused the thread.
     #[error("cannot start the planning thread: {0}")]
     Thread(#[from] std::io::Error),
+}
+
+/// Why the planning thread cannot take or return work.
+#[derive(Debug, Clone, Copy, PartialEq, Eq, thiserror::Error)]
+pub enum PlanningUnavailable {
+    /// Its queue is full.
+    #[error("the planning queue is full")]
+    Busy,
+    /// It has died.
+    #[error("the planning thread has stopped")]
+    Gone,
 }
 
 /// A finished plan and the epoch it was asked in.
@@ -221,28 +232,33 @@ impl Planning {
         Ok(Self { jobs, results })
     }
 
-    /// Queues a plan of `request` from `q` in cancellation `epoch`; false when the queue is
-    /// full.
+    /// Queues a plan of `request` from `q` in cancellation `epoch`.
     pub fn submit(
         &self,
         request: MotionRequest,
         q: [f64; DOF],
         epoch: u64,
         obstacles: Vec<Obstacle>,
-    ) -> bool {
-        !matches!(
-            self.jobs.try_send(Job {
-                request,
-                q,
-                epoch,
-                obstacles
-            }),
-            Err(TrySendError::Full(_) | TrySendError::Disconnected(_))
-        )
+    ) -> Result<(), PlanningUnavailable> {
+        let job = Job {
+            request,
+            q,
+            epoch,
+            obstacles,
+        };
+        match self.jobs.try_send(job) {
+            Ok(()) => Ok(()),
+            Err(TrySendError::Full(_)) => Err(PlanningUnavailable::Busy),
+            Err(TrySendError::Disconnected(_)) => Err(PlanningUnavailable::Gone),
+        }
     }
 
-    /// A finished plan, if one is ready.
-    pub fn poll(&self) -> Option<PlanResult> {
-        self.results.try_recv().ok()
+    /// A finished plan, if one is ready; an error once the planning thread has died.
+    pub fn poll(&self) -> Result<Option<PlanResult>, PlanningUnavailable> {
+        match self.results.try_recv() {
+            Ok(r) => Ok(Some(r)),
+            Err(TryRecvError::Empty) => Ok(None),
+            Err(TryRecvError::Disconnected) => Err(PlanningUnavailable::Gone),
+        }
     }
 }

@@ -133,6 +133,9 @@ fn status_json(s: &ControllerState) -> Value {
         "tcp_in_base": s.tcp_in_base_m,
         "gripper_width_m": s.gripper_width_m,
         "arm_seq": s.arm_seq,
+        "arm_error_flags": s.arm_error_flags,
+        "lost_states": s.lost_states,
+        "rejected_states": s.rejected_states,
     })
 }
 

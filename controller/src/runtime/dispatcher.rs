@@ -54,8 +54,10 @@ pub struct Dispatcher {
     running: Option<u64>,
     /// A stop was sent and rest not yet reported.
     stopping: bool,
-    /// Stops waiting for rest, with the request that asked.
+    /// Stops waiting for rest.
     pending_stops: Vec<u64>,
+    /// Recoveries waiting for the arm.
+    pending_recoveries: Vec<u64>,
     /// The request on the planning thread, and its epoch.
     in_flight: Option<MotionRequest>,
     /// A request to plan once the arm is at rest.
@@ -191,6 +193,7 @@ impl Dispatcher {
             Ok(MotionKind::Stop) => return self.stop(id, trail),
             Ok(MotionKind::Recover) => {
                 self.remember(id, trail);
+                self.pending_recoveries.push(id);
                 out.push(Output::Control(Command::Recover { request_id: id }));
                 return out;
             }
@@ -218,9 +221,10 @@ impl Dispatcher {
         };
         let superseded = format!("superseded by request {id}");
         self.cancel_queued(FailureReason::Preempted, &superseded, &mut out);
-        if self.running.is_some() || self.stopping {
+        let busy = self.running.is_some() || self.starting.is_some();
+        if busy || self.stopping {
             self.waiting = Some(*request);
-            if self.running.is_some() && !self.stopping {
+            if busy && !self.stopping {
                 self.preempting_for = Some(id);
                 self.stopping = true;
                 out.push(Output::Control(Command::Stop));
@@ -365,19 +369,32 @@ impl Dispatcher {
                 };
                 out.push(self.fail(request_id, FailureReason::Preempted, &detail));
             }
-            Event::Stopped { stop_s, at } => {
+            Event::Stopped {
+                stop_s,
+                at,
+                settled,
+            } => {
                 self.stopping = false;
                 self.hold_q = Some(at);
-                let detail = format!("at rest after {:.1} ms", stop_s * 1e3);
-                for id in std::mem::take(&mut self.pending_stops) {
-                    let trail = self.take_trail(id);
-                    out.push(status(
-                        id,
+                let ms = stop_s * 1e3;
+                let (state, reason, detail) = if settled {
+                    (
                         MotionState::Done,
                         FailureReason::None,
-                        &detail,
-                        trail,
-                    ));
+                        format!("at rest after {ms:.1} ms"),
+                    )
+                } else {
+                    (
+                        MotionState::Failed,
+                        FailureReason::ControllerFault,
+                        format!(
+                            "the setpoint is at rest but the arm still moved {ms:.1} ms after the stop"
+                        ),
+                    )
+                };
+                for id in std::mem::take(&mut self.pending_stops) {
+                    let trail = self.take_trail(id);
+                    out.push(status(id, state, reason, &detail, trail));
                 }
                 self.plan_waiting(&mut out);
             }
@@ -431,14 +448,22 @@ impl Dispatcher {
             Event::Recovered { request_id, at } => {
                 self.fault = None;
                 self.hold_q = Some(at);
-                let trail = self.take_trail(request_id);
-                out.push(status(
-                    request_id,
-                    MotionState::Done,
-                    FailureReason::None,
-                    "recovered; holding",
-                    trail,
-                ));
+                // Every recovery asked for so far is answered by this one.
+                let mut ids = std::mem::take(&mut self.pending_recoveries);
+                if !ids.contains(&request_id) {
+                    ids.push(request_id);
+                }
+                for id in ids {
+                    let trail = self.take_trail(id);
+                    let done = "recovered; holding";
+                    out.push(status(
+                        id,
+                        MotionState::Done,
+                        FailureReason::None,
+                        done,
+                        trail,
+                    ));
+                }
             }
             Event::ModeChanged { mode } => {
                 self.mode = Some(mode);
@@ -458,5 +483,131 @@ impl Dispatcher {
         {
             self.hold_q = Some(snapshot.q_desired);
         }
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use crate::model::READY_Q;
+    use crate::motion::Task;
+
+    fn request(request_id: u64, kind: MotionKind) -> MotionRequest {
+        MotionRequest {
+            request_id,
+            kind: kind as u8,
+            ..Default::default()
+        }
+    }
+
+    fn holding() -> Dispatcher {
+        let mut d = Dispatcher::new();
+        d.on_event(&Event::Recovered {
+            request_id: 0,
+            at: READY_Q,
+        });
+        d
+    }
+
+    fn motion(request_id: u64) -> Motion {
+        Motion {
+            request_id,
+            task: Task::new(vec![]),
+            trail: LatencyTrail::default(),
+        }
+    }
+
+    fn statuses(out: &[Output]) -> Vec<(u64, Option<MotionState>, Option<FailureReason>)> {
+        out.iter()
+            .filter_map(|o| match o {
+                Output::Status(s) => Some((s.request_id, s.state().ok(), s.reason().ok())),
+                _ => None,
+            })
+            .collect()
+    }
+
+    #[test]
+    fn a_stop_cancels_the_plan_in_flight_and_its_late_result_is_dropped() {
+        let mut d = holding();
+        let out = d.on_request(&request(1, MotionKind::GoHome));
+        let Some(Output::Plan { epoch, .. }) = out.first() else {
+            panic!("{out:?}")
+        };
+        let epoch = *epoch;
+        let out = d.on_stop(&StopRequest {
+            request_id: 2,
+            ..Default::default()
+        });
+        assert_eq!(
+            statuses(&out),
+            [(1, Some(MotionState::Failed), Some(FailureReason::Preempted))]
+        );
+        assert!(matches!(out.last(), Some(Output::Control(Command::Stop))));
+        // The plan comes back from the cancelled epoch: never started.
+        assert!(d.on_plan(epoch, Ok(motion(1))).is_empty());
+        let out = d.on_event(&Event::Stopped {
+            stop_s: 0.0,
+            at: READY_Q,
+            settled: true,
+        });
+        assert_eq!(
+            statuses(&out),
+            [(2, Some(MotionState::Done), Some(FailureReason::None))]
+        );
+    }
+
+    #[test]
+    fn a_request_during_a_motion_stops_it_and_is_planned_from_the_rest() {
+        let mut d = holding();
+        d.on_request(&request(1, MotionKind::GoHome));
+        d.on_plan(d.epoch(), Ok(motion(1)));
+        d.on_event(&Event::Started { request_id: 1 });
+        let out = d.on_request(&request(3, MotionKind::GoHome));
+        assert!(
+            matches!(out.as_slice(), [Output::Control(Command::Stop)]),
+            "{out:?}"
+        );
+        let out = d.on_event(&Event::Preempted { request_id: 1 });
+        assert_eq!(
+            statuses(&out),
+            [(1, Some(MotionState::Failed), Some(FailureReason::Preempted))]
+        );
+        let mut rest = READY_Q;
+        rest[0] = 0.2;
+        let out = d.on_event(&Event::Stopped {
+            stop_s: 0.1,
+            at: rest,
+            settled: true,
+        });
+        assert!(
+            matches!(out.as_slice(), [Output::Plan { request, from_q, .. }] if request.request_id == 3 && *from_q == rest),
+            "{out:?}"
+        );
+    }
+
+    #[test]
+    fn in_a_fault_motions_are_refused_and_every_recovery_is_answered() {
+        let mut d = holding();
+        d.on_event(&Event::Faulted {
+            fault: FaultRecord::plain(shm_types::FaultCode::ArmLost),
+            aborted: None,
+        });
+        let out = d.on_request(&request(1, MotionKind::PointAt));
+        assert_eq!(
+            statuses(&out),
+            [(1, Some(MotionState::Failed), Some(FailureReason::Rejected))]
+        );
+        d.on_request(&request(2, MotionKind::Recover));
+        d.on_request(&request(3, MotionKind::Recover));
+        let out = d.on_event(&Event::Recovered {
+            request_id: 3,
+            at: READY_Q,
+        });
+        let answered: Vec<_> = statuses(&out).iter().map(|s| s.0).collect();
+        assert_eq!(answered, [2, 3]);
+        assert!(matches!(
+            d.on_request(&request(4, MotionKind::GoHome)).as_slice(),
+            [Output::Plan { .. }]
+        ));
     }
 }

@@ -19,7 +19,7 @@ pub fn controller_state(snapshot: &Snapshot, chain: &ArmChain) -> ControllerStat
         gripper_width_m: snapshot.gripper_width_m.clamp(0.0, 0.1),
         fault_value: fault.map_or(0.0, |f| if f.value.is_finite() { f.value } else { 0.0 }),
         lost_states: snapshot.lost_states,
-        rejected_states: 0,
+        rejected_states: snapshot.rejected_states,
         arm_error_flags: snapshot.arm_flags,
         mode: snapshot.mode as u8,
         fault: fault.map_or(FaultCode::None, |f| f.code) as u8,

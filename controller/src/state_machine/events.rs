@@ -205,6 +205,9 @@ pub enum Event {
         stop_s: f64,
         /// The configuration held now, rad.
         at: [f64; DOF],
+        /// Whether the arm itself came to rest (false: it still moved when the controller gave
+        /// up waiting, a second after the stop profile ended).
+        settled: bool,
     },
     /// A command was refused.
     Refused {
@@ -240,7 +243,7 @@ pub enum Event {
 }
 
 /// The events of one call, inline (a call raises only a handful).
-pub type Events = heapless::Vec<Event, 8>;
+pub type Events = heapless::Vec<Event, 16>;
 
 /// What the non-real-time side shows of the state machine.
 #[derive(Debug, Clone, Copy, PartialEq)]
@@ -267,4 +270,6 @@ pub struct Snapshot {
     pub arm_flags: u32,
     /// States lost in tolerated gaps.
     pub lost_states: u64,
+    /// States rejected by validation (filled in by the control thread, which owns the gate).
+    pub rejected_states: u64,
 }

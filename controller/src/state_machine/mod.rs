@@ -39,7 +39,7 @@ use crate::motion::{JointLimits, JointSample, StopProfile};
 use igrasp_config::Config;
 use igrasp_config::hardware::CONTROL_PERIOD_NS;
 use running::Running;
-use shm_types::{ArmState, ControllerMode, FaultCode, Rejection, TorqueCommand};
+use shm_types::{ArmState, ControllerMode, FaultCode, GripperAction, Rejection, TorqueCommand};
 
 /// A plan starts only where the arm is held, to within this, rad.
 pub const START_TOLERANCE_RAD: f64 = 1e-6;
@@ -109,6 +109,8 @@ pub struct ControlStateMachine {
     last: Option<ArmState>,
     /// Measured acceleration by differencing the last two states, rad/s^2 (0 after a gap).
     measured_ddq: [f64; DOF],
+    /// Robot time of the step [`ControlStateMachine::observe`] is to look at, ns.
+    observed_dt_ns: Option<u64>,
     desired: JointSample,
     retired: heapless::Vec<Motion, 4>,
 }
@@ -118,6 +120,16 @@ fn rest(q: [f64; DOF]) -> JointSample {
         q,
         dq: [0.0; DOF],
         ddq: [0.0; DOF],
+    }
+}
+
+/// Stop the fingers where they are.
+fn gripper_stop(request_id: u64) -> Event {
+    Event::Gripper {
+        request_id,
+        action: GripperAction::Stop,
+        width_m: 0.0,
+        force_n: 0.0,
     }
 }
 
@@ -152,6 +164,7 @@ impl ControlStateMachine {
             observer: ExternalTorque::new(),
             last: None,
             measured_ddq: [0.0; DOF],
+            observed_dt_ns: None,
             desired: rest([0.0; DOF]),
             retired: heapless::Vec::new(),
         }
@@ -206,6 +219,7 @@ impl ControlStateMachine {
             grasped: last.grasped == 1,
             arm_flags: last.error_flags,
             lost_states: self.continuity.lost(),
+            rejected_states: 0,
         }
     }
 
@@ -254,13 +268,13 @@ impl ControlStateMachine {
             }
             _ => None,
         };
+        if let Some(request_id) = aborted {
+            // Whatever the fingers were doing for the motion, they stop where they are.
+            let _ = events.push(gripper_stop(request_id));
+        }
         let _ = events.push(Event::Faulted { fault, aborted });
-        if self.setpoint.is_none()
-            && let Some(stop_s) = self.stopping_s.take()
-        {
-            // The arm braked itself: a stop that was under way is over.
-            let at = state.map_or(self.desired.q, |s| s.q);
-            let _ = events.push(Event::Stopped { stop_s, at });
+        if self.setpoint.is_none() {
+            self.end_stop(state.map_or(self.desired.q, |s| s.q), events);
         }
         self.set_mode(ControllerMode::Fault, events);
     }
@@ -317,6 +331,7 @@ impl ControlStateMachine {
             Some(Setpoint::Plan(r)) => {
                 let d = self.desired;
                 let profile = StopProfile::plan(&d.q, &d.dq, &d.ddq, &self.limits.stop);
+                let _ = events.push(gripper_stop(r.request_id()));
                 let _ = events.push(Event::Preempted {
                     request_id: r.request_id(),
                 });
@@ -338,7 +353,11 @@ impl ControlStateMachine {
             other => {
                 self.setpoint = other;
                 let at = self.desired.q;
-                let _ = events.push(Event::Stopped { stop_s: 0.0, at });
+                let _ = events.push(Event::Stopped {
+                    stop_s: 0.0,
+                    at,
+                    settled: true,
+                });
             }
         }
     }
@@ -365,14 +384,38 @@ impl ControlStateMachine {
         events
     }
 
-    /// The torque command answering `state` (none when not commanding) and what happened.
-    /// `state` has passed validation. Allocation-free.
+    /// The torque command answering `state` (none when not commanding) and what happened:
+    /// [`ControlStateMachine::command`] then [`ControlStateMachine::observe`]. `state` has passed
+    /// validation. Allocation-free.
     pub fn process(&mut self, state: &ArmState) -> (Option<TorqueCommand>, Events) {
+        let (command, mut events) = self.command(state);
+        for e in self.observe(state) {
+            let _ = events.push(e);
+        }
+        (command, events)
+    }
+
+    /// The command answering `state`: everything that must happen before it is sent (stream
+    /// continuity, the arm's flags, the setpoint, the following error, the law and the command
+    /// check). The control thread sends the command, then calls [`ControlStateMachine::observe`].
+    pub fn command(&mut self, state: &ArmState) -> (Option<TorqueCommand>, Events) {
         let mut events = Events::new();
+        // The measured acceleration, from consecutive states only (a brake after a gap starts
+        // from zero acceleration, not from a stale one).
+        self.measured_ddq = match self.last {
+            Some(last) if state.seq == last.seq + 1 && state.robot_time_ns > last.robot_time_ns => {
+                let dt = (state.robot_time_ns - last.robot_time_ns) as f64 * 1e-9;
+                core::array::from_fn(|i| (state.dq[i] - last.dq[i]) / dt)
+            }
+            _ => [0.0; DOF],
+        };
         let dt_ns = match self.continuity.observe(state, self.limits.max_gap) {
             Continuity::First => 0,
             Continuity::Next { dt_ns, .. } => dt_ns,
-            Continuity::Repeated => return (None, events),
+            Continuity::Repeated => {
+                self.observed_dt_ns = None;
+                return (None, events);
+            }
             Continuity::Restarted { previous_seq, seq } => {
                 let mut f = FaultRecord::plain(FaultCode::ArmRestarted);
                 (f.value, f.limit) = (seq as f64, previous_seq as f64);
@@ -386,12 +429,7 @@ impl ControlStateMachine {
                 0
             }
         };
-        self.measured_ddq = match (self.last, dt_ns) {
-            (Some(last), CONTROL_PERIOD_NS) => {
-                core::array::from_fn(|i| (state.dq[i] - last.dq[i]) / (dt_ns as f64 * 1e-9))
-            }
-            _ => [0.0; DOF],
-        };
+        self.observed_dt_ns = Some(dt_ns);
         self.last = Some(*state);
         if state.error_flags != 0 {
             let mut f = FaultRecord::plain(FaultCode::ArmReflex);
@@ -399,8 +437,10 @@ impl ControlStateMachine {
             self.raise(f, Some(state), &mut events);
             // The arm has braked: never command it until it is recovered.
             self.setpoint = None;
+            self.end_stop(state.q, &mut events);
         }
-        if self.fault.is_some() && self.recovering.is_some() && state.error_flags == 0 {
+        let braking = matches!(self.setpoint, Some(Setpoint::Stop { .. }));
+        if self.fault.is_some() && self.recovering.is_some() && state.error_flags == 0 && !braking {
             self.recover(state, &mut events);
         }
         if self.setpoint.is_none() && self.fault.is_none() {
@@ -413,9 +453,12 @@ impl ControlStateMachine {
             return (None, events);
         };
         self.desired = desired;
-        self.monitor(state, dt_ns, &mut events);
-        if self.setpoint.is_none() {
-            return (None, events);
+        if self.following_error(state, &mut events) {
+            // Brake from the measured state this very cycle, not towards the old setpoint.
+            match self.advance(0.0, state, &mut events) {
+                Some(d) => self.desired = d,
+                None => return (None, events),
+            }
         }
         let d = self.desired;
         let coriolis = self.model.coriolis(&state.q, &state.dq);
@@ -449,6 +492,45 @@ impl ControlStateMachine {
             tau,
         };
         (Some(command), events)
+    }
+
+    /// After the command answering `state` was sent: the external-torque estimate (the model's
+    /// inverse dynamics of the last step), which faults from the next cycle on. Allocation-free.
+    pub fn observe(&mut self, state: &ArmState) -> Events {
+        let mut events = Events::new();
+        let Some(dt_ns) = self.observed_dt_ns.take() else {
+            return events;
+        };
+        let external = self
+            .observer
+            .update(&self.model, state, dt_ns, CONTROL_PERIOD_NS);
+        if self.fault.is_some() || self.setpoint.is_none() {
+            return events;
+        }
+        if let Some(tau_ext) = external {
+            let l = &self.limits;
+            let (joint, ratio) =
+                largest((0..DOF).map(|i| tau_ext[i].abs() / l.external_torque_nm[i]));
+            if ratio > 1.0 {
+                let mut f = FaultRecord::plain(FaultCode::ExternalTorque);
+                f.joint = joint as u8 + 1;
+                f.value = tau_ext[joint];
+                f.limit = l.external_torque_nm[joint];
+                self.raise(f, Some(state), &mut events);
+            }
+        }
+        events
+    }
+
+    /// A stop waiting for rest ends when the arm braked itself (it is at rest on its brakes).
+    fn end_stop(&mut self, at: [f64; DOF], events: &mut Events) {
+        if let Some(stop_s) = self.stopping_s.take() {
+            let _ = events.push(Event::Stopped {
+                stop_s,
+                at,
+                settled: true,
+            });
+        }
     }
 
     /// The desired state after `dt_s` more robot time; `None` when not commanding.
@@ -494,49 +576,37 @@ impl ControlStateMachine {
             let still = held && state.dq.iter().all(|v| v.abs() <= REST_VELOCITY_RAD_PER_S);
             self.still_cycles = if still { self.still_cycles + 1 } else { 0 };
             let settled = self.still_cycles >= REST_CYCLES;
-            if held && (settled || self.setpoint.is_none() || *s > self.stop_deadline_s) {
+            if held && (settled || *s > self.stop_deadline_s) {
                 let stop_s = *s;
                 self.stopping_s = None;
                 let _ = events.push(Event::Stopped {
                     stop_s,
                     at: sample.q,
+                    settled,
                 });
             }
         }
         Some(sample)
     }
 
-    /// Following error and external torque, while commanding and not yet faulted.
-    fn monitor(&mut self, state: &ArmState, dt_ns: u64, events: &mut Events) {
-        let external = self
-            .observer
-            .update(&self.model, state, dt_ns, CONTROL_PERIOD_NS);
+    /// Raises a following-error fault while commanding; true when it did.
+    fn following_error(&mut self, state: &ArmState, events: &mut Events) -> bool {
         if self.fault.is_some() || self.setpoint.is_none() {
-            return;
+            return false;
         }
         let l = &self.limits;
         let (joint, ratio) = largest(
             (0..DOF).map(|i| (self.desired.q[i] - state.q[i]).abs() / l.following_error_rad[i]),
         );
-        if ratio > 1.0 {
-            let mut f = FaultRecord::plain(FaultCode::FollowingError);
-            f.joint = joint as u8 + 1;
-            f.value = (self.desired.q[joint] - state.q[joint]).abs();
-            f.limit = l.following_error_rad[joint];
-            self.raise(f, Some(state), events);
-            return;
+        if ratio <= 1.0 {
+            return false;
         }
-        if let Some(tau_ext) = external {
-            let (joint, ratio) =
-                largest((0..DOF).map(|i| tau_ext[i].abs() / l.external_torque_nm[i]));
-            if ratio > 1.0 {
-                let mut f = FaultRecord::plain(FaultCode::ExternalTorque);
-                f.joint = joint as u8 + 1;
-                f.value = tau_ext[joint];
-                f.limit = l.external_torque_nm[joint];
-                self.raise(f, Some(state), events);
-            }
-        }
+        let mut f = FaultRecord::plain(FaultCode::FollowingError);
+        f.joint = joint as u8 + 1;
+        f.value = (self.desired.q[joint] - state.q[joint]).abs();
+        f.limit = l.following_error_rad[joint];
+        self.raise(f, Some(state), events);
+        true
     }
 
     /// The command is finite, within the torque limits and within one step of what the arm
@@ -572,7 +642,7 @@ impl ControlStateMachine {
         self.continuity.reset();
         self.continuity.observe(state, self.limits.max_gap);
         self.setpoint = Some(Setpoint::Hold(state.q));
-        self.stopping_s = None;
+        self.end_stop(state.q, events);
         let _ = events.push(Event::Recovered {
             request_id,
             at: state.q,

@@ -218,6 +218,12 @@ fn stop_decelerates_to_rest_reports_it_and_a_new_plan_starts_from_there() {
     assert_eq!(
         events.as_slice(),
         [
+            Event::Gripper {
+                request_id: 4,
+                action: GripperAction::Stop,
+                width_m: 0.0,
+                force_n: 0.0
+            },
             Event::Preempted { request_id: 4 },
             Event::ModeChanged {
                 mode: ControllerMode::Stopping
@@ -226,7 +232,11 @@ fn stop_decelerates_to_rest_reports_it_and_a_new_plan_starts_from_there() {
     );
     let events = run(&mut m, &mut arm, 2000);
     let Some((stop_s, at)) = events.iter().find_map(|e| match e {
-        Event::Stopped { stop_s, at } => Some((*stop_s, *at)),
+        Event::Stopped {
+            stop_s,
+            at,
+            settled: true,
+        } => Some((*stop_s, *at)),
         _ => None,
     }) else {
         panic!("{events:?}")
@@ -255,7 +265,8 @@ fn stop_while_holding_is_done_at_once() {
         m.apply(Command::Stop).as_slice(),
         [Event::Stopped {
             stop_s: 0.0,
-            at: READY_Q
+            at: READY_Q,
+            settled: true
         }]
     );
     assert_eq!(m.mode(), ControllerMode::Holding);
@@ -272,8 +283,11 @@ fn an_arm_reflex_latches_stops_commanding_and_only_recovery_clears_it() {
     assert_eq!(command, None, "a braked arm is not commanded");
     assert!(matches!(
         events.as_slice(),
-        [Event::Faulted { fault, aborted: Some(6) }, Event::ModeChanged { mode: ControllerMode::Fault }]
-            if fault.code == FaultCode::ArmReflex && fault.arm_flags == error_flags::COLLISION
+        [
+            Event::Gripper { action: GripperAction::Stop, .. },
+            Event::Faulted { fault, aborted: Some(6) },
+            Event::ModeChanged { mode: ControllerMode::Fault }
+        ] if fault.code == FaultCode::ArmReflex && fault.arm_flags == error_flags::COLLISION
     ));
     let refused = m.apply(Command::Start(move_to(7, &READY_Q, &READY_Q)));
     assert_eq!(
@@ -562,4 +576,54 @@ proptest! {
         }
         prop_assert!(m.desired().dq.iter().all(|v| v.abs() < 1e-9), "at rest in the end");
     }
+}
+
+#[test]
+fn recovery_waits_for_the_fault_brake_to_finish() {
+    let (mut m, mut arm) = holding_at_ready();
+    m.apply(Command::Start(move_to(1, &READY_Q, &goal_from_ready())));
+    run(&mut m, &mut arm, 400);
+    m.on_invalid_state(Rejection::NonFinite {
+        field: "arm.q",
+        index: 0,
+    });
+    m.apply(Command::Recover { request_id: 2 });
+    let mut recovered_at = None;
+    let mut previous = m.desired();
+    let mut state = arm.state;
+    for k in 0..2000 {
+        let (command, events) = m.process(&state);
+        if events.iter().any(|e| matches!(e, Event::Recovered { .. })) {
+            recovered_at.get_or_insert(k);
+        }
+        // No jump at the recovery: the brake ends at rest, and recovery holds there.
+        let d = m.desired();
+        for i in 0..DOF {
+            assert!(
+                (d.dq[i] - previous.dq[i]).abs() < 0.05,
+                "step {k} joint {i}"
+            );
+        }
+        previous = d;
+        state = arm.follow(&m, command.as_ref());
+    }
+    assert!(recovered_at.is_some_and(|k| k > 5), "{recovered_at:?}");
+    assert_eq!(m.mode(), ControllerMode::Holding);
+}
+
+#[test]
+fn a_stop_under_way_is_answered_when_the_arm_brakes_itself() {
+    let (mut m, mut arm) = holding_at_ready();
+    m.apply(Command::Start(move_to(1, &READY_Q, &goal_from_ready())));
+    run(&mut m, &mut arm, 400);
+    m.apply(Command::Stop);
+    run(&mut m, &mut arm, 5);
+    arm.state.error_flags = error_flags::COLLISION;
+    let (_, events) = m.process(&arm.tick());
+    assert!(
+        events
+            .iter()
+            .any(|e| matches!(e, Event::Stopped { settled: true, .. })),
+        "{events:?}"
+    );
 }

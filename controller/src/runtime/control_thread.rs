@@ -5,7 +5,7 @@
 //! only system calls are the IPC's (and iceoryx2 0.10 allocates one handle per loaned sample,
 //! which no 0.10 API avoids: `tests/tests/allocation.rs` pins that to exactly one per command).
 
-use crate::state_machine::{Command, ControlStateMachine, Event, Motion, Snapshot};
+use crate::state_machine::{Command, ControlStateMachine, Event, Events, Motion, Snapshot};
 use heapless::spsc::{Consumer, Producer, Queue};
 use shm_types::{ArmState, LatencyReport, Rejection, TorqueCommand, monotonic_now_ns};
 
@@ -120,6 +120,8 @@ pub struct ControlThread<'q> {
     last_state_ns: Option<u64>,
     rejected_seen: u64,
     pending_retired: Option<Motion>,
+    /// The events of the current cycle (one buffer, reused).
+    events: Events,
     counters: ControlCounters,
     /// Arm state published -> torque command sent: the controller's share of the 1 ms budget.
     reaction: LatencyReport,
@@ -136,6 +138,7 @@ impl<'q> ControlThread<'q> {
             last_state_ns: None,
             rejected_seen: 0,
             pending_retired: None,
+            events: Events::new(),
             counters: ControlCounters::default(),
             reaction: LatencyReport::new("state->command"),
             compute: LatencyReport::new("compute"),
@@ -165,7 +168,8 @@ impl<'q> ControlThread<'q> {
             Some(state) => {
                 let received_ns = monotonic_now_ns();
                 self.last_state_ns = Some(received_ns);
-                let (command, events) = self.machine.process(&state);
+                self.events.clear();
+                let command = self.machine.command_into(&state, &mut self.events);
                 if let Some(mut command) = command {
                     command.published_ns = monotonic_now_ns();
                     link.send(command)?;
@@ -173,9 +177,15 @@ impl<'q> ControlThread<'q> {
                         .record_since(state.published_ns, command.published_ns);
                     self.compute.record_since(received_ns, command.published_ns);
                 }
+                // The external-torque estimate only matters from the next cycle on: after the send.
+                self.machine.observe_into(&state, &mut self.events);
                 self.counters.cycles += 1;
-                let with_events = !events.is_empty();
-                self.emit(&events);
+                let with_events = !self.events.is_empty();
+                for e in &self.events {
+                    if self.ends.events.enqueue(*e).is_err() {
+                        self.counters.events_dropped += 1;
+                    }
+                }
                 if with_events || self.counters.cycles.is_multiple_of(SNAPSHOT_EVERY) {
                     self.snapshot();
                 }

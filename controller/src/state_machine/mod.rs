@@ -400,6 +400,13 @@ impl ControlStateMachine {
     /// check). The control thread sends the command, then calls [`ControlStateMachine::observe`].
     pub fn command(&mut self, state: &ArmState) -> (Option<TorqueCommand>, Events) {
         let mut events = Events::new();
+        let command = self.command_into(state, &mut events);
+        (command, events)
+    }
+
+    /// [`ControlStateMachine::command`], adding its events to `events` (the control thread
+    /// keeps one buffer rather than moving a new one out of every cycle).
+    pub fn command_into(&mut self, state: &ArmState, events: &mut Events) -> Option<TorqueCommand> {
         // The measured acceleration, from consecutive states only (a brake after a gap starts
         // from zero acceleration, not from a stale one).
         self.measured_ddq = match self.last {
@@ -414,18 +421,18 @@ impl ControlStateMachine {
             Continuity::Next { dt_ns, .. } => dt_ns,
             Continuity::Repeated => {
                 self.observed_dt_ns = None;
-                return (None, events);
+                return None;
             }
             Continuity::Restarted { previous_seq, seq } => {
                 let mut f = FaultRecord::plain(FaultCode::ArmRestarted);
                 (f.value, f.limit) = (seq as f64, previous_seq as f64);
-                self.raise(f, None, &mut events);
+                self.raise(f, None, events);
                 0
             }
             Continuity::Gap { missing } => {
                 let mut f = FaultRecord::plain(FaultCode::StateGap);
                 (f.value, f.limit) = (missing as f64, self.limits.max_gap as f64);
-                self.raise(f, Some(state), &mut events);
+                self.raise(f, Some(state), events);
                 0
             }
         };
@@ -434,30 +441,28 @@ impl ControlStateMachine {
         if state.error_flags != 0 {
             let mut f = FaultRecord::plain(FaultCode::ArmReflex);
             f.arm_flags = state.error_flags;
-            self.raise(f, Some(state), &mut events);
+            self.raise(f, Some(state), events);
             // The arm has braked: never command it until it is recovered.
             self.setpoint = None;
-            self.end_stop(state.q, &mut events);
+            self.end_stop(state.q, events);
         }
         let braking = matches!(self.setpoint, Some(Setpoint::Stop { .. }));
         if self.fault.is_some() && self.recovering.is_some() && state.error_flags == 0 && !braking {
-            self.recover(state, &mut events);
+            self.recover(state, events);
         }
         if self.setpoint.is_none() && self.fault.is_none() {
             // The first state (or the first after a recovery): hold where the arm is.
             self.setpoint = Some(Setpoint::Hold(state.q));
-            self.set_mode(ControllerMode::Holding, &mut events);
+            self.set_mode(ControllerMode::Holding, events);
         }
         let dt_s = dt_ns as f64 * 1e-9;
-        let Some(desired) = self.advance(dt_s, state, &mut events) else {
-            return (None, events);
-        };
+        let desired = self.advance(dt_s, state, events)?;
         self.desired = desired;
-        if self.following_error(state, &mut events) {
+        if self.following_error(state, events) {
             // Brake from the measured state this very cycle, not towards the old setpoint.
-            match self.advance(0.0, state, &mut events) {
+            match self.advance(0.0, state, events) {
                 Some(d) => self.desired = d,
-                None => return (None, events),
+                None => return None,
             }
         }
         let d = self.desired;
@@ -478,34 +483,40 @@ impl ControlStateMachine {
                 let mut f = FaultRecord::plain(FaultCode::BadCommand);
                 f.joint = e.joint as u8;
                 f.value = f64::NAN;
-                self.raise(f, Some(state), &mut events);
-                return (None, events);
+                self.raise(f, Some(state), events);
+                return None;
             }
         };
         if let Some(f) = self.check_command(&tau, &state.tau_commanded, step_ns) {
-            self.raise(f, Some(state), &mut events);
-            return (None, events);
+            self.raise(f, Some(state), events);
+            return None;
         }
         let command = TorqueCommand {
             state_seq: state.seq,
             published_ns: 0,
             tau,
         };
-        (Some(command), events)
+        Some(command)
     }
 
     /// After the command answering `state` was sent: the external-torque estimate (the model's
     /// inverse dynamics of the last step), which faults from the next cycle on. Allocation-free.
     pub fn observe(&mut self, state: &ArmState) -> Events {
         let mut events = Events::new();
+        self.observe_into(state, &mut events);
+        events
+    }
+
+    /// [`ControlStateMachine::observe`], adding its events to `events`.
+    pub fn observe_into(&mut self, state: &ArmState, events: &mut Events) {
         let Some(dt_ns) = self.observed_dt_ns.take() else {
-            return events;
+            return;
         };
         let external = self
             .observer
             .update(&self.model, state, dt_ns, CONTROL_PERIOD_NS);
         if self.fault.is_some() || self.setpoint.is_none() {
-            return events;
+            return;
         }
         if let Some(tau_ext) = external {
             let l = &self.limits;
@@ -516,10 +527,9 @@ impl ControlStateMachine {
                 f.joint = joint as u8 + 1;
                 f.value = tau_ext[joint];
                 f.limit = l.external_torque_nm[joint];
-                self.raise(f, Some(state), &mut events);
+                self.raise(f, Some(state), events);
             }
         }
-        events
     }
 
     /// A stop waiting for rest ends when the arm braked itself (it is at rest on its brakes).

@@ -40,6 +40,9 @@ pub struct GraspableObject {
     pub size_m: [f64; 3],
 }
 
+/// How far below the table top the TCP may be pushed before the collision reflex, m.
+pub const TABLE_PENETRATION_M: f64 = 0.005;
+
 /// How far outside an object's box the TCP may be and still close on it, m.
 const GRASP_CAPTURE_M: f64 = 0.01;
 
@@ -64,6 +67,8 @@ pub struct FakeArm {
     /// Width of the object the fingers are closing on, if any, m.
     closing_on: Option<f64>,
     objects: Vec<GraspableObject>,
+    /// Height of the table top, base frame, m: a TCP pushed below it is a collision.
+    table_top_z_m: Option<f64>,
 }
 
 impl FakeArm {
@@ -89,7 +94,15 @@ impl FakeArm {
             gripper_goal_m: GRIPPER_MAX_WIDTH_M,
             closing_on: None,
             objects: Vec::new(),
+            table_top_z_m: None,
         }
+    }
+
+    /// A table at `z_m` (base frame, m): pushing the TCP more than [`TABLE_PENETRATION_M`] below
+    /// it raises the collision reflex, as the real robot's external-force reflex would.
+    pub fn with_table(mut self, z_m: f64) -> Self {
+        self.table_top_z_m = Some(z_m);
+        self
     }
 
     /// The objects the gripper can close on.
@@ -243,6 +256,12 @@ impl FakeArm {
     }
 
     fn check_motion_limits(&mut self) {
+        if let Some(table) = self.table_top_z_m {
+            let tcp = self.model.chain().forward(&self.q).tcp.translation.vector;
+            if tcp.z < table - TABLE_PENETRATION_M {
+                return self.brake(error_flags::COLLISION);
+            }
+        }
         for i in 0..N_JOINTS {
             if self.q[i] < PANDA.q_min_rad[i] || self.q[i] > PANDA.q_max_rad[i] {
                 self.q[i] = self.q[i].clamp(PANDA.q_min_rad[i], PANDA.q_max_rad[i]);
@@ -344,6 +363,25 @@ mod tests {
         );
         assert_eq!(a.mode(), ArmMode::Braked);
         assert!(s.q[3] <= PANDA.q_max_rad[3] + 1e-12);
+    }
+
+    #[test]
+    fn a_tcp_pushed_into_the_table_is_a_collision_reflex() {
+        let home = Config::defaults().unwrap().robot.home_q_rad;
+        let tcp_z = panda().unwrap().forward(&home).tcp.translation.vector.z;
+        // A table just below the TCP at home; shoulder forward and down into it.
+        let mut a = arm().with_table(tcp_z - 0.02);
+        let mut s = a.step(None);
+        let mut tau = [0.0f64; N_JOINTS];
+        for _ in 0..3000 {
+            tau[1] = (tau[1] + 1.0).min(30.0);
+            s = a.step(Some(&answer(&s, tau)));
+            if s.error_flags != 0 {
+                break;
+            }
+        }
+        assert_eq!(s.error_flags, error_flags::COLLISION);
+        assert_eq!(a.mode(), ArmMode::Braked);
     }
 
     #[test]

@@ -70,7 +70,8 @@ fn run_arm(common: &CommonArgs, scene: &Scene) -> Result<(), ProcessError> {
     let mut recovery = p.ipc.subscriber::<ArmRecovery>()?;
     let mut arm = FakeArm::new(&p.config)
         .map_err(|e| ProcessError::Other(format!("arm model: {e}")))?
-        .with_objects(scene.graspable_objects());
+        .with_objects(scene.graspable_objects())
+        .with_table(0.0);
     let mut pacer = Pacer::new(igrasp_config::hardware::CONTROL_PERIOD_NS);
     let mut state = arm.state();
     let mut flags = 0;

@@ -369,12 +369,17 @@ mod tests {
     fn a_tcp_pushed_into_the_table_is_a_collision_reflex() {
         let home = Config::defaults().unwrap().robot.home_q_rad;
         let tcp_z = panda().unwrap().forward(&home).tcp.translation.vector.z;
-        // A table just below the TCP at home; shoulder forward and down into it.
+        // A table 2 cm below the TCP at home; a slow joint-space pull of the shoulder forward
+        // and down into it (rate-limited, damped: no other reflex on the way).
         let mut a = arm().with_table(tcp_z - 0.02);
         let mut s = a.step(None);
-        let mut tau = [0.0f64; N_JOINTS];
-        for _ in 0..3000 {
-            tau[1] = (tau[1] + 1.0).min(30.0);
+        let mut target = home;
+        target[1] += 0.5;
+        for _ in 0..5000 {
+            let tau: [f64; N_JOINTS] = core::array::from_fn(|i| {
+                let want = (600.0 * (target[i] - s.q[i]) - 50.0 * s.dq[i]).clamp(-30.0, 30.0);
+                s.tau_commanded[i] + (want - s.tau_commanded[i]).clamp(-1.0, 1.0)
+            });
             s = a.step(Some(&answer(&s, tau)));
             if s.error_flags != 0 {
                 break;

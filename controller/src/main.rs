@@ -16,7 +16,7 @@ use shm_types::ipc::{Ipc, Publisher, Subscriber};
 use shm_types::process::{CommonArgs, Process, ProcessError, exit_with};
 use shm_types::{
     ArmRecovery, ControllerState, FailureReason, GripperCommand, GroundingResult, MotionKind,
-    MotionRequest, MotionStatus, StopRequest, monotonic_now_ns,
+    MotionRequest, MotionState, MotionStatus, StopRequest, monotonic_now_ns,
 };
 use std::collections::VecDeque;
 use std::process::ExitCode;
@@ -31,6 +31,8 @@ struct Args {
 
 /// How often the controller state is published when nothing changes, ns.
 const STATE_PERIOD_NS: u64 = 50_000_000;
+/// The request id of the stop an exiting controller makes.
+const EXIT_STOP_ID: u64 = u64::MAX;
 /// How long an exiting controller waits for the arm to come to rest.
 const EXIT_STOP_TIMEOUT: Duration = Duration::from_secs(3);
 
@@ -107,6 +109,7 @@ struct IoSide {
     scene: Vec<Obstacle>,
     snapshot: Option<controller::state_machine::Snapshot>,
     last_state_ns: u64,
+    planning_lost: bool,
 }
 
 impl IoSide {
@@ -125,11 +128,24 @@ impl IoSide {
             scene: Vec::new(),
             snapshot: None,
             last_state_ns: 0,
+            planning_lost: false,
         })
     }
 
     fn poll(&mut self, planning: &Planning, io: &mut IoEnds<'_>) -> Result<(), ProcessError> {
         let mut outputs = Vec::new();
+        let received = self.receive(planning, &mut outputs);
+        outputs.extend(self.drain(io));
+        // Whatever was decided before an error is carried out (a stop above all).
+        self.handle(outputs, planning, io);
+        received
+    }
+
+    fn receive(
+        &mut self,
+        planning: &Planning,
+        outputs: &mut Vec<Output>,
+    ) -> Result<(), ProcessError> {
         // Requests, then stops: a stop cancels everything that arrived before it in this poll
         // (and, conservatively, anything that arrived in the same poll).
         while let Some(r) = self.requests.receive()? {
@@ -151,11 +167,30 @@ impl IoSide {
                 })
                 .collect();
         }
-        while let Some((epoch, plan)) = planning.poll().map_err(other)? {
-            outputs.extend(self.dispatcher.on_plan(epoch, plan));
+        loop {
+            match planning.poll() {
+                Ok(Some((epoch, plan))) => outputs.extend(self.dispatcher.on_plan(epoch, plan)),
+                Ok(None) => break,
+                Err(e) => {
+                    // The planning thread died: the request it had is answered, the arm stays
+                    // held, and every later motion is refused by `submit`.
+                    if let Some(request_id) = self.dispatcher.in_flight() {
+                        let failure = PlanFailure {
+                            request_id,
+                            reason: FailureReason::ControllerFault,
+                            detail: e.to_string(),
+                        };
+                        let epoch = self.dispatcher.epoch();
+                        outputs.extend(self.dispatcher.on_plan(epoch, Err(failure)));
+                    }
+                    if !self.planning_lost {
+                        tracing::error!("{e}");
+                        self.planning_lost = true;
+                    }
+                    break;
+                }
+            }
         }
-        outputs.extend(self.drain(io));
-        self.handle(outputs, planning, io);
         Ok(())
     }
 
@@ -246,7 +281,7 @@ impl IoSide {
     /// Stops the arm and waits (at most [`EXIT_STOP_TIMEOUT`]) until it is at rest.
     fn stop_before_exit(&mut self, planning: &Planning, io: &mut IoEnds<'_>) {
         let stop = StopRequest {
-            request_id: 0,
+            request_id: EXIT_STOP_ID,
             stamp_ns: monotonic_now_ns(),
             ..Default::default()
         };
@@ -255,13 +290,15 @@ impl IoSide {
         let deadline = std::time::Instant::now() + EXIT_STOP_TIMEOUT;
         while std::time::Instant::now() < deadline {
             let outputs = self.drain(io);
-            let done = outputs
-                .iter()
-                .any(|o| matches!(o, Output::Status(s) if s.request_id == 0));
+            let done = outputs.iter().find_map(|o| match o {
+                Output::Status(s) if s.request_id == EXIT_STOP_ID => Some(s.state()),
+                _ => None,
+            });
             self.handle(outputs, planning, io);
-            if done {
-                tracing::info!("at rest; stopping");
-                return;
+            match done {
+                Some(Ok(MotionState::Done)) => return tracing::info!("at rest; stopping"),
+                Some(_) => return tracing::warn!("the arm was not seen at rest; stopping"),
+                None => {}
             }
             std::thread::sleep(Duration::from_millis(1));
         }

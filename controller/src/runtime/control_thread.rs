@@ -215,12 +215,11 @@ impl<'q> ControlThread<'q> {
     }
 
     fn snapshot(&mut self) {
-        if self
-            .ends
-            .snapshots
-            .enqueue(self.machine.snapshot())
-            .is_err()
-        {
+        let snapshot = Snapshot {
+            rejected_states: self.rejected_seen,
+            ..self.machine.snapshot()
+        };
+        if self.ends.snapshots.enqueue(snapshot).is_err() {
             self.counters.snapshots_dropped += 1;
         }
     }

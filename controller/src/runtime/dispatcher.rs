@@ -64,8 +64,10 @@ pub struct Dispatcher {
     waiting: Option<MotionRequest>,
     /// The request the running motion will be preempted for.
     preempting_for: Option<u64>,
-    /// The request whose plan was handed to the control thread, until it starts.
-    starting: Option<MotionRequest>,
+    /// The request whose plan was handed to the control thread, until it starts, and its epoch.
+    starting: Option<(MotionRequest, u64)>,
+    /// Faults the control thread has reported (a recovery names how many it knew of).
+    faults_seen: u64,
     /// A request re-planned once because the held configuration moved meanwhile.
     replanned: Option<u64>,
     epoch: u64,
@@ -140,6 +142,11 @@ impl Dispatcher {
         self.hold_q
     }
 
+    /// The request on the planning thread, if any.
+    pub fn in_flight(&self) -> Option<u64> {
+        self.in_flight.map(|r| r.request_id)
+    }
+
     /// The cancellation epoch: plans tagged with an older one are discarded.
     pub fn epoch(&self) -> u64 {
         self.epoch
@@ -194,7 +201,10 @@ impl Dispatcher {
             Ok(MotionKind::Recover) => {
                 self.remember(id, trail);
                 self.pending_recoveries.push(id);
-                out.push(Output::Control(Command::Recover { request_id: id }));
+                out.push(Output::Control(Command::Recover {
+                    request_id: id,
+                    faults_seen: self.faults_seen,
+                }));
                 return out;
             }
             Ok(_) => {}
@@ -276,7 +286,7 @@ impl Dispatcher {
         let request = self.in_flight.take();
         match result {
             Ok(motion) => {
-                self.starting = request;
+                self.starting = request.map(|r| (r, epoch));
                 out.push(Output::Control(Command::Start(motion)));
             }
             Err(f) => out.push(self.fail(id, f.reason, &f.detail)),
@@ -399,8 +409,12 @@ impl Dispatcher {
                 self.plan_waiting(&mut out);
             }
             Event::Refused { request_id, why } => match (why, self.starting.take(), self.hold_q) {
-                (Refusal::StartMismatch { .. }, Some(request), Some(from_q))
-                    if request.request_id == request_id && self.replanned != Some(request_id) =>
+                (Refusal::StartMismatch { .. }, Some((request, epoch)), Some(from_q))
+                    if request.request_id == request_id
+                        && self.replanned != Some(request_id)
+                        && epoch == self.epoch
+                        && !self.stopping
+                        && self.waiting.is_none() =>
                 {
                     // The held configuration moved between planning and starting: plan again,
                     // once, from where the arm is held now.
@@ -422,6 +436,10 @@ impl Dispatcher {
                         }
                         Refusal::Busy => "another motion is running; stop it first".to_owned(),
                         Refusal::NoArm => "no arm state yet".to_owned(),
+                        Refusal::StaleRecovery => {
+                            self.pending_recoveries.retain(|r| *r != request_id);
+                            "a newer fault was raised after this recovery was asked: look at it and recover again".to_owned()
+                        }
                         Refusal::StartMismatch { joint, by_rad } => format!(
                             "the plan starts {by_rad:.2e} rad away from the held configuration at joint {joint}"
                         ),
@@ -430,6 +448,7 @@ impl Dispatcher {
                 }
             },
             Event::Faulted { fault, aborted } => {
+                self.faults_seen += 1;
                 self.fault = Some(fault);
                 self.running = None;
                 let detail = format!("controller fault: {fault}");
@@ -448,10 +467,11 @@ impl Dispatcher {
             Event::Recovered { request_id, at } => {
                 self.fault = None;
                 self.hold_q = Some(at);
-                // Every recovery asked for so far is answered by this one.
-                let mut ids = std::mem::take(&mut self.pending_recoveries);
+                // Every recovery asked for so far is answered by this one (a later duplicate of
+                // an answered request is not answered twice).
+                let ids = std::mem::take(&mut self.pending_recoveries);
                 if !ids.contains(&request_id) {
-                    ids.push(request_id);
+                    return out;
                 }
                 for id in ids {
                     let trail = self.take_trail(id);

@@ -25,10 +25,13 @@ pub enum Command {
     /// Stop: cancel the running motion and decelerate to rest. (Which requests asked for it is
     /// the non-real-time side's bookkeeping: every stop pending at [`Event::Stopped`] is done.)
     Stop,
-    /// Leave a latched fault.
+    /// Leave a latched fault: the one counted `faults_seen`-th, as the asker knew it (a newer
+    /// fault is not cleared by an older request).
     Recover {
         /// The recovery request.
         request_id: u64,
+        /// Faults raised before the request was made, as far as the asker knew.
+        faults_seen: u64,
     },
 }
 
@@ -148,6 +151,8 @@ pub enum Refusal {
     Busy,
     /// No arm state yet.
     NoArm,
+    /// A recovery asked before the latest fault was raised.
+    StaleRecovery,
     /// The plan starts elsewhere than the configuration held now.
     StartMismatch {
         /// Joint with the largest difference, 1-based.

@@ -104,6 +104,8 @@ pub struct ControlStateMachine {
     stop_deadline_s: f64,
     /// Cycles in a row the arm has been below the rest velocity.
     still_cycles: u32,
+    /// Faults raised since start (a recovery names the count it saw).
+    faults_raised: u64,
     continuity: StateContinuity,
     observer: ExternalTorque,
     last: Option<ArmState>,
@@ -160,6 +162,7 @@ impl ControlStateMachine {
             stopping_s: None,
             stop_deadline_s: 0.0,
             still_cycles: 0,
+            faults_raised: 0,
             continuity: StateContinuity::new(),
             observer: ExternalTorque::new(),
             last: None,
@@ -178,6 +181,11 @@ impl ControlStateMachine {
     /// The latched fault.
     pub fn fault(&self) -> Option<FaultRecord> {
         self.fault
+    }
+
+    /// Faults raised since start.
+    pub fn faults_raised(&self) -> u64 {
+        self.faults_raised
     }
 
     /// The request of the running motion.
@@ -242,13 +250,15 @@ impl ControlStateMachine {
             return;
         }
         self.fault = Some(fault);
-        let aborted = match self.setpoint.take() {
+        self.faults_raised += 1;
+        let (aborted, fingers_moving) = match self.setpoint.take() {
             Some(Setpoint::Plan(r)) => {
                 let id = r.request_id();
+                let moving = r.fingers_moving();
                 self.retire(r.motion);
-                Some(id)
+                (Some(id), moving)
             }
-            _ => None,
+            _ => (None, false),
         };
         self.law.reset();
         self.observer.reset();
@@ -268,13 +278,15 @@ impl ControlStateMachine {
             }
             _ => None,
         };
-        if let Some(request_id) = aborted {
-            // Whatever the fingers were doing for the motion, they stop where they are.
+        if let Some(request_id) = aborted.filter(|_| fingers_moving) {
+            // Fingers still opening or closing stop where they are; a hand that holds an object
+            // keeps holding it (a Franka Hand's stop would release the grasp).
             let _ = events.push(gripper_stop(request_id));
         }
         let _ = events.push(Event::Faulted { fault, aborted });
-        if self.setpoint.is_none() {
-            self.end_stop(state.map_or(self.desired.q, |s| s.q), events);
+        if state.is_none() {
+            // The arm cannot be heard: whether it is at rest is unknown.
+            self.end_stop(self.desired.q, false, events);
         }
         self.set_mode(ControllerMode::Fault, events);
     }
@@ -286,8 +298,16 @@ impl ControlStateMachine {
         match command {
             Command::Start(motion) => self.start(motion, &mut events),
             Command::Stop => self.stop(&mut events),
-            Command::Recover { request_id } => {
-                if self.fault.is_none() {
+            Command::Recover {
+                request_id,
+                faults_seen,
+            } => {
+                if self.fault.is_some() && faults_seen != self.faults_raised {
+                    // Asked before a newer fault was raised: that one was not seen by whoever
+                    // asked, and must not be cleared by this request.
+                    let why = Refusal::StaleRecovery;
+                    let _ = events.push(Event::Refused { request_id, why });
+                } else if self.fault.is_none() {
                     let at = self.desired.q;
                     let _ = events.push(Event::Recovered { request_id, at });
                 } else {
@@ -331,7 +351,10 @@ impl ControlStateMachine {
             Some(Setpoint::Plan(r)) => {
                 let d = self.desired;
                 let profile = StopProfile::plan(&d.q, &d.dq, &d.ddq, &self.limits.stop);
-                let _ = events.push(gripper_stop(r.request_id()));
+                if r.fingers_moving() {
+                    let _ = events.push(gripper_stop(r.request_id()));
+                }
+                self.still_cycles = 0;
                 let _ = events.push(Event::Preempted {
                     request_id: r.request_id(),
                 });
@@ -345,19 +368,29 @@ impl ControlStateMachine {
             }
             Some(Setpoint::Stop { profile, t_s }) => {
                 if self.stopping_s.is_none() {
+                    self.still_cycles = 0;
                     self.stopping_s = Some(0.0);
                     self.stop_deadline_s = profile.duration_s() - t_s + REST_TIMEOUT_S;
                 }
                 self.setpoint = Some(Setpoint::Stop { profile, t_s });
             }
-            other => {
-                self.setpoint = other;
+            Some(hold @ Setpoint::Hold(_)) => {
+                self.setpoint = Some(hold);
                 let at = self.desired.q;
                 let _ = events.push(Event::Stopped {
                     stop_s: 0.0,
                     at,
                     settled: true,
                 });
+            }
+            None => {
+                // Not commanding (the arm braked itself, or none yet): done once the arm is seen
+                // at rest.
+                if self.stopping_s.is_none() {
+                    self.still_cycles = 0;
+                    self.stopping_s = Some(0.0);
+                    self.stop_deadline_s = REST_TIMEOUT_S;
+                }
             }
         }
     }
@@ -427,12 +460,21 @@ impl ControlStateMachine {
                 let mut f = FaultRecord::plain(FaultCode::ArmRestarted);
                 (f.value, f.limit) = (seq as f64, previous_seq as f64);
                 self.raise(f, None, events);
+                // Even under an older fault: a restarted arm is never commanded from a setpoint
+                // of its previous session.
+                self.setpoint = None;
                 0
             }
             Continuity::Gap { missing } => {
                 let mut f = FaultRecord::plain(FaultCode::StateGap);
                 (f.value, f.limit) = (missing as f64, self.limits.max_gap as f64);
+                let was_faulted = self.fault.is_some();
                 self.raise(f, Some(state), events);
+                if was_faulted && self.setpoint.is_some() {
+                    // Under an older fault, hold where the arm is now, not where it was.
+                    self.law.reset();
+                    self.setpoint = Some(Setpoint::Hold(state.q));
+                }
                 0
             }
         };
@@ -444,7 +486,6 @@ impl ControlStateMachine {
             self.raise(f, Some(state), events);
             // The arm has braked: never command it until it is recovered.
             self.setpoint = None;
-            self.end_stop(state.q, events);
         }
         let braking = matches!(self.setpoint, Some(Setpoint::Stop { .. }));
         if self.fault.is_some() && self.recovering.is_some() && state.error_flags == 0 && !braking {
@@ -456,7 +497,9 @@ impl ControlStateMachine {
             self.set_mode(ControllerMode::Holding, events);
         }
         let dt_s = dt_ns as f64 * 1e-9;
-        let desired = self.advance(dt_s, state, events)?;
+        let desired = self.advance(dt_s, state, events);
+        self.track_stop(dt_s, state, events);
+        let desired = desired?;
         self.desired = desired;
         if self.following_error(state, events) {
             // Brake from the measured state this very cycle, not towards the old setpoint.
@@ -532,13 +575,14 @@ impl ControlStateMachine {
         }
     }
 
-    /// A stop waiting for rest ends when the arm braked itself (it is at rest on its brakes).
-    fn end_stop(&mut self, at: [f64; DOF], events: &mut Events) {
+    /// Ends a stop waiting for rest without watching the arm settle (`settled` says whether it
+    /// is known to be at rest).
+    fn end_stop(&mut self, at: [f64; DOF], settled: bool, events: &mut Events) {
         if let Some(stop_s) = self.stopping_s.take() {
             let _ = events.push(Event::Stopped {
                 stop_s,
                 at,
-                settled: true,
+                settled,
             });
         }
     }
@@ -578,25 +622,30 @@ impl ControlStateMachine {
                 sample
             }
         };
-        if let Some(s) = self.stopping_s.as_mut() {
-            *s += dt_s;
-            // Done when the setpoint holds and the arm itself has come to rest (or, should it
-            // keep creeping, after a second more).
-            let held = matches!(self.setpoint, Some(Setpoint::Hold(_)) | None);
-            let still = held && state.dq.iter().all(|v| v.abs() <= REST_VELOCITY_RAD_PER_S);
-            self.still_cycles = if still { self.still_cycles + 1 } else { 0 };
-            let settled = self.still_cycles >= REST_CYCLES;
-            if held && (settled || *s > self.stop_deadline_s) {
-                let stop_s = *s;
-                self.stopping_s = None;
-                let _ = events.push(Event::Stopped {
-                    stop_s,
-                    at: sample.q,
-                    settled,
-                });
-            }
-        }
         Some(sample)
+    }
+
+    /// A stop waiting for rest: done once the setpoint holds (or the arm braked itself) and the
+    /// arm has stayed below the rest velocity for [`REST_CYCLES`]; given up (not settled) a
+    /// second after the stop's profile.
+    fn track_stop(&mut self, dt_s: f64, state: &ArmState, events: &mut Events) {
+        let Some(s) = self.stopping_s.as_mut() else {
+            return;
+        };
+        *s += dt_s;
+        let held = matches!(self.setpoint, Some(Setpoint::Hold(_)) | None);
+        let still = held && state.dq.iter().all(|v| v.abs() <= REST_VELOCITY_RAD_PER_S);
+        self.still_cycles = if still { self.still_cycles + 1 } else { 0 };
+        let settled = self.still_cycles >= REST_CYCLES;
+        if held && (settled || *s > self.stop_deadline_s) {
+            let stop_s = *s;
+            self.stopping_s = None;
+            let _ = events.push(Event::Stopped {
+                stop_s,
+                at: self.desired.q,
+                settled,
+            });
+        }
     }
 
     /// Raises a following-error fault while commanding; true when it did.
@@ -652,7 +701,6 @@ impl ControlStateMachine {
         self.continuity.reset();
         self.continuity.observe(state, self.limits.max_gap);
         self.setpoint = Some(Setpoint::Hold(state.q));
-        self.end_stop(state.q, events);
         let _ = events.push(Event::Recovered {
             request_id,
             at: state.q,

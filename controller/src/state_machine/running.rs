@@ -24,6 +24,8 @@ pub(crate) struct Running {
     waited_s: f64,
     settle_s: f64,
     missed: Option<Outcome>,
+    /// The fingers are opening or closing for this motion (not holding, not done).
+    fingers_moving: bool,
 }
 
 fn at_rest(q: [f64; DOF]) -> JointSample {
@@ -44,11 +46,19 @@ impl Running {
             waited_s: 0.0,
             settle_s: 0.0,
             missed: None,
+            fingers_moving: false,
         }
     }
 
     pub(crate) fn request_id(&self) -> u64 {
         self.motion.request_id
+    }
+
+    /// Whether the fingers are still opening or closing for this motion: a stop then stops them
+    /// too. Once a grasp has been checked (or the opening awaited) they are left alone, so an
+    /// object held is never released by a stop.
+    pub(crate) fn fingers_moving(&self) -> bool {
+        self.fingers_moving
     }
 
     /// Advances `dt_s` of robot time with the arm in `arm`: the desired state now, and the
@@ -66,11 +76,19 @@ impl Running {
             };
             if !self.entered {
                 self.entered = true;
+                match segment {
+                    Segment::Gripper { .. } => self.fingers_moving = true,
+                    Segment::CheckGrasp { .. } => self.fingers_moving = false,
+                    _ => {}
+                }
                 if let Some(missed) = enter(segment, self.motion.request_id, arm, events) {
                     self.missed = Some(missed);
                 }
             }
             if let Segment::AwaitOpen { q, min_width_m } = segment {
+                if arm.gripper_width_m >= *min_width_m {
+                    self.fingers_moving = false;
+                }
                 if arm.gripper_width_m < *min_width_m {
                     self.waited_s += remaining;
                     let outcome =

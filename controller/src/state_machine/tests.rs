@@ -218,12 +218,6 @@ fn stop_decelerates_to_rest_reports_it_and_a_new_plan_starts_from_there() {
     assert_eq!(
         events.as_slice(),
         [
-            Event::Gripper {
-                request_id: 4,
-                action: GripperAction::Stop,
-                width_m: 0.0,
-                force_n: 0.0
-            },
             Event::Preempted { request_id: 4 },
             Event::ModeChanged {
                 mode: ControllerMode::Stopping
@@ -284,7 +278,6 @@ fn an_arm_reflex_latches_stops_commanding_and_only_recovery_clears_it() {
     assert!(matches!(
         events.as_slice(),
         [
-            Event::Gripper { action: GripperAction::Stop, .. },
             Event::Faulted { fault, aborted: Some(6) },
             Event::ModeChanged { mode: ControllerMode::Fault }
         ] if fault.code == FaultCode::ArmReflex && fault.arm_flags == error_flags::COLLISION
@@ -299,7 +292,11 @@ fn an_arm_reflex_latches_stops_commanding_and_only_recovery_clears_it() {
     );
     // Still latched while the arm reports its error, even after a recovery request.
     assert_eq!(
-        m.apply(Command::Recover { request_id: 8 }).as_slice(),
+        m.apply(Command::Recover {
+            request_id: 8,
+            faults_seen: 1
+        })
+        .as_slice(),
         [Event::RecoverArm { request_id: 8 }]
     );
     assert_eq!(m.process(&arm.tick()).0, None);
@@ -360,7 +357,10 @@ fn a_restarted_arm_and_a_long_gap_are_faults_a_short_gap_is_counted() {
         command, None,
         "a restarted arm is not commanded before a recovery"
     );
-    m.apply(Command::Recover { request_id: 1 });
+    m.apply(Command::Recover {
+        request_id: 1,
+        faults_seen: 1,
+    });
     let (command, _) = m.process(&arm.tick());
     assert_eq!(m.mode(), ControllerMode::Holding);
     assert!(command.is_some());
@@ -587,7 +587,10 @@ fn recovery_waits_for_the_fault_brake_to_finish() {
         field: "arm.q",
         index: 0,
     });
-    m.apply(Command::Recover { request_id: 2 });
+    m.apply(Command::Recover {
+        request_id: 2,
+        faults_seen: 1,
+    });
     let mut recovered_at = None;
     let mut previous = m.desired();
     let mut state = arm.state;
@@ -618,12 +621,108 @@ fn a_stop_under_way_is_answered_when_the_arm_brakes_itself() {
     run(&mut m, &mut arm, 400);
     m.apply(Command::Stop);
     run(&mut m, &mut arm, 5);
+    // The arm braked itself: it reports its error and, braked, no velocity.
     arm.state.error_flags = error_flags::COLLISION;
-    let (_, events) = m.process(&arm.tick());
+    arm.state.dq = [0.0; DOF];
+    let mut stopped = Vec::new();
+    for _ in 0..2 * REST_CYCLES {
+        let (command, events) = m.process(&arm.tick());
+        assert_eq!(command, None);
+        stopped.extend(
+            events
+                .into_iter()
+                .filter(|e| matches!(e, Event::Stopped { .. })),
+        );
+    }
     assert!(
-        events
-            .iter()
-            .any(|e| matches!(e, Event::Stopped { settled: true, .. })),
-        "{events:?}"
+        matches!(stopped.as_slice(), [Event::Stopped { settled: true, .. }]),
+        "{stopped:?}"
     );
+}
+
+#[test]
+fn a_recovery_asked_before_a_newer_fault_does_not_clear_it() {
+    let (mut m, mut arm) = holding_at_ready();
+    m.on_invalid_state(Rejection::NonFinite {
+        field: "arm.q",
+        index: 0,
+    });
+    assert_eq!(m.faults_raised(), 1);
+    m.apply(Command::Recover {
+        request_id: 1,
+        faults_seen: 1,
+    });
+    run(&mut m, &mut arm, 1000);
+    assert_eq!(m.mode(), ControllerMode::Holding);
+    m.on_invalid_state(Rejection::NonFinite {
+        field: "arm.q",
+        index: 1,
+    });
+    // A second request made when only the first fault was known.
+    let events = m.apply(Command::Recover {
+        request_id: 2,
+        faults_seen: 1,
+    });
+    assert_eq!(
+        events.as_slice(),
+        [Event::Refused {
+            request_id: 2,
+            why: Refusal::StaleRecovery
+        }]
+    );
+    run(&mut m, &mut arm, 100);
+    assert_eq!(m.mode(), ControllerMode::Fault);
+}
+
+#[test]
+fn a_restarted_arm_is_never_commanded_from_the_old_session_even_under_a_fault() {
+    let (mut m, mut arm) = holding_at_ready();
+    m.on_invalid_state(Rejection::NonFinite {
+        field: "arm.q",
+        index: 0,
+    });
+    run(&mut m, &mut arm, 500);
+    arm.state.seq = 0;
+    arm.state.robot_time_ns = 0;
+    for _ in 0..20 {
+        assert_eq!(m.process(&arm.tick()).0, None);
+    }
+}
+
+#[test]
+fn stopping_while_the_hand_holds_an_object_leaves_the_gripper_alone() {
+    let (mut m, mut arm) = holding_at_ready();
+    arm.state.gripper_width_m = 0.0;
+    m.apply(Command::Start(grasp_motion(21)));
+    let mut state = arm.state;
+    let mut lifting = false;
+    for _ in 0..30_000 {
+        let (command, events) = m.process(&state);
+        for e in &events {
+            if let Event::Gripper {
+                action, width_m, ..
+            } = e
+            {
+                (arm.state.gripper_width_m, arm.state.grasped) = match action {
+                    GripperAction::Grasp => (0.049, 1),
+                    _ => (*width_m, 0),
+                };
+            }
+        }
+        state = arm.follow(&m, command.as_ref());
+        // The grasp was checked: the fingers hold the object, the arm lifts.
+        if !lifting && state.grasped == 1 && m.desired().dq.iter().any(|v| v.abs() > 0.01) {
+            lifting = true;
+        }
+        if lifting {
+            let stop = m.apply(Command::Stop);
+            assert!(
+                !stop.iter().any(|e| matches!(e, Event::Gripper { .. })),
+                "{stop:?}"
+            );
+            assert!(stop.contains(&Event::Preempted { request_id: 21 }));
+            return;
+        }
+    }
+    panic!("the grasp never lifted");
 }

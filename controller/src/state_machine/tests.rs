@@ -450,9 +450,25 @@ fn grasp_motion(request_id: u64) -> Motion {
 /// Runs a grasp with a gripper that opens at once and closes to `closes_to` (grasped or not).
 fn grasp_with(closes_to: f64, grasped: bool) -> Vec<Event> {
     let (mut m, mut arm) = holding_at_ready();
-    arm.state.gripper_width_m = 0.0;
-    m.apply(Command::Start(grasp_motion(11)));
     let mut all = Vec::new();
+    drive_grasp(&mut m, &mut arm, 11, (closes_to, grasped), |_, events| {
+        all.extend_from_slice(events);
+        events.iter().any(|e| matches!(e, Event::Finished { .. }))
+    });
+    all
+}
+
+/// Runs a grasp (request `request_id`) with a gripper that opens at once and closes to
+/// `closes.0` (grasped: `closes.1`), until `done` says so after a cycle.
+fn drive_grasp(
+    m: &mut ControlStateMachine,
+    arm: &mut IdealArm,
+    request_id: u64,
+    closes: (f64, bool),
+    mut done: impl FnMut(&ControlStateMachine, &[Event]) -> bool,
+) {
+    arm.state.gripper_width_m = 0.0;
+    m.apply(Command::Start(grasp_motion(request_id)));
     let mut state = arm.state;
     for _ in 0..30_000 {
         let (command, events) = m.process(&state);
@@ -462,19 +478,17 @@ fn grasp_with(closes_to: f64, grasped: bool) -> Vec<Event> {
             } = e
             {
                 (arm.state.gripper_width_m, arm.state.grasped) = match action {
-                    GripperAction::Grasp => (closes_to, u8::from(grasped)),
+                    GripperAction::Grasp => (closes.0, u8::from(closes.1)),
                     _ => (*width_m, 0),
                 };
             }
         }
-        let done = events.iter().any(|e| matches!(e, Event::Finished { .. }));
-        all.extend(events);
-        state = arm.follow(&m, command.as_ref());
-        if done {
-            break;
+        state = arm.follow(m, command.as_ref());
+        if done(m, &events) {
+            return;
         }
     }
-    all
+    panic!("the grasp did not get there in 30 s");
 }
 
 #[test]
@@ -692,37 +706,21 @@ fn a_restarted_arm_is_never_commanded_from_the_old_session_even_under_a_fault() 
 #[test]
 fn stopping_while_the_hand_holds_an_object_leaves_the_gripper_alone() {
     let (mut m, mut arm) = holding_at_ready();
-    arm.state.gripper_width_m = 0.0;
-    m.apply(Command::Start(grasp_motion(21)));
-    let mut state = arm.state;
-    let mut lifting = false;
-    for _ in 0..30_000 {
-        let (command, events) = m.process(&state);
-        for e in &events {
-            if let Event::Gripper {
-                action, width_m, ..
-            } = e
-            {
-                (arm.state.gripper_width_m, arm.state.grasped) = match action {
-                    GripperAction::Grasp => (0.049, 1),
-                    _ => (*width_m, 0),
-                };
-            }
-        }
-        state = arm.follow(&m, command.as_ref());
-        // The grasp was checked: the fingers hold the object, the arm lifts.
-        if !lifting && state.grasped == 1 && m.desired().dq.iter().any(|v| v.abs() > 0.01) {
-            lifting = true;
-        }
-        if lifting {
-            let stop = m.apply(Command::Stop);
-            assert!(
-                !stop.iter().any(|e| matches!(e, Event::Gripper { .. })),
-                "{stop:?}"
-            );
-            assert!(stop.contains(&Event::Preempted { request_id: 21 }));
-            return;
-        }
-    }
-    panic!("the grasp never lifted");
+    let mut checked = false;
+    // Until the grasp was checked (the fingers hold the object) and the arm lifts.
+    drive_grasp(&mut m, &mut arm, 21, (0.049, true), |m, _| {
+        checked |= m.desired().dq.iter().all(|v| *v == 0.0) && m.running().is_some();
+        checked && m.desired().dq.iter().any(|v| v.abs() > 0.01) && arm_holds(m)
+    });
+    let stop = m.apply(Command::Stop);
+    assert!(
+        !stop.iter().any(|e| matches!(e, Event::Gripper { .. })),
+        "{stop:?}"
+    );
+    assert!(stop.contains(&Event::Preempted { request_id: 21 }));
+}
+
+/// The last state the machine saw reports an object in the hand.
+fn arm_holds(m: &ControlStateMachine) -> bool {
+    m.snapshot().grasped
 }

@@ -3,11 +3,13 @@
 //! [`TaskPlanner::grasp`]), and the jerk-bounded [`StopProfile`]. Planning allocates; sampling
 //! at 1 kHz does not.
 
+mod braking_curve;
 mod cartesian_path;
 mod joint_trajectory;
 mod stop_profile;
 mod task;
 
+pub use braking_curve::BrakingCurve;
 pub use cartesian_path::{CartesianLimits, CartesianPath};
 pub use joint_trajectory::{JointLimits, JointSample, JointTrajectory, PlanError};
 pub use stop_profile::StopProfile;

@@ -1,6 +1,12 @@
 //! A jerk-bounded stop: from any desired state (q0, v0, a0) to rest, all joints together.
 //!
-//! Each joint's velocity follows the cubic Hermite curve from (v0, a0) to (0, 0) over the common
+//! Normally every joint brakes on its jerk-limited S-curve ([`BrakingCurve`]: trapezoidal
+//! deceleration at the robot's acceleration and jerk limits), the slowest joint sets the common
+//! duration, and the others are stretched to it by a lower plateau. When that shape does not
+//! apply to some joint (one already braking so hard its velocity would cross zero first) or
+//! would exceed a velocity limit, the stop falls back to a smooth curve that always does:
+//!
+//! each joint's velocity follows the cubic Hermite curve from (v0, a0) to (0, 0) over the common
 //! duration `T`: `v(tau) = v0 h00(tau) + a0 T h10(tau)` with `h00 = 2 tau^3 - 3 tau^2 + 1` and
 //! `h10 = tau^3 - 2 tau^2 + tau`, tau = t / T. Acceleration starts at a0 (continuous with the
 //! motion being stopped) and jerk is bounded, so the switch to a stop is within the robot's jerk
@@ -8,9 +14,13 @@
 //! joint's exact peak velocity, acceleration and jerk are within the limits; a quintic joint
 //! move (proportional v0 and a0 across joints) therefore stops on its own joint-space line.
 
+use super::braking_curve::BrakingCurve;
 use super::joint_trajectory::{JointLimits, JointSample};
 use crate::model::DOF;
 
+/// The S-curves use this fraction of the jerk limit: the rest absorbs the step between the
+/// acceleration a stop starts from (measured, after a fault) and the one the arm really had.
+const S_CURVE_JERK_FRACTION: f64 = 0.98;
 /// Grid factor of the duration search.
 const GROWTH: f64 = 1.03;
 /// Shortest duration tried, s.
@@ -27,6 +37,8 @@ pub struct StopProfile {
     a0: [f64; DOF],
     duration_s: f64,
     within_limits: bool,
+    /// The S-curves of every joint, when they apply.
+    curves: Option<[BrakingCurve; DOF]>,
 }
 
 /// Peak |v|, |a|, |jerk| of one joint's stop over tau in [0, 1] (exact: a is quadratic and jerk
@@ -79,8 +91,17 @@ impl StopProfile {
             a0: *a0,
             duration_s: 0.0,
             within_limits: true,
+            curves: None,
         };
         if at_rest {
+            return profile;
+        }
+        if let Some(curves) = Self::s_curves(v0, a0, limits) {
+            profile.duration_s = curves
+                .iter()
+                .map(BrakingCurve::duration_s)
+                .fold(0.0, f64::max);
+            profile.curves = Some(curves);
             return profile;
         }
         let fits = |t: f64| {
@@ -105,6 +126,52 @@ impl StopProfile {
         profile
     }
 
+    /// Every joint on its S-curve, stretched to the slowest one; `None` when the shape does
+    /// not apply to some joint or its velocity would exceed the limit.
+    fn s_curves(
+        v0: &[f64; DOF],
+        a0: &[f64; DOF],
+        limits: &JointLimits,
+    ) -> Option<[BrakingCurve; DOF]> {
+        let mut fastest = [None; DOF];
+        for i in 0..DOF {
+            fastest[i] = Some(BrakingCurve::fastest(
+                v0[i],
+                a0[i],
+                limits.ddq[i],
+                limits.jerk[i] * S_CURVE_JERK_FRACTION,
+            )?);
+        }
+        let fastest = fastest.map(|c| c.expect("every joint was planned"));
+        let duration = fastest
+            .iter()
+            .map(BrakingCurve::duration_s)
+            .fold(0.0, f64::max);
+        let curves = fastest.map(|c| c.stretched(duration));
+        let fits = (0..DOF).all(|i| {
+            curves[i].peak_velocity() <= limits.dq[i] && a0[i].abs() <= limits.ddq[i] * (1.0 + 1e-9)
+        });
+        // Every joint must end together (within a microsecond) for the stop to be one motion.
+        let together = curves
+            .iter()
+            .all(|c| (c.duration_s() - duration).abs() < 1e-6 || c.duration_s() < 1e-9);
+        (fits && together).then(|| {
+            let mut curves = curves;
+            // A joint at rest from the start has a zero-length curve: it stays at rest.
+            for c in &mut curves {
+                if c.duration_s() > duration {
+                    *c = c.stretched(duration);
+                }
+            }
+            curves
+        })
+    }
+
+    /// Whether the stop is on the robot's S-curves (false: on the fallback curve).
+    pub fn on_s_curves(&self) -> bool {
+        self.curves.is_some()
+    }
+
     /// Duration, s.
     pub fn duration_s(&self) -> f64 {
         self.duration_s
@@ -123,6 +190,14 @@ impl StopProfile {
 
     /// The desired state `t` s after the stop began (at rest from `duration_s` on).
     pub fn sample(&self, t: f64) -> JointSample {
+        if let Some(curves) = &self.curves {
+            let s = curves.map(|c| c.sample(t));
+            return JointSample {
+                q: core::array::from_fn(|i| self.q0[i] + s[i].0),
+                dq: core::array::from_fn(|i| s[i].1),
+                ddq: core::array::from_fn(|i| s[i].2),
+            };
+        }
         let big_t = self.duration_s;
         if big_t <= 0.0 {
             return JointSample {
@@ -169,16 +244,77 @@ mod tests {
     }
 
     #[test]
-    fn a_joint_at_full_speed_stops_in_the_time_its_acceleration_allows() {
+    fn a_joint_at_full_speed_stops_on_its_s_curve() {
         let l = limits();
         let mut v0 = [0.0; DOF];
         v0[1] = l.dq[1];
         let p = StopProfile::plan(&[0.0; DOF], &v0, &[0.0; DOF], &l);
-        // Peak deceleration of the cubic is 1.5 v0 / T, so T >= 1.5 v0 / ddq (within the grid).
-        let bound = 1.5 * l.dq[1] / l.ddq[1];
-        assert!(p.duration_s() >= bound * (1.0 - 1e-9) && p.duration_s() <= bound * GROWTH);
-        // It travels T v0 / 2.
-        assert!((p.rest()[1] - p.duration_s() * v0[1] / 2.0).abs() < 1e-12);
+        assert!(p.on_s_curves());
+        // Trapezoidal deceleration at the limits: T = v0 / ddq + ddq / jerk, about v0 T / 2
+        // travelled (the cubic fallback would need 1.5 v0 / ddq and 0.75 v0^2 / ddq).
+        let expected = l.dq[1] / l.ddq[1] + l.ddq[1] / (S_CURVE_JERK_FRACTION * l.jerk[1]);
+        assert!(
+            (p.duration_s() - expected).abs() < 1e-9,
+            "{}",
+            p.duration_s()
+        );
+        assert!((p.rest()[1] - v0[1] * expected / 2.0).abs() < 1e-3);
+        assert!(
+            p.rest()
+                .iter()
+                .enumerate()
+                .all(|(i, q)| i == 1 || *q == 0.0)
+        );
+        within(&p, &v0, &[0.0; DOF], &l).unwrap();
+    }
+
+    #[test]
+    fn a_joint_about_to_reverse_takes_the_fallback_which_also_holds_the_limits() {
+        let l = limits();
+        let mut v0 = [0.0; DOF];
+        let mut a0 = [0.0; DOF];
+        (v0[0], a0[0]) = (0.001, -0.9 * l.ddq[0]);
+        (v0[3], a0[3]) = (0.8, 0.0);
+        let p = StopProfile::plan(&[0.0; DOF], &v0, &a0, &l);
+        assert!(!p.on_s_curves() && p.within_limits());
+        within(&p, &v0, &a0, &l).unwrap();
+    }
+
+    /// Samples `p` every 1 ms: starts at (v0, a0), never beyond dq, ddq, jerk, ends at rest.
+    fn within(
+        p: &StopProfile,
+        v0: &[f64; DOF],
+        a0: &[f64; DOF],
+        l: &JointLimits,
+    ) -> Result<(), String> {
+        let dt = 1e-3;
+        let steps = (p.duration_s() / dt).ceil() as usize + 2;
+        let mut previous = p.sample(0.0);
+        if previous.dq != *v0 || (0..DOF).any(|i| (previous.ddq[i] - a0[i]).abs() > 1e-9) {
+            return Err(format!("starts at {previous:?}"));
+        }
+        for k in 1..=steps {
+            let s = p.sample(k as f64 * dt);
+            for i in 0..DOF {
+                let jerk = (s.ddq[i] - previous.ddq[i]) / dt;
+                if s.dq[i].abs() > l.dq[i] * (1.0 + 1e-9)
+                    || s.ddq[i].abs() > l.ddq[i] * (1.0 + 1e-9)
+                    || jerk.abs() > l.jerk[i] * (1.0 + 1e-6)
+                {
+                    return Err(format!("step {k} joint {i}: {s:?}, jerk {jerk}"));
+                }
+            }
+            previous = s;
+        }
+        if previous
+            .dq
+            .iter()
+            .chain(&previous.ddq)
+            .any(|x| x.abs() > 1e-9)
+        {
+            return Err(format!("not at rest: {previous:?}"));
+        }
+        Ok(())
     }
 
     proptest! {
@@ -193,24 +329,9 @@ mod tests {
             let a0: [f64; DOF] = core::array::from_fn(|i| a[i] * speed * l.ddq[i]);
             let p = StopProfile::plan(&[0.0; DOF], &v0, &a0, &l);
             prop_assert!(p.within_limits());
-            let dt = 1e-3;
-            let steps = (p.duration_s() / dt).ceil() as usize + 2;
-            let mut previous = p.sample(0.0);
-            prop_assert_eq!(previous.dq, v0);
-            for i in 0..DOF {
-                prop_assert!((previous.ddq[i] - a0[i]).abs() < 1e-9);
+            if let Err(e) = within(&p, &v0, &a0, &l) {
+                prop_assert!(false, "{}", e);
             }
-            for k in 1..=steps {
-                let s = p.sample(k as f64 * dt);
-                for i in 0..DOF {
-                    prop_assert!(s.dq[i].abs() <= l.dq[i] * (1.0 + 1e-9));
-                    prop_assert!(s.ddq[i].abs() <= l.ddq[i] * (1.0 + 1e-9));
-                    let jerk = (s.ddq[i] - previous.ddq[i]) / dt;
-                    prop_assert!(jerk.abs() <= l.jerk[i] * (1.0 + 1e-6), "joint {} jerk {}", i, jerk);
-                }
-                previous = s;
-            }
-            prop_assert!(previous.dq.iter().chain(&previous.ddq).all(|x| x.abs() < 1e-9));
         }
     }
 }

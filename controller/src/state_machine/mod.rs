@@ -80,8 +80,10 @@ impl MachineLimits {
     }
 }
 
-/// What the desired state comes from.
+/// What the desired state comes from. Inline, not boxed: a stop is planned on the control
+/// path, which must not allocate.
 #[derive(Debug)]
+#[allow(clippy::large_enum_variant)]
 enum Setpoint {
     Hold([f64; DOF]),
     Plan(Running),

@@ -568,10 +568,14 @@ proptest! {
         let dt = DT_NS as f64 * 1e-9;
         let mut state = arm.state;
         let mut previous = m.desired();
+        let mut before_previous = previous;
         for k in 0..3000 {
             if k == stop_after {
                 if fault {
                     m.on_invalid_state(Rejection::NonFinite { field: "arm.q", index: 0 });
+                    // A fault brakes from the measured state: the ideal arm's measured
+                    // acceleration is its last velocity step.
+                    previous.ddq = core::array::from_fn(|i| (previous.dq[i] - before_previous.dq[i]) / dt);
                 } else {
                     m.apply(Command::Stop);
                 }
@@ -585,6 +589,7 @@ proptest! {
                 prop_assert!(d.ddq[i].abs() <= limits.ddq[i] * (1.0 + 1e-9));
                 prop_assert!((d.q[i] - previous.q[i]).abs() <= limits.dq[i] * dt * 1.01);
             }
+            before_previous = previous;
             previous = d;
             state = arm.follow(&m, command.as_ref());
         }

@@ -371,6 +371,22 @@ impl Dispatcher {
                 out.push(status(request_id, state, reason, &detail, trail));
                 self.plan_waiting(&mut out);
             }
+            Event::Stopping { rest } => {
+                // A preemption (no operator stop pending): plan the next request from where the
+                // arm comes to rest now, so it starts there without a pause.
+                if self.preempting_for.is_some()
+                    && self.pending_stops.is_empty()
+                    && self.fault.is_none()
+                    && let Some(request) = self.waiting.take()
+                {
+                    self.in_flight = Some(request);
+                    out.push(Output::Plan {
+                        request,
+                        from_q: rest,
+                        epoch: self.epoch,
+                    });
+                }
+            }
             Event::Preempted { request_id } => {
                 self.running = None;
                 let detail = match self.preempting_for.take() {
@@ -603,6 +619,32 @@ mod tests {
             matches!(out.as_slice(), [Output::Plan { request, from_q, .. }] if request.request_id == 3 && *from_q == rest),
             "{out:?}"
         );
+    }
+
+    #[test]
+    fn a_preempting_request_is_planned_from_the_predicted_rest_at_once_but_not_after_a_stop() {
+        let mut d = holding();
+        d.on_request(&request(1, MotionKind::GoHome));
+        d.on_plan(d.epoch(), Ok(motion(1)));
+        d.on_event(&Event::Started { request_id: 1 });
+        d.on_request(&request(2, MotionKind::GoHome));
+        let mut rest = READY_Q;
+        rest[1] = -0.5;
+        let out = d.on_event(&Event::Stopping { rest });
+        assert!(
+            matches!(out.as_slice(), [Output::Plan { request, from_q, .. }] if request.request_id == 2 && *from_q == rest),
+            "{out:?}"
+        );
+        // An operator's stop: nothing is planned behind it until it is answered.
+        let mut d = holding();
+        d.on_request(&request(1, MotionKind::GoHome));
+        d.on_plan(d.epoch(), Ok(motion(1)));
+        d.on_event(&Event::Started { request_id: 1 });
+        d.on_stop(&StopRequest {
+            request_id: 3,
+            ..Default::default()
+        });
+        assert!(d.on_event(&Event::Stopping { rest }).is_empty());
     }
 
     #[test]

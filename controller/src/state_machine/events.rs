@@ -199,6 +199,12 @@ pub enum Event {
         /// The configuration held now, rad.
         at: [f64; DOF],
     },
+    /// A stop began; the setpoint comes to rest at `rest` (a motion planned from there may be
+    /// queued to start the moment it does).
+    Stopping {
+        /// Where the setpoint comes to rest, rad.
+        rest: [f64; DOF],
+    },
     /// A running motion was cancelled by a stop.
     Preempted {
         /// The request.

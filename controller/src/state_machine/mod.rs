@@ -106,6 +106,8 @@ pub struct ControlStateMachine {
     stop_deadline_s: f64,
     /// Cycles in a row the arm has been below the rest velocity.
     still_cycles: u32,
+    /// A motion planned from where the running stop comes to rest, started when it gets there.
+    queued: Option<Motion>,
     /// Faults raised since start (a recovery names the count it saw).
     faults_raised: u64,
     continuity: StateContinuity,
@@ -164,6 +166,7 @@ impl ControlStateMachine {
             stopping_s: None,
             stop_deadline_s: 0.0,
             still_cycles: 0,
+            queued: None,
             faults_raised: 0,
             continuity: StateContinuity::new(),
             observer: ExternalTorque::new(),
@@ -253,6 +256,14 @@ impl ControlStateMachine {
         }
         self.fault = Some(fault);
         self.faults_raised += 1;
+        if let Some(m) = self.queued.take() {
+            let why = Refusal::InFault(fault.code);
+            let _ = events.push(Event::Refused {
+                request_id: m.request_id,
+                why,
+            });
+            self.retire(m);
+        }
         let (aborted, fingers_moving) = match self.setpoint.take() {
             Some(Setpoint::Plan(r)) => {
                 let id = r.request_id();
@@ -328,7 +339,29 @@ impl ControlStateMachine {
         let refusal = match (&self.setpoint, self.fault) {
             (_, Some(f)) => Some(Refusal::InFault(f.code)),
             (None, None) => Some(Refusal::NoArm),
-            (Some(Setpoint::Plan(_) | Setpoint::Stop { .. }), None) => Some(Refusal::Busy),
+            (Some(Setpoint::Plan(_)), None) => Some(Refusal::Busy),
+            (Some(Setpoint::Stop { profile, .. }), None) => {
+                // Planned from where this stop comes to rest: it starts there, the moment the
+                // setpoint arrives (a preemption without a pause). Anything else waits.
+                let (start, rest) = (motion.task.start(), profile.rest());
+                let (joint, by_rad) = largest((0..DOF).map(|i| (start[i] - rest[i]).abs()));
+                if by_rad > START_TOLERANCE_RAD {
+                    Some(Refusal::StartMismatch {
+                        joint: joint as u8 + 1,
+                        by_rad,
+                    })
+                } else {
+                    if let Some(older) = self.queued.replace(motion) {
+                        let why = Refusal::Busy;
+                        let _ = events.push(Event::Refused {
+                            request_id: older.request_id,
+                            why,
+                        });
+                        self.retire(older);
+                    }
+                    return;
+                }
+            }
             (Some(Setpoint::Hold(q)), None) => {
                 let start = motion.task.start();
                 let (joint, by_rad) = largest((0..DOF).map(|i| (start[i] - q[i]).abs()));
@@ -343,16 +376,35 @@ impl ControlStateMachine {
             self.retire(motion);
             return;
         }
+        // A motion started at the rest of a preemption ends that stop (the setpoint is at rest;
+        // an operator's stop never has a motion started behind it before it is answered).
+        if let Some(stop_s) = self.stopping_s.take() {
+            let at = self.desired.q;
+            let _ = events.push(Event::Stopped {
+                stop_s,
+                at,
+                settled: true,
+            });
+        }
         self.setpoint = Some(Setpoint::Plan(Running::new(motion)));
         let _ = events.push(Event::Started { request_id });
         self.set_mode(ControllerMode::Moving, events);
     }
 
     fn stop(&mut self, events: &mut Events) {
+        if let Some(m) = self.queued.take() {
+            let _ = events.push(Event::Preempted {
+                request_id: m.request_id,
+            });
+            self.retire(m);
+        }
         match self.setpoint.take() {
             Some(Setpoint::Plan(r)) => {
                 let d = self.desired;
                 let profile = StopProfile::plan(&d.q, &d.dq, &d.ddq, &self.limits.stop);
+                let _ = events.push(Event::Stopping {
+                    rest: profile.rest(),
+                });
                 if r.fingers_moving() {
                     let _ = events.push(gripper_stop(r.request_id()));
                 }
@@ -616,9 +668,28 @@ impl ControlStateMachine {
                 let sample = profile.sample(*t_s);
                 if *t_s >= profile.duration_s() {
                     let at = profile.rest();
-                    self.setpoint = Some(Setpoint::Hold(at));
-                    if self.fault.is_none() {
-                        self.set_mode(ControllerMode::Holding, events);
+                    match self.queued.take() {
+                        // At rest where the next motion starts: it goes on at once.
+                        Some(next) if self.fault.is_none() => {
+                            if let Some(stop_s) = self.stopping_s.take() {
+                                let settled = true;
+                                let _ = events.push(Event::Stopped {
+                                    stop_s,
+                                    at,
+                                    settled,
+                                });
+                            }
+                            let request_id = next.request_id;
+                            self.setpoint = Some(Setpoint::Plan(Running::new(next)));
+                            let _ = events.push(Event::Started { request_id });
+                            self.set_mode(ControllerMode::Moving, events);
+                        }
+                        _ => {
+                            self.setpoint = Some(Setpoint::Hold(at));
+                            if self.fault.is_none() {
+                                self.set_mode(ControllerMode::Holding, events);
+                            }
+                        }
                     }
                 }
                 sample

@@ -215,8 +215,11 @@ fn stop_decelerates_to_rest_reports_it_and_a_new_plan_starts_from_there() {
     let moving = m.desired();
     assert!(moving.dq.iter().any(|v| v.abs() > 0.05), "mid-motion");
     let events = m.apply(Command::Stop);
+    let Some(Event::Stopping { rest: predicted }) = events.first().copied() else {
+        panic!("{events:?}")
+    };
     assert_eq!(
-        events.as_slice(),
+        &events[1..],
         [
             Event::Preempted { request_id: 4 },
             Event::ModeChanged {
@@ -225,6 +228,7 @@ fn stop_decelerates_to_rest_reports_it_and_a_new_plan_starts_from_there() {
         ]
     );
     let events = run(&mut m, &mut arm, 2000);
+    assert_eq!(m.desired().q, predicted, "it comes to rest where it said");
     let Some((stop_s, at)) = events.iter().find_map(|e| match e {
         Event::Stopped {
             stop_s,
@@ -728,4 +732,72 @@ fn stopping_while_the_hand_holds_an_object_leaves_the_gripper_alone() {
 /// The last state the machine saw reports an object in the hand.
 fn arm_holds(m: &ControlStateMachine) -> bool {
     m.snapshot().grasped
+}
+
+#[test]
+fn a_motion_planned_from_the_rest_of_a_preemption_starts_there_without_a_pause() {
+    let (mut m, mut arm) = holding_at_ready();
+    m.apply(Command::Start(move_to(1, &READY_Q, &goal_from_ready())));
+    run(&mut m, &mut arm, 400);
+    let events = m.apply(Command::Stop);
+    let Some(rest) = events.iter().find_map(|e| match e {
+        Event::Stopping { rest } => Some(*rest),
+        _ => None,
+    }) else {
+        panic!("{events:?}")
+    };
+    // The next motion, planned from the predicted rest, is queued while the arm decelerates.
+    assert!(
+        m.apply(Command::Start(move_to(2, &rest, &READY_Q)))
+            .is_empty()
+    );
+    assert_eq!(m.mode(), ControllerMode::Stopping);
+    let limits = JointLimits::from_config(&config().robot, 1.0);
+    let dt = DT_NS as f64 * 1e-9;
+    let mut previous = m.desired();
+    let mut state = arm.state;
+    let mut started_at = None;
+    for k in 0..4000 {
+        let (command, events) = m.process(&state);
+        if events.contains(&Event::Started { request_id: 2 }) {
+            started_at.get_or_insert(k);
+            assert_eq!(
+                m.desired().q,
+                rest,
+                "it starts exactly where the stop ended"
+            );
+        }
+        let d = m.desired();
+        for i in 0..DOF {
+            let jerk = (d.ddq[i] - previous.ddq[i]) / dt;
+            assert!(
+                jerk.abs() <= limits.jerk[i] * (1.0 + 1e-6),
+                "step {k} joint {i}"
+            );
+        }
+        previous = d;
+        state = arm.follow(&m, command.as_ref());
+    }
+    assert!(started_at.is_some_and(|k| k < 400), "{started_at:?}");
+    assert_eq!(m.desired().q, READY_Q);
+}
+
+#[test]
+fn a_stop_drops_a_motion_queued_behind_a_preemption() {
+    let (mut m, mut arm) = holding_at_ready();
+    m.apply(Command::Start(move_to(1, &READY_Q, &goal_from_ready())));
+    run(&mut m, &mut arm, 400);
+    let rest = match m.apply(Command::Stop).first() {
+        Some(Event::Stopping { rest }) => *rest,
+        other => panic!("{other:?}"),
+    };
+    m.apply(Command::Start(move_to(2, &rest, &READY_Q)));
+    let events = m.apply(Command::Stop);
+    assert!(
+        events.contains(&Event::Preempted { request_id: 2 }),
+        "{events:?}"
+    );
+    let events = run(&mut m, &mut arm, 2000);
+    assert!(!events.contains(&Event::Started { request_id: 2 }));
+    assert_eq!(m.mode(), ControllerMode::Holding);
 }

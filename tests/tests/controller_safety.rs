@@ -421,3 +421,27 @@ fn a_motion_out_of_the_workspace_or_into_the_table_is_refused_naming_why() {
     let home = Config::defaults().unwrap().robot.home_q_rad;
     assert!((0..7).all(|i| (s.q_rad[i] - home[i]).abs() < 1e-3));
 }
+
+#[test]
+fn a_request_during_a_motion_preempts_it_through_a_stop_and_runs() {
+    let mut rig = Rig::start("preempt", true);
+    rig.until_state("holding", holding);
+    rig.send(1, MotionKind::PointAt, [0.5, -0.3, 0.05]);
+    rig.running(1);
+    rig.record(400);
+    rig.send(2, MotionKind::PointAt, [0.5, 0.3, 0.05]);
+    let first = rig.final_status(1);
+    assert_eq!(first.reason(), Ok(FailureReason::Preempted), "{first:?}");
+    assert!(
+        first.detail.as_str().contains("superseded by request 2"),
+        "{}",
+        first.detail.as_str()
+    );
+    let second = rig.final_status(2);
+    assert_eq!(
+        second.state(),
+        Ok(MotionState::Done),
+        "{second:?}\n{}",
+        rig.log()
+    );
+}

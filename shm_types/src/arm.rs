@@ -44,7 +44,9 @@ pub struct ArmState {
     pub q: [f64; N_JOINTS],
     /// Measured joint velocities, rad/s.
     pub dq: [f64; N_JOINTS],
-    /// Measured link-side joint torques, Nm.
+    /// Measured link-side joint torques over the cycle that ended at this state, gravity
+    /// excluded, Nm: what the motion of that cycle needed (`M(q) ddq + c(q, dq)`) plus any
+    /// external torque. (A real Panda's tau_J includes gravity: its bridge subtracts `g(q)`.)
     pub tau_measured: [f64; N_JOINTS],
     /// Torques commanded in the last cycle (without gravity), Nm.
     pub tau_commanded: [f64; N_JOINTS],

@@ -50,7 +50,6 @@ pub struct Dispatcher {
     trails: heapless::Vec<(u64, LatencyTrail), TRAIL_CAPACITY>,
     hold_q: Option<[f64; DOF]>,
     fault: Option<FaultRecord>,
-    mode: Option<ControllerMode>,
     running: Option<u64>,
     /// A stop was sent and rest not yet reported.
     stopping: bool,
@@ -501,10 +500,7 @@ impl Dispatcher {
                     ));
                 }
             }
-            Event::ModeChanged { mode } => {
-                self.mode = Some(mode);
-                out.push(Output::PublishState);
-            }
+            Event::ModeChanged { .. } => out.push(Output::PublishState),
         }
         out
     }

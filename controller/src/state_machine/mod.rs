@@ -26,7 +26,9 @@
 mod continuity;
 mod events;
 mod external_torque;
+mod faults;
 mod running;
+mod stopping;
 
 pub use continuity::{Continuity, StateContinuity};
 pub use events::{Command, Event, Events, FaultRecord, Motion, Outcome, Refusal, Snapshot};
@@ -39,7 +41,7 @@ use crate::motion::{JointLimits, JointSample, StopProfile};
 use igrasp_config::Config;
 use igrasp_config::hardware::CONTROL_PERIOD_NS;
 use running::Running;
-use shm_types::{ArmState, ControllerMode, FaultCode, GripperAction, Rejection, TorqueCommand};
+use shm_types::{ArmState, ControllerMode, FaultCode, GripperAction, TorqueCommand};
 
 /// A plan starts only where the arm is held, to within this, rad.
 pub const START_TOLERANCE_RAD: f64 = 1e-6;
@@ -248,62 +250,6 @@ impl ControlStateMachine {
         let _ = self.retired.push(motion);
     }
 
-    /// Latches `fault` (the first one wins), cancels the running motion, and either brakes from
-    /// the measured state or, when the arm has braked itself, stops commanding.
-    fn raise(&mut self, fault: FaultRecord, state: Option<&ArmState>, events: &mut Events) {
-        if self.fault.is_some() {
-            return;
-        }
-        self.fault = Some(fault);
-        self.faults_raised += 1;
-        if let Some(m) = self.queued.take() {
-            let why = Refusal::InFault(fault.code);
-            let _ = events.push(Event::Refused {
-                request_id: m.request_id,
-                why,
-            });
-            self.retire(m);
-        }
-        let (aborted, fingers_moving) = match self.setpoint.take() {
-            Some(Setpoint::Plan(r)) => {
-                let id = r.request_id();
-                let moving = r.fingers_moving();
-                self.retire(r.motion);
-                (Some(id), moving)
-            }
-            _ => (None, false),
-        };
-        self.law.reset();
-        self.observer.reset();
-        self.setpoint = match state {
-            Some(s) if s.error_flags == 0 && fault.code != FaultCode::ArmLost => {
-                // Brake from where the arm is and how it moves; an implausible state (the stop
-                // would exceed the limits) is held where it is instead.
-                let stop = &self.limits.stop;
-                let a0: [f64; DOF] =
-                    core::array::from_fn(|i| self.measured_ddq[i].clamp(-stop.ddq[i], stop.ddq[i]));
-                let profile = StopProfile::plan(&s.q, &s.dq, &a0, stop);
-                Some(if profile.within_limits() {
-                    Setpoint::Stop { profile, t_s: 0.0 }
-                } else {
-                    Setpoint::Hold(s.q)
-                })
-            }
-            _ => None,
-        };
-        if let Some(request_id) = aborted.filter(|_| fingers_moving) {
-            // Fingers still opening or closing stop where they are; a hand that holds an object
-            // keeps holding it (a Franka Hand's stop would release the grasp).
-            let _ = events.push(gripper_stop(request_id));
-        }
-        let _ = events.push(Event::Faulted { fault, aborted });
-        if state.is_none() {
-            // The arm cannot be heard: whether it is at rest is unknown.
-            self.end_stop(self.desired.q, false, events);
-        }
-        self.set_mode(ControllerMode::Fault, events);
-    }
-
     /// Handles a request. Allocation-free (a refused or cancelled motion is kept for
     /// [`ControlStateMachine::take_retired`]).
     pub fn apply(&mut self, command: Command) -> Events {
@@ -389,86 +335,6 @@ impl ControlStateMachine {
         self.setpoint = Some(Setpoint::Plan(Running::new(motion)));
         let _ = events.push(Event::Started { request_id });
         self.set_mode(ControllerMode::Moving, events);
-    }
-
-    fn stop(&mut self, events: &mut Events) {
-        if let Some(m) = self.queued.take() {
-            let _ = events.push(Event::Preempted {
-                request_id: m.request_id,
-            });
-            self.retire(m);
-        }
-        match self.setpoint.take() {
-            Some(Setpoint::Plan(r)) => {
-                let d = self.desired;
-                let profile = StopProfile::plan(&d.q, &d.dq, &d.ddq, &self.limits.stop);
-                let _ = events.push(Event::Stopping {
-                    rest: profile.rest(),
-                });
-                if r.fingers_moving() {
-                    let _ = events.push(gripper_stop(r.request_id()));
-                }
-                self.still_cycles = 0;
-                let _ = events.push(Event::Preempted {
-                    request_id: r.request_id(),
-                });
-                self.retire(r.motion);
-                self.stop_deadline_s = profile.duration_s() + REST_TIMEOUT_S;
-                self.setpoint = Some(Setpoint::Stop { profile, t_s: 0.0 });
-                self.stopping_s = Some(0.0);
-                if self.fault.is_none() {
-                    self.set_mode(ControllerMode::Stopping, events);
-                }
-            }
-            Some(Setpoint::Stop { profile, t_s }) => {
-                if self.stopping_s.is_none() {
-                    self.still_cycles = 0;
-                    self.stopping_s = Some(0.0);
-                    self.stop_deadline_s = profile.duration_s() - t_s + REST_TIMEOUT_S;
-                }
-                self.setpoint = Some(Setpoint::Stop { profile, t_s });
-            }
-            Some(hold @ Setpoint::Hold(_)) => {
-                self.setpoint = Some(hold);
-                let at = self.desired.q;
-                let _ = events.push(Event::Stopped {
-                    stop_s: 0.0,
-                    at,
-                    settled: true,
-                });
-            }
-            None => {
-                // Not commanding (the arm braked itself, or none yet): done once the arm is seen
-                // at rest.
-                if self.stopping_s.is_none() {
-                    self.still_cycles = 0;
-                    self.stopping_s = Some(0.0);
-                    self.stop_deadline_s = REST_TIMEOUT_S;
-                }
-            }
-        }
-    }
-
-    /// No state has arrived for `silence_ns` (host time): past the time-out, the arm is lost.
-    pub fn on_silence(&mut self, silence_ns: u64) -> Events {
-        let mut events = Events::new();
-        if self.last.is_some() && silence_ns > self.limits.arm_lost_ns {
-            let mut f = FaultRecord::plain(FaultCode::ArmLost);
-            f.value = silence_ns as f64 * 1e-6;
-            f.limit = self.limits.arm_lost_ns as f64 * 1e-6;
-            self.raise(f, None, &mut events);
-        }
-        events
-    }
-
-    /// A state arrived that failed validation: the arm cannot be trusted.
-    pub fn on_invalid_state(&mut self, why: Rejection) -> Events {
-        let mut events = Events::new();
-        let mut f = FaultRecord::plain(FaultCode::InvalidState);
-        f.rejection = Some(why);
-        let last = self.last;
-        self.raise(f, last.as_ref(), &mut events);
-        events
     }
 
     /// The torque command answering `state` (none when not commanding) and what happened:
@@ -629,18 +495,6 @@ impl ControlStateMachine {
         }
     }
 
-    /// Ends a stop waiting for rest without watching the arm settle (`settled` says whether it
-    /// is known to be at rest).
-    fn end_stop(&mut self, at: [f64; DOF], settled: bool, events: &mut Events) {
-        if let Some(stop_s) = self.stopping_s.take() {
-            let _ = events.push(Event::Stopped {
-                stop_s,
-                at,
-                settled,
-            });
-        }
-    }
-
     /// The desired state after `dt_s` more robot time; `None` when not commanding.
     fn advance(&mut self, dt_s: f64, state: &ArmState, events: &mut Events) -> Option<JointSample> {
         let sample = match self.setpoint.as_mut()? {
@@ -696,89 +550,6 @@ impl ControlStateMachine {
             }
         };
         Some(sample)
-    }
-
-    /// A stop waiting for rest: done once the setpoint holds (or the arm braked itself) and the
-    /// arm has stayed below the rest velocity for [`REST_CYCLES`]; given up (not settled) a
-    /// second after the stop's profile.
-    fn track_stop(&mut self, dt_s: f64, state: &ArmState, events: &mut Events) {
-        let Some(s) = self.stopping_s.as_mut() else {
-            return;
-        };
-        *s += dt_s;
-        let held = matches!(self.setpoint, Some(Setpoint::Hold(_)) | None);
-        let still = held && state.dq.iter().all(|v| v.abs() <= REST_VELOCITY_RAD_PER_S);
-        self.still_cycles = if still { self.still_cycles + 1 } else { 0 };
-        let settled = self.still_cycles >= REST_CYCLES;
-        if held && (settled || *s > self.stop_deadline_s) {
-            let stop_s = *s;
-            self.stopping_s = None;
-            let _ = events.push(Event::Stopped {
-                stop_s,
-                at: self.desired.q,
-                settled,
-            });
-        }
-    }
-
-    /// Raises a following-error fault while commanding; true when it did.
-    fn following_error(&mut self, state: &ArmState, events: &mut Events) -> bool {
-        if self.fault.is_some() || self.setpoint.is_none() {
-            return false;
-        }
-        let l = &self.limits;
-        let (joint, ratio) = largest(
-            (0..DOF).map(|i| (self.desired.q[i] - state.q[i]).abs() / l.following_error_rad[i]),
-        );
-        if ratio <= 1.0 {
-            return false;
-        }
-        let mut f = FaultRecord::plain(FaultCode::FollowingError);
-        f.joint = joint as u8 + 1;
-        f.value = (self.desired.q[joint] - state.q[joint]).abs();
-        f.limit = l.following_error_rad[joint];
-        self.raise(f, Some(state), events);
-        true
-    }
-
-    /// The command is finite, within the torque limits and within one step of what the arm
-    /// applied last.
-    fn check_command(
-        &self,
-        tau: &[f64; DOF],
-        applied: &[f64; DOF],
-        step_ns: u64,
-    ) -> Option<FaultRecord> {
-        let max_step = self.law.max_step_nm(step_ns) + 1e-9;
-        let tau_max = self.law.tau_max();
-        let bad = (0..DOF).find(|&i| {
-            !tau[i].is_finite()
-                || tau[i].abs() > tau_max[i]
-                || (tau[i] - applied[i]).abs() > max_step
-        })?;
-        let mut f = FaultRecord::plain(FaultCode::BadCommand);
-        f.joint = bad as u8 + 1;
-        f.value = tau[bad];
-        f.limit = tau_max[bad];
-        Some(f)
-    }
-
-    fn recover(&mut self, state: &ArmState, events: &mut Events) {
-        let Some(request_id) = self.recovering.take() else {
-            return;
-        };
-        self.fault = None;
-        self.law.reset();
-        self.observer.reset();
-        // The arm may have restarted: this state is the new baseline.
-        self.continuity.reset();
-        self.continuity.observe(state, self.limits.max_gap);
-        self.setpoint = Some(Setpoint::Hold(state.q));
-        let _ = events.push(Event::Recovered {
-            request_id,
-            at: state.q,
-        });
-        self.set_mode(ControllerMode::Holding, events);
     }
 }
 

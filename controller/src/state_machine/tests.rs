@@ -4,7 +4,7 @@ use super::*;
 use crate::model::READY_Q;
 use crate::motion::{CartesianLimits, JointLimits, TaskPlanner, pointing_down};
 use proptest::prelude::*;
-use shm_types::{GripperAction, error_flags};
+use shm_types::{GripperAction, Rejection, error_flags};
 
 const DT_NS: u64 = CONTROL_PERIOD_NS;
 

@@ -1,5 +1,6 @@
-//! Joint-space impedance: `tau = K (q_d - q) - D dq + c(q, dq)`, low-passed, rate-limited and
-//! saturated, the law of libfranka's joint-impedance example (REFERENCE.md section 5).
+//! Joint-space impedance: `tau = K (q_d - q) - D (dq - dq_d) + c(q, dq)`, low-passed,
+//! rate-limited and saturated: the law of libfranka's joint-impedance example (REFERENCE.md
+//! section 5), with the damping on the velocity error so that a moving setpoint is not braked.
 //!
 //! The rate limit is the robot's (1000 Nm/s, or a tighter configured value) applied over the
 //! robot-time step actually measured between two states, never more than one robot cycle: a
@@ -61,8 +62,9 @@ impl JointImpedance {
 
     /// Torque for one cycle, Nm, excluding gravity.
     ///
-    /// `q_d`: desired joint positions, rad; `q`, `dq`: measured positions (rad) and velocities
-    /// (rad/s); `coriolis`: Coriolis and centrifugal torques at (q, dq), Nm; `last_commanded`:
+    /// `q_d`: desired joint positions, rad; `q`: measured positions, rad; `dq`: velocity error,
+    /// measured minus desired (rad/s; the measured velocity when holding still), so a moving
+    /// setpoint is tracked rather than braked; `coriolis`: Coriolis and centrifugal torques at (q, dq), Nm; `last_commanded`:
     /// what the arm reports it applied last cycle (the rate limit is taken against it, as on the
     /// real robot, so a lost command cannot make the next one jump); `dt_ns`: robot time since
     /// the previous state, ns.

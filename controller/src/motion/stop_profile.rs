@@ -155,16 +155,8 @@ impl StopProfile {
         let together = curves
             .iter()
             .all(|c| (c.duration_s() - duration).abs() < 1e-6 || c.duration_s() < 1e-9);
-        (fits && together).then(|| {
-            let mut curves = curves;
-            // A joint at rest from the start has a zero-length curve: it stays at rest.
-            for c in &mut curves {
-                if c.duration_s() > duration {
-                    *c = c.stretched(duration);
-                }
-            }
-            curves
-        })
+        // (A joint at rest from the start keeps its zero-length curve: it stays at rest.)
+        (fits && together).then_some(curves)
     }
 
     /// Whether the stop is on the robot's S-curves (false: on the fallback curve).

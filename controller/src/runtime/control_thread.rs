@@ -113,6 +113,19 @@ pub struct ControlCounters {
     pub freed_here: u64,
 }
 
+/// Hands `events` to the other thread; a full queue drops (and counts) them rather than block.
+fn enqueue_events(
+    queue: &mut Producer<'_, Event>,
+    counters: &mut ControlCounters,
+    events: &[Event],
+) {
+    for e in events {
+        if queue.enqueue(*e).is_err() {
+            counters.events_dropped += 1;
+        }
+    }
+}
+
 /// The control thread's state.
 pub struct ControlThread<'q> {
     machine: ControlStateMachine,
@@ -181,11 +194,7 @@ impl<'q> ControlThread<'q> {
                 self.machine.observe_into(&state, &mut self.events);
                 self.counters.cycles += 1;
                 let with_events = !self.events.is_empty();
-                for e in &self.events {
-                    if self.ends.events.enqueue(*e).is_err() {
-                        self.counters.events_dropped += 1;
-                    }
-                }
+                enqueue_events(&mut self.ends.events, &mut self.counters, &self.events);
                 if with_events || self.counters.cycles.is_multiple_of(SNAPSHOT_EVERY) {
                     self.snapshot();
                 }
@@ -207,11 +216,7 @@ impl<'q> ControlThread<'q> {
     }
 
     fn emit(&mut self, events: &[Event]) {
-        for e in events {
-            if self.ends.events.enqueue(*e).is_err() {
-                self.counters.events_dropped += 1;
-            }
-        }
+        enqueue_events(&mut self.ends.events, &mut self.counters, events);
     }
 
     fn snapshot(&mut self) {

@@ -141,6 +141,16 @@ fn gripper_stop(request_id: u64) -> Event {
     }
 }
 
+/// The refusal of a plan that starts at `start` when the setpoint rests at `at` (rad), if they
+/// differ by more than [`START_TOLERANCE_RAD`].
+fn start_mismatch(start: &[f64; DOF], at: &[f64; DOF]) -> Option<Refusal> {
+    let (joint, by_rad) = largest((0..DOF).map(|i| (start[i] - at[i]).abs()));
+    (by_rad > START_TOLERANCE_RAD).then_some(Refusal::StartMismatch {
+        joint: joint as u8 + 1,
+        by_rad,
+    })
+}
+
 /// Index (0-based) and value of the largest element.
 fn largest(values: impl Iterator<Item = f64>) -> (usize, f64) {
     values.enumerate().fold(
@@ -289,13 +299,9 @@ impl ControlStateMachine {
             (Some(Setpoint::Stop { profile, .. }), None) => {
                 // Planned from where this stop comes to rest: it starts there, the moment the
                 // setpoint arrives (a preemption without a pause). Anything else waits.
-                let (start, rest) = (motion.task.start(), profile.rest());
-                let (joint, by_rad) = largest((0..DOF).map(|i| (start[i] - rest[i]).abs()));
-                if by_rad > START_TOLERANCE_RAD {
-                    Some(Refusal::StartMismatch {
-                        joint: joint as u8 + 1,
-                        by_rad,
-                    })
+                let mismatch = start_mismatch(&motion.task.start(), &profile.rest());
+                if mismatch.is_some() {
+                    mismatch
                 } else {
                     if let Some(older) = self.queued.replace(motion) {
                         let why = Refusal::Busy;
@@ -308,14 +314,7 @@ impl ControlStateMachine {
                     return;
                 }
             }
-            (Some(Setpoint::Hold(q)), None) => {
-                let start = motion.task.start();
-                let (joint, by_rad) = largest((0..DOF).map(|i| (start[i] - q[i]).abs()));
-                (by_rad > START_TOLERANCE_RAD).then_some(Refusal::StartMismatch {
-                    joint: joint as u8 + 1,
-                    by_rad,
-                })
-            }
+            (Some(Setpoint::Hold(q)), None) => start_mismatch(&motion.task.start(), q),
         };
         if let Some(why) = refusal {
             let _ = events.push(Event::Refused { request_id, why });
@@ -360,16 +359,16 @@ impl ControlStateMachine {
     /// [`ControlStateMachine::command`], adding its events to `events` (the control thread
     /// keeps one buffer rather than moving a new one out of every cycle).
     pub fn command_into(&mut self, state: &ArmState, events: &mut Events) -> Option<TorqueCommand> {
+        let continuity = self.continuity.observe(state, self.limits.max_gap);
         // The measured acceleration, from consecutive states only (a brake after a gap starts
         // from zero acceleration, not from a stale one).
-        self.measured_ddq = match self.last {
-            Some(last) if state.seq == last.seq + 1 && state.robot_time_ns > last.robot_time_ns => {
-                let dt = (state.robot_time_ns - last.robot_time_ns) as f64 * 1e-9;
-                core::array::from_fn(|i| (state.dq[i] - last.dq[i]) / dt)
+        self.measured_ddq = match (continuity, self.last) {
+            (Continuity::Next { lost: 0, dt_ns }, Some(last)) => {
+                core::array::from_fn(|i| (state.dq[i] - last.dq[i]) / (dt_ns as f64 * 1e-9))
             }
             _ => [0.0; DOF],
         };
-        let dt_ns = match self.continuity.observe(state, self.limits.max_gap) {
+        let dt_ns = match continuity {
             Continuity::First => 0,
             Continuity::Next { dt_ns, .. } => dt_ns,
             Continuity::Repeated => {

@@ -173,6 +173,16 @@ impl Dispatcher {
             .map_or_else(LatencyTrail::default, |(_, t)| *t)
     }
 
+    /// Puts `request` on the planning thread, from `from_q` (rad), in the current epoch.
+    fn plan(&mut self, request: MotionRequest, from_q: [f64; DOF]) -> Output {
+        self.in_flight = Some(request);
+        Output::Plan {
+            request,
+            from_q,
+            epoch: self.epoch,
+        }
+    }
+
     fn fail(&mut self, request_id: u64, reason: FailureReason, detail: &str) -> Output {
         let trail = self.take_trail(request_id);
         status(request_id, MotionState::Failed, reason, detail, trail)
@@ -240,12 +250,7 @@ impl Dispatcher {
             }
             return out;
         }
-        self.in_flight = Some(*request);
-        out.push(Output::Plan {
-            request: *request,
-            from_q,
-            epoch: self.epoch,
-        });
+        out.push(self.plan(*request, from_q));
         out
     }
 
@@ -300,12 +305,7 @@ impl Dispatcher {
         let (Some(request), Some(from_q)) = (self.waiting.take(), self.hold_q) else {
             return;
         };
-        self.in_flight = Some(request);
-        out.push(Output::Plan {
-            request,
-            from_q,
-            epoch: self.epoch,
-        });
+        out.push(self.plan(request, from_q));
     }
 
     /// An event of the control thread.
@@ -378,12 +378,7 @@ impl Dispatcher {
                     && self.fault.is_none()
                     && let Some(request) = self.waiting.take()
                 {
-                    self.in_flight = Some(request);
-                    out.push(Output::Plan {
-                        request,
-                        from_q: rest,
-                        epoch: self.epoch,
-                    });
+                    out.push(self.plan(request, rest));
                 }
             }
             Event::Preempted { request_id } => {
@@ -434,12 +429,7 @@ impl Dispatcher {
                     // The held configuration moved between planning and starting: plan again,
                     // once, from where the arm is held now.
                     self.replanned = Some(request_id);
-                    self.in_flight = Some(request);
-                    out.push(Output::Plan {
-                        request,
-                        from_q,
-                        epoch: self.epoch,
-                    });
+                    out.push(self.plan(request, from_q));
                 }
                 (other, _, _) => {
                     let detail = match other {

@@ -801,3 +801,24 @@ fn a_stop_drops_a_motion_queued_behind_a_preemption() {
     assert!(!events.contains(&Event::Started { request_id: 2 }));
     assert_eq!(m.mode(), ControllerMode::Holding);
 }
+
+#[test]
+fn a_plan_from_elsewhere_than_the_rest_of_a_stop_is_refused_not_queued() {
+    let (mut m, mut arm) = holding_at_ready();
+    m.apply(Command::Start(move_to(1, &READY_Q, &goal_from_ready())));
+    run(&mut m, &mut arm, 400);
+    m.apply(Command::Stop);
+    let events = m.apply(Command::Start(move_to(2, &READY_Q, &goal_from_ready())));
+    assert!(
+        matches!(
+            events.as_slice(),
+            [Event::Refused {
+                request_id: 2,
+                why: Refusal::StartMismatch { .. }
+            }]
+        ),
+        "{events:?}"
+    );
+    let events = run(&mut m, &mut arm, 2000);
+    assert!(!events.contains(&Event::Started { request_id: 2 }));
+}

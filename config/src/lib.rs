@@ -13,8 +13,8 @@ mod sections;
 pub use error::ConfigError;
 pub use sections::{
     AttributeConfig, CameraConfig, Config, ControllerConfig, IpcConfig, MAX_ATTRIBUTE_VALUES,
-    MAX_PLANNER_ATTRIBUTES, N_JOINTS, PlannerConfig, PoseConfig, QosTable, RobotConfig, ServiceQos,
-    SimConfig, WorkspaceConfig,
+    MAX_PLANNER_ATTRIBUTES, N_JOINTS, PerceptionConfig, PlannerConfig, PoseConfig, QosTable,
+    RobotConfig, ServiceQos, SimConfig, WorkspaceConfig,
 };
 
 use check::Checker;

@@ -448,6 +448,61 @@ impl CameraConfig {
     }
 }
 
+/// Perception: objectness, attributes, grounding models and grasp poses.
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+#[serde(deny_unknown_fields)]
+pub struct PerceptionConfig {
+    /// Folder of the grounding models and their `manifest.toml`; empty: the shipped
+    /// `models/synthetic` of the workspace. A relative path is taken from the working directory.
+    pub models_dir: String,
+    /// The ONNX Runtime 1.31 shared library; empty: the one `tools/setup.sh` installs.
+    pub onnxruntime_library: String,
+    /// Distance from the table plane within which a point is table, m (RANSAC inlier band).
+    pub plane_inlier_m: f64,
+    /// RANSAC hypotheses tried per frame.
+    pub plane_iterations: u32,
+    /// Lowest point height above the table plane that counts as an object, m.
+    pub min_height_m: f64,
+    /// Highest, m (ignores the robot's own links above the table).
+    pub max_height_m: f64,
+    /// Largest 3D distance between neighbouring pixels of one object, m.
+    pub max_gap_m: f64,
+    /// Fewest pixels an object must cover; smaller clusters are noise.
+    pub min_pixels: u32,
+    /// Clearance the gripper's fingers and hand keep from neighbours and the table, m.
+    pub grasp_clearance_m: f64,
+    /// Added to the object's width across the fingers to get the opening before closing, m.
+    pub grasp_margin_m: f64,
+}
+
+impl PerceptionConfig {
+    fn check(&self, c: &Checker) -> Result<(), ConfigError> {
+        c.above("perception.plane_inlier_m", self.plane_inlier_m, 0.0, 0.1)?;
+        c.range(
+            "perception.plane_iterations",
+            self.plane_iterations,
+            1,
+            10_000,
+        )?;
+        c.above("perception.min_height_m", self.min_height_m, 0.0, 0.5)?;
+        c.range(
+            "perception.max_height_m",
+            self.max_height_m,
+            self.min_height_m,
+            2.0,
+        )?;
+        c.above("perception.max_gap_m", self.max_gap_m, 0.0, 0.5)?;
+        c.range("perception.min_pixels", self.min_pixels, 1, 1_000_000)?;
+        c.range(
+            "perception.grasp_clearance_m",
+            self.grasp_clearance_m,
+            0.0,
+            0.1,
+        )?;
+        c.range("perception.grasp_margin_m", self.grasp_margin_m, 0.0, 0.05)
+    }
+}
+
 /// The simulation: fake arm, synthetic camera, simulated user.
 #[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
 #[serde(deny_unknown_fields)]
@@ -591,6 +646,8 @@ pub struct Config {
     pub planner: PlannerConfig,
     /// Camera.
     pub camera: CameraConfig,
+    /// Perception.
+    pub perception: PerceptionConfig,
     /// Simulation.
     pub sim: SimConfig,
     /// IPC.
@@ -604,6 +661,7 @@ impl Config {
         self.workspace.check(c)?;
         self.planner.check(c)?;
         self.camera.check(c)?;
+        self.perception.check(c)?;
         self.sim.check(c)?;
         self.ipc.check(c)
     }

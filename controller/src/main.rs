@@ -164,6 +164,7 @@ impl IoSide {
                     id: o.id,
                     centre_in_base_m: o.centroid_in_base_m,
                     extent_m: o.extent_m,
+                    yaw_rad: o.yaw_rad,
                 })
                 .collect();
         }

@@ -7,6 +7,7 @@
 
 pub mod arm_cli;
 pub mod model_report;
+pub mod perception_eval;
 pub mod profile;
 pub mod supervisor;
 

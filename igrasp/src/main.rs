@@ -66,6 +66,22 @@ enum Command {
         #[arg(long, value_name = "FILE")]
         config: Option<PathBuf>,
     },
+    /// Render seeded scenes with queries, run the perception pipeline on their colour and depth
+    /// alone, and score it against the ground truth (objectness, colour, grounding, latency).
+    PerceptionEval {
+        /// Scenes to render.
+        #[arg(long, default_value_t = 50)]
+        scenes: u64,
+        /// Seed of the first scene.
+        #[arg(long, default_value_t = 1)]
+        seed: u64,
+        /// TOML file overriding any subset of the defaults (models, objectness parameters).
+        #[arg(long, value_name = "FILE")]
+        config: Option<PathBuf>,
+        /// Print one JSON object on the last line (the only output format).
+        #[arg(long)]
+        json: bool,
+    },
 }
 
 #[derive(Subcommand)]
@@ -213,6 +229,28 @@ fn main() -> ExitCode {
             match report {
                 Ok(v) => {
                     println!("{v}");
+                    ExitCode::SUCCESS
+                }
+                Err(e) => {
+                    eprintln!("[igrasp] {e}");
+                    ExitCode::from(2)
+                }
+            }
+        }
+        Command::PerceptionEval {
+            scenes,
+            seed,
+            config,
+            json: _,
+        } => {
+            let outcome = igrasp_config::Config::load_for_process(config.as_deref())
+                .map_err(|e| e.to_string())
+                .and_then(|c| {
+                    igrasp::perception_eval::evaluate(&c, scenes, seed).map_err(|e| e.to_string())
+                });
+            match outcome {
+                Ok(scores) => {
+                    println!("{}", scores.to_json());
                     ExitCode::SUCCESS
                 }
                 Err(e) => {

@@ -92,17 +92,16 @@ fn the_demo_profile_runs_the_pipeline_end_to_end() {
     // Perception found the six objects of the default scene and the planner saw them.
     assert!(log.contains("objects=6"), "{log}");
     assert!(log.contains("green at middle-right"), "{log}");
-    // The dialogue: a colour question answered "green", pointing with "do you mean this one?",
-    // then the grasp, which the controller executes on the fake arm to the end.
+    // "give me the apple" leaves the two apples: one colour question offering only their
+    // colours, answered "green", then the grasp, which the controller executes to the end.
     assert!(
-        log.contains("asks: what is the color of your target"),
+        log.contains("asks: what is the color of your target, red or green?"),
         "{log}"
     );
     assert!(log.contains("heard: green"), "{log}");
-    assert!(log.contains("asks: do you mean this one?"), "{log}");
     assert!(log.contains("decided: grasp object"), "{log}");
     let grasp_done = log.lines().any(|l| {
-        l.starts_with("[controller]") && l.contains("state=Done") && l.contains("request=2")
+        l.starts_with("[controller]") && l.contains("state=Done") && l.contains("request=1")
     });
-    assert!(grasp_done, "the grasp (request 2) finished:\n{log}");
+    assert!(grasp_done, "the grasp (request 1) finished:\n{log}");
 }

@@ -1,15 +1,22 @@
 //! # perception_proc
 //!
-//! Turns RGB-D frames into [`GroundingResult`](shm_types::GroundingResult)s:
-//! [`Segmenter`] finds objects standing on the table from depth alone (class-agnostic objectness,
-//! so unknown objects are found too), [`color`] gives each a colour distribution, and the
-//! location row comes from its image position.
-//!
-//! Target scores s(x | q) come from the grounding model (ONNX via `ort`, a later issue); until it
-//! is wired in, every object scores 1, which is the paper's "no prior" case: the planner starts
-//! from a uniform belief and must disambiguate by asking.
+//! Turns RGB-D frames and the user's query into [`GroundingResult`](shm_types::GroundingResult)s,
+//! in stages that do no I/O ([`Perception`] runs them in order):
+//! - [`objectness`]: the table plane by RANSAC ([`plane`]), then what stands on it,
+//!   class-agnostic, so unknown objects are found too;
+//! - [`features`]: each object's colour histogram and image crop, as the model contract says;
+//! - [`models`]: the grounding backend's ONNX models, run by ONNX Runtime through `ort`: colour
+//!   probabilities, image and text embeddings;
+//! - [`grounding`]: the score s(x | q) of every object from the query's subject, colour,
+//!   location and relation parts;
+//! - [`grasp`]: top-down grasp poses checked against the neighbours and the table.
 
-pub mod color;
-mod segmenter;
+pub mod features;
+pub mod grasp;
+pub mod grounding;
+pub mod models;
+pub mod objectness;
+mod pipeline;
+pub mod plane;
 
-pub use segmenter::{Segmenter, SegmenterConfig};
+pub use pipeline::{Perception, StageTimes};

@@ -1,13 +1,14 @@
-//! The perception process: grounds the latest query on every camera frame.
+//! The perception process: grounds the latest query on the newest camera frame, and re-grounds
+//! the latest frame the moment a new query arrives.
 
 use clap::Parser;
 use core::time::Duration;
-use perception_proc::{Segmenter, SegmenterConfig};
+use perception_proc::Perception;
 use shm_types::process::{CommonArgs, Process, ProcessError, exit_with};
 use shm_types::{GroundingResult, Query, Stage};
 use std::process::ExitCode;
 
-/// Objectness, attributes and grounding scores per RGB-D frame.
+/// Objectness, attributes, grounding scores and grasp poses per RGB-D frame.
 #[derive(Parser)]
 #[command(version)]
 struct Args {
@@ -28,40 +29,52 @@ fn run(args: &Args) -> Result<(), ProcessError> {
     ))?;
     let mut queries = p.ipc.subscriber::<Query>()?;
     let groundings = p.ipc.publisher::<GroundingResult>()?;
-    let mut segmenter = Segmenter::new(
-        SegmenterConfig::from_config(&p.config),
-        camera.width_px,
-        camera.height_px,
-    );
-    let mut query_id = 0;
-    let mut published = 0u64;
+    let mut perception =
+        Perception::from_config(&p.config).map_err(|e| ProcessError::Other(e.to_string()))?;
+    let mut query = Query::default();
+    let (mut published, mut failed) = (0u64, 0u64);
     p.ready();
 
     while p.ipc.wait(Duration::from_millis(2)) {
-        if let Some(query) = queries.receive_latest()? {
-            query_id = query.query_id;
-            tracing::info!(query_id, text = query.text.as_str(), "query");
+        if let Some(q) = queries.receive_latest()? {
+            tracing::info!(query_id = q.query_id, text = q.text.as_str(), "query");
+            query = q;
+            // A new request is grounded on the frame already seen, without waiting.
+            groundings.send_with(|g: &mut GroundingResult| {
+                g.query_id = query.query_id;
+                g.trail = query.trail;
+                if let Err(e) = perception.reground(query.text.as_str(), g) {
+                    tracing::error!("{e}");
+                }
+                g.trail.stamp(Stage::Perceived);
+            })?;
         }
         // Ground only the newest frame: stale frames are worth nothing to the dialogue.
-        let Some(frame) = frames.receive()? else {
+        let Some(mut newest) = frames.receive()? else {
             continue;
         };
-        let mut newest = frame;
         while let Some(f) = frames.receive()? {
             newest = f;
         }
         let Some(view) = newest.view() else { continue };
         groundings.send_with(|g: &mut GroundingResult| {
-            g.query_id = query_id;
+            g.query_id = query.query_id;
             g.trail = view.header.trail;
-            let found = segmenter.process(&view, g);
+            match perception.process(&view, query.text.as_str(), g) {
+                Ok(()) => published += 1,
+                Err(e) => {
+                    // A model that fails on one frame is reported; the next frame is served.
+                    failed += 1;
+                    g.n_objects = 0;
+                    tracing::error!(frame = view.header.seq, "{e}");
+                }
+            }
             g.trail.stamp(Stage::Perceived);
-            if published == 0 {
-                tracing::info!(objects = found, frame = view.header.seq, "first grounding");
+            if published == 1 {
+                tracing::info!(objects = g.n_objects, frame = view.header.seq, times = ?perception.times(), "first grounding");
             }
         })?;
-        published += 1;
     }
-    tracing::info!(published, frames = %frames.gate(), "stopped");
+    tracing::info!(published, failed, frames = %frames.gate(), "stopped");
     Ok(())
 }

@@ -12,9 +12,9 @@ use crate::prepared::{AttributeSetError, colour_location_indices};
 use igrasp_config::PlannerConfig;
 use shm_types::vocabulary::location_distribution;
 use shm_types::{
-    AnswerKind, Attribute, DialogueAnswer, DialogueQuestion, GroundingResult, LatencyTrail,
-    MotionKind, MotionRequest, MotionState, MotionStatus, NO_OBJECT, Pose, QuestionKind, Stage,
-    Text, WireCode,
+    AnswerKind, Attribute, DialogueAnswer, DialogueQuestion, GraspStatus, GroundingResult,
+    LatencyTrail, MotionKind, MotionRequest, MotionState, MotionStatus, NO_OBJECT, ObjectGrounding,
+    Pose, QuestionKind, Stage, Text, WireCode,
 };
 
 /// What the dialogue wants published.
@@ -26,6 +26,9 @@ pub struct DialogueStep {
     pub motion: Option<MotionRequest>,
     /// Set when the dialogue ended with a grasp: (object index, questions asked).
     pub finished: Option<(usize, u32)>,
+    /// Set when the dialogue ended on an object the gripper cannot take: (object index, why).
+    /// The robot points at it and says so instead of grasping.
+    pub declined: Option<(usize, GraspStatus)>,
 }
 
 struct Session {
@@ -204,6 +207,25 @@ impl Dialogue {
         let question_id = u64::from(s.history.questions);
         let mut step = DialogueStep::default();
         match action {
+            Action::Grasp(i) if !s.grounding.objects[i].is_graspable() => {
+                // Never grasp what perception says the gripper cannot take: point and say why.
+                let o = &s.grounding.objects[i];
+                let why = o.grasp();
+                let text = match why {
+                    GraspStatus::TooWide => {
+                        "I can't pick this one up: it is wider than my gripper opens"
+                    }
+                    _ => "I can't pick this one up: there is no room for my fingers around it",
+                };
+                let mut q = question(s.query_id, question_id, trail, QuestionKind::Inform, text);
+                q.pointed_object = i as u32;
+                step.question = Some(q);
+                step.motion = Some(point_at(self.next_request_id, o, trail));
+                self.next_request_id += 1;
+                step.declined = Some((i, why));
+                self.finished_query = s.query_id;
+                self.session = None;
+            }
             Action::Grasp(i) => {
                 let o = &s.grounding.objects[i];
                 step.motion = Some(MotionRequest {
@@ -259,23 +281,28 @@ impl Dialogue {
                 q.pointed_object = i as u32;
                 // Asked once the arm points; see `on_motion_status`.
                 s.deferred = Some((self.next_request_id, q));
-                step.motion = Some(MotionRequest {
-                    request_id: self.next_request_id,
-                    object_id: o.id,
-                    target_in_base: Pose {
-                        translation_m: o.centroid_in_base_m,
-                        ..Pose::IDENTITY
-                    },
-                    speed_fraction: 0.3,
-                    trail,
-                    kind: MotionKind::PointAt as u8,
-                    ..Default::default()
-                });
+                step.motion = Some(point_at(self.next_request_id, o, trail));
                 self.next_request_id += 1;
                 s.pending = Some((question_id, Action::AskPoint(i)));
             }
         }
         step
+    }
+}
+
+/// A request to point at `o`.
+fn point_at(request_id: u64, o: &ObjectGrounding, trail: LatencyTrail) -> MotionRequest {
+    MotionRequest {
+        request_id,
+        object_id: o.id,
+        target_in_base: Pose {
+            translation_m: o.centroid_in_base_m,
+            ..Pose::IDENTITY
+        },
+        speed_fraction: 0.3,
+        trail,
+        kind: MotionKind::PointAt as u8,
+        ..Default::default()
     }
 }
 

@@ -1,8 +1,9 @@
-//! The live dialogue on the default synthetic scene: rendered, segmented by perception, asked
-//! about by Attr-POMDP and answered by the simulated user, it ends by grasping the target.
+//! The live dialogue on the default synthetic scene: rendered, perceived and grounded for the
+//! user's query, asked about by Attr-POMDP and answered by the simulated user, it ends by
+//! grasping the target.
 
 use igrasp_config::Config;
-use perception_proc::{Segmenter, SegmenterConfig};
+use perception_proc::Perception;
 use planner_proc::Dialogue;
 use shm_types::{
     FrameView, GroundingResult, MotionKind, MotionState, MotionStatus, PinholeCamera, vocabulary,
@@ -18,12 +19,10 @@ fn grounded_scene(config: &Config, scene: &Scene) -> GroundingResult {
         query_id: 1,
         ..Default::default()
     };
-    Segmenter::new(
-        SegmenterConfig::from_config(config),
-        header.width,
-        header.height,
-    )
-    .process(&frame, &mut g);
+    Perception::from_config(config)
+        .unwrap()
+        .process(&frame, &scene.query, &mut g)
+        .unwrap();
     g
 }
 
@@ -63,6 +62,7 @@ fn asks_then_grasps_the_green_apple() {
     let mut dialogue = Dialogue::new(&config.planner).unwrap();
     let mut step = dialogue.on_grounding(&g);
     let mut asked = Vec::new();
+    let mut first_offered = Vec::new();
     while step.finished.is_none() {
         if let Some(point) = step.motion {
             // Pointing first; the question comes once the arm reports that it points.
@@ -76,6 +76,13 @@ fn asks_then_grasps_the_green_apple() {
             step = dialogue.on_motion_status(&done);
         }
         let question = step.question.expect("a question until the grasp");
+        if asked.is_empty() {
+            first_offered = question
+                .offered()
+                .iter()
+                .map(|v| shm_types::COLORS[usize::from(*v)])
+                .collect::<Vec<_>>();
+        }
         asked.push(question.text.as_str().to_owned());
         let answer = user.answer(&question, Some(target));
         step = dialogue.on_answer(&answer);
@@ -83,16 +90,15 @@ fn asks_then_grasps_the_green_apple() {
     }
     let (grasped, questions) = step.finished.unwrap();
     assert_eq!(grasped, target, "asked {asked:?}");
-    assert!(
-        questions >= 1,
-        "two green objects share a cell: the robot must ask"
-    );
+    assert!(questions >= 1, "two apples: the robot must ask");
     let grasp = step.motion.unwrap();
     assert_eq!(
         (grasp.kind, grasp.object_id),
         (MotionKind::Grasp as u8, g.objects[target].id)
     );
     assert!(asked[0].starts_with("what is the"), "{asked:?}");
+    // "give me the apple" leaves only the apples: the colour question offers their colours.
+    assert_eq!(first_offered, vec!["red", "green"], "{asked:?}");
     // The same query does not start again on the next frame.
     assert_eq!(dialogue.on_grounding(&g), Default::default());
 }
@@ -107,4 +113,43 @@ fn a_colour_vocabulary_off_the_wire_is_refused() {
             .starts_with("planner.attributes[0] (color): values must be"),
         "{e}"
     );
+}
+
+#[test]
+fn an_object_the_gripper_cannot_take_is_pointed_at_never_grasped() {
+    let config = Config::defaults().unwrap();
+    let mut g = GroundingResult {
+        query_id: 3,
+        ..Default::default()
+    };
+    // One candidate with all the belief: a plate, wider than the gripper opens.
+    let mut plate = shm_types::ObjectGrounding {
+        id: 7,
+        centroid_in_base_m: [0.5, 0.1, 0.01],
+        extent_m: [0.21, 0.2, 0.02],
+        grasp_status: shm_types::GraspStatus::TooWide as u32,
+        target_score: 1.0,
+        ..Default::default()
+    };
+    plate.color_prob[0] = 0.9;
+    plate.location_prob[4] = 1.0;
+    g.push(plate);
+    let mut dialogue = Dialogue::new(&config.planner).unwrap();
+    let step = dialogue.on_grounding(&g);
+    assert!(step.finished.is_none());
+    assert_eq!(step.declined, Some((0, shm_types::GraspStatus::TooWide)));
+    let say = step.question.unwrap();
+    assert_eq!(say.kind, shm_types::QuestionKind::Inform as u8);
+    assert!(
+        say.text.as_str().contains("wider than my gripper"),
+        "{}",
+        say.text.as_str()
+    );
+    let point = step.motion.unwrap();
+    assert_eq!(
+        (point.kind, point.object_id),
+        (MotionKind::PointAt as u8, 7)
+    );
+    // The episode is over: the same query does not start again.
+    assert_eq!(dialogue.on_grounding(&g), Default::default());
 }

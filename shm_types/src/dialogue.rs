@@ -41,6 +41,9 @@ crate::wire_code! {
         /// question (INGRESS- and REG-style baselines); `offered_values` holds one value per
         /// attribute in [`Attribute::ALL`] order.
         AskDescribe = 3,
+        /// Not a question: the robot says why it will not do something ("I can't pick that one
+        /// up: it is wider than my gripper"), pointing at `pointed_object`. Expects no answer.
+        Inform = 4,
     }
 }
 
@@ -120,7 +123,7 @@ impl Validate for DialogueQuestion {
                     )?;
                 }
             }
-            QuestionKind::AskPoint => index(
+            QuestionKind::AskPoint | QuestionKind::Inform => index(
                 "question.pointed_object",
                 u64::from(self.pointed_object),
                 MAX_OBJECTS,

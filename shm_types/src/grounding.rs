@@ -4,7 +4,35 @@ use crate::latency::LatencyTrail;
 use crate::pose::Pose;
 use crate::validate::{Rejection, Validate, count, finite, within};
 use crate::vocabulary::{N_COLORS, N_LOCATIONS};
+use crate::wire_code::WireCode;
 use iceoryx2::prelude::ZeroCopySend;
+
+crate::wire_code! {
+    /// Whether the gripper can take an object.
+    pub enum GraspStatus {
+        /// A collision-free top-down grasp was found.
+        Graspable = 0,
+        /// Wider than the gripper opens (0.08 m) across every side: point at it, never grasp.
+        TooWide = 1,
+        /// Every grasp tried collides with a neighbour or the table.
+        Blocked = 2,
+    }
+}
+
+impl ObjectGrounding {
+    /// Its grasp status; an unknown code reads as not graspable.
+    pub fn grasp(&self) -> GraspStatus {
+        u8::try_from(self.grasp_status)
+            .ok()
+            .and_then(|c| GraspStatus::decode("objects.grasp_status", c).ok())
+            .unwrap_or(GraspStatus::Blocked)
+    }
+
+    /// Whether the planner may grasp it.
+    pub fn is_graspable(&self) -> bool {
+        self.grasp() == GraspStatus::Graspable
+    }
+}
 
 /// Most candidate objects one grounding result carries.
 pub const MAX_OBJECTS: usize = 32;
@@ -21,14 +49,23 @@ pub struct ObjectGrounding {
     pub centre_px: [f64; 2],
     /// Centroid of the object's points in the robot base frame, m.
     pub centroid_in_base_m: [f64; 3],
-    /// Side lengths of the object's axis-aligned bounding box in the base frame, m.
+    /// Side lengths of the object's oriented box: along its major footprint axis, across it, and
+    /// its height above the table, m.
     pub extent_m: [f64; 3],
+    /// Direction of the box's major footprint axis: rotation about the base z axis from base x,
+    /// rad, in (-pi/2, pi/2].
+    pub yaw_rad: f64,
     /// Top-down grasp: pose of the TCP frame in the base frame at the grasp.
     pub grasp_in_base: Pose,
     /// Width of the object across the fingers at the grasp: the finger distance a successful
     /// grasp stops at (the controller opens wider before the approach), m.
     pub grasp_width_m: f64,
-    /// Target score s(x | q) of the grounding model for the current query (any real number).
+    /// Whether the gripper can take it: a [`GraspStatus`] code.
+    pub grasp_status: u32,
+    /// Zero; keeps the layout free of implicit padding.
+    pub reserved: u32,
+    /// Target score s(x | q) of the grounding model for the current query (any real number;
+    /// the planner's prior is max(s, 0) normalised).
     pub target_score: f64,
     /// Probability of each colour in [`crate::vocabulary::COLORS`] order, each in [0, 1].
     pub color_prob: [f64; N_COLORS],
@@ -44,8 +81,11 @@ impl Default for ObjectGrounding {
             centre_px: [0.0; 2],
             centroid_in_base_m: [0.0; 3],
             extent_m: [0.0; 3],
+            yaw_rad: 0.0,
             grasp_in_base: Pose::IDENTITY,
             grasp_width_m: 0.0,
+            grasp_status: GraspStatus::Graspable as u32,
+            reserved: 0,
             target_score: 0.0,
             color_prob: [0.0; N_COLORS],
             location_prob: [0.0; N_LOCATIONS],
@@ -59,6 +99,21 @@ impl ObjectGrounding {
         finite("objects.centre_px", &self.centre_px)?;
         finite("objects.centroid_in_base_m", &self.centroid_in_base_m)?;
         within("objects.extent_m", &self.extent_m, 0.0, 10.0)?;
+        within(
+            "objects.yaw_rad",
+            &[self.yaw_rad],
+            -core::f64::consts::PI,
+            core::f64::consts::PI,
+        )?;
+        match u8::try_from(self.grasp_status) {
+            Ok(code) => GraspStatus::decode("objects.grasp_status", code).map(|_| ())?,
+            Err(_) => {
+                return Err(Rejection::UnknownCode {
+                    field: "objects.grasp_status",
+                    value: self.grasp_status,
+                });
+            }
+        }
         self.grasp_in_base.check("objects.grasp_in_base")?;
         within("objects.grasp_width_m", &[self.grasp_width_m], 0.0, 1.0)?;
         finite("objects.target_score", &[self.target_score])?;
@@ -69,7 +124,7 @@ impl ObjectGrounding {
 
 /// Grounding of one query on one frame.
 #[derive(Debug, Clone, Copy, PartialEq, ZeroCopySend)]
-#[type_name("igrasp.GroundingResult.v1")]
+#[type_name("igrasp.GroundingResult.v2")]
 #[repr(C)]
 pub struct GroundingResult {
     /// Sequence number of the camera frame grounded.

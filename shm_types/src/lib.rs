@@ -36,7 +36,7 @@ pub use arm::{ArmState, GripperAction, GripperCommand, N_JOINTS, TorqueCommand, 
 pub use camera::{CameraFrameHeader, FrameView, Intrinsics, PinholeCamera, frame_payload_len};
 pub use controller::{ArmRecovery, ControllerMode, ControllerState, FaultCode, StopRequest};
 pub use dialogue::{AnswerKind, DialogueAnswer, DialogueQuestion, NO_OBJECT, Query, QuestionKind};
-pub use grounding::{GroundingResult, MAX_OBJECTS, ObjectGrounding};
+pub use grounding::{GraspStatus, GroundingResult, MAX_OBJECTS, ObjectGrounding};
 pub use latency::{LatencyTrail, Stage, monotonic_now_ns};
 pub use latency_report::LatencyReport;
 pub use motion::{FailureReason, MotionKind, MotionRequest, MotionState, MotionStatus};
@@ -59,8 +59,8 @@ assert_layout! {
     Pose: 56, 8;
     LatencyTrail: 64, 8;
     CameraFrameHeader: 184, 8;
-    ObjectGrounding: 328, 8;
-    GroundingResult: 10_592, 8;
+    ObjectGrounding: 344, 8;
+    GroundingResult: 11_104, 8;
     Query: 328, 8;
     DialogueQuestion: 360, 8;
     DialogueAnswer: 344, 8;

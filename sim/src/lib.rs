@@ -9,12 +9,17 @@
 //! The `sim` binary runs each as a process: `sim arm`, `sim camera`, `sim user`.
 
 pub mod arm_model;
+pub mod catalog;
 mod fake_arm;
+pub mod recorded;
+pub mod referring;
 mod renderer;
 mod scene;
+pub mod solid;
 mod user;
 
+pub use catalog::{Catalog, CatalogEntry, CatalogError};
 pub use fake_arm::{ArmMode, FakeArm, GraspableObject};
-pub use renderer::{frame_header, render};
-pub use scene::{DEFAULT_SCENE_TOML, Scene, SceneError, SceneObject, Table};
+pub use renderer::{Renderer, SensorNoise, frame_header, render};
+pub use scene::{DEFAULT_SCENE_TOML, Scene, SceneError, SceneLayout, SceneObject, Table};
 pub use user::{SimulatedUser, TargetTruth};

@@ -6,8 +6,8 @@ use shm_types::pacer::Pacer;
 use shm_types::process::{CommonArgs, Process, ProcessError, exit_with};
 use shm_types::{
     ArmRecovery, ArmState, CameraFrameHeader, DialogueAnswer, DialogueQuestion, GripperCommand,
-    GroundingResult, PinholeCamera, Query, Stage, Text, TorqueCommand, monotonic_now_ns,
-    vocabulary,
+    GroundingResult, PinholeCamera, Query, QuestionKind, Stage, Text, TorqueCommand,
+    monotonic_now_ns, vocabulary,
 };
 use sim::{FakeArm, Scene, SimulatedUser, TargetTruth};
 use std::path::PathBuf;
@@ -56,7 +56,9 @@ fn main() -> ExitCode {
 
 fn load_scene(file: &Option<PathBuf>) -> Result<Scene, ProcessError> {
     match file {
-        Some(f) => Scene::load(f),
+        Some(f) => sim::Catalog::builtin()
+            .map_err(sim::SceneError::from)
+            .and_then(|c| Scene::load(&c, f)),
         None => Scene::default_scene(),
     }
     .map_err(|e| ProcessError::Other(e.to_string()))
@@ -160,7 +162,7 @@ fn run_user(common: &CommonArgs, scene: &Scene) -> Result<(), ProcessError> {
     };
     query.trail.stamp(Stage::Captured);
     queries.send(query)?;
-    tracing::info!(query = %scene.query, target = %format!("{} {}", target.color, target.name), "said");
+    tracing::info!(query = %scene.query, target = %format!("{} {}", target.color(), target.entry.name), "said");
     p.ready();
     let mut latest: Option<GroundingResult> = None;
     while p.ipc.wait(Duration::from_millis(5)) {
@@ -168,6 +170,10 @@ fn run_user(common: &CommonArgs, scene: &Scene) -> Result<(), ProcessError> {
             latest = Some(g);
         }
         while let Some(question) = questions.receive()? {
+            if question.kind() == Ok(QuestionKind::Inform) {
+                tracing::info!(said = question.text.as_str(), "heard");
+                continue;
+            }
             let target_index = latest.as_ref().and_then(|g| nearest_object(g, centre));
             let answer = user.answer(&question, target_index);
             tracing::info!(

@@ -1,14 +1,18 @@
-//! A synthetic tabletop scene: boxes on a table, one of them the user's target.
+//! A synthetic tabletop: objects of the [`Catalog`] standing on a table, one of them the user's
+//! target. A scene comes from a file (`sim/scene.toml` is the default) or from a seed.
 
+use crate::catalog::{Catalog, CatalogEntry, CatalogError};
 use glam::{Vec2, Vec3};
+use rand::{RngExt, SeedableRng};
+use rand_chacha::ChaCha8Rng;
 use serde::Deserialize;
-use shm_types::{Attribute, MAX_OBJECTS};
+use shm_types::MAX_OBJECTS;
 use std::path::{Path, PathBuf};
 
 /// The default scene, `sim/scene.toml`.
 pub const DEFAULT_SCENE_TOML: &str = include_str!("../scene.toml");
 
-/// Why a scene file was refused.
+/// Why a scene was refused.
 #[derive(Debug, thiserror::Error)]
 pub enum SceneError {
     /// Unreadable file.
@@ -27,71 +31,146 @@ pub enum SceneError {
         /// What is wrong, naming the key.
         message: String,
     },
+    /// The catalog itself was refused.
+    #[error(transparent)]
+    Catalog(#[from] CatalogError),
 }
 
-/// The table top.
-#[derive(Debug, Clone, Deserialize)]
+/// The table top: a rectangle in the base frame's x-y plane.
+#[derive(Debug, Clone, Deserialize, PartialEq)]
 #[serde(deny_unknown_fields)]
 pub struct Table {
     /// Corner with the smallest x and y, base frame, m.
     pub min_m: [f32; 2],
     /// Corner with the largest x and y, base frame, m.
     pub max_m: [f32; 2],
+    /// Height of the top, base frame z, m.
+    #[serde(default)]
+    pub top_z_m: f32,
     /// Colour, 8-bit RGB.
     pub rgb: [u8; 3],
 }
 
-/// One object: an axis-aligned box standing on the table.
-#[derive(Debug, Clone, Deserialize)]
+impl Default for Table {
+    fn default() -> Self {
+        Self {
+            min_m: [0.25, -0.45],
+            max_m: [0.85, 0.45],
+            top_z_m: 0.0,
+            rgb: [150, 111, 80],
+        }
+    }
+}
+
+#[derive(Deserialize)]
 #[serde(deny_unknown_fields)]
+struct ObjectSpec {
+    kind: String,
+    position_m: [f32; 2],
+    #[serde(default)]
+    yaw_rad: f32,
+    #[serde(default = "half")]
+    scale: f32,
+}
+
+fn half() -> f32 {
+    0.5
+}
+
+#[derive(Deserialize)]
+#[serde(deny_unknown_fields)]
+struct SceneFile {
+    query: String,
+    target: usize,
+    #[serde(default)]
+    table: Table,
+    objects: Vec<ObjectSpec>,
+}
+
+/// One object standing on the table.
+#[derive(Debug, Clone, PartialEq)]
 pub struct SceneObject {
-    /// Category ("apple").
-    pub name: String,
-    /// Colour word, one of [`shm_types::COLORS`].
-    pub color: String,
-    /// Rendered colour, 8-bit RGB.
-    pub rgb: [u8; 3],
-    /// Centre of the footprint on the table (x, y), base frame, m.
+    /// Ground-truth identifier, 1-based in scene order (0 is the background in label images).
+    pub id: u32,
+    /// Its catalog entry.
+    pub entry: CatalogEntry,
+    /// Centre of the footprint (x, y), base frame, m.
     pub position_m: [f32; 2],
-    /// Side lengths (x, y, z), m.
+    /// Rotation of the object frame about the base z axis, rad.
+    pub yaw_rad: f32,
+    /// Size along the object frame's axes (x, y, z), m.
     pub size_m: [f32; 3],
+    /// Height of the table top it stands on, base frame z, m.
+    pub base_z_m: f32,
 }
 
 impl SceneObject {
-    /// Smallest corner of the box, base frame, m.
-    pub fn min_corner(&self) -> Vec3 {
-        let s = Vec3::from(self.size_m);
-        Vec3::new(
-            self.position_m[0] - s.x / 2.0,
-            self.position_m[1] - s.y / 2.0,
-            0.0,
-        )
+    /// Category ("apple").
+    pub fn category(&self) -> &str {
+        &self.entry.category
     }
 
-    /// Largest corner of the box, base frame, m.
-    pub fn max_corner(&self) -> Vec3 {
-        let s = Vec3::from(self.size_m);
-        Vec3::new(
-            self.position_m[0] + s.x / 2.0,
-            self.position_m[1] + s.y / 2.0,
-            s.z,
-        )
-    }
-
-    /// Centre of the box, base frame, m.
-    pub fn centre(&self) -> Vec3 {
-        (self.min_corner() + self.max_corner()) / 2.0
-    }
-
-    /// Index of the colour word in [`shm_types::COLORS`] (checked on load).
+    /// Index of the dominant colour in [`shm_types::COLORS`].
     pub fn color_index(&self) -> usize {
-        Attribute::Color.value_index(&self.color).unwrap_or(0)
+        self.entry.color_indices()[0]
+    }
+
+    /// The dominant colour word.
+    pub fn color(&self) -> &str {
+        &self.entry.colors[0]
+    }
+
+    /// Centre of the object's box, base frame, m.
+    pub fn centre(&self) -> Vec3 {
+        Vec3::new(
+            self.position_m[0],
+            self.position_m[1],
+            self.base_z_m + self.size_m[2] / 2.0,
+        )
+    }
+
+    /// Half the footprint's diagonal: no point of the object is further from its axis, m.
+    pub fn footprint_radius_m(&self) -> f32 {
+        Vec2::new(self.size_m[0], self.size_m[1]).length() / 2.0
+    }
+
+    /// Side lengths of the object's axis-aligned box in the base frame, m.
+    pub fn aabb_size_m(&self) -> [f32; 3] {
+        let (s, c) = self.yaw_rad.sin_cos();
+        let [x, y, z] = self.size_m;
+        [x * c.abs() + y * s.abs(), x * s.abs() + y * c.abs(), z]
+    }
+}
+
+/// How [`Scene::generate`] lays out a scene.
+#[derive(Debug, Clone, PartialEq)]
+pub struct SceneLayout {
+    /// Fewest objects.
+    pub min_objects: usize,
+    /// Most objects.
+    pub max_objects: usize,
+    /// The table.
+    pub table: Table,
+    /// Region the footprint centres are drawn from: (min x, min y), (max x, max y), base frame, m.
+    pub region_m: ([f32; 2], [f32; 2]),
+    /// Clearance between the footprints of two objects, m.
+    pub gap_m: f32,
+}
+
+impl Default for SceneLayout {
+    fn default() -> Self {
+        Self {
+            min_objects: 8,
+            max_objects: 10,
+            table: Table::default(),
+            region_m: ([0.33, -0.33], [0.77, 0.33]),
+            gap_m: 0.02,
+        }
     }
 }
 
 /// A scene and the user's intent in it.
-#[derive(Debug, Clone, Deserialize)]
-#[serde(deny_unknown_fields)]
+#[derive(Debug, Clone, PartialEq)]
 pub struct Scene {
     /// What the user says.
     pub query: String,
@@ -104,76 +183,149 @@ pub struct Scene {
 }
 
 impl Scene {
-    /// The objects as the fake gripper sees them: boxes standing on the table (z = 0).
-    pub fn graspable_objects(&self) -> Vec<crate::GraspableObject> {
-        self.objects
-            .iter()
-            .map(|o| {
-                let s = o.size_m.map(f64::from);
-                crate::GraspableObject {
-                    centre_in_base_m: [
-                        f64::from(o.position_m[0]),
-                        f64::from(o.position_m[1]),
-                        s[2] / 2.0,
-                    ],
-                    size_m: s,
-                }
-            })
-            .collect()
-    }
-
-    /// The default scene.
+    /// The default scene with the built-in catalog.
     pub fn default_scene() -> Result<Self, SceneError> {
-        Self::parse(Path::new("<embedded sim/scene.toml>"), DEFAULT_SCENE_TOML)
+        Self::parse(
+            &Catalog::builtin()?,
+            Path::new("<embedded sim/scene.toml>"),
+            DEFAULT_SCENE_TOML,
+        )
     }
 
-    /// Loads a scene file.
-    pub fn load(file: &Path) -> Result<Self, SceneError> {
+    /// Loads a scene file whose objects are kinds of `catalog`.
+    pub fn load(catalog: &Catalog, file: &Path) -> Result<Self, SceneError> {
         let text = std::fs::read_to_string(file).map_err(|source| SceneError::Read {
             file: file.to_path_buf(),
             source,
         })?;
-        Self::parse(file, &text)
+        Self::parse(catalog, file, &text)
     }
 
     /// Parses and checks a scene (`file` names it in errors).
-    pub fn parse(file: &Path, text: &str) -> Result<Self, SceneError> {
+    pub fn parse(catalog: &Catalog, file: &Path, text: &str) -> Result<Self, SceneError> {
         let invalid = |message: String| SceneError::Invalid {
             file: file.to_path_buf(),
             message,
         };
-        let scene: Scene =
+        let spec: SceneFile =
             toml::from_str(text).map_err(|e| invalid(e.to_string().trim_end().to_owned()))?;
-        if scene.objects.is_empty() || scene.objects.len() > MAX_OBJECTS {
+        if spec.objects.is_empty() || spec.objects.len() > MAX_OBJECTS {
             return Err(invalid(format!(
                 "`objects` has {} entries; allowed 1 to {MAX_OBJECTS}",
-                scene.objects.len()
+                spec.objects.len()
             )));
         }
-        if scene.target >= scene.objects.len() {
+        if spec.target >= spec.objects.len() {
             return Err(invalid(format!(
                 "`target` = {} is not an index below {}",
-                scene.target,
-                scene.objects.len()
+                spec.target,
+                spec.objects.len()
             )));
         }
-        for (i, o) in scene.objects.iter().enumerate() {
-            if Attribute::Color.value_index(&o.color).is_none() {
-                return Err(invalid(format!(
-                    "`objects[{i}].color` = {:?} is not one of {:?}",
-                    o.color,
-                    shm_types::COLORS
-                )));
-            }
-            if !o.size_m.iter().chain(&o.position_m).all(|v| v.is_finite())
-                || o.size_m.iter().any(|s| *s <= 0.0 || *s > 1.0)
+        let t = &spec.table;
+        if !(t.min_m.iter().chain(&t.max_m).all(|v| v.is_finite())
+            && t.top_z_m.is_finite()
+            && t.min_m[0] < t.max_m[0]
+            && t.min_m[1] < t.max_m[1])
+        {
+            return Err(invalid(
+                "`table`: min_m must be below max_m, all finite".into(),
+            ));
+        }
+        let mut objects = Vec::with_capacity(spec.objects.len());
+        for (i, o) in spec.objects.iter().enumerate() {
+            let entry = catalog.entry(&o.kind).ok_or_else(|| {
+                invalid(format!(
+                    "`objects[{i}].kind` = {:?} is not in the catalog",
+                    o.kind
+                ))
+            })?;
+            if !(o.position_m.iter().all(|v| v.is_finite())
+                && o.yaw_rad.is_finite()
+                && (0.0..=1.0).contains(&o.scale))
             {
                 return Err(invalid(format!(
-                    "`objects[{i}]`: sizes must be in (0, 1] m and positions finite"
+                    "`objects[{i}]`: position and yaw must be finite, scale in [0, 1]"
                 )));
             }
+            objects.push(SceneObject {
+                id: i as u32 + 1,
+                entry: entry.clone(),
+                position_m: o.position_m,
+                yaw_rad: o.yaw_rad,
+                size_m: entry.size_at(o.scale),
+                base_z_m: t.top_z_m,
+            });
         }
-        Ok(scene)
+        Ok(Self {
+            query: spec.query,
+            target: spec.target,
+            table: spec.table,
+            objects,
+        })
+    }
+
+    /// A random scene: objects drawn from `catalog` (a kind at most twice), sizes, yaws and
+    /// non-overlapping positions from `seed`. The target is object 0 and the query "give me
+    /// the <category>"; callers that evaluate referring expressions choose their own.
+    pub fn generate(catalog: &Catalog, layout: &SceneLayout, seed: u64) -> Self {
+        let mut rng = ChaCha8Rng::seed_from_u64(seed);
+        let n = rng.random_range(layout.min_objects..=layout.max_objects.max(layout.min_objects));
+        let n = n.min(MAX_OBJECTS);
+        let mut objects: Vec<SceneObject> = Vec::with_capacity(n);
+        let (lo, hi) = layout.region_m;
+        let mut attempts = 0;
+        while objects.len() < n && attempts < 2000 {
+            attempts += 1;
+            let entry = &catalog.entries[rng.random_range(0..catalog.entries.len())];
+            if objects
+                .iter()
+                .filter(|o| o.entry.name == entry.name)
+                .count()
+                >= 2
+            {
+                continue;
+            }
+            let candidate = SceneObject {
+                id: objects.len() as u32 + 1,
+                entry: entry.clone(),
+                position_m: [
+                    rng.random_range(lo[0]..hi[0]),
+                    rng.random_range(lo[1]..hi[1]),
+                ],
+                yaw_rad: rng.random_range(-std::f32::consts::PI..std::f32::consts::PI),
+                size_m: entry.size_at(rng.random_range(0.0..1.0)),
+                base_z_m: layout.table.top_z_m,
+            };
+            let clear = objects.iter().all(|o| {
+                let d = Vec2::from(o.position_m).distance(Vec2::from(candidate.position_m));
+                d > o.footprint_radius_m() + candidate.footprint_radius_m() + layout.gap_m
+            });
+            if clear {
+                objects.push(candidate);
+            }
+        }
+        let query = format!("give me the {}", objects[0].category());
+        Self {
+            query,
+            target: 0,
+            table: layout.table.clone(),
+            objects,
+        }
+    }
+
+    /// The objects as the fake gripper sees them: their axis-aligned boxes on the table.
+    pub fn graspable_objects(&self) -> Vec<crate::GraspableObject> {
+        self.objects
+            .iter()
+            .map(|o| {
+                let c = o.centre();
+                crate::GraspableObject {
+                    centre_in_base_m: [f64::from(c.x), f64::from(c.y), f64::from(c.z)],
+                    size_m: o.aabb_size_m().map(f64::from),
+                }
+            })
+            .collect()
     }
 
     /// The target object.
@@ -194,22 +346,47 @@ mod tests {
     #[test]
     fn default_scene_loads() {
         let s = Scene::default_scene().unwrap();
-        assert_eq!(s.target_object().name, "apple");
-        assert_eq!(s.target_object().color, "green");
-        assert!((s.target_object().centre().z - 0.035).abs() < 1e-6);
+        assert_eq!(s.target_object().category(), "apple");
+        assert_eq!(s.target_object().color(), "green");
+        let h = s.target_object().size_m[2];
+        assert!((s.target_object().centre().z - h / 2.0).abs() < 1e-6);
     }
 
     #[test]
     fn bad_scenes_name_the_key() {
-        let base = DEFAULT_SCENE_TOML.replace("target = 1", "target = 6");
-        let e = Scene::parse(Path::new("s.toml"), &base)
-            .unwrap_err()
-            .to_string();
-        assert!(e.contains("`target` = 6"), "{e}");
-        let bad = DEFAULT_SCENE_TOML.replace("color = \"blue\"", "color = \"teal\"");
-        let e = Scene::parse(Path::new("s.toml"), &bad)
-            .unwrap_err()
-            .to_string();
-        assert!(e.contains("objects[4].color") && e.contains("teal"), "{e}");
+        let catalog = Catalog::builtin().unwrap();
+        let parse = |text: &str| {
+            Scene::parse(&catalog, Path::new("s.toml"), text)
+                .unwrap_err()
+                .to_string()
+        };
+        let e = parse(&DEFAULT_SCENE_TOML.replace("target = 1", "target = 60"));
+        assert!(e.contains("`target` = 60"), "{e}");
+        let e = parse(&DEFAULT_SCENE_TOML.replacen("kind = \"pear\"", "kind = \"teapot\"", 1));
+        assert!(e.contains("objects[2].kind") && e.contains("teapot"), "{e}");
+    }
+
+    #[test]
+    fn generated_scenes_are_seeded_and_never_overlap() {
+        let catalog = Catalog::builtin().unwrap();
+        let layout = SceneLayout::default();
+        for seed in 0..20 {
+            let s = Scene::generate(&catalog, &layout, seed);
+            assert_eq!(s, Scene::generate(&catalog, &layout, seed));
+            assert!((8..=10).contains(&s.objects.len()), "seed {seed}");
+            for (i, a) in s.objects.iter().enumerate() {
+                for b in &s.objects[i + 1..] {
+                    let d = Vec2::from(a.position_m).distance(Vec2::from(b.position_m));
+                    assert!(
+                        d > a.footprint_radius_m() + b.footprint_radius_m(),
+                        "seed {seed}"
+                    );
+                }
+            }
+        }
+        assert_ne!(
+            Scene::generate(&catalog, &layout, 1),
+            Scene::generate(&catalog, &layout, 2)
+        );
     }
 }

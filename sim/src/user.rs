@@ -82,6 +82,7 @@ impl SimulatedUser {
                     .all(|(&v, &a)| usize::from(v) == self.truth.value(a));
                 self.yes_no(&mut answer, fits);
             }
+            Ok(QuestionKind::Inform) => answer.text = Text::new("ok"),
             Err(_) => answer.text = Text::new("I don't understand"),
         }
         answer

@@ -13,15 +13,17 @@ use parry3d::math::{Pose, Rotation, Vector};
 use parry3d::query;
 use parry3d::shape::{Cuboid, SharedShape};
 
-/// An object to keep clear of: an axis-aligned box in the base frame.
+/// An object to keep clear of: a box in the base frame, turned about the base z axis.
 #[derive(Debug, Clone, Copy, PartialEq)]
 pub struct Obstacle {
     /// Perception's object id.
     pub id: u64,
     /// Centre, base frame, m.
     pub centre_in_base_m: [f64; 3],
-    /// Side lengths along the base axes, m.
+    /// Side lengths along the box's own axes (x turned by `yaw_rad`), m.
     pub extent_m: [f64; 3],
+    /// Rotation of the box about the base z axis, rad.
+    pub yaw_rad: f64,
 }
 
 /// What a configuration runs into.
@@ -183,7 +185,10 @@ impl CollisionChecker {
         }
         for o in obstacles {
             let c = o.centre_in_base_m;
-            let pose = Pose::from_translation(Vector::new(c[0] as f32, c[1] as f32, c[2] as f32));
+            let pose = Pose::from_parts(
+                Vector::new(c[0] as f32, c[1] as f32, c[2] as f32),
+                Rotation::from_rotation_z(o.yaw_rad as f32),
+            );
             let e = o.extent_m;
             let cuboid = Cuboid::new(Vector::new(
                 (e[0] / 2.0).max(1e-4) as f32,
@@ -347,8 +352,18 @@ mod tests {
             id: 7,
             centre_in_base_m: [tcp.x, tcp.y, tcp.z - 0.02],
             extent_m: [0.06, 0.06, 0.06],
+            yaw_rad: 0.0,
         };
         assert_eq!(c.check(&READY_Q, &[box_under]), Ok(()));
+        // A long thin object fits between the fingers along one direction only: its yaw counts.
+        let mut thin = Obstacle {
+            extent_m: [0.2, 0.03, 0.06],
+            ..box_under
+        };
+        let along = c.check(&READY_Q, &[thin]).is_ok();
+        thin.yaw_rad = std::f64::consts::FRAC_PI_2;
+        let across = c.check(&READY_Q, &[thin]).is_ok();
+        assert!(along != across, "along {along}, across {across}");
         box_under.extent_m = [0.2, 0.2, 0.06];
         assert!(matches!(
             c.check(&READY_Q, &[box_under]),

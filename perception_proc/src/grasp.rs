@@ -1,0 +1,272 @@
+//! Top-down grasp poses from an object's oriented box: the fingers close across the narrower
+//! horizontal side, and the finger and hand boxes of the Panda gripper are checked with parry3d
+//! against the neighbouring objects and the table over several yaws; the best free one is kept.
+
+use crate::objectness::Cluster;
+use crate::plane::TablePlane;
+use glam::{DVec3, Vec3};
+use parry3d::math::{Pose, Rotation, Vector};
+use parry3d::query;
+use parry3d::shape::Cuboid;
+use shm_types::Pose as WirePose;
+use shm_types::motion::MAX_GRIPPER_WIDTH_M;
+
+/// Finger pad size: along the closing direction, across it, and height, m.
+const FINGER_M: [f32; 3] = [0.02, 0.022, 0.054];
+/// Lowest point of a finger below the TCP, m.
+const FINGER_BELOW_TCP_M: f32 = 0.008;
+/// The hand body: along the closing direction, across it, height, m; its underside sits this
+/// far above the TCP.
+const HAND_M: [f32; 3] = [0.204, 0.064, 0.065];
+const HAND_ABOVE_TCP_M: f32 = 0.045;
+/// How far below its top the TCP closes on an object, m (at most half its height).
+const GRASP_DEPTH_M: f64 = 0.03;
+
+/// Why an object cannot be grasped.
+#[derive(Debug, Clone, Copy, PartialEq, Eq)]
+pub enum GraspVerdict {
+    /// A collision-free grasp exists.
+    Graspable,
+    /// Wider than the gripper opens across every side.
+    TooWide,
+    /// Every yaw tried collides with a neighbour or the table.
+    Blocked,
+}
+
+/// A grasp for one object.
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct Grasp {
+    /// TCP pose in the base frame (z axis down, fingers closing along its y axis).
+    pub tcp_in_base: WirePose,
+    /// Object width across the fingers, m.
+    pub width_m: f64,
+    /// Whether it may be grasped.
+    pub verdict: GraspVerdict,
+}
+
+/// The grasp planner's parameters.
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct GraspPlanner {
+    /// Clearance from neighbours and the table, m.
+    pub clearance_m: f64,
+    /// Opening beyond the object's width before closing, m (capped at the gripper's 0.08 m).
+    pub margin_m: f64,
+}
+
+/// An object's oriented box standing on the table: centre, half extents, yaw.
+struct Obstacle {
+    pose: Pose,
+    shape: Cuboid,
+}
+
+fn obstacle(c: &Cluster, inflate: f32) -> Obstacle {
+    let a = c.major_axis_in_base;
+    let yaw = a[1].atan2(a[0]) as f32;
+    let e = c.extent_m.map(|v| v as f32);
+    Obstacle {
+        pose: Pose::from_parts(
+            Vec3::from(c.centroid_in_base_m.map(|v| v as f32)),
+            Rotation::from_rotation_z(yaw),
+        ),
+        shape: Cuboid::new(Vector::new(
+            e[0] / 2.0 + inflate,
+            e[1] / 2.0 + inflate,
+            e[2] / 2.0 + inflate,
+        )),
+    }
+}
+
+impl GraspPlanner {
+    /// The grasp of `clusters[index]` among the others, above `plane`.
+    pub fn plan(&self, clusters: &[Cluster], index: usize, plane: &TablePlane) -> Grasp {
+        let c = &clusters[index];
+        let major = DVec3::from(c.major_axis_in_base);
+        let minor = DVec3::Z.cross(major).normalize_or(DVec3::Y);
+        let [length, width, height] = c.extent_m;
+        let top = c.top_in_base_m[2].max(c.centroid_in_base_m[2] + height / 2.0);
+        let tcp_z = (top - GRASP_DEPTH_M).max(top - height / 2.0);
+        let centre = DVec3::new(c.centroid_in_base_m[0], c.centroid_in_base_m[1], tcp_z);
+        // Close across the narrow side first; across the long side only if it fits too.
+        let mut options: Vec<(DVec3, f64)> = Vec::with_capacity(8);
+        for (dir, w) in [(minor, width), (major, length)] {
+            if w <= MAX_GRIPPER_WIDTH_M {
+                for tilt in [0.0f64, 15.0, -15.0, 30.0, -30.0] {
+                    let (s, co) = tilt.to_radians().sin_cos();
+                    let d = DVec3::new(dir.x * co - dir.y * s, dir.x * s + dir.y * co, 0.0);
+                    // Turning the fingers off the box's axis widens what they must span.
+                    let span = w * co.abs() + if dir == minor { length } else { width } * s.abs();
+                    if span <= MAX_GRIPPER_WIDTH_M {
+                        options.push((d, span));
+                    }
+                }
+            }
+        }
+        let pose_of = |dir: DVec3| {
+            // Fingers close along the TCP's y axis: y = (sin yaw, -cos yaw).
+            let mut yaw = dir.x.atan2(-dir.y);
+            if yaw > std::f64::consts::FRAC_PI_2 {
+                yaw -= std::f64::consts::PI;
+            } else if yaw <= -std::f64::consts::FRAC_PI_2 {
+                yaw += std::f64::consts::PI;
+            }
+            WirePose {
+                translation_m: centre.to_array(),
+                rotation_xyzw: [(yaw / 2.0).cos(), (yaw / 2.0).sin(), 0.0, 0.0],
+            }
+        };
+        let Some(&(first_dir, first_width)) = options.first() else {
+            return Grasp {
+                tcp_in_base: pose_of(minor),
+                width_m: width.min(MAX_GRIPPER_WIDTH_M),
+                verdict: GraspVerdict::TooWide,
+            };
+        };
+        let neighbours: Vec<Obstacle> = clusters
+            .iter()
+            .enumerate()
+            .filter(|(k, _)| *k != index)
+            .map(|(_, o)| obstacle(o, self.clearance_m as f32))
+            .collect();
+        for &(dir, span) in &options {
+            if self.is_free(centre, dir, span, &neighbours, plane) {
+                return Grasp {
+                    tcp_in_base: pose_of(dir),
+                    width_m: span,
+                    verdict: GraspVerdict::Graspable,
+                };
+            }
+        }
+        Grasp {
+            tcp_in_base: pose_of(first_dir),
+            width_m: first_width,
+            verdict: GraspVerdict::Blocked,
+        }
+    }
+
+    /// Whether the open gripper at `tcp` closing along `dir` clears every neighbour and keeps
+    /// its fingertips above the table.
+    fn is_free(
+        &self,
+        tcp: DVec3,
+        dir: DVec3,
+        span: f64,
+        neighbours: &[Obstacle],
+        plane: &TablePlane,
+    ) -> bool {
+        let tip = tcp - DVec3::Z * f64::from(FINGER_BELOW_TCP_M);
+        if plane.height(tip) < self.clearance_m {
+            return false;
+        }
+        let yaw = dir.y.atan2(dir.x) as f32;
+        let rot = Rotation::from_rotation_z(yaw);
+        let at = |v: DVec3| Vec3::new(v.x as f32, v.y as f32, v.z as f32);
+        let opening = (span + self.margin_m).min(MAX_GRIPPER_WIDTH_M);
+        let half_open = opening / 2.0 + f64::from(FINGER_M[0]) / 2.0;
+        let finger_z = f64::from(FINGER_M[2]) / 2.0 - f64::from(FINGER_BELOW_TCP_M);
+        let finger = Cuboid::new(Vector::from(FINGER_M) / 2.0);
+        let hand = Cuboid::new(Vector::from(HAND_M) / 2.0);
+        let parts = [
+            (
+                Pose::from_parts(at(tcp + dir * half_open + DVec3::Z * finger_z), rot),
+                finger,
+            ),
+            (
+                Pose::from_parts(at(tcp - dir * half_open + DVec3::Z * finger_z), rot),
+                finger,
+            ),
+            (
+                Pose::from_parts(
+                    at(tcp + DVec3::Z * f64::from(HAND_ABOVE_TCP_M + HAND_M[2] / 2.0)),
+                    rot,
+                ),
+                hand,
+            ),
+        ];
+        parts.iter().all(|(pose, shape)| {
+            neighbours.iter().all(|o| {
+                // An unsupported pair would be an error: count it as a collision.
+                query::intersection_test(pose, shape, &o.pose, &o.shape)
+                    .is_ok_and(|i| !i.intersecting)
+            })
+        })
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    fn cluster(x: f64, y: f64, extent: [f64; 3], yaw: f64) -> Cluster {
+        Cluster {
+            label: 1,
+            pixels: 500,
+            bbox_px: [0.0; 4],
+            centre_px: [0.0; 2],
+            image_axis_rad: 0.0,
+            mean_depth_m: 1.0,
+            centroid_in_base_m: [x, y, extent[2] / 2.0],
+            extent_m: extent,
+            major_axis_in_base: [yaw.cos(), yaw.sin(), 0.0],
+            top_in_base_m: [x, y, extent[2]],
+        }
+    }
+
+    const TABLE: TablePlane = TablePlane {
+        normal: DVec3::Z,
+        offset: 0.0,
+        support: 1.0,
+    };
+    const PLANNER: GraspPlanner = GraspPlanner {
+        clearance_m: 0.005,
+        margin_m: 0.01,
+    };
+
+    /// Direction the fingers close along for a wire pose: the TCP's y axis.
+    fn closing(p: &WirePose) -> [f64; 3] {
+        p.rotate([0.0, 1.0, 0.0])
+    }
+
+    #[test]
+    fn closes_across_the_narrow_side_and_marks_wide_objects() {
+        // A banana along base x: the fingers close along y.
+        let banana = [cluster(0.5, 0.0, [0.18, 0.04, 0.04], 0.0)];
+        let g = PLANNER.plan(&banana, 0, &TABLE);
+        assert_eq!(g.verdict, GraspVerdict::Graspable);
+        assert!(
+            closing(&g.tcp_in_base)[1].abs() > 0.99,
+            "{:?}",
+            closing(&g.tcp_in_base)
+        );
+        assert!((g.width_m - 0.04).abs() < 1e-9);
+        assert!((g.tcp_in_base.translation_m[2] - 0.02).abs() < 1e-9);
+        let plate = [cluster(0.5, 0.0, [0.21, 0.2, 0.02], 0.3)];
+        assert_eq!(
+            PLANNER.plan(&plate, 0, &TABLE).verdict,
+            GraspVerdict::TooWide
+        );
+    }
+
+    #[test]
+    fn turns_away_from_a_neighbour_or_reports_blocked() {
+        // A can with a box just beside it along y: closing along y would put a finger in it.
+        let can = cluster(0.5, 0.0, [0.066, 0.066, 0.12], 0.0);
+        let wall = cluster(0.5, 0.075, [0.3, 0.04, 0.2], 0.0);
+        let g = PLANNER.plan(&[can, wall], 0, &TABLE);
+        assert_eq!(g.verdict, GraspVerdict::Graspable);
+        assert!(
+            closing(&g.tcp_in_base)[1].abs() < 0.9,
+            "{:?}",
+            closing(&g.tcp_in_base)
+        );
+        // Walled in on all four sides: nothing fits.
+        let others = [
+            cluster(0.5, 0.075, [0.3, 0.04, 0.2], 0.0),
+            cluster(0.5, -0.075, [0.3, 0.04, 0.2], 0.0),
+            cluster(0.575, 0.0, [0.04, 0.3, 0.2], 0.0),
+            cluster(0.425, 0.0, [0.04, 0.3, 0.2], 0.0),
+        ];
+        let mut all = vec![can];
+        all.extend(others);
+        assert_eq!(PLANNER.plan(&all, 0, &TABLE).verdict, GraspVerdict::Blocked);
+    }
+}

@@ -1,0 +1,376 @@
+//! Class-agnostic objectness from depth, so unknown objects are found too: the table plane is
+//! fitted ([`PlaneFit`]), the pixels whose point stands on it are grouped by 4-connectivity with a
+//! 3D gap test (touching objects at different depths stay apart), and small groups are dropped.
+
+use crate::plane::{PlaneFit, TablePlane};
+use glam::{DVec2, DVec3};
+use igrasp_config::PerceptionConfig;
+use shm_types::{FrameView, PinholeCamera};
+
+/// Share of `min_height_m` down to which an object grows once started.
+const HYSTERESIS: f64 = 0.5;
+
+/// Most clusters kept per frame (the largest).
+pub const MAX_CLUSTERS: usize = 64;
+
+/// Objectness parameters.
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct ObjectnessConfig {
+    /// Table plane fit.
+    pub plane: PlaneFit,
+    /// Lowest height above the plane that counts as an object, m.
+    pub min_height_m: f64,
+    /// Highest, m.
+    pub max_height_m: f64,
+    /// Largest 3D distance between neighbouring pixels of one object, m.
+    pub max_gap_m: f64,
+    /// Fewest pixels an object covers.
+    pub min_pixels: usize,
+}
+
+impl ObjectnessConfig {
+    /// From the `[perception]` section.
+    pub fn from_config(c: &PerceptionConfig) -> Self {
+        Self {
+            plane: PlaneFit {
+                inlier_m: c.plane_inlier_m,
+                iterations: c.plane_iterations,
+                min_support: 0.15,
+            },
+            min_height_m: c.min_height_m,
+            max_height_m: c.max_height_m,
+            max_gap_m: c.max_gap_m,
+            min_pixels: c.min_pixels as usize,
+        }
+    }
+}
+
+/// One object found: its pixels are those of `label` in [`Objectness::labels`].
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct Cluster {
+    /// Its value in the label image (1-based).
+    pub label: u32,
+    /// Pixels covered.
+    pub pixels: usize,
+    /// 2D box (u_min, v_min, u_max, v_max), pixels.
+    pub bbox_px: [f64; 4],
+    /// Mean pixel position (u, v), pixels.
+    pub centre_px: [f64; 2],
+    /// Direction of the mask's major axis in the image, rad from +u towards +v.
+    pub image_axis_rad: f64,
+    /// Mean depth of the pixels (optical z), m.
+    pub mean_depth_m: f64,
+    /// Centre of the oriented box (footprint centre, half height), base frame, m.
+    pub centroid_in_base_m: [f64; 3],
+    /// Oriented box sides: along the major footprint axis, across it, and height above the
+    /// table, m.
+    pub extent_m: [f64; 3],
+    /// Unit major footprint axis, base frame (in the table plane).
+    pub major_axis_in_base: [f64; 3],
+    /// Highest point above the table plane, base frame, m.
+    pub top_in_base_m: [f64; 3],
+}
+
+/// Sums over one cluster's pixels.
+#[derive(Debug, Clone, Copy)]
+struct Moments {
+    n: f64,
+    uv: DVec2,
+    uu: f64,
+    uv_cross: f64,
+    vv: f64,
+    uv_min: DVec2,
+    uv_max: DVec2,
+}
+
+impl Moments {
+    const EMPTY: Self = Self {
+        n: 0.0,
+        uv: DVec2::ZERO,
+        uu: 0.0,
+        uv_cross: 0.0,
+        vv: 0.0,
+        uv_min: DVec2::splat(f64::INFINITY),
+        uv_max: DVec2::splat(f64::NEG_INFINITY),
+    };
+}
+
+/// The objectness stage. Buffers are sized for the frame and reused.
+#[derive(Debug)]
+pub struct Objectness {
+    config: ObjectnessConfig,
+    /// Base-frame point per pixel, m; NaN without depth.
+    points: Vec<DVec3>,
+    /// Height above the plane per pixel, m; NaN without depth.
+    heights: Vec<f64>,
+    /// Cluster label per pixel (0: none).
+    labels: Vec<u32>,
+    samples: Vec<DVec3>,
+    queue: Vec<u32>,
+    members: Vec<u32>,
+    along: Vec<f64>,
+    across: Vec<f64>,
+    member_heights: Vec<f64>,
+    clusters: Vec<Cluster>,
+    plane: Option<TablePlane>,
+    /// Camera position and optical axis of the last frame, base frame.
+    eye: DVec3,
+    optical_axis: DVec3,
+}
+
+impl Objectness {
+    /// A stage for `config`.
+    pub fn new(config: ObjectnessConfig) -> Self {
+        Self {
+            config,
+            points: Vec::new(),
+            heights: Vec::new(),
+            labels: Vec::new(),
+            samples: Vec::new(),
+            queue: Vec::new(),
+            members: Vec::new(),
+            along: Vec::new(),
+            across: Vec::new(),
+            member_heights: Vec::new(),
+            clusters: Vec::with_capacity(MAX_CLUSTERS),
+            plane: None,
+            eye: DVec3::ZERO,
+            optical_axis: DVec3::Z,
+        }
+    }
+
+    /// The label image of the last frame (row-major; 0: no object).
+    pub fn labels(&self) -> &[u32] {
+        &self.labels
+    }
+
+    /// The table plane of the last frame.
+    pub fn plane(&self) -> Option<TablePlane> {
+        self.plane
+    }
+
+    /// The clusters of the last frame, largest first.
+    pub fn clusters(&self) -> &[Cluster] {
+        &self.clusters
+    }
+
+    /// Finds the objects of `frame`; `[]` when no table plane is seen (all depth missing, say).
+    pub fn process(&mut self, frame: &FrameView<'_>) -> &[Cluster] {
+        let h = frame.header;
+        let (w, ht) = (h.width as usize, h.height as usize);
+        let n = w * ht;
+        self.points.resize(n, DVec3::NAN);
+        self.heights.resize(n, f64::NAN);
+        self.labels.clear();
+        self.labels.resize(n, 0);
+        self.clusters.clear();
+        let camera = PinholeCamera::of(h);
+        let depth = frame.depth_bytes();
+        self.samples.clear();
+        for v in 0..ht {
+            for u in 0..w {
+                let i = v * w + u;
+                let d = f64::from(u16::from_le_bytes([depth[2 * i], depth[2 * i + 1]]))
+                    * h.depth_scale_m;
+                self.points[i] = if d > 0.0 {
+                    DVec3::from(camera.back_project(u as f64 + 0.5, v as f64 + 0.5, d))
+                } else {
+                    DVec3::NAN
+                };
+                if d > 0.0 && u % 4 == 0 && v % 4 == 0 {
+                    self.samples.push(self.points[i]);
+                }
+            }
+        }
+        self.eye = DVec3::from(camera.camera_in_base.translation_m);
+        self.optical_axis = DVec3::from(camera.camera_in_base.rotate([0.0, 0.0, 1.0]));
+        self.plane = self.config.plane.fit(&self.samples, self.eye);
+        let Some(plane) = self.plane else {
+            return &self.clusters;
+        };
+        // Hysteresis: an object starts at min_height but grows down to half of it, so depth
+        // noise on a thin object (a spoon's handle) does not cut it in pieces.
+        let (lo, hi) = (
+            HYSTERESIS * self.config.min_height_m,
+            self.config.max_height_m,
+        );
+        for (hgt, p) in self.heights.iter_mut().zip(&self.points) {
+            let z = plane.height(*p);
+            *hgt = if z >= lo && z <= hi { z } else { f64::NAN };
+        }
+        let mut next = 1;
+        for seed in 0..n {
+            if self.labels[seed] != 0
+                || self.heights[seed].is_nan()
+                || self.heights[seed] < self.config.min_height_m
+            {
+                continue;
+            }
+            let moments = self.grow(seed, next, w, ht);
+            if (moments.n as usize) < self.config.min_pixels {
+                for &i in &self.members {
+                    self.labels[i as usize] = u32::MAX;
+                }
+                continue;
+            }
+            let cluster = self.describe(next, &moments, &plane);
+            if self.clusters.len() < MAX_CLUSTERS {
+                self.clusters.push(cluster);
+            } else if let Some(smallest) = self.clusters.iter_mut().min_by_key(|c| c.pixels)
+                && smallest.pixels < cluster.pixels
+            {
+                *smallest = cluster;
+            }
+            next += 1;
+        }
+        // Pixels of dropped clusters are no object.
+        let kept = |l: u32| self.clusters.iter().any(|c| c.label == l);
+        for l in self.labels.iter_mut() {
+            if *l != 0 && !kept(*l) {
+                *l = 0;
+            }
+        }
+        self.clusters.sort_by_key(|c| std::cmp::Reverse(c.pixels));
+        &self.clusters
+    }
+
+    fn grow(&mut self, seed: usize, label: u32, w: usize, h: usize) -> Moments {
+        let mut m = Moments::EMPTY;
+        self.queue.clear();
+        self.members.clear();
+        self.queue.push(seed as u32);
+        self.labels[seed] = label;
+        while let Some(i) = self.queue.pop() {
+            self.members.push(i);
+            let i = i as usize;
+            let (u, v) = ((i % w) as f64 + 0.5, (i / w) as f64 + 0.5);
+            m.n += 1.0;
+            m.uv += DVec2::new(u, v);
+            m.uu += u * u;
+            m.uv_cross += u * v;
+            m.vv += v * v;
+            m.uv_min = m.uv_min.min(DVec2::new(u - 0.5, v - 0.5));
+            m.uv_max = m.uv_max.max(DVec2::new(u + 0.5, v + 0.5));
+            let neighbours = [
+                (!i.is_multiple_of(w)).then(|| i - 1),
+                (i % w + 1 < w).then(|| i + 1),
+                (i >= w).then(|| i - w),
+                (i / w + 1 < h).then(|| i + w),
+            ];
+            for j in neighbours.into_iter().flatten() {
+                if self.labels[j] == 0
+                    && !self.heights[j].is_nan()
+                    && self.points[i].distance(self.points[j]) <= self.config.max_gap_m
+                {
+                    self.labels[j] = label;
+                    self.queue.push(j as u32);
+                }
+            }
+        }
+        m
+    }
+
+    /// The cluster of the pixels in `self.members`.
+    fn describe(&mut self, label: u32, m: &Moments, plane: &TablePlane) -> Cluster {
+        let centre = m.uv / m.n;
+        let cov = [
+            m.uu / m.n - centre.x * centre.x,
+            m.uv_cross / m.n - centre.x * centre.y,
+            m.vv / m.n - centre.y * centre.y,
+        ];
+        let image_axis_rad = 0.5 * (2.0 * cov[1]).atan2(cov[0] - cov[2]);
+        // Footprint in the plane: a basis (e1, e2) of the plane, points projected onto it.
+        let nrm = plane.normal;
+        let e1 = nrm.any_orthonormal_vector();
+        let e2 = nrm.cross(e1);
+        let (mut s, mut ss) = (DVec2::ZERO, [0.0; 3]);
+        for &i in &self.members {
+            let p = self.points[i as usize];
+            let q = DVec2::new(e1.dot(p), e2.dot(p));
+            s += q;
+            ss[0] += q.x * q.x;
+            ss[1] += q.x * q.y;
+            ss[2] += q.y * q.y;
+        }
+        let k = self.members.len() as f64;
+        let mean = s / k;
+        let c = [
+            ss[0] / k - mean.x * mean.x,
+            ss[1] / k - mean.x * mean.y,
+            ss[2] / k - mean.y * mean.y,
+        ];
+        let angle = 0.5 * (2.0 * c[1]).atan2(c[0] - c[2]);
+        let major = DVec2::new(angle.cos(), angle.sin());
+        let minor = DVec2::new(-major.y, major.x);
+        let mut depth = 0.0;
+        let (along, across, heights) =
+            (&mut self.along, &mut self.across, &mut self.member_heights);
+        along.clear();
+        across.clear();
+        heights.clear();
+        for &i in &self.members {
+            let p = self.points[i as usize];
+            let q = DVec2::new(e1.dot(p), e2.dot(p)) - mean;
+            along.push(q.dot(major));
+            across.push(q.dot(minor));
+            heights.push(self.heights[i as usize]);
+            depth += (p - self.eye).dot(self.optical_axis);
+        }
+        // Quantiles, not extremes: depth noise scatters a few points far along their rays.
+        let top = spread(heights).1;
+        // The camera sees the front and the top; the back of a rounded object is hidden. Its
+        // top is not: the footprint is completed by symmetry about the centre of the top band.
+        let (mut top_sum, mut top_n) = (DVec2::ZERO, 0.0);
+        for (k, &i) in self.members.iter().enumerate() {
+            if self.heights[i as usize] >= top - TOP_BAND_M {
+                top_sum += DVec2::new(along[k], across[k]);
+                top_n += 1.0;
+            }
+        }
+        let top_centre = if top_n > 0.0 {
+            top_sum / top_n
+        } else {
+            DVec2::ZERO
+        };
+        let (lo_x, hi_x) = spread(along);
+        let (lo_y, hi_y) = spread(across);
+        let lo = DVec2::new(lo_x, lo_y).min(2.0 * top_centre - DVec2::new(hi_x, hi_y));
+        let hi = DVec2::new(hi_x, hi_y).max(2.0 * top_centre - DVec2::new(lo_x, lo_y));
+        let mid = mean + major * (lo.x + hi.x) / 2.0 + minor * (lo.y + hi.y) / 2.0;
+        // The point of the plane below the footprint centre, then up half the height.
+        let on_plane = e1 * mid.x + e2 * mid.y - nrm * plane.offset;
+        let centroid = on_plane + nrm * (top / 2.0);
+        let major_in_base = (e1 * major.x + e2 * major.y).normalize();
+        let top_point = centroid + nrm * (top / 2.0);
+        Cluster {
+            label,
+            pixels: self.members.len(),
+            bbox_px: [m.uv_min.x, m.uv_min.y, m.uv_max.x, m.uv_max.y],
+            centre_px: centre.to_array(),
+            image_axis_rad,
+            mean_depth_m: depth / k,
+            centroid_in_base_m: centroid.to_array(),
+            extent_m: [hi.x - lo.x, hi.y - lo.y, top],
+            major_axis_in_base: major_in_base.to_array(),
+            top_in_base_m: top_point.to_array(),
+        }
+    }
+}
+
+/// Depth below an object's top that still counts as its top, m.
+const TOP_BAND_M: f64 = 0.005;
+
+/// Share of an object's points ignored at each end of its extents.
+const TAIL: f64 = 0.003;
+
+/// The [`TAIL`] and 1 - [`TAIL`] quantiles of `values` (reordered).
+fn spread(values: &mut [f64]) -> (f64, f64) {
+    let n = values.len();
+    if n == 0 {
+        return (0.0, 0.0);
+    }
+    let k = ((n as f64 * TAIL) as usize).min(n - 1);
+    let lo = *values.select_nth_unstable_by(k, f64::total_cmp).1;
+    let hi = *values.select_nth_unstable_by(n - 1 - k, f64::total_cmp).1;
+    (lo, hi)
+}

@@ -580,11 +580,13 @@ pub struct QosTable {
     pub controller_state: ServiceQos,
     /// Arm recovery requests (never dropped).
     pub arm_recovery: ServiceQos,
+    /// The simulated world's ground truth.
+    pub scene_truth: ServiceQos,
 }
 
 impl QosTable {
     /// Every entry with its key, in declaration order.
-    pub fn entries(&self) -> [(&'static str, &ServiceQos); 13] {
+    pub fn entries(&self) -> [(&'static str, &ServiceQos); 14] {
         [
             ("camera_frames", &self.camera_frames),
             ("grounding", &self.grounding),
@@ -599,6 +601,7 @@ impl QosTable {
             ("motion_stop", &self.motion_stop),
             ("controller_state", &self.controller_state),
             ("arm_recovery", &self.arm_recovery),
+            ("scene_truth", &self.scene_truth),
         ]
     }
 }

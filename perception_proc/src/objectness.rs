@@ -111,6 +111,8 @@ pub struct Objectness {
     along: Vec<f64>,
     across: Vec<f64>,
     member_heights: Vec<f64>,
+    /// Per label: whether its cluster was kept.
+    kept: Vec<bool>,
     clusters: Vec<Cluster>,
     plane: Option<TablePlane>,
     /// Camera position and optical axis of the last frame, base frame.
@@ -132,6 +134,7 @@ impl Objectness {
             along: Vec::new(),
             across: Vec::new(),
             member_heights: Vec::new(),
+            kept: Vec::new(),
             clusters: Vec::with_capacity(MAX_CLUSTERS),
             plane: None,
             eye: DVec3::ZERO,
@@ -167,13 +170,24 @@ impl Objectness {
         let camera = PinholeCamera::of(h);
         let depth = frame.depth_bytes();
         self.samples.clear();
+        // The ray through pixel (u, v) is x R e_x + y R e_y + R e_z with x, y the normalised
+        // image coordinates: two axis images make back-projection a few multiply-adds a pixel.
+        let pose = &camera.camera_in_base;
+        let (rx, ry, rz) = (
+            DVec3::from(pose.rotate([1.0, 0.0, 0.0])),
+            DVec3::from(pose.rotate([0.0, 1.0, 0.0])),
+            DVec3::from(pose.rotate([0.0, 0.0, 1.0])),
+        );
+        let origin = DVec3::from(pose.translation_m);
+        let k = h.intrinsics;
         for v in 0..ht {
+            let row = rz + ry * ((v as f64 + 0.5 - k.cy) / k.fy);
             for u in 0..w {
                 let i = v * w + u;
                 let d = f64::from(u16::from_le_bytes([depth[2 * i], depth[2 * i + 1]]))
                     * h.depth_scale_m;
                 self.points[i] = if d > 0.0 {
-                    DVec3::from(camera.back_project(u as f64 + 0.5, v as f64 + 0.5, d))
+                    origin + (row + rx * ((u as f64 + 0.5 - k.cx) / k.fx)) * d
                 } else {
                     DVec3::NAN
                 };
@@ -224,9 +238,13 @@ impl Objectness {
             next += 1;
         }
         // Pixels of dropped clusters are no object.
-        let kept = |l: u32| self.clusters.iter().any(|c| c.label == l);
+        self.kept.clear();
+        self.kept.resize(next as usize + 1, false);
+        for c in &self.clusters {
+            self.kept[c.label as usize] = true;
+        }
         for l in self.labels.iter_mut() {
-            if *l != 0 && !kept(*l) {
+            if *l != 0 && !self.kept.get(*l as usize).copied().unwrap_or(false) {
                 *l = 0;
             }
         }

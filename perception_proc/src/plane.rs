@@ -33,6 +33,9 @@ pub struct PlaneFit {
     pub min_support: f64,
 }
 
+/// Points each RANSAC hypothesis is scored on.
+const SCORING_POINTS: usize = 2000;
+
 /// A small deterministic generator: the same frame always gives the same plane.
 struct SplitMix(u64);
 
@@ -58,6 +61,8 @@ impl PlaneFit {
             return None;
         }
         let mut rng = SplitMix(points.len() as u64);
+        // Hypotheses are scored on an even subset; the winner is counted and refined on all.
+        let stride = (points.len() / SCORING_POINTS).max(1);
         let mut best: Option<(usize, DVec3, f64)> = None;
         for _ in 0..self.iterations {
             let (a, b, c) = (
@@ -73,13 +78,18 @@ impl PlaneFit {
             let d = -n.dot(a);
             let count = points
                 .iter()
+                .step_by(stride)
                 .filter(|p| (n.dot(**p) + d).abs() <= self.inlier_m)
                 .count();
             if best.is_none_or(|(k, _, _)| count > k) {
                 best = Some((count, n, d));
             }
         }
-        let (count, n, d) = best?;
+        let (_, n, d) = best?;
+        let count = points
+            .iter()
+            .filter(|p| (n.dot(**p) + d).abs() <= self.inlier_m)
+            .count();
         let support = count as f64 / points.len() as f64;
         if support < self.min_support {
             return None;

@@ -28,6 +28,7 @@ pub mod pose;
 pub mod process;
 pub mod services;
 pub mod text;
+pub mod truth;
 pub mod validate;
 pub mod vocabulary;
 pub mod wire_code;
@@ -43,6 +44,7 @@ pub use motion::{FailureReason, MotionKind, MotionRequest, MotionState, MotionSt
 pub use pose::Pose;
 pub use services::{Message, Topic};
 pub use text::{TEXT_CAPACITY, Text};
+pub use truth::{NO_COLOR, SceneTruth, TrueObject};
 pub use validate::{Gate, Rejection, Validate};
 pub use vocabulary::{Attribute, COLORS, LOCATIONS, N_COLORS, N_LOCATIONS};
 pub use wire_code::WireCode;
@@ -68,6 +70,8 @@ assert_layout! {
     MotionStatus: 352, 8;
     ArmState: 272, 8;
     TorqueCommand: 72, 8;
+    TrueObject: 320, 8;
+    SceneTruth: 10_504, 8;
     GripperCommand: 56, 8;
     ControllerState: 464, 8;
     StopRequest: 80, 8;

@@ -2,7 +2,7 @@
 
 use crate::{
     ArmRecovery, ArmState, CameraFrameHeader, ControllerState, DialogueAnswer, DialogueQuestion,
-    GripperCommand, GroundingResult, MotionRequest, MotionStatus, Query, StopRequest,
+    GripperCommand, GroundingResult, MotionRequest, MotionStatus, Query, SceneTruth, StopRequest,
     TorqueCommand,
 };
 use igrasp_config::{QosTable, ServiceQos};
@@ -36,11 +36,13 @@ pub enum Topic {
     ControllerState,
     /// [`ArmRecovery`]: controller -> arm; never dropped.
     ArmRecovery,
+    /// [`SceneTruth`]: simulated world -> simulated user, tests.
+    SceneTruth,
 }
 
 impl Topic {
     /// Every topic.
-    pub const ALL: [Topic; 13] = [
+    pub const ALL: [Topic; 14] = [
         Topic::CameraFrames,
         Topic::Grounding,
         Topic::Query,
@@ -54,6 +56,7 @@ impl Topic {
         Topic::MotionStop,
         Topic::ControllerState,
         Topic::ArmRecovery,
+        Topic::SceneTruth,
     ];
 
     /// The iceoryx2 service name.
@@ -72,6 +75,7 @@ impl Topic {
             Topic::MotionStop => "igrasp/motion/stop",
             Topic::ControllerState => "igrasp/controller/state",
             Topic::ArmRecovery => "igrasp/arm/recovery",
+            Topic::SceneTruth => "igrasp/sim/truth",
         }
     }
 
@@ -91,6 +95,7 @@ impl Topic {
             Topic::MotionStop => &table.motion_stop,
             Topic::ControllerState => &table.controller_state,
             Topic::ArmRecovery => &table.arm_recovery,
+            Topic::SceneTruth => &table.scene_truth,
         }
     }
 
@@ -128,6 +133,7 @@ message! {
     StopRequest => MotionStop,
     ControllerState => ControllerState,
     ArmRecovery => ArmRecovery,
+    SceneTruth => SceneTruth,
 }
 
 /// The header type of [`Topic::CameraFrames`] (its payload is `[u8]`).

@@ -5,11 +5,12 @@ use core::time::Duration;
 use shm_types::pacer::Pacer;
 use shm_types::process::{CommonArgs, Process, ProcessError, exit_with};
 use shm_types::{
-    ArmRecovery, ArmState, CameraFrameHeader, DialogueAnswer, DialogueQuestion, GripperCommand,
-    GroundingResult, PinholeCamera, Query, QuestionKind, Stage, Text, TorqueCommand,
-    monotonic_now_ns, vocabulary,
+    ArmRecovery, ArmState, COLORS, CameraFrameHeader, DialogueAnswer, DialogueQuestion,
+    GripperCommand, GroundingResult, PinholeCamera, Query, QuestionKind, SceneTruth, Stage,
+    TorqueCommand, monotonic_now_ns, vocabulary,
 };
-use sim::{FakeArm, Scene, SimulatedUser, TargetTruth};
+use sim::recorded::Recording;
+use sim::{FakeArm, Renderer, Scene, SensorNoise, SimulatedUser, TargetTruth};
 use std::path::PathBuf;
 use std::process::ExitCode;
 
@@ -27,41 +28,67 @@ struct Args {
 enum Role {
     /// The fake Panda: publishes its state at 1 kHz and applies torque commands.
     Arm {
-        /// Scene whose objects the gripper can close on (default: the embedded sim/scene.toml).
-        #[arg(long)]
-        scene: Option<PathBuf>,
+        #[command(flatten)]
+        scene: SceneArgs,
     },
-    /// The RGB-D camera: publishes frames of the scene at the configured rate.
+    /// The RGB-D camera: publishes frames of the scene (or of a recording) at the configured
+    /// rate, and the scene's ground truth on its own service.
     Camera {
-        /// Scene file (default: the embedded sim/scene.toml).
+        #[command(flatten)]
+        scene: SceneArgs,
+        /// Replay a folder of recorded frames (rgb/*.png, depth/*.png, intrinsics.json) instead.
+        #[arg(long, value_name = "DIR", conflicts_with_all = ["scene", "scene_seed"])]
+        recording: Option<PathBuf>,
+        /// Render ideal frames, without the D415's depth noise and silhouette dropout.
         #[arg(long)]
-        scene: Option<PathBuf>,
+        no_noise: bool,
     },
-    /// The user: says the scene's query and answers the robot's questions.
-    User {
-        /// Scene file (default: the embedded sim/scene.toml).
-        #[arg(long)]
-        scene: Option<PathBuf>,
-    },
+    /// The user: reads the scene's ground truth, says its query and answers the robot.
+    User,
+}
+
+/// Which scene the world holds.
+#[derive(clap::Args)]
+struct SceneArgs {
+    /// Scene file (default: the embedded sim/scene.toml).
+    #[arg(long)]
+    scene: Option<PathBuf>,
+    /// A random scene of 8-10 catalog objects from this seed, instead.
+    #[arg(long, conflicts_with = "scene")]
+    scene_seed: Option<u64>,
+}
+
+impl SceneArgs {
+    fn load(&self) -> Result<Scene, ProcessError> {
+        let other = |e: sim::SceneError| ProcessError::Other(e.to_string());
+        let catalog = sim::Catalog::builtin().map_err(|e| other(e.into()))?;
+        match (&self.scene, self.scene_seed) {
+            (Some(f), _) => Scene::load(&catalog, f).map_err(other),
+            (None, Some(seed)) => Ok(Scene::generate(
+                &catalog,
+                &sim::SceneLayout::default(),
+                seed,
+            )),
+            (None, None) => Scene::default_scene().map_err(other),
+        }
+    }
 }
 
 fn main() -> ExitCode {
     let args = Args::parse();
     exit_with(match &args.role {
-        Role::Arm { scene } => load_scene(scene).and_then(|s| run_arm(&args.common, &s)),
-        Role::Camera { scene } => load_scene(scene).and_then(|s| run_camera(&args.common, &s)),
-        Role::User { scene } => load_scene(scene).and_then(|s| run_user(&args.common, &s)),
+        Role::Arm { scene } => scene.load().and_then(|s| run_arm(&args.common, &s)),
+        Role::Camera {
+            recording: Some(dir),
+            ..
+        } => run_recording(&args.common, dir),
+        Role::Camera {
+            scene, no_noise, ..
+        } => scene
+            .load()
+            .and_then(|s| run_camera(&args.common, &s, !no_noise)),
+        Role::User => run_user(&args.common),
     })
-}
-
-fn load_scene(file: &Option<PathBuf>) -> Result<Scene, ProcessError> {
-    match file {
-        Some(f) => sim::Catalog::builtin()
-            .map_err(sim::SceneError::from)
-            .and_then(|c| Scene::load(&c, f)),
-        None => Scene::default_scene(),
-    }
-    .map_err(|e| ProcessError::Other(e.to_string()))
 }
 
 fn run_arm(common: &CommonArgs, scene: &Scene) -> Result<(), ProcessError> {
@@ -104,40 +131,125 @@ fn run_arm(common: &CommonArgs, scene: &Scene) -> Result<(), ProcessError> {
     Ok(())
 }
 
-fn run_camera(common: &CommonArgs, scene: &Scene) -> Result<(), ProcessError> {
+/// Noisy frames rendered ahead and cycled: each frame's noise differs, none costs a render.
+const NOISE_VARIANTS: u64 = 4;
+
+fn run_camera(common: &CommonArgs, scene: &Scene, noisy: bool) -> Result<(), ProcessError> {
     let p = Process::start("sim_camera", common)?;
     let template = sim::frame_header(&p.config.camera);
     let frames = p.ipc.frame_publisher(template.payload_len())?;
-    // The scene is static: render once, copy into each frame's shared memory.
-    let mut image = vec![0; template.payload_len()];
-    sim::render(scene, &template, &mut image);
+    let truths = p.ipc.publisher::<SceneTruth>()?;
+    let renderer = Renderer::new(scene);
+    let variants = if noisy { NOISE_VARIANTS } else { 1 };
+    let images: Vec<Vec<u8>> = (0..variants)
+        .map(|k| {
+            let noise = if noisy {
+                SensorNoise::d415(p.config.sim.seed.wrapping_mul(31).wrapping_add(k))
+            } else {
+                SensorNoise::NONE
+            };
+            let mut image = vec![0; template.payload_len()];
+            renderer.render(&template, &noise, &mut image, None);
+            image
+        })
+        .collect();
+    let truth = scene.truth();
+    truths.send(truth)?;
     let period = Duration::from_secs_f64(1.0 / p.config.camera.fps);
     p.ready();
     let mut seq = 0;
     while p.ipc.wait(period) {
-        let mut header = CameraFrameHeader {
-            seq,
-            capture_time_ns: monotonic_now_ns(),
-            ..template
-        };
-        header.trail.stamps_ns[Stage::Captured as usize] = header.capture_time_ns;
-        header.trail.stamp(Stage::FramePublished);
-        frames.send_with(header, |payload| payload.copy_from_slice(&image))?;
+        let image = &images[(seq % variants) as usize];
+        publish_frame(&frames, template, seq, image)?;
+        // Late subscribers get the truth from the service's history; resend now and then for
+        // those that missed it.
+        if seq % 30 == 0 {
+            truths.send(truth)?;
+        }
         seq += 1;
     }
     tracing::info!(frames = seq, "stopped");
     Ok(())
 }
 
-fn run_user(common: &CommonArgs, scene: &Scene) -> Result<(), ProcessError> {
+fn publish_frame(
+    frames: &shm_types::ipc::FramePublisher,
+    template: CameraFrameHeader,
+    seq: u64,
+    image: &[u8],
+) -> Result<(), ProcessError> {
+    let mut header = CameraFrameHeader {
+        seq,
+        capture_time_ns: monotonic_now_ns(),
+        ..template
+    };
+    header.trail.stamps_ns[Stage::Captured as usize] = header.capture_time_ns;
+    header.trail.stamp(Stage::FramePublished);
+    frames.send_with(header, |payload| payload.copy_from_slice(image))?;
+    Ok(())
+}
+
+fn run_recording(common: &CommonArgs, dir: &std::path::Path) -> Result<(), ProcessError> {
+    let p = Process::start("sim_camera", common)?;
+    let recording = Recording::open(dir).map_err(|e| ProcessError::Other(e.to_string()))?;
+    let template = recording.intrinsics.header();
+    let c = &p.config.camera;
+    if (template.width, template.height) != (c.width_px, c.height_px) {
+        return Err(ProcessError::Other(format!(
+            "{}: the recording is {}x{}, the camera config {}x{}; set camera.width_px and \
+             camera.height_px to the recording's",
+            dir.display(),
+            template.width,
+            template.height,
+            c.width_px,
+            c.height_px
+        )));
+    }
+    let frames = p.ipc.frame_publisher(template.payload_len())?;
+    let period = Duration::from_secs_f64(1.0 / c.fps);
+    let mut image = vec![0; template.payload_len()];
+    p.ready();
+    let mut seq = 0;
+    while p.ipc.wait(period) {
+        let k = (seq % recording.frames.len() as u64) as usize;
+        recording
+            .read(k, &mut image)
+            .map_err(|e| ProcessError::Other(e.to_string()))?;
+        publish_frame(&frames, template, seq, &image)?;
+        seq += 1;
+    }
+    tracing::info!(frames = seq, replayed = %dir.display(), "stopped");
+    Ok(())
+}
+
+fn run_user(common: &CommonArgs) -> Result<(), ProcessError> {
     let p = Process::start("sim_user", common)?;
     let queries = p.ipc.publisher::<Query>()?;
     let answers = p.ipc.publisher::<DialogueAnswer>()?;
     let mut questions = p.ipc.subscriber::<DialogueQuestion>()?;
     let mut groundings = p.ipc.subscriber::<GroundingResult>()?;
+    let mut truths = p.ipc.subscriber::<SceneTruth>()?;
     let camera = PinholeCamera::of(&sim::frame_header(&p.config.camera));
-    let target = scene.target_object();
-    let centre = target.centre().as_dvec3().to_array();
+    p.ready();
+    // The user knows what it wants from the world's ground truth.
+    let truth = loop {
+        if let Some(t) = truths.receive_latest()? {
+            break t;
+        }
+        if !p.ipc.wait(Duration::from_millis(5)) {
+            return Ok(());
+        }
+    };
+    let Some(target) = truth.target_object().copied() else {
+        return Err(ProcessError::Other(
+            "the scene's truth has no target".into(),
+        ));
+    };
+    let centre = [
+        target.position_in_base_m[0],
+        target.position_in_base_m[1],
+        target.position_in_base_m[2] + target.size_m[2] / 2.0,
+    ];
     let location = camera
         .project(centre)
         .map(|[u, v]| {
@@ -149,7 +261,7 @@ fn run_user(common: &CommonArgs, scene: &Scene) -> Result<(), ProcessError> {
         .unwrap_or(4);
     let mut user = SimulatedUser::new(
         TargetTruth {
-            color: target.color_index(),
+            color: usize::from(target.colors[0]),
             location,
         },
         p.config.sim.user_reliability,
@@ -157,13 +269,16 @@ fn run_user(common: &CommonArgs, scene: &Scene) -> Result<(), ProcessError> {
     );
     let mut query = Query {
         query_id: 1,
-        text: Text::new(&scene.query),
+        text: truth.query,
         ..Default::default()
     };
     query.trail.stamp(Stage::Captured);
     queries.send(query)?;
-    tracing::info!(query = %scene.query, target = %format!("{} {}", target.color(), target.entry.name), "said");
-    p.ready();
+    tracing::info!(
+        query = truth.query.as_str(),
+        target = %format!("{} {}", COLORS[usize::from(target.colors[0])], target.category.as_str()),
+        "said"
+    );
     let mut latest: Option<GroundingResult> = None;
     while p.ipc.wait(Duration::from_millis(5)) {
         if let Some(g) = groundings.receive_latest()? {

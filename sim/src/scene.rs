@@ -328,6 +328,36 @@ impl Scene {
             .collect()
     }
 
+    /// The ground truth as it travels on the truth service.
+    pub fn truth(&self) -> shm_types::SceneTruth {
+        let mut t = shm_types::SceneTruth {
+            target: self.target as u32,
+            query: shm_types::Text::new(&self.query),
+            ..Default::default()
+        };
+        for (slot, o) in t.objects.iter_mut().zip(&self.objects) {
+            let colors = o.entry.color_indices();
+            *slot = shm_types::TrueObject {
+                position_in_base_m: [
+                    f64::from(o.position_m[0]),
+                    f64::from(o.position_m[1]),
+                    f64::from(o.base_z_m),
+                ],
+                yaw_rad: f64::from(o.yaw_rad),
+                size_m: o.size_m.map(f64::from),
+                id: o.id,
+                colors: [
+                    colors[0] as u8,
+                    colors.get(1).map_or(shm_types::NO_COLOR, |c| *c as u8),
+                ],
+                reserved: [0; 2],
+                category: shm_types::Text::new(&o.entry.category),
+            };
+        }
+        t.n_objects = self.objects.len().min(MAX_OBJECTS) as u32;
+        t
+    }
+
     /// The target object.
     pub fn target_object(&self) -> &SceneObject {
         &self.objects[self.target]

@@ -19,7 +19,6 @@ Everything is seeded: the same dataset gives the same bytes. numpy and onnx only
 """
 
 import argparse
-import hashlib
 import json
 import pathlib
 import tomllib
@@ -29,12 +28,10 @@ import onnx
 import onnxruntime as ort
 from onnx import TensorProto, helper, numpy_helper
 
+from grounding_manifest import sha256, write_manifest
+
 MAX_TOKENS = 16
 OPSET = 17
-
-
-def sha256(path):
-    return hashlib.sha256(path.read_bytes()).hexdigest()
 
 
 class Adam:
@@ -98,8 +95,8 @@ def train(rng, x, loss_grad, sizes, epochs, lr, batch, augment=None):
     return params
 
 
-def mlp_graph(name, params, input_name, input_shape, output_name, head, mean=None, std=None):
-    """ONNX graph: optional (x - mean) / std inside? No: normalisation is the caller's (contract)."""
+def mlp_graph(name, params, input_name, input_shape, output_name, head):
+    """ONNX graph of a ReLU MLP with a softmax or sigmoid head; inputs come normalised (contract)."""
     x = helper.make_tensor_value_info(input_name, TensorProto.FLOAT, input_shape)
     nodes, inits = [], []
     cur = input_name
@@ -246,52 +243,39 @@ def main():
     }
     (args.out / "golden.json").write_text(json.dumps(golden))
 
-    files = ["color.onnx", "object_encoder.onnx", "text_encoder.onnx", "vocab.txt"]
-    digest = {f: sha256(args.out / f) for f in files}
-    q = lambda xs: "[" + ", ".join(json.dumps(x) for x in xs) + "]"
-    manifest = f"""# The synthetic grounding backend, written by tools/train_grounding_models.py (README: the
-# ONNX contract). Every file is checked against its SHA-256 when perception loads it.
-backend = "synthetic"
-contract = 1
-categories = {q(categories)}
-colors = {q(colors)}
-# held-out accuracy when trained: colour top-1 {color_top1:.3f}, category top-1 {category_top1:.3f}
-
-[color]
-file = "color.onnx"
-sha256 = "{digest['color.onnx']}"
-input = "histogram"
-output = "color_prob"
-
-[image_encoder]
-file = "object_encoder.onnx"
-sha256 = "{digest['object_encoder.onnx']}"
-input = "crops"
-output = "embedding"
-crop = "aligned_metric"
-crop_px = 32
-window_m = {meta['window_m']}
-mean = {q([float(m) for m in mean])}
-std = {q([float(s) for s in std])}
-
-[text_encoder]
-file = "text_encoder.onnx"
-sha256 = "{digest['text_encoder.onnx']}"
-input = "tokens"
-output = "embedding"
-max_tokens = {MAX_TOKENS}
-tokenizer = "words"
-vocab = "vocab.txt"
-vocab_sha256 = "{digest['vocab.txt']}"
-
-[similarity]
-# The image embedding is category probabilities, the text's an indicator of the named
-# categories: their dot product is the probability that the object is one of them.
-kind = "dot"
-"""
-    (args.out / "manifest.toml").write_text(manifest)
-    for f in files:
-        print(f"{digest[f]}  {args.out / f}")
+    write_manifest(
+        args.out,
+        "synthetic",
+        categories,
+        {
+            "color": {"file": "color.onnx", "input": "histogram", "output": "color_prob"},
+            "image_encoder": {
+                "file": "object_encoder.onnx",
+                "input": "crops",
+                "output": "embedding",
+                "crop": "aligned_metric",
+                "crop_px": 32,
+                "window_m": meta["window_m"],
+                "mean": [float(m) for m in mean],
+                "std": [float(s) for s in std],
+            },
+            "text_encoder": {
+                "file": "text_encoder.onnx",
+                "input": "tokens",
+                "output": "embedding",
+                "max_tokens": MAX_TOKENS,
+                "tokenizer": "words",
+                "vocab": "vocab.txt",
+            },
+            # The image embedding is category probabilities, the text's an indicator of the
+            # named categories: their dot product is the probability that the object is one.
+            "similarity": {"kind": "dot"},
+        },
+        comment=f"Written by tools/train_grounding_models.py. Held-out accuracy when trained: "
+        f"colour top-1 {color_top1:.3f}, category top-1 {category_top1:.3f}.",
+    )
+    for f in ["color.onnx", "object_encoder.onnx", "text_encoder.onnx", "vocab.txt"]:
+        print(f"{sha256(args.out / f)}  {args.out / f}")
 
 
 if __name__ == "__main__":

@@ -208,25 +208,6 @@ fn match_objects(
         scores.objects.0 += 1;
         scores.objects.1 += u64::from(matched.contains(&Some(t - 1)));
     }
-    if std::env::var_os("EVAL_DEBUG").is_some() {
-        for (k, m) in matched.iter().enumerate() {
-            if m.is_none() {
-                let (t, best) = (0..n_true)
-                    .map(|t| (t, iou(k, t)))
-                    .max_by(|a, b| a.1.total_cmp(&b.1))
-                    .unwrap();
-                let name = if t == 0 {
-                    "table".to_string()
-                } else {
-                    scene.objects[t - 1].entry.name.clone()
-                };
-                eprintln!(
-                    "FP: px {} best {name} iou {best:.2} (true px {}) extent {:?}",
-                    found_px[k], true_px[t], g.objects[k].extent_m
-                );
-            }
-        }
-    }
     for (k, m) in matched.iter().enumerate() {
         // A found object that is mostly a true one too small to count counts neither way.
         let mostly = (0..n_true)

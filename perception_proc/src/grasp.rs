@@ -208,6 +208,7 @@ mod tests {
             extent_m: extent,
             major_axis_in_base: [yaw.cos(), yaw.sin(), 0.0],
             top_in_base_m: [x, y, extent[2]],
+            mean_rgb: [128.0; 3],
         }
     }
 

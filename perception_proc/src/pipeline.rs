@@ -345,8 +345,7 @@ impl Perception {
     /// Subject scores of every object for `phrase`, or `None` when no subject word is known.
     fn phrase_subject(&mut self, phrase: &Phrase) -> Result<Option<Vec<f64>>, ModelError> {
         let words: Vec<&str> = phrase.subject.iter().map(String::as_str).collect();
-        let mut ids = [0i64; 1];
-        if self.models.tokenizer.encode(&words, &mut ids) == 0 {
+        if !self.models.tokenizer.knows_any(&words) {
             return Ok(None);
         }
         self.models.encode_text(&words, &mut self.text)?;

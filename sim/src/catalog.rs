@@ -6,31 +6,13 @@
 
 use serde::Deserialize;
 use shm_types::{Attribute, COLORS};
-use std::path::{Path, PathBuf};
+use std::path::Path;
 
 /// The project's catalog, `sim/catalog.toml`.
 pub const CATALOG_TOML: &str = include_str!("../catalog.toml");
 
 /// Why a catalog was refused.
-#[derive(Debug, thiserror::Error)]
-pub enum CatalogError {
-    /// Unreadable file.
-    #[error("{file}: cannot read: {source}")]
-    Read {
-        /// The file.
-        file: PathBuf,
-        /// The I/O error.
-        source: std::io::Error,
-    },
-    /// Not a valid catalog.
-    #[error("{file}: {message}")]
-    Invalid {
-        /// The file.
-        file: PathBuf,
-        /// What is wrong, naming the entry and key.
-        message: String,
-    },
-}
+pub type CatalogError = crate::FileError;
 
 /// A primitive solid.
 #[derive(Debug, Clone, Copy, PartialEq, Eq, Deserialize)]
@@ -144,19 +126,13 @@ impl Catalog {
 
     /// Loads a catalog file.
     pub fn load(file: &Path) -> Result<Self, CatalogError> {
-        let text = std::fs::read_to_string(file).map_err(|source| CatalogError::Read {
-            file: file.to_path_buf(),
-            source,
-        })?;
+        let text = std::fs::read_to_string(file).map_err(CatalogError::io(file))?;
         Self::parse(file, &text)
     }
 
     /// Parses and checks a catalog (`file` names it in errors).
     pub fn parse(file: &Path, text: &str) -> Result<Self, CatalogError> {
-        let invalid = |message: String| CatalogError::Invalid {
-            file: file.to_path_buf(),
-            message,
-        };
+        let invalid = |message: String| CatalogError::invalid(file, message);
         let parsed: CatalogFile =
             toml::from_str(text).map_err(|e| invalid(e.to_string().trim_end().to_owned()))?;
         for (i, e) in parsed.object.iter().enumerate() {

@@ -31,13 +31,48 @@ pub enum ArmMode {
     Braked,
 }
 
-/// Something the fake gripper can close on: an axis-aligned box, base frame.
+/// Something the fake gripper can close on: a box or an elliptic cylinder standing on the
+/// table, turned about the base z axis.
 #[derive(Debug, Clone, Copy, PartialEq)]
 pub struct GraspableObject {
     /// Centre, base frame, m.
     pub centre_in_base_m: [f64; 3],
-    /// Side lengths, m.
+    /// Side lengths along the object's own axes, m.
     pub size_m: [f64; 3],
+    /// Rotation of the object's x axis about the base z axis, rad.
+    pub yaw_rad: f64,
+    /// Round in plan (an ellipse of the size's x and y), not a box.
+    pub round: bool,
+}
+
+impl GraspableObject {
+    /// The object's width along the horizontal unit direction `d` (base frame), m.
+    fn width_along(&self, d: [f64; 2]) -> f64 {
+        let (s, c) = self.yaw_rad.sin_cos();
+        // `d` in the object's frame.
+        let (x, y) = (c * d[0] + s * d[1], -s * d[0] + c * d[1]);
+        let [sx, sy, _] = self.size_m;
+        if self.round {
+            ((sx * x).powi(2) + (sy * y).powi(2)).sqrt()
+        } else {
+            sx * x.abs() + sy * y.abs()
+        }
+    }
+
+    /// Whether `p` (base frame) is within `margin` of the object's box.
+    fn holds(&self, p: [f64; 3], margin: f64) -> bool {
+        let (s, c) = self.yaw_rad.sin_cos();
+        let d = [
+            p[0] - self.centre_in_base_m[0],
+            p[1] - self.centre_in_base_m[1],
+        ];
+        let local = [
+            c * d[0] + s * d[1],
+            -s * d[0] + c * d[1],
+            p[2] - self.centre_in_base_m[2],
+        ];
+        (0..3).all(|i| local[i].abs() <= self.size_m[i] / 2.0 + margin)
+    }
 }
 
 /// How far below the table top the TCP may be pushed before the collision reflex, m.
@@ -205,17 +240,21 @@ impl FakeArm {
         }
     }
 
-    /// Width across the fingers of the object between them, if any, m.
+    /// Width across the fingers (along the TCP's y axis) of the object between them, if any, m.
     fn object_at_tcp(&self) -> Option<f64> {
-        let tcp = self.model.chain().forward(&self.q).tcp.translation.vector;
+        let tcp = self.model.chain().forward(&self.q).tcp;
+        let t = tcp.translation.vector;
+        let y = tcp.rotation * nalgebra::Vector3::y();
+        let across = nalgebra::Vector2::new(y.x, y.y);
+        let across = if across.norm() > 1e-6 {
+            across.normalize()
+        } else {
+            nalgebra::Vector2::x()
+        };
         self.objects
             .iter()
-            .find(|o| {
-                (0..3).all(|i| {
-                    (tcp[i] - o.centre_in_base_m[i]).abs() <= o.size_m[i] / 2.0 + GRASP_CAPTURE_M
-                })
-            })
-            .map(|o| o.size_m[0].min(o.size_m[1]).min(GRIPPER_MAX_WIDTH_M))
+            .find(|o| o.holds([t.x, t.y, t.z], GRASP_CAPTURE_M))
+            .map(|o| o.width_along([across.x, across.y]).min(GRIPPER_MAX_WIDTH_M))
     }
 
     fn brake(&mut self, flag: u32) {
@@ -410,16 +449,35 @@ mod tests {
             .forward(&Config::defaults().unwrap().robot.home_q_rad)
             .tcp;
         let t = tcp.translation.vector;
+        // At home the fingers close along base y: a box 6 cm deep in y, then the same box turned
+        // a quarter, then a cylinder 5 cm across.
         let object = GraspableObject {
             centre_in_base_m: [t.x, t.y, t.z],
             size_m: [0.05, 0.06, 0.1],
+            yaw_rad: 0.0,
+            round: false,
+        };
+        let turned = GraspableObject {
+            yaw_rad: std::f64::consts::FRAC_PI_2,
+            ..object
+        };
+        let can = GraspableObject {
+            size_m: [0.05, 0.05, 0.1],
+            yaw_rad: 0.7,
+            round: true,
+            ..object
         };
         let grasp = GripperCommand {
             action: GripperAction::Grasp as u8,
             width_m: 0.05,
             ..Default::default()
         };
-        for (objects, width, grasped) in [(vec![object], 0.05, 1), (vec![], 0.0, 0)] {
+        for (objects, width, grasped) in [
+            (vec![object], 0.06, 1),
+            (vec![turned], 0.05, 1),
+            (vec![can], 0.05, 1),
+            (vec![], 0.0, 0),
+        ] {
             let mut a = arm().with_objects(objects);
             a.command_gripper(&grasp);
             let mut s = a.state();

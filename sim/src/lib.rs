@@ -11,6 +11,7 @@
 pub mod arm_model;
 pub mod catalog;
 mod fake_arm;
+mod file_error;
 pub mod recorded;
 pub mod referring;
 mod renderer;
@@ -20,6 +21,7 @@ mod user;
 
 pub use catalog::{Catalog, CatalogEntry, CatalogError};
 pub use fake_arm::{ArmMode, FakeArm, GraspableObject};
+pub use file_error::FileError;
 pub use renderer::{Renderer, SensorNoise, frame_header, render};
 pub use scene::{DEFAULT_SCENE_TOML, Scene, SceneError, SceneLayout, SceneObject, Table};
 pub use user::{SimulatedUser, TargetTruth};

@@ -61,7 +61,7 @@ struct SceneArgs {
 impl SceneArgs {
     fn load(&self) -> Result<Scene, ProcessError> {
         let other = |e: sim::SceneError| ProcessError::Other(e.to_string());
-        let catalog = sim::Catalog::builtin().map_err(|e| other(e.into()))?;
+        let catalog = sim::Catalog::builtin().map_err(other)?;
         match (&self.scene, self.scene_seed) {
             (Some(f), _) => Scene::load(&catalog, f).map_err(other),
             (None, Some(seed)) => Ok(Scene::generate(

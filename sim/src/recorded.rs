@@ -19,25 +19,7 @@ use std::io::BufWriter;
 use std::path::{Path, PathBuf};
 
 /// Why a recording was refused.
-#[derive(Debug, thiserror::Error)]
-pub enum RecordingError {
-    /// A file could not be read or written.
-    #[error("{file}: {source}")]
-    Io {
-        /// The file.
-        file: PathBuf,
-        /// The I/O error.
-        source: std::io::Error,
-    },
-    /// A file is not what the layout says.
-    #[error("{file}: {message}")]
-    Invalid {
-        /// The file.
-        file: PathBuf,
-        /// What is wrong.
-        message: String,
-    },
-}
+pub type RecordingError = crate::FileError;
 
 /// `intrinsics.json`.
 #[derive(Debug, Clone, Copy, PartialEq, Serialize, Deserialize)]
@@ -126,24 +108,15 @@ impl Recording {
     /// Opens the recording in `dir`; checks the intrinsics and that frames exist.
     pub fn open(dir: &Path) -> Result<Self, RecordingError> {
         let file = dir.join("intrinsics.json");
-        let text = std::fs::read_to_string(&file).map_err(|source| RecordingError::Io {
-            file: file.clone(),
-            source,
-        })?;
-        let invalid = |file: &Path, message: String| RecordingError::Invalid {
-            file: file.to_path_buf(),
-            message,
-        };
+        let text = std::fs::read_to_string(&file).map_err(RecordingError::io(&file))?;
+        let invalid = |file: &Path, message: String| RecordingError::invalid(file, message);
         let intrinsics: RecordingIntrinsics =
             serde_json::from_str(&text).map_err(|e| invalid(&file, e.to_string()))?;
         let header = intrinsics.header();
         shm_types::Validate::validate(&header).map_err(|e| invalid(&file, e.to_string()))?;
         let names = |sub: &str| -> Result<Vec<String>, RecordingError> {
             let d = dir.join(sub);
-            let read = std::fs::read_dir(&d).map_err(|source| RecordingError::Io {
-                file: d.clone(),
-                source,
-            })?;
+            let read = std::fs::read_dir(&d).map_err(RecordingError::io(&d))?;
             let mut out: Vec<String> = read
                 .filter_map(|e| e.ok())
                 .filter_map(|e| {
@@ -205,14 +178,8 @@ fn read_png(
     color: png::ColorType,
     depth: png::BitDepth,
 ) -> Result<Vec<u8>, RecordingError> {
-    let invalid = |message: String| RecordingError::Invalid {
-        file: file.to_path_buf(),
-        message,
-    };
-    let f = File::open(file).map_err(|source| RecordingError::Io {
-        file: file.to_path_buf(),
-        source,
-    })?;
+    let invalid = |message: String| RecordingError::invalid(file, message);
+    let f = File::open(file).map_err(RecordingError::io(file))?;
     let mut decoder = png::Decoder::new(std::io::BufReader::new(f));
     decoder.set_transformations(png::Transformations::IDENTITY);
     let mut reader = decoder.read_info().map_err(|e| invalid(e.to_string()))?;
@@ -239,20 +206,13 @@ pub fn write_frame(
     header: &CameraFrameHeader,
     payload: &[u8],
 ) -> Result<(), RecordingError> {
-    let io = |file: &Path| {
-        let file = file.to_path_buf();
-        move |source| RecordingError::Io { file, source }
-    };
+    let io = |file: &Path| RecordingError::io(file);
     for sub in ["rgb", "depth"] {
         std::fs::create_dir_all(dir.join(sub)).map_err(io(&dir.join(sub)))?;
     }
     let file = dir.join("intrinsics.json");
-    let json = serde_json::to_string_pretty(&RecordingIntrinsics::of(header)).map_err(|e| {
-        RecordingError::Invalid {
-            file: file.clone(),
-            message: e.to_string(),
-        }
-    })?;
+    let json = serde_json::to_string_pretty(&RecordingIntrinsics::of(header))
+        .map_err(|e| RecordingError::invalid(&file, e.to_string()))?;
     std::fs::write(&file, json).map_err(io(&file))?;
     let n = header.width as usize * header.height as usize;
     let (rgb, depth) = payload.split_at(n * 3);
@@ -274,10 +234,7 @@ pub fn write_frame(
         let mut encoder = png::Encoder::new(BufWriter::new(f), header.width, header.height);
         encoder.set_color(color);
         encoder.set_depth(bits);
-        let png_error = |e: png::EncodingError| RecordingError::Invalid {
-            file: file.clone(),
-            message: e.to_string(),
-        };
+        let png_error = |e: png::EncodingError| RecordingError::invalid(&file, e.to_string());
         let mut writer = encoder.write_header().map_err(png_error)?;
         writer.write_image_data(data).map_err(png_error)?;
     }

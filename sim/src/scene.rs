@@ -1,40 +1,19 @@
 //! A synthetic tabletop: objects of the [`Catalog`] standing on a table, one of them the user's
 //! target. A scene comes from a file (`sim/scene.toml` is the default) or from a seed.
 
-use crate::catalog::{Catalog, CatalogEntry, CatalogError};
+use crate::catalog::{Catalog, CatalogEntry};
 use glam::{Vec2, Vec3};
 use rand::{RngExt, SeedableRng};
 use rand_chacha::ChaCha8Rng;
 use serde::Deserialize;
 use shm_types::MAX_OBJECTS;
-use std::path::{Path, PathBuf};
+use std::path::Path;
 
 /// The default scene, `sim/scene.toml`.
 pub const DEFAULT_SCENE_TOML: &str = include_str!("../scene.toml");
 
-/// Why a scene was refused.
-#[derive(Debug, thiserror::Error)]
-pub enum SceneError {
-    /// Unreadable file.
-    #[error("{file}: cannot read: {source}")]
-    Read {
-        /// The file.
-        file: PathBuf,
-        /// The I/O error.
-        source: std::io::Error,
-    },
-    /// Not a valid scene.
-    #[error("{file}: {message}")]
-    Invalid {
-        /// The file.
-        file: PathBuf,
-        /// What is wrong, naming the key.
-        message: String,
-    },
-    /// The catalog itself was refused.
-    #[error(transparent)]
-    Catalog(#[from] CatalogError),
-}
+/// Why a scene was refused (the scene file, or the catalog it names kinds of).
+pub type SceneError = crate::FileError;
 
 /// The table top: a rectangle in the base frame's x-y plane.
 #[derive(Debug, Clone, Deserialize, PartialEq)]
@@ -134,6 +113,18 @@ impl SceneObject {
         Vec2::new(self.size_m[0], self.size_m[1]).length() / 2.0
     }
 
+    /// Whether its plan is round (a single sphere, ellipsoid or cylinder), not a box.
+    pub fn is_round(&self) -> bool {
+        use crate::catalog::Primitive;
+        self.entry.solid_parts().len() <= 2
+            && self.entry.solid_parts().iter().all(|p| {
+                matches!(
+                    p.shape,
+                    Primitive::Sphere | Primitive::Ellipsoid | Primitive::Cylinder
+                )
+            })
+    }
+
     /// Side lengths of the object's axis-aligned box in the base frame, m.
     pub fn aabb_size_m(&self) -> [f32; 3] {
         let (s, c) = self.yaw_rad.sin_cos();
@@ -194,19 +185,13 @@ impl Scene {
 
     /// Loads a scene file whose objects are kinds of `catalog`.
     pub fn load(catalog: &Catalog, file: &Path) -> Result<Self, SceneError> {
-        let text = std::fs::read_to_string(file).map_err(|source| SceneError::Read {
-            file: file.to_path_buf(),
-            source,
-        })?;
+        let text = std::fs::read_to_string(file).map_err(SceneError::io(file))?;
         Self::parse(catalog, file, &text)
     }
 
     /// Parses and checks a scene (`file` names it in errors).
     pub fn parse(catalog: &Catalog, file: &Path, text: &str) -> Result<Self, SceneError> {
-        let invalid = |message: String| SceneError::Invalid {
-            file: file.to_path_buf(),
-            message,
-        };
+        let invalid = |message: String| SceneError::invalid(file, message);
         let spec: SceneFile =
             toml::from_str(text).map_err(|e| invalid(e.to_string().trim_end().to_owned()))?;
         if spec.objects.is_empty() || spec.objects.len() > MAX_OBJECTS {
@@ -314,7 +299,7 @@ impl Scene {
         }
     }
 
-    /// The objects as the fake gripper sees them: their axis-aligned boxes on the table.
+    /// The objects as the fake gripper sees them: boxes or elliptic cylinders on the table.
     pub fn graspable_objects(&self) -> Vec<crate::GraspableObject> {
         self.objects
             .iter()
@@ -322,7 +307,9 @@ impl Scene {
                 let c = o.centre();
                 crate::GraspableObject {
                     centre_in_base_m: [f64::from(c.x), f64::from(c.y), f64::from(c.z)],
-                    size_m: o.aabb_size_m().map(f64::from),
+                    size_m: o.size_m.map(f64::from),
+                    yaw_rad: f64::from(o.yaw_rad),
+                    round: o.is_round(),
                 }
             })
             .collect()

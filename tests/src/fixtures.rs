@@ -236,6 +236,36 @@ pub fn arm_recovery() -> ArmRecovery {
     }
 }
 
+/// A scene truth with every object slot filled.
+pub fn scene_truth() -> SceneTruth {
+    let mut t = SceneTruth {
+        target: 5,
+        n_objects: MAX_OBJECTS as u32,
+        query: text(6),
+        ..Default::default()
+    };
+    for (i, o) in t.objects.iter_mut().enumerate() {
+        let f = i as f64;
+        *o = TrueObject {
+            position_in_base_m: [0.4 + 0.01 * f, -0.3 + 0.02 * f, 0.001 * f],
+            yaw_rad: -1.0 + 0.07 * f,
+            size_m: [0.05 + 0.001 * f, 0.06, 0.07],
+            id: i as u32 + 1,
+            colors: [
+                (i % 10) as u8,
+                if i % 3 == 0 {
+                    NO_COLOR
+                } else {
+                    ((i + 4) % 10) as u8
+                },
+            ],
+            reserved: [0; 2],
+            category: text(i as u32),
+        };
+    }
+    t
+}
+
 /// The bytes of a padding-free wire value (every wire type is; `shm_types` asserts the sizes).
 pub fn bytes_of<T: Copy>(value: &T) -> &[u8] {
     // SAFETY: wire types are repr(C) without implicit padding, so every byte is initialised.
@@ -267,5 +297,6 @@ mod tests {
         assert_eq!(stop_request().validate(), Ok(()));
         assert_eq!(controller_state().validate(), Ok(()));
         assert_eq!(arm_recovery().validate(), Ok(()));
+        assert_eq!(scene_truth().validate(), Ok(()));
     }
 }

@@ -39,6 +39,19 @@ pub fn unique_prefix(tag: &str) -> String {
     format!("t_{binary}_{tag}_{}", NEXT.fetch_add(1, Ordering::Relaxed))
 }
 
+/// Polls `f` every millisecond (waiting on `ipc`) until it gives a value; panics naming `what`
+/// after 30 s.
+pub fn eventually<T>(ipc: &shm_types::ipc::Ipc, what: &str, mut f: impl FnMut() -> Option<T>) -> T {
+    let deadline = Instant::now() + Duration::from_secs(30);
+    loop {
+        if let Some(v) = f() {
+            return v;
+        }
+        assert!(Instant::now() < deadline, "no {what} within 30 s");
+        ipc.wait(Duration::from_millis(1));
+    }
+}
+
 /// Path of a workspace binary (cargo puts them beside the `deps` folder of the test binary).
 pub fn workspace_bin(name: &str) -> PathBuf {
     let exe = std::env::current_exe().expect("test binary path");

@@ -129,6 +129,8 @@ fn the_control_thread_allocates_and_frees_nothing_through_a_grasp_and_a_stop() {
     let object = GraspableObject {
         centre_in_base_m: [0.5, 0.1, 0.035],
         size_m: [0.05, 0.05, 0.07],
+        yaw_rad: 0.0,
+        round: false,
     };
     let mut link = InProcessArm {
         arm: FakeArm::new(&config).unwrap().with_objects(vec![object]),

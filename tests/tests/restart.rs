@@ -2,23 +2,16 @@
 //! error.
 
 use igrasp_config::Config;
-use igrasp_tests::harness::{Spawned, unique_prefix, workspace_bin};
+use igrasp_tests::harness::{Spawned, eventually, unique_prefix, workspace_bin};
 use shm_types::ArmState;
 use shm_types::ipc::{Ipc, Subscriber};
-use std::time::{Duration, Instant};
+use std::time::Duration;
 
 /// Receives arm states until one with `seq < below` arrives (from a freshly started arm).
 fn fresh_state(ipc: &Ipc, sub: &mut Subscriber<ArmState>, below: u64) -> ArmState {
-    let deadline = Instant::now() + Duration::from_secs(30);
-    loop {
-        if let Some(s) = sub.receive().unwrap()
-            && s.seq < below
-        {
-            return s;
-        }
-        assert!(Instant::now() < deadline, "no fresh arm state");
-        ipc.wait(Duration::from_millis(1));
-    }
+    eventually(ipc, "fresh arm state", || {
+        sub.receive().unwrap().filter(|s| s.seq < below)
+    })
 }
 
 #[test]

@@ -3,11 +3,11 @@
 //! frame the moment a new query arrives.
 
 use igrasp_config::Config;
-use igrasp_tests::harness::{Spawned, unique_prefix, workspace_bin};
+use igrasp_tests::harness::{Spawned, eventually, unique_prefix, workspace_bin};
 use shm_types::ipc::Ipc;
 use shm_types::{GroundingResult, Query, SceneTruth, Text};
 use sim::{Catalog, Scene, SceneLayout};
-use std::time::{Duration, Instant};
+use std::time::Duration;
 
 fn config(prefix: &str) -> Config {
     let mut c = Config::defaults().unwrap();
@@ -19,18 +19,6 @@ fn stop(mut p: Spawned) {
     p.signal(libc::SIGTERM);
     let status = p.wait_exit(Duration::from_secs(20));
     assert_eq!(status.code(), Some(0), "{}", p.log_text());
-}
-
-/// Polls `f` every millisecond for up to 30 s.
-fn eventually<T>(ipc: &Ipc, what: &str, mut f: impl FnMut() -> Option<T>) -> T {
-    let deadline = Instant::now() + Duration::from_secs(30);
-    loop {
-        if let Some(v) = f() {
-            return v;
-        }
-        assert!(Instant::now() < deadline, "no {what} within 30 s");
-        ipc.wait(Duration::from_millis(1));
-    }
 }
 
 #[test]

@@ -90,12 +90,26 @@ pub struct TextEncoderSpec {
     pub output: String,
     /// Token ids per query; shorter phrases are padded with 0.
     pub max_tokens: usize,
-    /// "words": catalog words and phrases from `vocab`, line k is id k, 0 is unknown/padding.
+    /// "words": catalog words and phrases from `vocab`, line k is id k, 0 is unknown/padding;
+    /// "clip_bpe": CLIP's byte-level BPE from `vocab` (vocab.json) and `merges` (merges.txt).
     pub tokenizer: String,
     /// The vocabulary file.
     pub vocab: String,
     /// Its SHA-256.
     pub vocab_sha256: String,
+    /// The BPE merges file ("clip_bpe" only).
+    #[serde(default)]
+    pub merges: String,
+    /// Its SHA-256.
+    #[serde(default)]
+    pub merges_sha256: String,
+    /// The text encoded for a subject phrase, `{}` standing for the phrase ("a photo of a {}").
+    #[serde(default = "bare_prompt")]
+    pub prompt: String,
+}
+
+fn bare_prompt() -> String {
+    "{}".to_owned()
 }
 
 /// How an image and a text embedding are compared.
@@ -143,7 +157,9 @@ impl Manifest {
         if self.colors.iter().map(String::as_str).ne(COLORS) {
             return Err(format!("`colors` must be {COLORS:?}"));
         }
-        if self.categories.is_empty() || self.categories.len() > MAX_CATEGORIES {
+        if self.categories.len() > MAX_CATEGORIES
+            || (self.backend == "synthetic" && self.categories.is_empty())
+        {
             return Err(format!("`categories` needs 1 to {MAX_CATEGORIES} names"));
         }
         let e = &self.image_encoder;
@@ -165,11 +181,18 @@ impl Manifest {
                 t.max_tokens
             ));
         }
-        if t.tokenizer != "words" {
-            return Err(format!(
-                "`text_encoder.tokenizer` = {:?}; allowed \"words\"",
-                t.tokenizer
-            ));
+        match t.tokenizer.as_str() {
+            "words" => {}
+            "clip_bpe" if !t.merges.is_empty() => {}
+            "clip_bpe" => return Err("`text_encoder.merges` is needed by clip_bpe".into()),
+            k => {
+                return Err(format!(
+                    "`text_encoder.tokenizer` = {k:?}; allowed \"words\", \"clip_bpe\""
+                ));
+            }
+        }
+        if !t.prompt.contains("{}") {
+            return Err("`text_encoder.prompt` must contain {} for the phrase".into());
         }
         match self.similarity.kind.as_str() {
             "dot" => Ok(()),

@@ -6,14 +6,44 @@
 //! model's input and output against the contract, so a wrong or corrupt model is refused by
 //! name before the first frame.
 
+mod clip_tokenizer;
 mod manifest;
 mod onnx_model;
 pub mod runtime;
 mod tokenizer;
 
+pub use clip_tokenizer::ClipTokenizer;
 pub use manifest::{CONTRACT, ImageEncoderSpec, Manifest, ModelFile, Similarity, TextEncoderSpec};
 pub use onnx_model::{OnnxModel, TensorSpec, read_checked};
 pub use tokenizer::WordTokenizer;
+
+/// A backend's tokenizer.
+#[derive(Debug, Clone, PartialEq)]
+pub enum Tokenizer {
+    /// Catalog words and phrases.
+    Words(WordTokenizer),
+    /// CLIP's BPE, with the prompt the phrase is put in.
+    Clip(Box<ClipTokenizer>, String),
+}
+
+impl Tokenizer {
+    /// Whether the text encoder can say anything about `words`: some word in the vocabulary
+    /// (words) or any word at all (BPE spells everything).
+    pub fn knows_any(&self, words: &[&str]) -> bool {
+        match self {
+            Tokenizer::Words(t) => t.encode(words, &mut [0]) > 0,
+            Tokenizer::Clip(..) => !words.is_empty(),
+        }
+    }
+
+    /// Token ids of `words` into `out` (padded with 0).
+    pub fn encode(&self, words: &[&str], out: &mut [i64]) -> usize {
+        match self {
+            Tokenizer::Words(t) => t.encode(words, out),
+            Tokenizer::Clip(t, prompt) => t.encode(&prompt.replace("{}", &words.join(" ")), out),
+        }
+    }
+}
 
 use crate::features::{CropPolicy, HISTOGRAM_BINS};
 use ort::value::TensorElementType;
@@ -90,7 +120,7 @@ pub struct ModelSet {
     /// The image encoder's crop policy.
     pub crop: CropPolicy,
     /// The tokenizer.
-    pub tokenizer: WordTokenizer,
+    pub tokenizer: Tokenizer,
     color: OnnxModel,
     image: OnnxModel,
     text: OnnxModel,
@@ -149,15 +179,7 @@ impl ModelSet {
             (&t.output, f32s(&[Some(1), None])),
             runtime,
         )?;
-        let vocab_file = dir.join(&t.vocab);
-        let vocab = read_checked(&vocab_file, &t.vocab_sha256)?;
-        let tokenizer = std::str::from_utf8(&vocab)
-            .map_err(|e| e.to_string())
-            .and_then(WordTokenizer::parse)
-            .map_err(|message| ModelError::Manifest {
-                file: vocab_file.clone(),
-                message,
-            })?;
+        let tokenizer = load_tokenizer(&dir, t)?;
         let mut set = Self {
             embedding_dim: 0,
             manifest,
@@ -227,6 +249,30 @@ impl ModelSet {
     /// Runs the text encoder on raw token ids (golden-vector tests).
     pub fn encode_token_ids(&mut self, ids: &[i64], out: &mut Vec<f32>) -> Result<(), ModelError> {
         self.text.run(&[1, ids.len()], ids, 1, out)
+    }
+}
+
+/// Reads the tokenizer's files (hash-checked) and parses them.
+fn load_tokenizer(dir: &Path, t: &TextEncoderSpec) -> Result<Tokenizer, ModelError> {
+    let text = |file: &str, sha: &str| -> Result<(PathBuf, String), ModelError> {
+        let path = dir.join(file);
+        let bytes = read_checked(&path, sha)?;
+        let text = String::from_utf8(bytes).map_err(|e| ModelError::Manifest {
+            file: path.clone(),
+            message: format!("not UTF-8: {e}"),
+        })?;
+        Ok((path, text))
+    };
+    let (vocab_file, vocab) = text(&t.vocab, &t.vocab_sha256)?;
+    let invalid = |file: PathBuf| move |message: String| ModelError::Manifest { file, message };
+    if t.tokenizer == "clip_bpe" {
+        let (merges_file, merges) = text(&t.merges, &t.merges_sha256)?;
+        let tokenizer = ClipTokenizer::parse(&vocab, &merges).map_err(invalid(merges_file))?;
+        Ok(Tokenizer::Clip(Box::new(tokenizer), t.prompt.clone()))
+    } else {
+        Ok(Tokenizer::Words(
+            WordTokenizer::parse(&vocab).map_err(invalid(vocab_file))?,
+        ))
     }
 }
 

@@ -78,6 +78,7 @@ fn send() -> Result<ExitCode, Box<dyn std::error::Error>> {
     let stop = ipc.publisher()?;
     let ctl = ipc.publisher()?;
     let rec = ipc.publisher()?;
+    let truth = ipc.publisher()?;
     let payload = fixtures::camera_payload();
     eprintln!("contract_sender: ready process=contract_sender");
     while ipc.wait(Duration::from_millis(10)) {
@@ -94,6 +95,7 @@ fn send() -> Result<ExitCode, Box<dyn std::error::Error>> {
         stop.send(fixtures::stop_request())?;
         ctl.send(fixtures::controller_state())?;
         rec.send(fixtures::arm_recovery())?;
+        truth.send(fixtures::scene_truth())?;
     }
     Ok(ExitCode::SUCCESS)
 }
@@ -139,8 +141,9 @@ fn expect() -> Result<ExitCode, Box<dyn std::error::Error>> {
     let mut stop = ipc.subscriber()?;
     let mut ctl = ipc.subscriber()?;
     let mut rec = ipc.subscriber()?;
+    let mut truth = ipc.subscriber()?;
     eprintln!("contract_receiver: ready process=contract_receiver");
-    let mut seen = [false; 13];
+    let mut seen = [false; 14];
     let mut mismatches = 0;
     let deadline = Instant::now() + Duration::from_secs(30);
     let (header, payload) = (fixtures::camera_header(), fixtures::camera_payload());
@@ -220,6 +223,12 @@ fn expect() -> Result<ExitCode, Box<dyn std::error::Error>> {
             &mut rec,
             &fixtures::arm_recovery(),
             &mut seen[12],
+            &mut mismatches,
+        )?;
+        check(
+            &mut truth,
+            &fixtures::scene_truth(),
+            &mut seen[13],
             &mut mismatches,
         )?;
     }

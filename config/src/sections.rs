@@ -469,9 +469,10 @@ pub struct PerceptionConfig {
     pub max_gap_m: f64,
     /// Fewest pixels an object must cover; smaller clusters are noise.
     pub min_pixels: u32,
-    /// Clearance the gripper's fingers and hand keep from neighbours and the table, m.
+    /// Clearance the open fingers and the hand keep from the neighbours, and the fingertips
+    /// (at least `workspace.collision_margin_m` too) from the table, m.
     pub grasp_clearance_m: f64,
-    /// Added to the object's width across the fingers to get the opening before closing, m.
+    /// Free opening a graspable side leaves in the gripper's 0.08 m (both sides together), m.
     pub grasp_margin_m: f64,
 }
 

@@ -22,6 +22,9 @@ pub const MIN_VISIBLE_PX: usize = 100;
 pub const MIN_WIDTH_M: f32 = 0.03;
 /// IoU for a match.
 pub const MATCH_IOU: f64 = 0.5;
+/// The first seed of the models' training scenes (tools/make_grounding_models.sh); evaluated
+/// scenes are seeded below it.
+pub const TRAINING_SEEDS: u64 = 1 << 40;
 
 /// What an evaluation measured.
 #[derive(Debug, Clone, PartialEq, Default)]
@@ -40,6 +43,8 @@ pub struct PerceptionScores {
     pub ambiguous: (u64, u64),
     /// Frame-to-grounding time of every frame, ns.
     pub latencies_ns: Vec<u64>,
+    /// Found objects by grasp status: graspable, too wide, blocked, too flat.
+    pub grasps: [u64; 4],
 }
 
 fn ratio((n, k): (u64, u64)) -> f64 {
@@ -94,6 +99,12 @@ impl PerceptionScores {
             "grounding_top1_ambiguous": self.grounding_ambiguous(),
             "unambiguous_queries": self.unambiguous.0,
             "ambiguous_queries": self.ambiguous.0,
+            "grasp_status": {
+                "graspable": self.grasps[0],
+                "too_wide": self.grasps[1],
+                "blocked": self.grasps[2],
+                "too_flat": self.grasps[3],
+            },
             "latency_ms_p50": self.latency_ms(0.5),
             "latency_ms_p99": self.latency_ms(0.99),
         })
@@ -113,7 +124,8 @@ pub fn evaluate(config: &Config, scenes: u64, seed: u64) -> Result<PerceptionSco
     let mut g = GroundingResult::default();
     let mut scores = PerceptionScores::default();
     for s in 0..scenes {
-        let scene_seed = seed.wrapping_mul(1_000_003).wrapping_add(s);
+        // Below 2^40: the models' training scenes are seeded from 2^40 up, never evaluated.
+        let scene_seed = seed.wrapping_mul(1_000_003).wrapping_add(s) & (TRAINING_SEEDS - 1);
         let scene = Scene::generate(&catalog, &SceneLayout::default(), scene_seed);
         Renderer::new(&scene).render(
             &header,
@@ -138,6 +150,7 @@ pub fn evaluate(config: &Config, scenes: u64, seed: u64) -> Result<PerceptionSco
             &mut scores,
         );
         for (k, object) in g.objects().iter().enumerate() {
+            scores.grasps[(object.grasp_status as usize).min(3)] += 1;
             let Some(t) = matched[k] else { continue };
             let o = &scene.objects[t];
             if o.entry.colors.len() == 1 {

@@ -1,6 +1,6 @@
-//! `igrasp perception-eval` on held-out seeds (the models were trained on seeds from
-//! 10 000 000): the thresholds, and Table I's split into unambiguous and ambiguous
-//! queries.
+//! `igrasp perception-eval` on held-out seeds (the models were trained on scenes seeded from
+//! 2^40, which evaluation never uses): the thresholds, and Table I's split into
+//! unambiguous and ambiguous queries.
 
 use std::process::Command;
 

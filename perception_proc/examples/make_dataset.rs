@@ -24,7 +24,8 @@ fn main() -> Result<(), Box<dyn std::error::Error>> {
             .ok_or("usage: make_dataset <out dir> <scenes> <first seed>")?,
     );
     let scenes: u64 = args.get(2).map_or(Ok(400), |s| s.parse())?;
-    let first: u64 = args.get(3).map_or(Ok(10_000_000), |s| s.parse())?;
+    // 2^40 up: seeds perception-eval and the tests never use.
+    let first: u64 = args.get(3).map_or(Ok(1 << 40), |s| s.parse())?;
     let config = Config::defaults()?;
     let catalog = sim::Catalog::builtin()?;
     let categories = catalog.categories();

@@ -1,6 +1,7 @@
 //! Top-down grasp poses from an object's oriented box: the fingers close across the narrower
-//! horizontal side, and the finger and hand boxes of the Panda gripper are checked with parry3d
-//! against the neighbouring objects and the table over several yaws; the best free one is kept.
+//! horizontal side, and the finger and hand boxes of the Panda gripper, open as the controller
+//! opens them (fully, 0.08 m), are checked with parry3d against the neighbouring objects and the
+//! table over several yaws; the narrowest free one is kept.
 
 use crate::objectness::Cluster;
 use crate::plane::TablePlane;
@@ -21,6 +22,8 @@ const HAND_M: [f32; 3] = [0.204, 0.064, 0.065];
 const HAND_ABOVE_TCP_M: f32 = 0.045;
 /// How far below its top the TCP closes on an object, m (at most half its height).
 const GRASP_DEPTH_M: f64 = 0.03;
+/// Least height of the object the finger pads must cover, m.
+const MIN_PAD_OVERLAP_M: f64 = 0.005;
 
 /// Why an object cannot be grasped.
 #[derive(Debug, Clone, Copy, PartialEq, Eq)]
@@ -31,6 +34,8 @@ pub enum GraspVerdict {
     TooWide,
     /// Every yaw tried collides with a neighbour or the table.
     Blocked,
+    /// So flat that the fingertips, kept clear of the table, would not reach its sides.
+    TooFlat,
 }
 
 /// A grasp for one object.
@@ -47,9 +52,13 @@ pub struct Grasp {
 /// The grasp planner's parameters.
 #[derive(Debug, Clone, Copy, PartialEq)]
 pub struct GraspPlanner {
-    /// Clearance from neighbours and the table, m.
+    /// Clearance from neighbours, m.
     pub clearance_m: f64,
-    /// Opening beyond the object's width before closing, m (capped at the gripper's 0.08 m).
+    /// Clearance of the fingertips from the table, m: at least the controller's collision
+    /// margin, or the controller would refuse the grasp.
+    pub table_clearance_m: f64,
+    /// Free opening an object must leave in the open gripper (both sides together), m: an
+    /// object is graspable across a side only if that side + margin fits in 0.08 m.
     pub margin_m: f64,
 }
 
@@ -76,6 +85,15 @@ fn obstacle(c: &Cluster, inflate: f32) -> Obstacle {
     }
 }
 
+/// Height of the plane below `p` (base z where the vertical through `p` meets it), m.
+fn plane_z(plane: &TablePlane, p: DVec3) -> f64 {
+    let n = plane.normal;
+    if n.z.abs() < 1e-6 {
+        return p.z;
+    }
+    -(n.x * p.x + n.y * p.y + plane.offset) / n.z
+}
+
 impl GraspPlanner {
     /// The grasp of `clusters[index]` among the others, above `plane`.
     pub fn plan(&self, clusters: &[Cluster], index: usize, plane: &TablePlane) -> Grasp {
@@ -84,23 +102,26 @@ impl GraspPlanner {
         let minor = DVec3::Z.cross(major).normalize_or(DVec3::Y);
         let [length, width, height] = c.extent_m;
         let top = c.top_in_base_m[2].max(c.centroid_in_base_m[2] + height / 2.0);
-        let tcp_z = (top - GRASP_DEPTH_M).max(top - height / 2.0);
+        let base = DVec3::from(c.centroid_in_base_m) - DVec3::Z * (height / 2.0);
+        // Deep enough to hold, high enough that the fingertips keep clear of the table.
+        let lowest = plane_z(plane, base) + f64::from(FINGER_BELOW_TCP_M) + self.table_clearance_m;
+        let tcp_z = (top - GRASP_DEPTH_M).max(top - height / 2.0).max(lowest);
         let centre = DVec3::new(c.centroid_in_base_m[0], c.centroid_in_base_m[1], tcp_z);
-        // Close across the narrow side first; across the long side only if it fits too.
-        let mut options: Vec<(DVec3, f64)> = Vec::with_capacity(8);
-        for (dir, w) in [(minor, width), (major, length)] {
-            if w <= MAX_GRIPPER_WIDTH_M {
-                for tilt in [0.0f64, 15.0, -15.0, 30.0, -30.0] {
-                    let (s, co) = tilt.to_radians().sin_cos();
-                    let d = DVec3::new(dir.x * co - dir.y * s, dir.x * s + dir.y * co, 0.0);
-                    // Turning the fingers off the box's axis widens what they must span.
-                    let span = w * co.abs() + if dir == minor { length } else { width } * s.abs();
-                    if span <= MAX_GRIPPER_WIDTH_M {
-                        options.push((d, span));
-                    }
+        let fits = |span: f64| span + self.margin_m <= MAX_GRIPPER_WIDTH_M;
+        // Both sides, each straight and turned by up to 30 degrees; the narrowest span first.
+        let mut options: Vec<(DVec3, f64)> = Vec::with_capacity(10);
+        for (dir, w, other) in [(minor, width, length), (major, length, width)] {
+            for tilt in [0.0f64, 15.0, -15.0, 30.0, -30.0] {
+                let (s, co) = tilt.to_radians().sin_cos();
+                let d = DVec3::new(dir.x * co - dir.y * s, dir.x * s + dir.y * co, 0.0);
+                // Turning the fingers off the box's axis widens what they must span.
+                let span = w * co.abs() + other * s.abs();
+                if fits(span) {
+                    options.push((d, span));
                 }
             }
         }
+        options.sort_by(|a, b| a.1.total_cmp(&b.1));
         let pose_of = |dir: DVec3| {
             // Fingers close along the TCP's y axis: y = (sin yaw, -cos yaw).
             let mut yaw = dir.x.atan2(-dir.y);
@@ -121,6 +142,13 @@ impl GraspPlanner {
                 verdict: GraspVerdict::TooWide,
             };
         };
+        if top < tcp_z - f64::from(FINGER_BELOW_TCP_M) + MIN_PAD_OVERLAP_M {
+            return Grasp {
+                tcp_in_base: pose_of(first_dir),
+                width_m: first_width,
+                verdict: GraspVerdict::TooFlat,
+            };
+        }
         let neighbours: Vec<Obstacle> = clusters
             .iter()
             .enumerate()
@@ -128,7 +156,7 @@ impl GraspPlanner {
             .map(|(_, o)| obstacle(o, self.clearance_m as f32))
             .collect();
         for &(dir, span) in &options {
-            if self.is_free(centre, dir, span, &neighbours, plane) {
+            if self.is_free(centre, dir, &neighbours, plane) {
                 return Grasp {
                     tcp_in_base: pose_of(dir),
                     width_m: span,
@@ -143,25 +171,20 @@ impl GraspPlanner {
         }
     }
 
-    /// Whether the open gripper at `tcp` closing along `dir` clears every neighbour and keeps
-    /// its fingertips above the table.
-    fn is_free(
-        &self,
-        tcp: DVec3,
-        dir: DVec3,
-        span: f64,
-        neighbours: &[Obstacle],
-        plane: &TablePlane,
-    ) -> bool {
-        let tip = tcp - DVec3::Z * f64::from(FINGER_BELOW_TCP_M);
-        if plane.height(tip) < self.clearance_m {
-            return false;
+    /// Whether the fully open gripper at `tcp` closing along `dir` clears every neighbour and
+    /// keeps its fingertips clear of the table.
+    fn is_free(&self, tcp: DVec3, dir: DVec3, neighbours: &[Obstacle], plane: &TablePlane) -> bool {
+        // The controller opens fully before the approach: check the fingers where they will be.
+        let half_open = MAX_GRIPPER_WIDTH_M / 2.0 + f64::from(FINGER_M[0]) / 2.0;
+        for side in [1.0, -1.0] {
+            let tip = tcp + dir * (side * half_open) - DVec3::Z * f64::from(FINGER_BELOW_TCP_M);
+            if plane.height(tip) < self.table_clearance_m - 1e-9 {
+                return false;
+            }
         }
         let yaw = dir.y.atan2(dir.x) as f32;
         let rot = Rotation::from_rotation_z(yaw);
         let at = |v: DVec3| Vec3::new(v.x as f32, v.y as f32, v.z as f32);
-        let opening = (span + self.margin_m).min(MAX_GRIPPER_WIDTH_M);
-        let half_open = opening / 2.0 + f64::from(FINGER_M[0]) / 2.0;
         let finger_z = f64::from(FINGER_M[2]) / 2.0 - f64::from(FINGER_BELOW_TCP_M);
         let finger = Cuboid::new(Vector::from(FINGER_M) / 2.0);
         let hand = Cuboid::new(Vector::from(HAND_M) / 2.0);
@@ -219,7 +242,8 @@ mod tests {
     };
     const PLANNER: GraspPlanner = GraspPlanner {
         clearance_m: 0.005,
-        margin_m: 0.01,
+        table_clearance_m: 0.01,
+        margin_m: 0.006,
     };
 
     /// Direction the fingers close along for a wire pose: the TCP's y axis.
@@ -243,6 +267,40 @@ mod tests {
         let plate = [cluster(0.5, 0.0, [0.21, 0.2, 0.02], 0.3)];
         assert_eq!(
             PLANNER.plan(&plate, 0, &TABLE).verdict,
+            GraspVerdict::TooWide
+        );
+    }
+
+    #[test]
+    fn checks_the_fingers_fully_open_and_refuses_flat_objects() {
+        // A box 3 cm beside a banana: clear of fingers opened to the banana's width + 1 cm, but
+        // in the way of fingers opened fully, as the controller opens them.
+        let banana = cluster(0.5, 0.0, [0.18, 0.04, 0.04], 0.0);
+        let neighbour = cluster(0.5, 0.07, [0.2, 0.02, 0.06], 0.0);
+        assert_eq!(
+            PLANNER.plan(&[banana, neighbour], 0, &TABLE).verdict,
+            GraspVerdict::Blocked
+        );
+        // 1.2 cm tall: the fingertips, 1 cm above the table, would close over it.
+        let flat = [cluster(0.5, 0.0, [0.1, 0.03, 0.012], 0.0)];
+        assert_eq!(
+            PLANNER.plan(&flat, 0, &TABLE).verdict,
+            GraspVerdict::TooFlat
+        );
+        // A spoon 1.8 cm tall is taken with the TCP raised to keep the tips off the table.
+        let spoon = [cluster(0.5, 0.0, [0.17, 0.04, 0.018], 0.0)];
+        let g = PLANNER.plan(&spoon, 0, &TABLE);
+        assert_eq!(g.verdict, GraspVerdict::Graspable);
+        assert!((g.tcp_in_base.translation_m[2] - 0.018).abs() < 1e-9);
+        // 7.4 cm fits with the 6 mm margin, 7.5 cm does not.
+        let fits = [cluster(0.5, 0.0, [0.074, 0.074, 0.07], 0.0)];
+        assert_eq!(
+            PLANNER.plan(&fits, 0, &TABLE).verdict,
+            GraspVerdict::Graspable
+        );
+        let wide = [cluster(0.5, 0.0, [0.075, 0.075, 0.07], 0.0)];
+        assert_eq!(
+            PLANNER.plan(&wide, 0, &TABLE).verdict,
             GraspVerdict::TooWide
         );
     }

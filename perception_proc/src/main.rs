@@ -40,14 +40,19 @@ fn run(args: &Args) -> Result<(), ProcessError> {
             tracing::info!(query_id = q.query_id, text = q.text.as_str(), "query");
             query = q;
             // A new request is grounded on the frame already seen, without waiting.
-            groundings.send_with(|g: &mut GroundingResult| {
-                g.query_id = query.query_id;
-                g.trail = query.trail;
-                if let Err(e) = perception.reground(query.text.as_str(), g) {
-                    tracing::error!("{e}");
-                }
-                g.trail.stamp(Stage::Perceived);
-            })?;
+            // Before the first frame there is nothing to ground: the next frame answers.
+            if perception.has_frame() {
+                groundings.send_with(|g: &mut GroundingResult| {
+                    // The trail is the request's: it times query to grounding.
+                    g.query_id = query.query_id;
+                    g.trail = query.trail;
+                    if let Err(e) = perception.reground(query.text.as_str(), g) {
+                        g.n_objects = 0;
+                        tracing::error!("{e}");
+                    }
+                    g.trail.stamp(Stage::Perceived);
+                })?;
+            }
         }
         // Ground only the newest frame: stale frames are worth nothing to the dialogue.
         let Some(mut newest) = frames.receive()? else {

@@ -9,10 +9,8 @@ use crate::grounding::{self, ObjectEvidence, ParsedQuery, PartScores, Phrase, Si
 use crate::models::{ModelError, ModelSet};
 use crate::objectness::{Cluster, Objectness, ObjectnessConfig};
 use igrasp_config::Config;
-use shm_types::vocabulary::{self, N_COLORS};
-use shm_types::{
-    FrameView, GraspStatus, GroundingResult, LatencyTrail, MAX_OBJECTS, ObjectGrounding, Pose,
-};
+use shm_types::vocabulary::{self, COLORS, N_COLORS};
+use shm_types::{FrameView, GraspStatus, GroundingResult, MAX_OBJECTS, ObjectGrounding, Pose};
 use std::time::Instant;
 
 /// How long each stage of the last frame took, ns.
@@ -43,7 +41,6 @@ const TRACK_RADIUS_M: f64 = 0.03;
 struct FrameEvidence {
     seq: u64,
     image_size_px: [u32; 2],
-    trail: LatencyTrail,
     objects: Vec<ObjectGrounding>,
     evidence: Vec<ObjectEvidence>,
     /// Image embeddings, objects x D.
@@ -82,6 +79,8 @@ impl Perception {
             objectness: Objectness::new(ObjectnessConfig::from_config(p)),
             grasps: GraspPlanner {
                 clearance_m: p.grasp_clearance_m,
+                // The controller refuses fingertips closer to the table than its margin.
+                table_clearance_m: p.grasp_clearance_m.max(config.workspace.collision_margin_m),
                 margin_m: p.grasp_margin_m,
             },
             models,
@@ -152,16 +151,16 @@ impl Perception {
 
     /// Grounds `query` on the latest frame's objects into `out`; `false` before any frame.
     pub fn reground(&mut self, query: &str, out: &mut GroundingResult) -> Result<bool, ModelError> {
-        if self.frame.image_size_px == [0, 0] {
+        if !self.has_frame() {
             return Ok(false);
         }
         self.ground(query, out)?;
         Ok(true)
     }
 
-    /// Frame stamps of the latest frame's evidence.
-    pub fn frame_trail(&self) -> LatencyTrail {
-        self.frame.trail
+    /// Whether a frame has been perceived, so [`Self::reground`] has objects to score.
+    pub fn has_frame(&self) -> bool {
+        self.frame.image_size_px != [0, 0]
     }
 
     /// Objects, colours and image embeddings of the clusters just found.
@@ -198,7 +197,6 @@ impl Perception {
         self.frame.embeddings.clear();
         self.frame.seq = h.seq;
         self.frame.image_size_px = [h.width, h.height];
-        self.frame.trail = h.trail;
         if n == 0 {
             return Ok(());
         }
@@ -261,22 +259,31 @@ impl Perception {
             return;
         };
         let clusters: &[Cluster] = self.objectness.clusters();
-        let n = self.frame.objects.len();
+        // Every cluster is an obstacle, also those beyond the objects reported.
         for (k, object) in self.frame.objects.iter_mut().enumerate() {
-            let g = self.grasps.plan(&clusters[..n], k, &plane);
+            let g = self.grasps.plan(clusters, k, &plane);
             object.grasp_in_base = g.tcp_in_base;
             object.grasp_width_m = g.width_m;
             object.grasp_status = match g.verdict {
                 GraspVerdict::Graspable => GraspStatus::Graspable,
                 GraspVerdict::TooWide => GraspStatus::TooWide,
                 GraspVerdict::Blocked => GraspStatus::Blocked,
+                GraspVerdict::TooFlat => GraspStatus::TooFlat,
             } as u32;
         }
     }
 
     /// Scores the latest objects for `query` and writes them to `out`.
     fn ground(&mut self, query: &str, out: &mut GroundingResult) -> Result<(), ModelError> {
-        let q = ParsedQuery::parse(query);
+        let mut q = ParsedQuery::parse(query);
+        // "give me the orange": a colour word alone is the subject when a model knows it.
+        if let Some(k) = q.target.noun_color
+            && self.models.tokenizer.knows_any(&[COLORS[k]])
+            && matches!(self.models.tokenizer, crate::models::Tokenizer::Words(_))
+        {
+            q.target.subject.push(COLORS[k].to_owned());
+            q.target.colors[k] = false;
+        }
         let n = self.frame.objects.len();
         let mut parts = PartScores::default();
         if n > 0 {

@@ -31,6 +31,9 @@ pub struct PlaneFit {
     pub iterations: u32,
     /// Fewest share of the points that must support the plane.
     pub min_support: f64,
+    /// Largest angle between the plane's normal and the base z axis, rad: a table may be off
+    /// level, a wall or a box's side is not a table.
+    pub max_tilt_rad: f64,
 }
 
 /// Points each RANSAC hypothesis is scored on.
@@ -75,6 +78,9 @@ impl PlaneFit {
                 continue;
             }
             let n = n.normalize();
+            if n.z.abs() < self.max_tilt_rad.cos() {
+                continue;
+            }
             let d = -n.dot(a);
             let count = points
                 .iter()
@@ -171,8 +177,20 @@ mod tests {
             inlier_m: 0.005,
             iterations: 200,
             min_support: 0.2,
+            max_tilt_rad: 25f64.to_radians(),
         };
         let plane = fit.fit(&points, DVec3::new(1.1, 0.0, 0.75)).unwrap();
+        // A wall (normal along x) bigger than the table is not taken for it.
+        let mut walled = points.clone();
+        for i in 0..6000 {
+            walled.push(DVec3::new(
+                0.2,
+                -0.5 + (i % 100) as f64 * 0.01,
+                (i / 100) as f64 * 0.01,
+            ));
+        }
+        let on_table = fit.fit(&walled, DVec3::new(1.1, 0.0, 0.75)).unwrap();
+        assert!(on_table.normal.angle_between(normal) < 0.01, "{on_table:?}");
         assert!(plane.normal.angle_between(normal) < 0.01, "{plane:?}");
         let on_table = DVec3::new(0.5, 0.1, 0.1 + 0.1 * tilt.tan() + 0.001);
         assert!(plane.height(on_table).abs() < 0.003, "{plane:?}");

@@ -215,7 +215,12 @@ impl Dialogue {
                     GraspStatus::TooWide => {
                         "I can't pick this one up: it is wider than my gripper opens"
                     }
-                    _ => "I can't pick this one up: there is no room for my fingers around it",
+                    GraspStatus::TooFlat => {
+                        "I can't pick this one up: it is too flat to take from above"
+                    }
+                    GraspStatus::Blocked | GraspStatus::Graspable => {
+                        "I can't pick this one up: there is no room for my fingers around it"
+                    }
                 };
                 let mut q = question(s.query_id, question_id, trail, QuestionKind::Inform, text);
                 q.pointed_object = i as u32;

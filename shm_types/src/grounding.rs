@@ -14,8 +14,11 @@ crate::wire_code! {
         Graspable = 0,
         /// Wider than the gripper opens (0.08 m) across every side: point at it, never grasp.
         TooWide = 1,
-        /// Every grasp tried collides with a neighbour or the table.
+        /// Every grasp tried collides with a neighbour or the table (and the default: nothing
+        /// is graspable until perception says so).
         Blocked = 2,
+        /// Too flat for the fingertips, kept clear of the table, to reach its sides.
+        TooFlat = 3,
     }
 }
 
@@ -84,7 +87,7 @@ impl Default for ObjectGrounding {
             yaw_rad: 0.0,
             grasp_in_base: Pose::IDENTITY,
             grasp_width_m: 0.0,
-            grasp_status: GraspStatus::Graspable as u32,
+            grasp_status: GraspStatus::Blocked as u32,
             reserved: 0,
             target_score: 0.0,
             color_prob: [0.0; N_COLORS],
@@ -99,12 +102,9 @@ impl ObjectGrounding {
         finite("objects.centre_px", &self.centre_px)?;
         finite("objects.centroid_in_base_m", &self.centroid_in_base_m)?;
         within("objects.extent_m", &self.extent_m, 0.0, 10.0)?;
-        within(
-            "objects.yaw_rad",
-            &[self.yaw_rad],
-            -core::f64::consts::PI,
-            core::f64::consts::PI,
-        )?;
+        let half_turn = core::f64::consts::FRAC_PI_2 + 1e-9;
+        within("objects.yaw_rad", &[self.yaw_rad], -half_turn, half_turn)?;
+        count("objects.reserved", u64::from(self.reserved), 0)?;
         match u8::try_from(self.grasp_status) {
             Ok(code) => GraspStatus::decode("objects.grasp_status", code).map(|_| ())?,
             Err(_) => {

@@ -3,10 +3,15 @@
 //! The simulation side of igrasp, each part a stage with no I/O so tests drive it directly:
 //! - [`FakeArm`]: a Panda at its 1 kHz torque interface, with the real robot's packet-loss rules
 //!   and latched reflexes;
-//! - [`Scene`] and [`render`]: a synthetic tabletop and an RGB-D camera looking at it;
+//! - [`Catalog`]: the household objects the world is made of (`sim/catalog.toml`);
+//! - [`Scene`]: a tabletop of catalog objects, from a file or a seed, and its ground truth;
+//! - [`Renderer`]: an RGB-D camera looking at it, parry3d ray casts with a D415's noise
+//!   ([`SensorNoise`]); [`recorded`] replays one's own captures instead;
+//! - [`referring`]: the expressions a person would use for an object of a scene;
 //! - [`SimulatedUser`]: answers the robot's questions about a target it knows.
 //!
-//! The `sim` binary runs each as a process: `sim arm`, `sim camera`, `sim user`.
+//! The `sim` binary runs each as a process: `sim arm`, `sim camera` (frames and the ground truth
+//! on `igrasp/sim/truth`), `sim user` (reads its target from the truth).
 
 pub mod arm_model;
 pub mod catalog;

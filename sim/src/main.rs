@@ -209,16 +209,19 @@ fn run_recording(common: &CommonArgs, dir: &std::path::Path) -> Result<(), Proce
     let period = Duration::from_secs_f64(1.0 / c.fps);
     let mut image = vec![0; template.payload_len()];
     p.ready();
-    let mut seq = 0;
+    let (mut seq, mut skipped) = (0, 0u64);
     while p.ipc.wait(period) {
         let k = (seq % recording.frames.len() as u64) as usize;
-        recording
-            .read(k, &mut image)
-            .map_err(|e| ProcessError::Other(e.to_string()))?;
-        publish_frame(&frames, template, seq, &image)?;
         seq += 1;
+        // A frame that cannot be read is reported and skipped; the replay goes on.
+        if let Err(e) = recording.read(k, &mut image) {
+            skipped += 1;
+            tracing::error!("{e}");
+            continue;
+        }
+        publish_frame(&frames, template, seq - 1, &image)?;
     }
-    tracing::info!(frames = seq, replayed = %dir.display(), "stopped");
+    tracing::info!(frames = seq, skipped, replayed = %dir.display(), "stopped");
     Ok(())
 }
 

@@ -255,12 +255,21 @@ impl Scene {
     /// the <category>"; callers that evaluate referring expressions choose their own.
     pub fn generate(catalog: &Catalog, layout: &SceneLayout, seed: u64) -> Self {
         let mut rng = ChaCha8Rng::seed_from_u64(seed);
-        let n = rng.random_range(layout.min_objects..=layout.max_objects.max(layout.min_objects));
-        let n = n.min(MAX_OBJECTS);
+        // At least one object, at most MAX_OBJECTS; an empty region is its corner point.
+        let min = layout.min_objects.clamp(1, MAX_OBJECTS);
+        let n = rng.random_range(min..=layout.max_objects.clamp(min, MAX_OBJECTS));
         let mut objects: Vec<SceneObject> = Vec::with_capacity(n);
         let (lo, hi) = layout.region_m;
+        let coordinate = |rng: &mut ChaCha8Rng, k: usize| {
+            if hi[k] > lo[k] {
+                rng.random_range(lo[k]..hi[k])
+            } else {
+                lo[k]
+            }
+        };
         let mut attempts = 0;
-        while objects.len() < n && attempts < 2000 {
+        // The first object always fits; the rest are tried until the table is full.
+        while objects.len() < n && attempts < 2000 && !catalog.entries.is_empty() {
             attempts += 1;
             let entry = &catalog.entries[rng.random_range(0..catalog.entries.len())];
             if objects
@@ -274,10 +283,7 @@ impl Scene {
             let candidate = SceneObject {
                 id: objects.len() as u32 + 1,
                 entry: entry.clone(),
-                position_m: [
-                    rng.random_range(lo[0]..hi[0]),
-                    rng.random_range(lo[1]..hi[1]),
-                ],
+                position_m: [coordinate(&mut rng, 0), coordinate(&mut rng, 1)],
                 yaw_rad: rng.random_range(-std::f32::consts::PI..std::f32::consts::PI),
                 size_m: entry.size_at(rng.random_range(0.0..1.0)),
                 base_z_m: layout.table.top_z_m,
@@ -290,7 +296,9 @@ impl Scene {
                 objects.push(candidate);
             }
         }
-        let query = format!("give me the {}", objects[0].category());
+        let query = objects.first().map_or("give me that one".to_owned(), |o| {
+            format!("give me the {}", o.category())
+        });
         Self {
             query,
             target: 0,

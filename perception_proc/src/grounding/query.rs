@@ -56,6 +56,9 @@ pub struct Phrase {
     pub subject: Vec<String>,
     /// The colours named.
     pub colors: ColorSet,
+    /// A colour word used as a noun ("give me the orange"): the last word of a phrase without
+    /// a subject, not followed by "one". Grounding reads it as the subject when a model knows it.
+    pub noun_color: Option<usize>,
 }
 
 impl Phrase {
@@ -218,6 +221,12 @@ fn phrase(words: &[&str], location: &mut GridRef) -> Phrase {
             .or_else(|| COLOR_SYNONYMS.iter().find(|(s, _)| s == w).map(|(_, k)| *k))
         {
             p.colors[k] = true;
+            let rest_is_filler = words[i + 1..].iter().all(|w| FILLER.contains(w));
+            let one = matches!(
+                words.get(i + 1),
+                Some(&"one") | Some(&"ones") | Some(&"thing")
+            );
+            p.noun_color = (rest_is_filler && !one).then_some(k);
             continue;
         }
         match *w {
@@ -233,7 +242,9 @@ fn phrase(words: &[&str], location: &mut GridRef) -> Phrase {
             w => p.subject.push(w.to_owned()),
         }
     }
-    // "top left" names a cell; a lone "middle" after "top" names only the column.
+    if !p.subject.is_empty() {
+        p.noun_color = None;
+    }
     p
 }
 
@@ -278,6 +289,12 @@ mod tests {
         );
         assert!(q.location.contains(2) && !q.location.contains(5));
         assert!(ParsedQuery::parse("the grey one").target.colors[7]);
+        assert_eq!(ParsedQuery::parse("the grey one").target.noun_color, None);
+        assert_eq!(
+            ParsedQuery::parse("give me the orange").target.noun_color,
+            Some(9)
+        );
+        assert_eq!(ParsedQuery::parse("the orange cup").target.noun_color, None);
     }
 
     #[test]

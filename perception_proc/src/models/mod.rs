@@ -236,7 +236,19 @@ impl ModelSet {
         out: &mut Vec<f32>,
     ) -> Result<(), ModelError> {
         let s = e_side(self);
-        self.image.run(&[n, 3, s, s], crops, n, out)
+        self.image.run(&[n, 3, s, s], crops, n, out)?;
+        // D was fixed at load; a model whose width changes with its input breaks the contract.
+        if self.embedding_dim > 0 && out.len() != n * self.embedding_dim {
+            return Err(ModelError::Run {
+                file: self.image.file().to_path_buf(),
+                message: format!(
+                    "gave {} values for {n} crops; the embedding width is {}",
+                    out.len(),
+                    self.embedding_dim
+                ),
+            });
+        }
+        Ok(())
     }
 
     /// The text embedding (D) of `words` (lower-case).

@@ -11,7 +11,8 @@ pub const ONNXRUNTIME_VERSION: &str = "1.31";
 /// Where `tools/setup.sh` puts the library, relative to the workspace root.
 const INSTALLED: &str = ".deps/onnxruntime/libonnxruntime.so";
 
-static ENVIRONMENT: OnceLock<Result<Environment, String>> = OnceLock::new();
+/// The environment and the library it was loaded from: a process loads ONNX Runtime once.
+static ENVIRONMENT: OnceLock<Result<(Environment, PathBuf), String>> = OnceLock::new();
 
 /// The places looked at, in order: the configured library, then `.deps/` of the workspace this
 /// binary was built in, then `.deps/` above the executable's folder (an installed tree).
@@ -35,7 +36,8 @@ pub fn candidates(configured: &str) -> Vec<PathBuf> {
 }
 
 /// The process's ONNX Runtime environment, loading the library on first use. `configured` is
-/// `perception.onnxruntime_library` ("" to search). Later calls return the first outcome.
+/// `perception.onnxruntime_library` ("" to search). A process loads one library: later calls
+/// get the first outcome, and a call naming another library is refused.
 pub fn environment(configured: &str) -> Result<&'static Environment, ModelError> {
     let outcome = ENVIRONMENT.get_or_init(|| {
         let tried = candidates(configured);
@@ -47,11 +49,22 @@ pub fn environment(configured: &str) -> Result<&'static Environment, ModelError>
                 list.join(", ")
             ));
         };
-        ort::init_from(lib)
+        let env = ort::init_from(lib)
             .map_err(|e| format!("{}: cannot load ONNX Runtime: {e}", lib.display()))?
             .with_name("igrasp")
             .build()
-            .map_err(|e| format!("{}: {e}", lib.display()))
+            .map_err(|e| format!("{}: {e}", lib.display()))?;
+        Ok((env, lib.clone()))
     });
-    outcome.as_ref().map_err(|m| ModelError::Runtime(m.clone()))
+    match outcome {
+        Ok((_, loaded)) if !configured.is_empty() && Path::new(configured) != loaded => {
+            Err(ModelError::Runtime(format!(
+                "ONNX Runtime is already loaded from {} in this process; {configured} cannot be \
+                 loaded as well",
+                loaded.display()
+            )))
+        }
+        Ok((env, _)) => Ok(env),
+        Err(m) => Err(ModelError::Runtime(m.clone())),
+    }
 }

@@ -102,7 +102,8 @@ impl Objectness {
         // Quantiles, not extremes: depth noise scatters a few points far along their rays.
         let top = spread(heights).1;
         // The camera sees the front and the top; the back of a rounded object is hidden. Its
-        // top is not: the footprint is completed by symmetry about the centre of the top band.
+        // top is not: along an axis that points away from the camera, the far end is completed
+        // by symmetry about the centre of the top band (by at most half the seen extent).
         let (mut top_sum, mut top_n) = (DVec2::ZERO, 0.0);
         for (k, &i) in self.members.iter().enumerate() {
             if self.heights[i as usize] >= top - TOP_BAND_M {
@@ -117,8 +118,30 @@ impl Objectness {
         };
         let (lo_x, hi_x) = spread(along);
         let (lo_y, hi_y) = spread(across);
-        let lo = DVec2::new(lo_x, lo_y).min(2.0 * top_centre - DVec2::new(hi_x, hi_y));
-        let hi = DVec2::new(hi_x, hi_y).max(2.0 * top_centre - DVec2::new(lo_x, lo_y));
+        let (mut lo, mut hi) = (DVec2::new(lo_x, lo_y), DVec2::new(hi_x, hi_y));
+        let eye = DVec2::new(e1.dot(self.eye), e2.dot(self.eye));
+        let away = (mean - eye).normalize_or_zero();
+        for (axis, k) in [(major, 0), (minor, 1)] {
+            let w = axis.dot(away);
+            let cap = HIDDEN_GROWTH * (hi[k] - lo[k]);
+            if w > HIDDEN_AXIS {
+                hi[k] = hi[k].max((2.0 * top_centre[k] - lo[k]).min(hi[k] + cap));
+            } else if w < -HIDDEN_AXIS {
+                lo[k] = lo[k].min((2.0 * top_centre[k] - hi[k]).max(lo[k] - cap));
+            }
+        }
+        // The major axis is the longer side after completion.
+        let (major, minor, lo, hi) = if hi.x - lo.x >= hi.y - lo.y {
+            (major, minor, lo, hi)
+        } else {
+            // Along the old minor axis, across the reversed old major one.
+            (
+                minor,
+                -major,
+                DVec2::new(lo.y, -hi.x),
+                DVec2::new(hi.y, -lo.x),
+            )
+        };
         let mid = mean + major * (lo.x + hi.x) / 2.0 + minor * (lo.y + hi.y) / 2.0;
         // The point of the plane below the footprint centre, then up half the height.
         let on_plane = e1 * mid.x + e2 * mid.y - nrm * plane.offset;
@@ -140,6 +163,12 @@ impl Objectness {
         }
     }
 }
+
+/// How much an axis must point away from the camera for its far end to count as hidden
+/// (cosine of the angle between them in the table plane).
+const HIDDEN_AXIS: f64 = 0.3;
+/// Largest completion of a hidden end, as a share of the extent seen.
+const HIDDEN_GROWTH: f64 = 0.5;
 
 /// Depth below an object's top that still counts as its top, m.
 const TOP_BAND_M: f64 = 0.005;

@@ -1,7 +1,8 @@
 //! Fragments back into their object. Depth alone cuts an object where one of its parts hides
 //! behind another with a jump in depth (a mug's handle behind its body, a toy duck's head above
 //! its back): the part comes out as a small cluster of the same colour whose footprint touches
-//! the big one's. Such a cluster is merged into its neighbour.
+//! the big one's and whose pixels border the big one's in the image. Such a cluster is merged
+//! into its neighbour.
 
 use super::{Cluster, Objectness};
 use crate::plane::TablePlane;
@@ -37,6 +38,28 @@ fn footprint(c: &Cluster) -> (Pose, Cuboid) {
 }
 
 impl Objectness {
+    /// Whether a pixel of `fragment` has a 4-neighbour labelled `other` in the image: the two
+    /// were cut apart by a depth step, not lying side by side with a gap between them.
+    fn touches(&self, fragment: &Cluster, other: u32, w: usize) -> bool {
+        let h = self.labels.len() / w.max(1);
+        let [u0, v0, u1, v1] = fragment.bbox_px.map(|x| x as usize);
+        (v0..v1.min(h)).any(|v| {
+            (u0..u1.min(w)).any(|u| {
+                let i = v * w + u;
+                self.labels[i] == fragment.label
+                    && [
+                        (u > 0).then(|| i - 1),
+                        (u + 1 < w).then(|| i + 1),
+                        (v > 0).then(|| i - w),
+                        (v + 1 < h).then(|| i + w),
+                    ]
+                    .into_iter()
+                    .flatten()
+                    .any(|j| self.labels[j] == other)
+            })
+        })
+    }
+
     /// Merges every fragment into the largest neighbour it belongs to, relabelling its pixels
     /// and describing the merged object anew.
     pub(super) fn merge_fragments(&mut self, w: usize, rgb: &[u8], plane: &TablePlane) {
@@ -57,6 +80,7 @@ impl Objectness {
                         && colour <= MAX_COLOR_DISTANCE
                         && query::distance(&boxes[a].0, &boxes[a].1, &boxes[b].0, &boxes[b].1)
                             .is_ok_and(|d| d.distance <= MAX_GAP_M)
+                        && self.touches(ca, cb.label, w)
                 })
                 .max_by_key(|&b| self.clusters[b].pixels);
         }

@@ -13,6 +13,9 @@ use shm_types::{FrameView, PinholeCamera};
 /// Share of `min_height_m` down to which an object grows once started.
 const HYSTERESIS: f64 = 0.5;
 
+/// Largest tilt of the table plane from level, rad (25 degrees).
+pub const MAX_TABLE_TILT_RAD: f64 = 0.436_332_312_998_582_4;
+
 /// Most clusters kept per frame (the largest).
 pub const MAX_CLUSTERS: usize = 64;
 
@@ -39,6 +42,7 @@ impl ObjectnessConfig {
                 inlier_m: c.plane_inlier_m,
                 iterations: c.plane_iterations,
                 min_support: 0.15,
+                max_tilt_rad: MAX_TABLE_TILT_RAD,
             },
             min_height_m: c.min_height_m,
             max_height_m: c.max_height_m,

@@ -158,3 +158,79 @@ fn a_new_query_is_grounded_on_the_latest_frame_at_once() {
     assert!(g.trail.stamps_ns[shm_types::Stage::Perceived as usize] > 0);
     stop(perception);
 }
+
+#[test]
+fn perception_serves_the_next_frame_after_bad_frames_and_queries() {
+    let prefix = unique_prefix("hostile");
+    let c = config(&prefix);
+    let observer = Ipc::open("observer", &c.ipc).unwrap();
+    let mut groundings = observer.subscriber::<GroundingResult>().unwrap();
+    let queries = observer.publisher::<Query>().unwrap();
+    let header = sim::frame_header(&c.camera);
+    let frames = observer.frame_publisher(header.payload_len()).unwrap();
+    let mut perception = Spawned::start(&workspace_bin("perception_proc"), &[], &prefix);
+    perception.wait_ready();
+    let mut good = vec![0; header.payload_len()];
+    sim::render(&Scene::default_scene().unwrap(), &header, &mut good);
+    // A header the gate refuses (its publisher sizes payloads by the header, so a mismatch is
+    // the IPC tests' business), then depth all zeros, then a good frame.
+    let mut lying = shm_types::CameraFrameHeader { seq: 1, ..header };
+    lying.intrinsics.fx = f64::NAN;
+    frames
+        .send_with(lying, |p| p.copy_from_slice(&good))
+        .unwrap();
+    let blind = shm_types::CameraFrameHeader { seq: 2, ..header };
+    let rgb_len = (header.width * header.height * 3) as usize;
+    frames
+        .send_with(blind, |p| {
+            p.copy_from_slice(&good);
+            p[rgb_len..].fill(0);
+        })
+        .unwrap();
+    let empty = eventually(&observer, "grounding of the blind frame", || {
+        groundings.receive().unwrap().filter(|g| g.frame_seq == 2)
+    });
+    assert_eq!(empty.objects().len(), 0);
+    frames
+        .send_with(shm_types::CameraFrameHeader { seq: 3, ..header }, |p| {
+            p.copy_from_slice(&good)
+        })
+        .unwrap();
+    let g = eventually(&observer, "grounding", || {
+        groundings.receive().unwrap().filter(|g| g.frame_seq == 3)
+    });
+    assert_eq!(g.objects().len(), 6);
+    // A query that is not UTF-8 is refused at the gate; the next one is grounded.
+    let mut bad = Query {
+        query_id: 7,
+        text: Text::new("give me the banana"),
+        ..Default::default()
+    };
+    bad.text.bytes[3] = 0xff;
+    queries.send(bad).unwrap();
+    queries
+        .send(Query {
+            query_id: 8,
+            text: Text::new("give me the banana"),
+            ..Default::default()
+        })
+        .unwrap();
+    let g = eventually(&observer, "grounding of query 8", || {
+        groundings.receive().unwrap().filter(|g| g.query_id == 8)
+    });
+    assert_eq!(g.objects().len(), 6);
+    perception.signal(libc::SIGTERM);
+    assert_eq!(
+        perception.wait_exit(Duration::from_secs(20)).code(),
+        Some(0)
+    );
+    let log = perception.log_text();
+    assert!(
+        log.contains("rejected") && !log.contains("panicked"),
+        "{log}"
+    );
+    assert!(
+        !log.contains("query_id=7"),
+        "the bad query was used:\n{log}"
+    );
+}

@@ -12,14 +12,16 @@ use parry3d::shape::Cuboid;
 use shm_types::Pose as WirePose;
 use shm_types::motion::MAX_GRIPPER_WIDTH_M;
 
+// The gripper's boxes, as config/panda.urdf models them for the controller's own check (plus a
+// little: the finger pad's bottom 8 mm below the TCP where the URDF has 5 mm).
 /// Finger pad size: along the closing direction, across it, and height, m.
 const FINGER_M: [f32; 3] = [0.02, 0.022, 0.054];
 /// Lowest point of a finger below the TCP, m.
 const FINGER_BELOW_TCP_M: f32 = 0.008;
 /// The hand body: along the closing direction, across it, height, m; its underside sits this
 /// far above the TCP.
-const HAND_M: [f32; 3] = [0.204, 0.064, 0.065];
-const HAND_ABOVE_TCP_M: f32 = 0.045;
+const HAND_M: [f32; 3] = [0.22, 0.06, 0.08];
+const HAND_ABOVE_TCP_M: f32 = 0.0234;
 /// How far below its top the TCP closes on an object, m (at most half its height).
 const GRASP_DEPTH_M: f64 = 0.03;
 /// Least height of the object the finger pads must cover, m.
@@ -57,6 +59,9 @@ pub struct GraspPlanner {
     /// Clearance of the fingertips from the table, m: at least the controller's collision
     /// margin, or the controller would refuse the grasp.
     pub table_clearance_m: f64,
+    /// The table top the controller checks against (`workspace.table_top_z_m`), base z, m:
+    /// fingertips keep their clearance from it too, whatever plane perception fitted.
+    pub table_floor_z_m: f64,
     /// Free opening an object must leave in the open gripper (both sides together), m: an
     /// object is graspable across a side only if that side + margin fits in 0.08 m.
     pub margin_m: f64,
@@ -85,6 +90,11 @@ fn obstacle(c: &Cluster, inflate: f32) -> Obstacle {
     }
 }
 
+/// Distance from the TCP to a fully open finger's centre line, m.
+fn half_open() -> f64 {
+    MAX_GRIPPER_WIDTH_M / 2.0 + f64::from(FINGER_M[0]) / 2.0
+}
+
 /// Height of the plane below `p` (base z where the vertical through `p` meets it), m.
 fn plane_z(plane: &TablePlane, p: DVec3) -> f64 {
     let n = plane.normal;
@@ -102,11 +112,9 @@ impl GraspPlanner {
         let minor = DVec3::Z.cross(major).normalize_or(DVec3::Y);
         let [length, width, height] = c.extent_m;
         let top = c.top_in_base_m[2].max(c.centroid_in_base_m[2] + height / 2.0);
-        let base = DVec3::from(c.centroid_in_base_m) - DVec3::Z * (height / 2.0);
-        // Deep enough to hold, high enough that the fingertips keep clear of the table.
-        let lowest = plane_z(plane, base) + f64::from(FINGER_BELOW_TCP_M) + self.table_clearance_m;
-        let tcp_z = (top - GRASP_DEPTH_M).max(top - height / 2.0).max(lowest);
-        let centre = DVec3::new(c.centroid_in_base_m[0], c.centroid_in_base_m[1], tcp_z);
+        let (x, y) = (c.centroid_in_base_m[0], c.centroid_in_base_m[1]);
+        // Deep enough to hold: 3 cm below the top, at most half the height.
+        let hold_z = (top - GRASP_DEPTH_M).max(top - height / 2.0);
         let fits = |span: f64| span + self.margin_m <= MAX_GRIPPER_WIDTH_M;
         // Both sides, each straight and turned by up to 30 degrees; the narrowest span first.
         let mut options: Vec<(DVec3, f64)> = Vec::with_capacity(10);
@@ -122,7 +130,7 @@ impl GraspPlanner {
             }
         }
         options.sort_by(|a, b| a.1.total_cmp(&b.1));
-        let pose_of = |dir: DVec3| {
+        let pose_of = |dir: DVec3, tcp_z: f64| {
             // Fingers close along the TCP's y axis: y = (sin yaw, -cos yaw).
             let mut yaw = dir.x.atan2(-dir.y);
             if yaw > std::f64::consts::FRAC_PI_2 {
@@ -131,57 +139,64 @@ impl GraspPlanner {
                 yaw += std::f64::consts::PI;
             }
             WirePose {
-                translation_m: centre.to_array(),
+                translation_m: [x, y, tcp_z],
                 rotation_xyzw: [(yaw / 2.0).cos(), (yaw / 2.0).sin(), 0.0, 0.0],
             }
         };
         let Some(&(first_dir, first_width)) = options.first() else {
             return Grasp {
-                tcp_in_base: pose_of(minor),
+                tcp_in_base: pose_of(minor, hold_z),
                 width_m: width.min(MAX_GRIPPER_WIDTH_M),
                 verdict: GraspVerdict::TooWide,
             };
         };
-        if top < tcp_z - f64::from(FINGER_BELOW_TCP_M) + MIN_PAD_OVERLAP_M {
-            return Grasp {
-                tcp_in_base: pose_of(first_dir),
-                width_m: first_width,
-                verdict: GraspVerdict::TooFlat,
-            };
-        }
         let neighbours: Vec<Obstacle> = clusters
             .iter()
             .enumerate()
             .filter(|(k, _)| *k != index)
             .map(|(_, o)| obstacle(o, self.clearance_m as f32))
             .collect();
+        let mut verdict = GraspVerdict::TooFlat;
         for &(dir, span) in &options {
-            if self.is_free(centre, dir, &neighbours, plane) {
+            // High enough that both open fingertips keep the clearance, measured vertically.
+            let tcp_z = hold_z.max(self.lowest_tcp_z(x, y, dir, plane));
+            if top < tcp_z - f64::from(FINGER_BELOW_TCP_M) + MIN_PAD_OVERLAP_M {
+                continue;
+            }
+            verdict = GraspVerdict::Blocked;
+            if self.is_free(DVec3::new(x, y, tcp_z), dir, &neighbours) {
                 return Grasp {
-                    tcp_in_base: pose_of(dir),
+                    tcp_in_base: pose_of(dir, tcp_z),
                     width_m: span,
                     verdict: GraspVerdict::Graspable,
                 };
             }
         }
         Grasp {
-            tcp_in_base: pose_of(first_dir),
+            tcp_in_base: pose_of(first_dir, hold_z),
             width_m: first_width,
-            verdict: GraspVerdict::Blocked,
+            verdict,
         }
     }
 
-    /// Whether the fully open gripper at `tcp` closing along `dir` clears every neighbour and
-    /// keeps its fingertips clear of the table.
-    fn is_free(&self, tcp: DVec3, dir: DVec3, neighbours: &[Obstacle], plane: &TablePlane) -> bool {
+    /// The lowest TCP height at (x, y) for which both fully open fingertips, closing along
+    /// `dir`, are `table_clearance_m` above the table under them and above `table_floor_z_m`.
+    fn lowest_tcp_z(&self, x: f64, y: f64, dir: DVec3, plane: &TablePlane) -> f64 {
+        [1.0, -1.0]
+            .into_iter()
+            .map(|side| {
+                let tip = DVec3::new(x, y, 0.0) + dir * (side * half_open());
+                plane_z(plane, tip).max(self.table_floor_z_m)
+            })
+            .fold(f64::NEG_INFINITY, f64::max)
+            + f64::from(FINGER_BELOW_TCP_M)
+            + self.table_clearance_m
+    }
+
+    /// Whether the fully open gripper at `tcp` closing along `dir` clears every neighbour.
+    fn is_free(&self, tcp: DVec3, dir: DVec3, neighbours: &[Obstacle]) -> bool {
         // The controller opens fully before the approach: check the fingers where they will be.
-        let half_open = MAX_GRIPPER_WIDTH_M / 2.0 + f64::from(FINGER_M[0]) / 2.0;
-        for side in [1.0, -1.0] {
-            let tip = tcp + dir * (side * half_open) - DVec3::Z * f64::from(FINGER_BELOW_TCP_M);
-            if plane.height(tip) < self.table_clearance_m - 1e-9 {
-                return false;
-            }
-        }
+        let half_open = half_open();
         let yaw = dir.y.atan2(dir.x) as f32;
         let rot = Rotation::from_rotation_z(yaw);
         let at = |v: DVec3| Vec3::new(v.x as f32, v.y as f32, v.z as f32);
@@ -241,8 +256,9 @@ mod tests {
         support: 1.0,
     };
     const PLANNER: GraspPlanner = GraspPlanner {
-        clearance_m: 0.005,
+        clearance_m: 0.01,
         table_clearance_m: 0.01,
+        table_floor_z_m: 0.0,
         margin_m: 0.006,
     };
 
@@ -292,6 +308,16 @@ mod tests {
         let g = PLANNER.plan(&spoon, 0, &TABLE);
         assert_eq!(g.verdict, GraspVerdict::Graspable);
         assert!((g.tcp_in_base.translation_m[2] - 0.018).abs() < 1e-9);
+        // On a table fitted 2 degrees off level the TCP rises with the higher fingertip.
+        let t = 2f64.to_radians();
+        let tilted = TablePlane {
+            normal: DVec3::new(0.0, -t.sin(), t.cos()),
+            offset: 0.0,
+            support: 1.0,
+        };
+        let g = PLANNER.plan(&spoon, 0, &tilted);
+        assert_eq!(g.verdict, GraspVerdict::Graspable);
+        assert!((g.tcp_in_base.translation_m[2] - (0.018 + 0.05 * t.tan())).abs() < 1e-4);
         // 7.4 cm fits with the 6 mm margin, 7.5 cm does not.
         let fits = [cluster(0.5, 0.0, [0.074, 0.074, 0.07], 0.0)];
         assert_eq!(

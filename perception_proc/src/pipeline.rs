@@ -77,10 +77,12 @@ impl Perception {
         };
         Self {
             objectness: Objectness::new(ObjectnessConfig::from_config(p)),
+            // The controller refuses anything closer than its collision margin: perception's
+            // clearances are never smaller, so a grasp it calls free is one the controller runs.
             grasps: GraspPlanner {
-                clearance_m: p.grasp_clearance_m,
-                // The controller refuses fingertips closer to the table than its margin.
+                clearance_m: p.grasp_clearance_m.max(config.workspace.collision_margin_m),
                 table_clearance_m: p.grasp_clearance_m.max(config.workspace.collision_margin_m),
+                table_floor_z_m: config.workspace.table_top_z_m,
                 margin_m: p.grasp_margin_m,
             },
             models,
@@ -281,8 +283,8 @@ impl Perception {
             && self.models.tokenizer.knows_any(&[COLORS[k]])
             && matches!(self.models.tokenizer, crate::models::Tokenizer::Words(_))
         {
+            // The colour evidence stays: an orange is orange too.
             q.target.subject.push(COLORS[k].to_owned());
-            q.target.colors[k] = false;
         }
         let n = self.frame.objects.len();
         let mut parts = PartScores::default();

@@ -101,6 +101,9 @@ impl PlaneFit {
             return None;
         }
         let (normal, offset) = refine(points, n, d, self.inlier_m);
+        if normal.z.abs() < self.max_tilt_rad.cos() {
+            return None;
+        }
         let (normal, offset) = if normal.dot(camera_m) + offset < 0.0 {
             (-normal, -offset)
         } else {

@@ -130,6 +130,26 @@ const FILLER: &[&str] = &[
     "corner",
 ];
 
+/// Words that name a place in the image.
+const LOCATION_WORDS: &[&str] = &[
+    "left",
+    "leftmost",
+    "right",
+    "rightmost",
+    "top",
+    "back",
+    "far",
+    "rear",
+    "bottom",
+    "front",
+    "nearest",
+    "closest",
+    "middle",
+    "center",
+    "centre",
+    "central",
+];
+
 /// Colour words beyond the vocabulary's own.
 const COLOR_SYNONYMS: &[(&str, usize)] = &[("grey", 7), ("silver", 7), ("golden", 6), ("gold", 6)];
 
@@ -221,7 +241,9 @@ fn phrase(words: &[&str], location: &mut GridRef) -> Phrase {
             .or_else(|| COLOR_SYNONYMS.iter().find(|(s, _)| s == w).map(|(_, k)| *k))
         {
             p.colors[k] = true;
-            let rest_is_filler = words[i + 1..].iter().all(|w| FILLER.contains(w));
+            let rest_is_filler = words[i + 1..]
+                .iter()
+                .all(|w| FILLER.contains(w) || LOCATION_WORDS.contains(w));
             let one = matches!(
                 words.get(i + 1),
                 Some(&"one") | Some(&"ones") | Some(&"thing")
@@ -295,6 +317,8 @@ mod tests {
             Some(9)
         );
         assert_eq!(ParsedQuery::parse("the orange cup").target.noun_color, None);
+        let q = ParsedQuery::parse("the orange on the left");
+        assert_eq!((q.target.noun_color, q.location.col), (Some(9), Some(0)));
     }
 
     #[test]

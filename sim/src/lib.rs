@@ -17,6 +17,7 @@ pub mod arm_model;
 pub mod catalog;
 mod fake_arm;
 mod file_error;
+pub mod rapier_arm;
 pub mod recorded;
 pub mod referring;
 mod renderer;

@@ -1,0 +1,204 @@
+//! The Panda as rapier3d simulates it: an independent check of the controller's own dynamics
+//! model (issue 9 builds the fake arm on it). The arm is the URDF loaded by rapier3d-urdf as a
+//! reduced-coordinates multibody with its base fixed, stepped at 1 ms.
+//!
+//! - Gravity does not act on the arm's links: the real robot compensates it inside, so commanded
+//!   torques exclude it. (Objects, when there are some, keep their weight.)
+//! - A joint torque is applied as equal and opposite torques about the joint's world axis on
+//!   its child and parent links: exactly the generalized force on that joint, nothing on the
+//!   others.
+//! - The fingers are held where they are by force-limited velocity servos.
+//!
+//! rapier is f32: states and torques cross this boundary as f64.
+
+use rapier3d::prelude::*;
+use rapier3d_urdf::{UrdfLoaderOptions, UrdfMultibodyOptions, UrdfRobot};
+use shm_types::N_JOINTS;
+
+/// Why the arm could not be built.
+#[derive(Debug, thiserror::Error)]
+pub enum RapierArmError {
+    /// rapier3d-urdf refused the URDF.
+    #[error("URDF: {0}")]
+    Urdf(String),
+    /// A joint the arm needs is missing or is not what it should be.
+    #[error("URDF: {0}")]
+    Joint(String),
+}
+
+/// Step of the engine, s: the robot's control period.
+pub const STEP_S: f32 = 0.001;
+
+/// One arm joint in the multibody.
+#[derive(Debug, Clone, Copy)]
+struct ArmJoint {
+    /// The child link's id in the multibody.
+    link: usize,
+    child: RigidBodyHandle,
+    parent: RigidBodyHandle,
+}
+
+/// The arm in its rapier world.
+pub struct RapierArm {
+    world: PhysicsWorld,
+    /// Any joint of the multibody (its child's handle) finds the multibody.
+    handle: MultibodyJointHandle,
+    joints: [ArmJoint; N_JOINTS],
+    /// Multibody link ids of the two fingers.
+    fingers: Vec<usize>,
+}
+
+impl RapierArm {
+    /// The arm of `urdf` (text) at `q0`, at rest; joints named `panda_joint1` to `panda_joint7`.
+    pub fn new(urdf: &str, q0: &[f64; N_JOINTS]) -> Result<Self, RapierArmError> {
+        let options = UrdfLoaderOptions {
+            make_roots_fixed: true,
+            rigid_body_blueprint: RigidBodyBuilder::dynamic()
+                .gravity_scale(0.0)
+                .can_sleep(false),
+            ..Default::default()
+        };
+        let (robot, model) = UrdfRobot::from_str(urdf, options, std::path::Path::new("."))
+            .map_err(|e| RapierArmError::Urdf(e.to_string()))?;
+        let names: Vec<String> = robot
+            .joints
+            .iter()
+            .map(|j| model.joints[j.urdf_joint_index].name.clone())
+            .collect();
+        let mut world = PhysicsWorld::new();
+        world.gravity = Vector::new(0.0, 0.0, -9.81);
+        world.integration_parameters.dt = STEP_S;
+        world.integration_parameters.contact_recycling = false;
+        let handles = robot.insert_using_multibody_joints(
+            &mut world.bodies,
+            &mut world.colliders,
+            &mut world.multibody_joints,
+            UrdfMultibodyOptions::DISABLE_SELF_CONTACTS,
+        );
+        let find = |name: &str| {
+            names
+                .iter()
+                .position(|n| n == name)
+                .and_then(|k| Some((handles.joints[k].joint?, &handles.joints[k])))
+                .ok_or_else(|| RapierArmError::Joint(format!("no movable joint {name:?}")))
+        };
+        let mut joints = Vec::with_capacity(N_JOINTS);
+        let mut handle = None;
+        for j in 1..=N_JOINTS {
+            let (h, ends) = find(&format!("panda_joint{j}"))?;
+            let (_, link) = world.multibody_joints.get(h).ok_or_else(|| {
+                RapierArmError::Joint(format!("panda_joint{j} is not in a multibody"))
+            })?;
+            joints.push(ArmJoint {
+                link,
+                child: ends.link2,
+                parent: ends.link1,
+            });
+            handle = Some(h);
+        }
+        let fingers: Vec<usize> = ["panda_finger_joint1", "panda_finger_joint2"]
+            .iter()
+            .filter_map(|n| find(n).ok())
+            .filter_map(|(h, _)| world.multibody_joints.get(h).map(|(_, link)| link))
+            .collect();
+        let handle = handle.ok_or_else(|| RapierArmError::Joint("no arm joints".into()))?;
+        let joints: [ArmJoint; N_JOINTS] = joints
+            .try_into()
+            .map_err(|_| RapierArmError::Joint("not 7 arm joints".into()))?;
+        let mut arm = Self {
+            world,
+            handle,
+            joints,
+            fingers,
+        };
+        arm.set_pose(q0);
+        Ok(arm)
+    }
+
+    /// Puts the arm at `q` (rad) at rest, fingers closed and held.
+    fn set_pose(&mut self, q: &[f64; N_JOINTS]) {
+        let Some((mb, _)) = self.world.multibody_joints.get_mut(self.handle) else {
+            return;
+        };
+        // The first kinematics pass folds the fixed root away; only then are the generalized
+        // indices final.
+        mb.forward_kinematics(&self.world.bodies, true);
+        mb.damping_mut().fill(0.0);
+        let mut displacement = vec![0.0; mb.ndofs()];
+        for (j, joint) in self.joints.iter().enumerate() {
+            if let Some(link) = mb.link(joint.link) {
+                displacement[link.assembly_id()] = q[j] as f32 - link.joint.coords()[3];
+            }
+        }
+        mb.apply_displacements(&displacement);
+        mb.forward_kinematics(&self.world.bodies, false);
+        mb.update_rigid_bodies(&mut self.world.bodies, true);
+        mb.generalized_velocity_mut().fill(0.0);
+        for &f in &self.fingers {
+            if let Some(link) = mb.link_mut(f) {
+                link.joint
+                    .data
+                    .set_motor_velocity(JointAxis::LinX, 0.0, 0.0)
+                    .set_motor_max_force(JointAxis::LinX, 1e4);
+            }
+        }
+    }
+
+    /// Joint positions, rad.
+    pub fn q(&self) -> [f64; N_JOINTS] {
+        let mut q = [0.0; N_JOINTS];
+        if let Some((mb, _)) = self.world.multibody_joints.get(self.handle) {
+            for (j, joint) in self.joints.iter().enumerate() {
+                if let Some(link) = mb.link(joint.link) {
+                    q[j] = f64::from(link.joint.coords()[3]);
+                }
+            }
+        }
+        q
+    }
+
+    /// Joint velocities, rad/s.
+    pub fn dq(&self) -> [f64; N_JOINTS] {
+        let mut dq = [0.0; N_JOINTS];
+        if let Some((mb, _)) = self.world.multibody_joints.get(self.handle) {
+            for (j, joint) in self.joints.iter().enumerate() {
+                if let Some(link) = mb.link(joint.link) {
+                    dq[j] = f64::from(mb.joint_velocity(link)[0]);
+                }
+            }
+        }
+        dq
+    }
+
+    /// Applies `tau` (Nm, gravity excluded) for one step of [`STEP_S`].
+    pub fn step(&mut self, tau: &[f64; N_JOINTS]) {
+        let Some((mb, _)) = self.world.multibody_joints.get(self.handle) else {
+            return;
+        };
+        let mut axes = [Vector::ZERO; N_JOINTS];
+        for (j, joint) in self.joints.iter().enumerate() {
+            if let Some(link) = mb.link(joint.link) {
+                let frame = link.joint().data.local_frame2.rotation;
+                axes[j] = link.local_to_world().rotation * (frame * Vector::X);
+            }
+        }
+        for joint in &self.joints {
+            for h in [joint.child, joint.parent] {
+                if let Some(body) = self.world.bodies.get_mut(h) {
+                    body.reset_torques(false);
+                    body.reset_forces(false);
+                }
+            }
+        }
+        for (j, joint) in self.joints.iter().enumerate() {
+            let t = axes[j] * tau[j] as f32;
+            if let Some(child) = self.world.bodies.get_mut(joint.child) {
+                child.add_torque(t, true);
+            }
+            if let Some(parent) = self.world.bodies.get_mut(joint.parent) {
+                parent.add_torque(-t, true);
+            }
+        }
+        self.world.step();
+    }
+}

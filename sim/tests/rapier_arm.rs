@@ -1,0 +1,65 @@
+//! The controller's dynamics model against an engine nobody here wrote: the torques our model
+//! says produce an acceleration produce it in rapier3d, and a link mass 20 % off in the model's
+//! URDF shows.
+
+use controller::model::{ArmChain, ArmDynamics, DEFAULT_TCP_LINK, PANDA_URDF, READY_Q};
+use sim::rapier_arm::{RapierArm, STEP_S};
+
+const DDQ: [f64; 7] = [1.0, -0.6, 0.8, 1.2, -1.0, 0.7, 1.5];
+
+/// Largest error allowed, relative to the asked acceleration's norm.
+const TOLERANCE: f64 = 0.005;
+
+/// Largest relative error, over the joints, between the acceleration rapier gives for the
+/// torques of `model` and the one asked for.
+fn worst_error(model: &ArmDynamics, q: &[f64; 7]) -> f64 {
+    let tau = model.mass_matrix(q) * nalgebra::SVector::<f64, 7>::from(DDQ);
+    let mut arm = RapierArm::new(PANDA_URDF, q).unwrap();
+    arm.step(&tau.into());
+    let dq = arm.dq();
+    let norm = DDQ.iter().map(|a| a * a).sum::<f64>().sqrt();
+    (0..7)
+        .map(|j| (dq[j] / f64::from(STEP_S) - DDQ[j]).abs() / norm)
+        .fold(0.0, f64::max)
+}
+
+#[test]
+fn zero_torque_holds_the_arm_where_it_is() {
+    let mut arm = RapierArm::new(PANDA_URDF, &READY_Q).unwrap();
+    for _ in 0..500 {
+        arm.step(&[0.0; 7]);
+    }
+    let q = arm.q();
+    for j in 0..7 {
+        assert!(
+            (q[j] - READY_Q[j]).abs() < 1e-4,
+            "joint {j}: {} vs {}",
+            q[j],
+            READY_Q[j]
+        );
+    }
+}
+
+#[test]
+fn the_models_mass_matrix_moves_the_engines_arm_as_predicted() {
+    let model = ArmDynamics::new(ArmChain::from_urdf_str(PANDA_URDF, DEFAULT_TCP_LINK).unwrap());
+    let mut q = READY_Q;
+    q[0] += 0.3;
+    q[2] -= 0.4;
+    q[4] += 0.5;
+    let ours = worst_error(&model, &q);
+    println!("our model: worst relative acceleration error {ours:.4}");
+    // Agreement to 1e-4 of the acceleration's size here; the tolerance leaves room for f32.
+    assert!(ours < TOLERANCE, "{ours}");
+    // The same check with link 4's mass 20 % heavier in the model's URDF fails it.
+    let heavier = PANDA_URDF.replacen(
+        r#"<mass value="3.587895"/>"#,
+        r#"<mass value="4.305474"/>"#,
+        1,
+    );
+    assert_ne!(heavier, PANDA_URDF, "link 4's mass is in the URDF");
+    let wrong = ArmDynamics::new(ArmChain::from_urdf_str(&heavier, DEFAULT_TCP_LINK).unwrap());
+    let off = worst_error(&wrong, &q);
+    println!("link 4 20 % heavier: {off:.4}");
+    assert!(off > TOLERANCE, "{off}");
+}

@@ -38,9 +38,20 @@ struct ArmJoint {
     parent: RigidBodyHandle,
 }
 
+/// Collision groups: the base links never touch the table they stand on.
+const BASE: Group = Group::GROUP_1;
+const ARM: Group = Group::GROUP_2;
+const TABLE: Group = Group::GROUP_3;
+const OBJECT: Group = Group::GROUP_4;
+
+/// Links whose collision shapes reach the table top they stand on.
+const BASE_LINKS: [&str; 2] = ["panda_link0", "panda_link1"];
+
 /// The arm in its rapier world.
 pub struct RapierArm {
     world: PhysicsWorld,
+    /// The table's collider, when there is one.
+    table: Option<ColliderHandle>,
     /// Any joint of the multibody (its child's handle) finds the multibody.
     handle: MultibodyJointHandle,
     joints: [ArmJoint; N_JOINTS],
@@ -65,6 +76,11 @@ impl RapierArm {
             .iter()
             .map(|j| model.joints[j.urdf_joint_index].name.clone())
             .collect();
+        let link_names: Vec<String> = robot
+            .links
+            .iter()
+            .map(|l| model.links[l.urdf_link_index].name.clone())
+            .collect();
         let mut world = PhysicsWorld::new();
         world.gravity = Vector::new(0.0, 0.0, -9.81);
         world.integration_parameters.dt = STEP_S;
@@ -75,6 +91,18 @@ impl RapierArm {
             &mut world.multibody_joints,
             UrdfMultibodyOptions::DISABLE_SELF_CONTACTS,
         );
+        for (link, name) in handles.links.iter().zip(&link_names) {
+            let groups = if BASE_LINKS.contains(&name.as_str()) {
+                InteractionGroups::new(BASE, OBJECT, InteractionTestMode::And)
+            } else {
+                InteractionGroups::new(ARM, TABLE | OBJECT, InteractionTestMode::And)
+            };
+            for c in &link.colliders {
+                if let Some(collider) = world.colliders.get_mut(c.handle) {
+                    collider.set_collision_groups(groups);
+                }
+            }
+        }
         let find = |name: &str| {
             names
                 .iter()
@@ -107,6 +135,7 @@ impl RapierArm {
             .map_err(|_| RapierArmError::Joint("not 7 arm joints".into()))?;
         let mut arm = Self {
             world,
+            table: None,
             handle,
             joints,
             fingers,
@@ -142,6 +171,38 @@ impl RapierArm {
                     .set_motor_max_force(JointAxis::LinX, 1e4);
             }
         }
+    }
+
+    /// Adds a table: a slab whose top is at `top_z_m` over the rectangle from `min_m` to `max_m`
+    /// (x, y), base frame, m.
+    pub fn with_table(mut self, top_z_m: f64, min_m: [f64; 2], max_m: [f64; 2]) -> Self {
+        const THICKNESS_M: f32 = 0.04;
+        let half = |k: usize| ((max_m[k] - min_m[k]) / 2.0).abs().max(1e-3) as f32;
+        let mid = |k: usize| ((max_m[k] + min_m[k]) / 2.0) as f32;
+        let slab = ColliderBuilder::cuboid(half(0), half(1), THICKNESS_M / 2.0)
+            .translation(Vector::new(
+                mid(0),
+                mid(1),
+                top_z_m as f32 - THICKNESS_M / 2.0,
+            ))
+            .collision_groups(InteractionGroups::new(
+                TABLE,
+                ARM | OBJECT,
+                InteractionTestMode::And,
+            ));
+        self.table = Some(self.world.colliders.insert(slab));
+        self
+    }
+
+    /// Force between the arm and the table during the last step, N (0 without a table).
+    pub fn table_contact_force_n(&self) -> f64 {
+        let Some(table) = self.table else { return 0.0 };
+        let dt = self.world.integration_parameters.dt;
+        self.world
+            .narrow_phase
+            .contact_pairs_with(table)
+            .map(|pair| f64::from(pair.total_impulse_magnitude() / dt))
+            .sum()
     }
 
     /// Joint positions, rad.

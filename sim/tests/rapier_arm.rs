@@ -63,3 +63,24 @@ fn the_models_mass_matrix_moves_the_engines_arm_as_predicted() {
     println!("link 4 20 % heavier: {off:.4}");
     assert!(off > TOLERANCE, "{off}");
 }
+
+#[test]
+fn the_table_carries_no_load_at_rest_and_pushes_back_on_a_hand_driven_into_it() {
+    let mut arm =
+        RapierArm::new(PANDA_URDF, &READY_Q)
+            .unwrap()
+            .with_table(0.0, [0.25, -0.45], [0.85, 0.45]);
+    // The base links stand on the table top: they must not count as touching it.
+    for _ in 0..20 {
+        arm.step(&[0.0; 7]);
+        assert_eq!(arm.table_contact_force_n(), 0.0);
+    }
+    // Shoulder forward: the hand comes down onto the table, which stops it.
+    let mut peak: f64 = 0.0;
+    for _ in 0..3000 {
+        arm.step(&[0.0, 12.0, 0.0, 0.0, 0.0, 0.0, 0.0]);
+        peak = peak.max(arm.table_contact_force_n());
+    }
+    println!("peak table force {peak:.1} N");
+    assert!(peak > 5.0, "{peak}");
+}

@@ -7,7 +7,8 @@
 //! - A joint torque is applied as equal and opposite torques about the joint's world axis on
 //!   its child and parent links: exactly the generalized force on that joint, nothing on the
 //!   others.
-//! - The fingers are held where they are by force-limited velocity servos.
+//! - The fingers are force-limited velocity servos, like the Franka Hand: they move to a width,
+//!   or close at a speed until the object between them pushes back with the grasp force.
 //!
 //! rapier is f32: states and torques cross this boundary as f64.
 
@@ -28,6 +29,15 @@ pub enum RapierArmError {
 
 /// Step of the engine, s: the robot's control period.
 pub const STEP_S: f32 = 0.001;
+
+/// Contact iterations per substep: a squeeze between two servoed fingers needs more than one.
+const PGS_ITERATIONS: usize = 8;
+
+/// Natural frequency of contact constraints, Hz (rapier's default is 30).
+const CONTACT_HZ: f32 = 300.0;
+
+/// Reflected inertia of each finger's drive, kg: the Hand's fingers are geared, not 15 g free.
+const FINGER_ARMATURE_KG: f32 = 0.5;
 
 /// One arm joint in the multibody.
 #[derive(Debug, Clone, Copy)]
@@ -85,6 +95,12 @@ impl RapierArm {
         world.gravity = Vector::new(0.0, 0.0, -9.81);
         world.integration_parameters.dt = STEP_S;
         world.integration_parameters.contact_recycling = false;
+        world.integration_parameters.num_internal_pgs_iterations = PGS_ITERATIONS;
+        // Stiff contacts: a 40 N squeeze must not sink the fingers millimetres into an object.
+        world
+            .integration_parameters
+            .contact_softness
+            .natural_frequency = CONTACT_HZ;
         let handles = robot.insert_using_multibody_joints(
             &mut world.bodies,
             &mut world.colliders,
@@ -164,6 +180,10 @@ impl RapierArm {
         mb.update_rigid_bodies(&mut self.world.bodies, true);
         mb.generalized_velocity_mut().fill(0.0);
         for &f in &self.fingers {
+            let dof = mb.link(f).map(|l| l.assembly_id());
+            if let Some(dof) = dof {
+                mb.armature_mut()[dof] = FINGER_ARMATURE_KG;
+            }
             if let Some(link) = mb.link_mut(f) {
                 link.joint
                     .data
@@ -202,6 +222,80 @@ impl RapierArm {
             .narrow_phase
             .contact_pairs_with(table)
             .map(|pair| f64::from(pair.total_impulse_magnitude() / dt))
+            .sum()
+    }
+
+    /// Adds a box (`size_m` along x, y, z, base frame, centre `centre_m`) of `mass_kg` that the
+    /// fingers can close on; `weightless` keeps it where it is without support (a test fixture).
+    pub fn add_box(
+        &mut self,
+        centre_m: [f64; 3],
+        size_m: [f64; 3],
+        mass_kg: f64,
+        weightless: bool,
+    ) -> RigidBodyHandle {
+        let body = RigidBodyBuilder::dynamic()
+            .translation(Vector::new(
+                centre_m[0] as f32,
+                centre_m[1] as f32,
+                centre_m[2] as f32,
+            ))
+            .gravity_scale(if weightless { 0.0 } else { 1.0 })
+            .can_sleep(false)
+            .build();
+        let h = self.world.bodies.insert(body);
+        let half = size_m.map(|s| (s / 2.0) as f32);
+        let volume = size_m.iter().product::<f64>().max(1e-9);
+        let collider = ColliderBuilder::cuboid(half[0], half[1], half[2])
+            .density((mass_kg / volume) as f32)
+            .friction(0.8)
+            .collision_groups(InteractionGroups::new(
+                OBJECT,
+                Group::ALL,
+                InteractionTestMode::And,
+            ));
+        self.world
+            .colliders
+            .insert_with_parent(collider, h, &mut self.world.bodies);
+        h
+    }
+
+    /// Centre of a body, base frame, m.
+    pub fn body_position_m(&self, h: RigidBodyHandle) -> Option<[f64; 3]> {
+        self.world.bodies.get(h).map(|b| {
+            let t = b.translation();
+            [f64::from(t.x), f64::from(t.y), f64::from(t.z)]
+        })
+    }
+
+    /// Drives the fingers: each moves at most `speed_m_per_s / 2` towards half of `width_m`
+    /// with at most `force_n` (a grasp: `width_m` 0, the fingers stop on what is between them).
+    pub fn command_fingers(&mut self, width_m: f64, speed_m_per_s: f64, force_n: f64) {
+        let Some((mb, _)) = self.world.multibody_joints.get_mut(self.handle) else {
+            return;
+        };
+        for &f in &self.fingers {
+            if let Some(link) = mb.link_mut(f) {
+                let q = f64::from(link.joint.coords()[0]);
+                let v = ((width_m / 2.0 - q) / f64::from(STEP_S))
+                    .clamp(-speed_m_per_s / 2.0, speed_m_per_s / 2.0);
+                link.joint
+                    .data
+                    .set_motor_velocity(JointAxis::LinX, v as f32, 0.0)
+                    .set_motor_max_force(JointAxis::LinX, force_n as f32);
+            }
+        }
+    }
+
+    /// Distance between the fingers, m.
+    pub fn finger_width_m(&self) -> f64 {
+        let Some((mb, _)) = self.world.multibody_joints.get(self.handle) else {
+            return 0.0;
+        };
+        self.fingers
+            .iter()
+            .filter_map(|&f| mb.link(f))
+            .map(|l| f64::from(l.joint.coords()[0]))
             .sum()
     }
 

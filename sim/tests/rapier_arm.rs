@@ -84,3 +84,42 @@ fn the_table_carries_no_load_at_rest_and_pushes_back_on_a_hand_driven_into_it() 
     println!("peak table force {peak:.1} N");
     assert!(peak > 5.0, "{peak}");
 }
+
+#[test]
+fn the_fingers_close_on_a_box_by_contact_or_on_nothing() {
+    let tcp = controller::model::panda()
+        .unwrap()
+        .forward(&READY_Q)
+        .tcp
+        .translation
+        .vector;
+    for (object, want) in [(Some(0.05), 0.05), (None, 0.0)] {
+        let mut arm = RapierArm::new(PANDA_URDF, &READY_Q).unwrap();
+        // Open first, then place the box between the finger pads, below the hand body.
+        for _ in 0..600 {
+            arm.command_fingers(0.08, 0.2, 70.0);
+            arm.step(&[0.0; 7]);
+        }
+        assert!(
+            (arm.finger_width_m() - 0.08).abs() < 1e-3,
+            "{}",
+            arm.finger_width_m()
+        );
+        let body =
+            object.map(|w| arm.add_box([tcp.x, tcp.y, tcp.z - 0.01], [w, w, 0.04], 0.2, true));
+        for _ in 0..800 {
+            arm.command_fingers(0.0, 0.1, 40.0);
+            arm.step(&[0.0; 7]);
+        }
+        // Stopped by the box's sides (within a millimetre), not by the command.
+        let width = arm.finger_width_m();
+        assert!((width - want).abs() < 0.001, "{width} vs {want}");
+        if let Some(b) = body {
+            let p = arm.body_position_m(b).unwrap();
+            assert!(
+                (p[1] - tcp.y).abs() < 0.002,
+                "the squeeze pushed the box away: {p:?}"
+            );
+        }
+    }
+}

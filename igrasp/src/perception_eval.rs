@@ -193,14 +193,23 @@ fn match_objects(
     for t in truth {
         true_px[*t as usize] += 1;
     }
-    let label_of: Vec<u32> = cluster_labels[..clusters].to_vec();
+    // Label image value -> index of the found object, looked up once per pixel.
+    let top = cluster_labels[..clusters]
+        .iter()
+        .copied()
+        .max()
+        .unwrap_or(0) as usize;
+    let mut index_of = vec![None; top + 1];
+    for (k, l) in cluster_labels[..clusters].iter().enumerate() {
+        index_of[*l as usize] = Some(k);
+    }
     let mut found_px = vec![0usize; clusters];
     let mut overlap = vec![0usize; clusters * n_true];
     for (l, t) in labels.iter().zip(truth) {
         if *l == 0 {
             continue;
         }
-        if let Some(k) = label_of.iter().position(|x| x == l) {
+        if let Some(k) = index_of.get(*l as usize).copied().flatten() {
             found_px[k] += 1;
             overlap[k * n_true + *t as usize] += 1;
         }

@@ -3,7 +3,7 @@
 //! opens them (fully, 0.08 m), are checked with parry3d against the neighbouring objects and the
 //! table over several yaws; the narrowest free one is kept.
 
-use crate::objectness::Cluster;
+use crate::objectness::{Cluster, axis_angle_rad};
 use crate::plane::TablePlane;
 use glam::{DVec3, Vec3};
 use parry3d::math::{Pose, Rotation, Vector};
@@ -74,8 +74,7 @@ struct Obstacle {
 }
 
 fn obstacle(c: &Cluster, inflate: f32) -> Obstacle {
-    let a = c.major_axis_in_base;
-    let yaw = a[1].atan2(a[0]) as f32;
+    let yaw = c.yaw_rad() as f32;
     let e = c.extent_m.map(|v| v as f32);
     Obstacle {
         pose: Pose::from_parts(
@@ -132,12 +131,7 @@ impl GraspPlanner {
         options.sort_by(|a, b| a.1.total_cmp(&b.1));
         let pose_of = |dir: DVec3, tcp_z: f64| {
             // Fingers close along the TCP's y axis: y = (sin yaw, -cos yaw).
-            let mut yaw = dir.x.atan2(-dir.y);
-            if yaw > std::f64::consts::FRAC_PI_2 {
-                yaw -= std::f64::consts::PI;
-            } else if yaw <= -std::f64::consts::FRAC_PI_2 {
-                yaw += std::f64::consts::PI;
-            }
+            let yaw = axis_angle_rad(dir.x.atan2(-dir.y));
             WirePose {
                 translation_m: [x, y, tcp_z],
                 rotation_xyzw: [(yaw / 2.0).cos(), (yaw / 2.0).sin(), 0.0, 0.0],

@@ -7,7 +7,7 @@ use crate::features::{self, HISTOGRAM_BINS};
 use crate::grasp::{GraspPlanner, GraspVerdict};
 use crate::grounding::{self, ObjectEvidence, ParsedQuery, PartScores, Phrase, SimilarityKind};
 use crate::models::{ModelError, ModelSet};
-use crate::objectness::{Cluster, Objectness, ObjectnessConfig};
+use crate::objectness::{Cluster, Objectness, ObjectnessConfig, axis_angle_rad};
 use igrasp_config::Config;
 use shm_types::vocabulary::{self, COLORS, N_COLORS};
 use shm_types::{FrameView, GraspStatus, GroundingResult, MAX_OBJECTS, ObjectGrounding, Pose};
@@ -224,13 +224,7 @@ impl Perception {
                 self.next_id += 1;
                 self.next_id - 1
             });
-            let a = c.major_axis_in_base;
-            let mut yaw = a[1].atan2(a[0]);
-            if yaw > std::f64::consts::FRAC_PI_2 {
-                yaw -= std::f64::consts::PI;
-            } else if yaw <= -std::f64::consts::FRAC_PI_2 {
-                yaw += std::f64::consts::PI;
-            }
+            let yaw = axis_angle_rad(c.yaw_rad());
             self.frame.objects.push(ObjectGrounding {
                 id,
                 bbox_px: c.bbox_px,

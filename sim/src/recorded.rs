@@ -206,14 +206,13 @@ pub fn write_frame(
     header: &CameraFrameHeader,
     payload: &[u8],
 ) -> Result<(), RecordingError> {
-    let io = |file: &Path| RecordingError::io(file);
     for sub in ["rgb", "depth"] {
-        std::fs::create_dir_all(dir.join(sub)).map_err(io(&dir.join(sub)))?;
+        std::fs::create_dir_all(dir.join(sub)).map_err(RecordingError::io(&dir.join(sub)))?;
     }
     let file = dir.join("intrinsics.json");
     let json = serde_json::to_string_pretty(&RecordingIntrinsics::of(header))
         .map_err(|e| RecordingError::invalid(&file, e.to_string()))?;
-    std::fs::write(&file, json).map_err(io(&file))?;
+    std::fs::write(&file, json).map_err(RecordingError::io(&file))?;
     let n = header.width as usize * header.height as usize;
     let (rgb, depth) = payload.split_at(n * 3);
     let big_endian: Vec<u8> = depth
@@ -230,7 +229,7 @@ pub fn write_frame(
         ),
     ] {
         let file = dir.join(sub).join(format!("{name}.png"));
-        let f = File::create(&file).map_err(io(&file))?;
+        let f = File::create(&file).map_err(RecordingError::io(&file))?;
         let mut encoder = png::Encoder::new(BufWriter::new(f), header.width, header.height);
         encoder.set_color(color);
         encoder.set_depth(bits);

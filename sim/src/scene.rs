@@ -124,13 +124,6 @@ impl SceneObject {
                 )
             })
     }
-
-    /// Side lengths of the object's axis-aligned box in the base frame, m.
-    pub fn aabb_size_m(&self) -> [f32; 3] {
-        let (s, c) = self.yaw_rad.sin_cos();
-        let [x, y, z] = self.size_m;
-        [x * c.abs() + y * s.abs(), x * s.abs() + y * c.abs(), z]
-    }
 }
 
 /// How [`Scene::generate`] lays out a scene.

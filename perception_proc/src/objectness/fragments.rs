@@ -21,8 +21,7 @@ const MAX_COLOR_DISTANCE: f64 = 60.0;
 /// The footprint of `c` as a box standing from the table to well above it, so that the distance
 /// between two such boxes is the horizontal gap between the footprints.
 fn footprint(c: &Cluster) -> (Pose, Cuboid) {
-    let a = c.major_axis_in_base;
-    let yaw = a[1].atan2(a[0]) as f32;
+    let yaw = c.yaw_rad() as f32;
     let centre = c.centroid_in_base_m.map(|v| v as f32);
     (
         Pose::from_parts(

@@ -80,6 +80,28 @@ pub struct Cluster {
     pub mean_rgb: [f64; 3],
 }
 
+impl Cluster {
+    /// Direction of the major footprint axis: rotation about the base z axis from base x, rad,
+    /// in (-pi, pi].
+    pub fn yaw_rad(&self) -> f64 {
+        let a = self.major_axis_in_base;
+        a[1].atan2(a[0])
+    }
+}
+
+/// `angle` (rad) turned by a half turn, if needed, into (-pi/2, pi/2]: the direction of an
+/// axis that has no sign.
+pub fn axis_angle_rad(angle: f64) -> f64 {
+    use std::f64::consts::{FRAC_PI_2, PI};
+    if angle > FRAC_PI_2 {
+        angle - PI
+    } else if angle <= -FRAC_PI_2 {
+        angle + PI
+    } else {
+        angle
+    }
+}
+
 /// The objectness stage. Buffers are sized for the frame and reused.
 #[derive(Debug)]
 pub struct Objectness {

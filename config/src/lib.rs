@@ -12,9 +12,9 @@ mod sections;
 
 pub use error::ConfigError;
 pub use sections::{
-    AttributeConfig, CameraConfig, Config, ControllerConfig, IpcConfig, MAX_ATTRIBUTE_VALUES,
-    MAX_PLANNER_ATTRIBUTES, N_JOINTS, PerceptionConfig, PlannerConfig, PoseConfig, QosTable,
-    RobotConfig, ServiceQos, SimConfig, WorkspaceConfig,
+    ArmClock, ArmEngineKind, AttributeConfig, CameraConfig, Config, ControllerConfig, IpcConfig,
+    MAX_ATTRIBUTE_VALUES, MAX_PLANNER_ATTRIBUTES, N_JOINTS, PerceptionConfig, PlannerConfig,
+    PoseConfig, QosTable, RobotConfig, ServiceQos, SimConfig, WorkspaceConfig,
 };
 
 use check::Checker;

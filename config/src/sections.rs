@@ -512,6 +512,32 @@ pub struct SimConfig {
     pub user_reliability: f64,
     /// Seed of every random choice in the simulation.
     pub seed: u64,
+    /// The fake arm's physics.
+    pub arm_engine: ArmEngineKind,
+    /// How the fake arm keeps time.
+    pub arm_clock: ArmClock,
+}
+
+/// The fake arm's physics.
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Serialize, Deserialize)]
+#[serde(rename_all = "lowercase")]
+pub enum ArmEngineKind {
+    /// rapier3d with the URDF, the table and the scene's objects: independent of the
+    /// controller's model.
+    Rapier,
+    /// The controller's own dynamics model with kinematic fingers; objects stay put.
+    Model,
+}
+
+/// How the fake arm keeps time.
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Serialize, Deserialize)]
+#[serde(rename_all = "lowercase")]
+pub enum ArmClock {
+    /// A state every 1 ms of wall-clock time, as the robot.
+    Realtime,
+    /// The next state as soon as the controller has answered the last one (at most 1 ms
+    /// later): the same physics, faster than real time where the machine allows.
+    Lockstep,
 }
 
 impl SimConfig {

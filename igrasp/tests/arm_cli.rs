@@ -69,7 +69,7 @@ fn status_point_stop_home_and_recover_report_what_they_did() {
         (tcp[0].as_f64().unwrap() - 0.306891).abs() < 1e-3,
         "{status}"
     );
-    assert!((status["gripper_width_m"].as_f64().unwrap() - 0.08).abs() < 1e-9);
+    assert!((status["gripper_width_m"].as_f64().unwrap() - 0.08).abs() < 1e-6);
 
     let (code, point) = arm(&s, &["point", "--at", "0.5,0.15,0.05"]);
     assert_eq!(code, 0, "{point}");

@@ -2,23 +2,36 @@
 //! it is the clock, publishes a state every cycle, applies the command that answers the previous
 //! state, and reuses the last torques when that command is missing.
 //!
-//! Its reflexes are the robot's: a joint beyond its position limit, a velocity beyond its limit,
-//! a commanded torque beyond the torque limit, a torque step beyond 1000 Nm/s, and more than 20
-//! consecutive lost commands each raise their flag, brake the arm, and stay latched until an
-//! explicit [`FakeArm::recover`] (libfranka's automatic error recovery). It enforces the
-//! hardware limits of [`igrasp_config::hardware::PANDA`], never a configured value. Its
-//! sequence number and clock start from 0 with the arm and never go back.
+//! Its reflexes are the robot's: a joint at its position limit, a velocity beyond its limit, a
+//! commanded torque beyond the torque limit, a torque step beyond 1000 Nm/s, an external force
+//! beyond [`COLLISION_FORCE_N`] (the hand pushed into the table), and more than 20 consecutive
+//! lost commands each raise their flag, brake the arm, and stay latched until an explicit
+//! [`FakeArm::recover`] (libfranka's automatic error recovery). It enforces the hardware limits
+//! of [`igrasp_config::hardware::PANDA`], never a configured value. Its sequence number and
+//! clock start from 0 with the arm and never go back.
+//!
+//! The physics is an [`ArmEngine`]: rapier3d by default; the gripper is a [`FrankaHand`].
 
-use crate::arm_model;
+use crate::arm_engine::ArmEngine;
+use crate::hand::{FingerDrive, FrankaHand};
+use crate::model_arm::{GraspableObject, ModelArm};
+use crate::rapier_arm::{RapierArm, RapierArmError};
+use crate::rapier_scene::ObjectPose;
+use crate::scene::Scene;
 use controller::model::{ArmDynamics, ModelError, friction, panda};
-use igrasp_config::Config;
-use igrasp_config::hardware::{
-    CONTROL_PERIOD_NS, GRIPPER_MAX_WIDTH_M, GRIPPER_SPEED_M_PER_S, MAX_LOST_COMMANDS, PANDA,
-};
-use shm_types::{ArmState, GripperAction, GripperCommand, N_JOINTS, TorqueCommand, error_flags};
+use igrasp_config::hardware::{CONTROL_PERIOD_NS, MAX_LOST_COMMANDS, PANDA};
+use igrasp_config::{ArmEngineKind, Config};
+use shm_types::{ArmState, GripperCommand, N_JOINTS, TorqueCommand, error_flags};
 
 /// Commands over which `control_command_success_rate` is averaged.
 const SUCCESS_WINDOW: usize = 100;
+
+/// External force on the arm beyond which the collision reflex trips, N (the Panda's default
+/// force threshold, `setCollisionBehavior` in libfranka's examples).
+pub const COLLISION_FORCE_N: f64 = 20.0;
+
+/// A joint this close to its hardware limit trips the position reflex, rad.
+pub const LIMIT_REFLEX_MARGIN_RAD: f64 = 1e-3;
 
 /// Whether the arm is being controlled.
 #[derive(Debug, Clone, Copy, PartialEq, Eq)]
@@ -31,62 +44,22 @@ pub enum ArmMode {
     Braked,
 }
 
-/// Something the fake gripper can close on: a box or an elliptic cylinder standing on the
-/// table, turned about the base z axis.
-#[derive(Debug, Clone, Copy, PartialEq)]
-pub struct GraspableObject {
-    /// Centre, base frame, m.
-    pub centre_in_base_m: [f64; 3],
-    /// Side lengths along the object's own axes, m.
-    pub size_m: [f64; 3],
-    /// Rotation of the object's x axis about the base z axis, rad.
-    pub yaw_rad: f64,
-    /// Round in plan (an ellipse of the size's x and y), not a box.
-    pub round: bool,
+/// Why a fake arm could not be built.
+#[derive(Debug, thiserror::Error)]
+pub enum FakeArmError {
+    /// The controller's model did not load (model engine).
+    #[error("arm model: {0}")]
+    Model(#[from] ModelError),
+    /// rapier3d could not build the arm.
+    #[error("rapier arm: {0}")]
+    Rapier(#[from] RapierArmError),
 }
 
-impl GraspableObject {
-    /// The object's width along the horizontal unit direction `d` (base frame), m.
-    fn width_along(&self, d: [f64; 2]) -> f64 {
-        let (s, c) = self.yaw_rad.sin_cos();
-        // `d` in the object's frame.
-        let (x, y) = (c * d[0] + s * d[1], -s * d[0] + c * d[1]);
-        let [sx, sy, _] = self.size_m;
-        if self.round {
-            ((sx * x).powi(2) + (sy * y).powi(2)).sqrt()
-        } else {
-            sx * x.abs() + sy * y.abs()
-        }
-    }
-
-    /// Whether `p` (base frame) is within `margin` of the object's box.
-    fn holds(&self, p: [f64; 3], margin: f64) -> bool {
-        let (s, c) = self.yaw_rad.sin_cos();
-        let d = [
-            p[0] - self.centre_in_base_m[0],
-            p[1] - self.centre_in_base_m[1],
-        ];
-        let local = [
-            c * d[0] + s * d[1],
-            -s * d[0] + c * d[1],
-            p[2] - self.centre_in_base_m[2],
-        ];
-        (0..3).all(|i| local[i].abs() <= self.size_m[i] / 2.0 + margin)
-    }
-}
-
-/// How far below the table top the TCP may be pushed before the collision reflex, m.
-pub const TABLE_PENETRATION_M: f64 = 0.005;
-
-/// How far outside an object's box the TCP may be and still close on it, m.
-const GRASP_CAPTURE_M: f64 = 0.01;
-
-/// The fake arm's state machine; [`FakeArm::step`] is one 1 ms cycle, no I/O, no allocation.
-#[derive(Debug, Clone)]
+/// The fake arm's state machine; [`FakeArm::step`] is one 1 ms cycle, no I/O.
+#[derive(Debug)]
 pub struct FakeArm {
-    model: ArmDynamics,
-    q: [f64; N_JOINTS],
-    dq: [f64; N_JOINTS],
+    engine: ArmEngine,
+    hand: FrankaHand,
     /// Torques applied, Nm.
     tau: [f64; N_JOINTS],
     /// Link-side torques over the last cycle (applied minus friction), Nm.
@@ -96,28 +69,42 @@ pub struct FakeArm {
     lost_in_a_row: u32,
     received: [bool; SUCCESS_WINDOW],
     flags: u32,
-    /// Finger distance, m, and where it is going, m.
-    gripper_width_m: f64,
-    gripper_goal_m: f64,
-    /// Width of the object the fingers are closing on, if any, m.
-    closing_on: Option<f64>,
-    objects: Vec<GraspableObject>,
-    /// Height of the table top, base frame, m: a TCP pushed below it is a collision.
-    table_top_z_m: Option<f64>,
 }
 
 impl FakeArm {
-    /// An idle arm at the configured home pose with the project's Panda model.
-    pub fn new(config: &Config) -> Result<Self, ModelError> {
-        Ok(Self::with_model(config, ArmDynamics::new(panda()?)))
+    /// An idle arm at the configured home pose, with the configured engine: rapier3d with
+    /// `urdf` (text) and `scene`'s table and objects, or the controller's model of the Panda
+    /// (whose table is the scene's table top; its objects do not move).
+    pub fn new(config: &Config, urdf: &str, scene: &Scene) -> Result<Self, FakeArmError> {
+        let q0 = config.robot.home_q_rad;
+        let engine = match config.sim.arm_engine {
+            ArmEngineKind::Rapier => {
+                ArmEngine::Rapier(Box::new(RapierArm::new(urdf, &q0)?.with_scene(scene)))
+            }
+            ArmEngineKind::Model => ArmEngine::Model(Box::new(
+                ModelArm::new(ArmDynamics::new(panda()?), q0)
+                    .with_objects(scene.graspable_objects())
+                    .with_table(f64::from(scene.table.top_z_m)),
+            )),
+        };
+        Ok(Self::with_engine(engine))
     }
 
-    /// An idle arm at the home pose with `model`'s dynamics.
-    pub fn with_model(config: &Config, model: ArmDynamics) -> Self {
+    /// An idle arm at the configured home pose on the model engine, with `objects` and no
+    /// table: deterministic and allocation-free, for in-process tests of the control thread.
+    pub fn model(config: &Config, objects: Vec<GraspableObject>) -> Result<Self, FakeArmError> {
+        let arm = ModelArm::new(ArmDynamics::new(panda()?), config.robot.home_q_rad);
+        Ok(Self::with_engine(ArmEngine::Model(Box::new(
+            arm.with_objects(objects),
+        ))))
+    }
+
+    /// An idle arm on `engine`, where the engine's arm is.
+    pub fn with_engine(engine: ArmEngine) -> Self {
+        let width = engine.finger_width_m();
         Self {
-            model,
-            q: config.robot.home_q_rad,
-            dq: [0.0; N_JOINTS],
+            engine,
+            hand: FrankaHand::new(width),
             tau: [0.0; N_JOINTS],
             tau_link: [0.0; N_JOINTS],
             seq: 0,
@@ -125,25 +112,7 @@ impl FakeArm {
             lost_in_a_row: 0,
             received: [true; SUCCESS_WINDOW],
             flags: 0,
-            gripper_width_m: GRIPPER_MAX_WIDTH_M,
-            gripper_goal_m: GRIPPER_MAX_WIDTH_M,
-            closing_on: None,
-            objects: Vec::new(),
-            table_top_z_m: None,
         }
-    }
-
-    /// A table at `z_m` (base frame, m): pushing the TCP more than [`TABLE_PENETRATION_M`] below
-    /// it raises the collision reflex, as the real robot's external-force reflex would.
-    pub fn with_table(mut self, z_m: f64) -> Self {
-        self.table_top_z_m = Some(z_m);
-        self
-    }
-
-    /// The objects the gripper can close on.
-    pub fn with_objects(mut self, objects: Vec<GraspableObject>) -> Self {
-        self.objects = objects;
-        self
     }
 
     /// The current mode.
@@ -151,9 +120,24 @@ impl FakeArm {
         self.mode
     }
 
+    /// The engine.
+    pub fn engine(&self) -> &ArmEngine {
+        &self.engine
+    }
+
+    /// The hand.
+    pub fn hand(&self) -> &FrankaHand {
+        &self.hand
+    }
+
     /// The latched reflexes, [`error_flags`] bits.
     pub fn flags(&self) -> u32 {
         self.flags
+    }
+
+    /// The scene objects' poses now (none on the model engine).
+    pub fn object_poses(&self, out: &mut Vec<ObjectPose>) {
+        self.engine.object_poses(out);
     }
 
     /// Clears the latched reflexes; the arm waits, braked, for its next command.
@@ -172,23 +156,20 @@ impl FakeArm {
             seq: self.seq,
             robot_time_ns: self.seq * CONTROL_PERIOD_NS,
             published_ns: 0,
-            q: self.q,
-            dq: self.dq,
+            q: self.engine.q(),
+            dq: self.engine.dq(),
             tau_measured: self.tau_link,
             tau_commanded: self.tau,
-            gripper_width_m: self.gripper_width_m,
+            gripper_width_m: self.engine.finger_width_m(),
             control_command_success_rate: ok as f64 / SUCCESS_WINDOW as f64,
             error_flags: self.flags,
-            grasped: u8::from(
-                self.closing_on.is_some()
-                    && (self.gripper_width_m - self.gripper_goal_m).abs() < 1e-9,
-            ),
+            grasped: u8::from(self.hand.is_grasped()),
             reserved: [0; 3],
         }
     }
 
-    /// One cycle: takes the newest command received since the last state (if any), integrates
-    /// 1 ms, and returns the next state.
+    /// One cycle: takes the newest command received since the last state (if any), steps the
+    /// world 1 ms, and returns the next state.
     pub fn step(&mut self, command: Option<&TorqueCommand>) -> ArmState {
         let on_time = command.filter(|c| c.state_seq == self.seq);
         match (self.mode, on_time) {
@@ -201,66 +182,31 @@ impl FakeArm {
             (ArmMode::Controlled, None) => self.lose(),
         }
         let dt_s = CONTROL_PERIOD_NS as f64 * 1e-9;
+        self.hand.step(&mut self.engine, dt_s);
         if self.mode == ArmMode::Controlled {
-            let f = friction::torques(&self.dq);
+            let f = friction::torques(&self.engine.dq());
             self.tau_link = core::array::from_fn(|i| self.tau[i] - f[i]);
-            if !arm_model::step(&self.model, &mut self.q, &mut self.dq, &self.tau, dt_s) {
+            if !self.engine.step(&self.tau, dt_s) {
                 self.brake(error_flags::JOINT_VELOCITY_LIMIT);
             }
-            self.check_motion_limits();
+            self.check_reflexes();
         } else {
-            self.dq = [0.0; N_JOINTS];
+            self.engine.step_braked();
             self.tau_link = [0.0; N_JOINTS];
         }
-        let step = GRIPPER_SPEED_M_PER_S * dt_s;
-        self.gripper_width_m += (self.gripper_goal_m - self.gripper_width_m).clamp(-step, step);
         self.seq += 1;
         self.state()
     }
 
-    /// Commands the fingers. A grasp closes until the fingers meet the object between them (an
-    /// object whose box holds the TCP) or, with nothing there, until they close completely.
+    /// Starts a gripper command (the Franka Hand's move, grasp, stop or homing).
     pub fn command_gripper(&mut self, command: &GripperCommand) {
-        match command.action() {
-            Ok(GripperAction::Grasp) => {
-                let object = self.object_at_tcp();
-                self.closing_on = object;
-                self.gripper_goal_m = object.unwrap_or(0.0);
-            }
-            Ok(GripperAction::Move) => {
-                self.closing_on = None;
-                self.gripper_goal_m = command.width_m.clamp(0.0, GRIPPER_MAX_WIDTH_M);
-            }
-            Ok(GripperAction::Homing) => {
-                self.closing_on = None;
-                self.gripper_goal_m = GRIPPER_MAX_WIDTH_M;
-            }
-            Ok(GripperAction::Stop) => self.gripper_goal_m = self.gripper_width_m,
-            Err(_) => {}
-        }
-    }
-
-    /// Width across the fingers (along the TCP's y axis) of the object between them, if any, m.
-    fn object_at_tcp(&self) -> Option<f64> {
-        let tcp = self.model.chain().forward(&self.q).tcp;
-        let t = tcp.translation.vector;
-        let y = tcp.rotation * nalgebra::Vector3::y();
-        let across = nalgebra::Vector2::new(y.x, y.y);
-        let across = if across.norm() > 1e-6 {
-            across.normalize()
-        } else {
-            nalgebra::Vector2::x()
-        };
-        self.objects
-            .iter()
-            .find(|o| o.holds([t.x, t.y, t.z], GRASP_CAPTURE_M))
-            .map(|o| o.width_along([across.x, across.y]).min(GRIPPER_MAX_WIDTH_M))
+        self.hand.command(command, self.engine.finger_width_m());
     }
 
     fn brake(&mut self, flag: u32) {
         self.flags |= flag;
         self.mode = ArmMode::Braked;
-        self.dq = [0.0; N_JOINTS];
+        self.engine.step_braked();
         self.tau = [0.0; N_JOINTS];
         self.tau_link = [0.0; N_JOINTS];
     }
@@ -294,19 +240,21 @@ impl FakeArm {
         self.received[(self.seq as usize) % SUCCESS_WINDOW] = received;
     }
 
-    fn check_motion_limits(&mut self) {
-        if let Some(table) = self.table_top_z_m {
-            let tcp = self.model.chain().forward(&self.q).tcp.translation.vector;
-            if tcp.z < table - TABLE_PENETRATION_M {
-                return self.brake(error_flags::COLLISION);
-            }
+    fn check_reflexes(&mut self) {
+        if self.engine.collision_force_n() > COLLISION_FORCE_N {
+            return self.brake(error_flags::COLLISION);
         }
+        let (q, dq) = (self.engine.q(), self.engine.dq());
         for i in 0..N_JOINTS {
-            if self.q[i] < PANDA.q_min_rad[i] || self.q[i] > PANDA.q_max_rad[i] {
-                self.q[i] = self.q[i].clamp(PANDA.q_min_rad[i], PANDA.q_max_rad[i]);
+            let (min, max) = (
+                PANDA.q_min_rad[i] + LIMIT_REFLEX_MARGIN_RAD,
+                PANDA.q_max_rad[i] - LIMIT_REFLEX_MARGIN_RAD,
+            );
+            if q[i] < min || q[i] > max {
+                self.engine.clamp_q(&PANDA.q_min_rad, &PANDA.q_max_rad);
                 return self.brake(error_flags::JOINT_POSITION_LIMIT);
             }
-            if self.dq[i].abs() > PANDA.dq_max_rad_per_s[i] {
+            if dq[i].abs() > PANDA.dq_max_rad_per_s[i] {
                 return self.brake(error_flags::JOINT_VELOCITY_LIMIT);
             }
         }
@@ -316,9 +264,25 @@ impl FakeArm {
 #[cfg(test)]
 mod tests {
     use super::*;
+    use controller::model::PANDA_URDF;
+
+    /// Both engines, at home, with the default scene's table and objects.
+    fn arms() -> [FakeArm; 2] {
+        let mut config = Config::defaults().unwrap();
+        let scene = Scene::default_scene().unwrap();
+        let rapier = FakeArm::new(&config, PANDA_URDF, &scene).unwrap();
+        config.sim.arm_engine = ArmEngineKind::Model;
+        let model = FakeArm::new(&config, PANDA_URDF, &scene).unwrap();
+        assert_eq!(
+            (rapier.engine().name(), model.engine().name()),
+            ("rapier", "model")
+        );
+        [rapier, model]
+    }
 
     fn arm() -> FakeArm {
-        FakeArm::new(&Config::defaults().unwrap()).unwrap()
+        let [rapier, _] = arms();
+        rapier
     }
 
     fn answer(state: &ArmState, tau: [f64; N_JOINTS]) -> TorqueCommand {
@@ -386,7 +350,12 @@ mod tests {
 
     #[test]
     fn joint_limits_brake_the_arm_and_raise_the_flag() {
-        let mut a = arm();
+        for mut a in arms() {
+            joint_limit_reflex(&mut a);
+        }
+    }
+
+    fn joint_limit_reflex(a: &mut FakeArm) {
         let mut s = a.step(None);
         let mut tau = [0.0f64; N_JOINTS];
         for _ in 0..3000 {
@@ -408,9 +377,25 @@ mod tests {
     fn a_tcp_pushed_into_the_table_is_a_collision_reflex() {
         let home = Config::defaults().unwrap().robot.home_q_rad;
         let tcp_z = panda().unwrap().forward(&home).tcp.translation.vector.z;
-        // A table 2 cm below the TCP at home; a slow joint-space pull of the shoulder forward
-        // and down into it (rate-limited, damped: no other reflex on the way).
-        let mut a = arm().with_table(tcp_z - 0.02);
+        // A table 2 cm below the TCP at home, in each engine.
+        let table = tcp_z - 0.02;
+        let rapier =
+            RapierArm::new(PANDA_URDF, &home)
+                .unwrap()
+                .with_table(table, [0.2, -0.6], [0.9, 0.6]);
+        let model = ModelArm::new(ArmDynamics::new(panda().unwrap()), home).with_table(table);
+        for engine in [
+            ArmEngine::Rapier(Box::new(rapier)),
+            ArmEngine::Model(Box::new(model)),
+        ] {
+            let mut a = FakeArm::with_engine(engine);
+            pushed_into_the_table(&mut a, home);
+        }
+    }
+
+    /// A slow joint-space pull of the shoulder forward and down into the table (rate-limited,
+    /// damped: no other reflex on the way).
+    fn pushed_into_the_table(a: &mut FakeArm, home: [f64; N_JOINTS]) {
         let mut s = a.step(None);
         let mut target = home;
         target[1] += 0.5;
@@ -424,13 +409,13 @@ mod tests {
                 break;
             }
         }
-        assert_eq!(s.error_flags, error_flags::COLLISION);
+        assert_eq!(s.error_flags, error_flags::COLLISION, "{:?}", a.engine());
         assert_eq!(a.mode(), ArmMode::Braked);
     }
 
     #[test]
-    fn the_link_torque_is_what_the_motion_needs() {
-        let mut a = arm();
+    fn the_link_torque_is_what_the_motion_needs_in_the_model_engine() {
+        let mut a = FakeArm::model(&Config::defaults().unwrap(), vec![]).unwrap();
         let model = ArmDynamics::new(panda().unwrap());
         let s0 = a.step(None);
         let s1 = a.step(Some(&answer(&s0, [0.8, -0.5, 0.3, 0.9, 0.2, -0.4, 0.1])));
@@ -444,10 +429,8 @@ mod tests {
 
     #[test]
     fn a_grasp_closes_on_the_object_under_the_tcp_or_on_nothing() {
-        let tcp = panda()
-            .unwrap()
-            .forward(&Config::defaults().unwrap().robot.home_q_rad)
-            .tcp;
+        let config = Config::defaults().unwrap();
+        let tcp = panda().unwrap().forward(&config.robot.home_q_rad).tcp;
         let t = tcp.translation.vector;
         // At home the fingers close along base y: a box 6 cm deep in y, then the same box turned
         // a quarter, then a cylinder 5 cm across.
@@ -467,19 +450,19 @@ mod tests {
             round: true,
             ..object
         };
-        let grasp = GripperCommand {
-            action: GripperAction::Grasp as u8,
-            width_m: 0.05,
-            ..Default::default()
-        };
         for (objects, width, grasped) in [
             (vec![object], 0.06, 1),
             (vec![turned], 0.05, 1),
             (vec![can], 0.05, 1),
             (vec![], 0.0, 0),
         ] {
-            let mut a = arm().with_objects(objects);
-            a.command_gripper(&grasp);
+            let mut a = FakeArm::model(&config, objects).unwrap();
+            a.command_gripper(&GripperCommand {
+                action: shm_types::GripperAction::Grasp as u8,
+                width_m: 0.05,
+                epsilon_outer_m: 0.015,
+                ..Default::default()
+            });
             let mut s = a.state();
             for _ in 0..1000 {
                 s = a.step(None);

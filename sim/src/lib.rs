@@ -2,7 +2,9 @@
 //!
 //! The simulation side of igrasp, each part a stage with no I/O so tests drive it directly:
 //! - [`FakeArm`]: a Panda at its 1 kHz torque interface, with the real robot's packet-loss rules
-//!   and latched reflexes;
+//!   and latched reflexes, on rapier3d physics ([`rapier_arm`], [`rapier_scene`]: the URDF, the
+//!   table and the scene's objects as rigid bodies) or on the controller's own model
+//!   ([`model_arm`]), with a Franka Hand ([`FrankaHand`]);
 //! - [`Catalog`]: the household objects the world is made of (`sim/catalog.toml`);
 //! - [`Scene`]: a tabletop of catalog objects, from a file or a seed, and its ground truth;
 //! - [`Renderer`]: an RGB-D camera looking at it, parry3d ray casts with a D415's noise
@@ -13,11 +15,14 @@
 //! The `sim` binary runs each as a process: `sim arm`, `sim camera` (frames and the ground truth
 //! on `igrasp/sim/truth`), `sim user` (reads its target from the truth).
 
-pub mod arm_model;
+pub mod arm_engine;
 pub mod catalog;
 mod fake_arm;
 mod file_error;
+pub mod hand;
+pub mod model_arm;
 pub mod rapier_arm;
+pub mod rapier_scene;
 pub mod recorded;
 pub mod referring;
 mod renderer;
@@ -25,9 +30,13 @@ mod scene;
 pub mod solid;
 mod user;
 
+pub use arm_engine::ArmEngine;
 pub use catalog::{Catalog, CatalogEntry, CatalogError};
-pub use fake_arm::{ArmMode, FakeArm, GraspableObject};
+pub use fake_arm::{ArmMode, COLLISION_FORCE_N, FakeArm, FakeArmError};
 pub use file_error::FileError;
+pub use hand::FrankaHand;
+pub use model_arm::GraspableObject;
+pub use rapier_scene::{ContactForces, ObjectPose};
 pub use renderer::{Renderer, SensorNoise, frame_header, render};
 pub use scene::{DEFAULT_SCENE_TOML, Scene, SceneError, SceneLayout, SceneObject, Table};
 pub use user::{SimulatedUser, TargetTruth};

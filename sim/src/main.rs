@@ -97,10 +97,8 @@ fn run_arm(common: &CommonArgs, scene: &Scene) -> Result<(), ProcessError> {
     let mut commands = p.ipc.subscriber::<TorqueCommand>()?;
     let mut gripper = p.ipc.subscriber::<GripperCommand>()?;
     let mut recovery = p.ipc.subscriber::<ArmRecovery>()?;
-    let mut arm = FakeArm::new(&p.config)
-        .map_err(|e| ProcessError::Other(format!("arm model: {e}")))?
-        .with_objects(scene.graspable_objects())
-        .with_table(0.0);
+    let mut arm = FakeArm::new(&p.config, controller::model::PANDA_URDF, scene)
+        .map_err(|e| ProcessError::Other(e.to_string()))?;
     let mut pacer = Pacer::new(igrasp_config::hardware::CONTROL_PERIOD_NS);
     let mut state = arm.state();
     let mut flags = 0;

@@ -10,8 +10,12 @@
 //! - The fingers are force-limited velocity servos, like the Franka Hand: they move to a width,
 //!   or close at a speed until the object between them pushes back with the grasp force.
 //!
-//! rapier is f32: states and torques cross this boundary as f64.
+//! - Joint friction is the identified model of REFERENCE.md, applied against the motion.
+//!
+//! The table and the scene's objects share the world ([`crate::rapier_scene`]). rapier is f32:
+//! states and torques cross this boundary as f64.
 
+use igrasp_config::hardware::GRIPPER_MAX_WIDTH_M;
 use rapier3d::prelude::*;
 use rapier3d_urdf::{UrdfLoaderOptions, UrdfMultibodyOptions, UrdfRobot};
 use shm_types::N_JOINTS;
@@ -39,6 +43,9 @@ const CONTACT_HZ: f32 = 300.0;
 /// Reflected inertia of each finger's drive, kg: the Hand's fingers are geared, not 15 g free.
 const FINGER_ARMATURE_KG: f32 = 0.5;
 
+/// Friction coefficient of the arm's surfaces (the finger pads are rubber-like).
+const FINGER_FRICTION: f32 = 1.0;
+
 /// One arm joint in the multibody.
 #[derive(Debug, Clone, Copy)]
 struct ArmJoint {
@@ -49,19 +56,48 @@ struct ArmJoint {
 }
 
 /// Collision groups: the base links never touch the table they stand on.
-const BASE: Group = Group::GROUP_1;
-const ARM: Group = Group::GROUP_2;
-const TABLE: Group = Group::GROUP_3;
-const OBJECT: Group = Group::GROUP_4;
+pub(crate) const BASE: Group = Group::GROUP_1;
+pub(crate) const ARM: Group = Group::GROUP_2;
+pub(crate) const TABLE: Group = Group::GROUP_3;
+pub(crate) const OBJECT: Group = Group::GROUP_4;
+
+/// What a collider is, in its `user_data`: contacts are told apart by it.
+#[derive(Debug, Clone, Copy, PartialEq, Eq)]
+pub(crate) enum Part {
+    /// The base links, the table, anything else.
+    Other = 0,
+    /// A moving arm link or the hand.
+    Link = 1,
+    /// A finger.
+    Finger = 2,
+    /// The table.
+    Table = 3,
+    /// A scene object.
+    Object = 4,
+}
+
+impl Part {
+    pub(crate) fn of(collider: &Collider) -> Part {
+        match collider.user_data {
+            1 => Part::Link,
+            2 => Part::Finger,
+            3 => Part::Table,
+            4 => Part::Object,
+            _ => Part::Other,
+        }
+    }
+}
 
 /// Links whose collision shapes reach the table top they stand on.
 const BASE_LINKS: [&str; 2] = ["panda_link0", "panda_link1"];
 
 /// The arm in its rapier world.
 pub struct RapierArm {
-    world: PhysicsWorld,
+    pub(crate) world: PhysicsWorld,
     /// The table's collider, when there is one.
-    table: Option<ColliderHandle>,
+    pub(crate) table: Option<ColliderHandle>,
+    /// The scene's objects: ground-truth id and body.
+    pub(crate) objects: Vec<(u32, RigidBodyHandle)>,
     /// Any joint of the multibody (its child's handle) finds the multibody.
     handle: MultibodyJointHandle,
     joints: [ArmJoint; N_JOINTS],
@@ -108,14 +144,19 @@ impl RapierArm {
             UrdfMultibodyOptions::DISABLE_SELF_CONTACTS,
         );
         for (link, name) in handles.links.iter().zip(&link_names) {
-            let groups = if BASE_LINKS.contains(&name.as_str()) {
-                InteractionGroups::new(BASE, OBJECT, InteractionTestMode::And)
+            let (groups, part) = if BASE_LINKS.contains(&name.as_str()) {
+                let g = InteractionGroups::new(BASE, OBJECT, InteractionTestMode::And);
+                (g, Part::Other)
             } else {
-                InteractionGroups::new(ARM, TABLE | OBJECT, InteractionTestMode::And)
+                let g = InteractionGroups::new(ARM, TABLE | OBJECT, InteractionTestMode::And);
+                let finger = name.contains("finger");
+                (g, if finger { Part::Finger } else { Part::Link })
             };
             for c in &link.colliders {
                 if let Some(collider) = world.colliders.get_mut(c.handle) {
                     collider.set_collision_groups(groups);
+                    collider.user_data = part as u128;
+                    collider.set_friction(FINGER_FRICTION);
                 }
             }
         }
@@ -152,6 +193,7 @@ impl RapierArm {
         let mut arm = Self {
             world,
             table: None,
+            objects: Vec::new(),
             handle,
             joints,
             fingers,
@@ -160,7 +202,7 @@ impl RapierArm {
         Ok(arm)
     }
 
-    /// Puts the arm at `q` (rad) at rest, fingers closed and held.
+    /// Puts the arm at `q` (rad) at rest, fingers open and held.
     fn set_pose(&mut self, q: &[f64; N_JOINTS]) {
         let Some((mb, _)) = self.world.multibody_joints.get_mut(self.handle) else {
             return;
@@ -173,6 +215,12 @@ impl RapierArm {
         for (j, joint) in self.joints.iter().enumerate() {
             if let Some(link) = mb.link(joint.link) {
                 displacement[link.assembly_id()] = q[j] as f32 - link.joint.coords()[3];
+            }
+        }
+        for &f in &self.fingers {
+            if let Some(link) = mb.link(f) {
+                displacement[link.assembly_id()] =
+                    (GRIPPER_MAX_WIDTH_M / 2.0) as f32 - link.joint.coords()[0];
             }
         }
         mb.apply_displacements(&displacement);
@@ -191,81 +239,6 @@ impl RapierArm {
                     .set_motor_max_force(JointAxis::LinX, 1e4);
             }
         }
-    }
-
-    /// Adds a table: a slab whose top is at `top_z_m` over the rectangle from `min_m` to `max_m`
-    /// (x, y), base frame, m.
-    pub fn with_table(mut self, top_z_m: f64, min_m: [f64; 2], max_m: [f64; 2]) -> Self {
-        const THICKNESS_M: f32 = 0.04;
-        let half = |k: usize| ((max_m[k] - min_m[k]) / 2.0).abs().max(1e-3) as f32;
-        let mid = |k: usize| ((max_m[k] + min_m[k]) / 2.0) as f32;
-        let slab = ColliderBuilder::cuboid(half(0), half(1), THICKNESS_M / 2.0)
-            .translation(Vector::new(
-                mid(0),
-                mid(1),
-                top_z_m as f32 - THICKNESS_M / 2.0,
-            ))
-            .collision_groups(InteractionGroups::new(
-                TABLE,
-                ARM | OBJECT,
-                InteractionTestMode::And,
-            ));
-        self.table = Some(self.world.colliders.insert(slab));
-        self
-    }
-
-    /// Force between the arm and the table during the last step, N (0 without a table).
-    pub fn table_contact_force_n(&self) -> f64 {
-        let Some(table) = self.table else { return 0.0 };
-        let dt = self.world.integration_parameters.dt;
-        self.world
-            .narrow_phase
-            .contact_pairs_with(table)
-            .map(|pair| f64::from(pair.total_impulse_magnitude() / dt))
-            .sum()
-    }
-
-    /// Adds a box (`size_m` along x, y, z, base frame, centre `centre_m`) of `mass_kg` that the
-    /// fingers can close on; `weightless` keeps it where it is without support (a test fixture).
-    pub fn add_box(
-        &mut self,
-        centre_m: [f64; 3],
-        size_m: [f64; 3],
-        mass_kg: f64,
-        weightless: bool,
-    ) -> RigidBodyHandle {
-        let body = RigidBodyBuilder::dynamic()
-            .translation(Vector::new(
-                centre_m[0] as f32,
-                centre_m[1] as f32,
-                centre_m[2] as f32,
-            ))
-            .gravity_scale(if weightless { 0.0 } else { 1.0 })
-            .can_sleep(false)
-            .build();
-        let h = self.world.bodies.insert(body);
-        let half = size_m.map(|s| (s / 2.0) as f32);
-        let volume = size_m.iter().product::<f64>().max(1e-9);
-        let collider = ColliderBuilder::cuboid(half[0], half[1], half[2])
-            .density((mass_kg / volume) as f32)
-            .friction(0.8)
-            .collision_groups(InteractionGroups::new(
-                OBJECT,
-                Group::ALL,
-                InteractionTestMode::And,
-            ));
-        self.world
-            .colliders
-            .insert_with_parent(collider, h, &mut self.world.bodies);
-        h
-    }
-
-    /// Centre of a body, base frame, m.
-    pub fn body_position_m(&self, h: RigidBodyHandle) -> Option<[f64; 3]> {
-        self.world.bodies.get(h).map(|b| {
-            let t = b.translation();
-            [f64::from(t.x), f64::from(t.y), f64::from(t.z)]
-        })
     }
 
     /// Drives the fingers: each moves at most `speed_m_per_s / 2` towards half of `width_m`
@@ -287,7 +260,8 @@ impl RapierArm {
         }
     }
 
-    /// Distance between the fingers, m.
+    /// Distance between the fingers, m, within the hand's range (the engine's limits let a
+    /// squeezed finger pass its stop by a hair).
     pub fn finger_width_m(&self) -> f64 {
         let Some((mb, _)) = self.world.multibody_joints.get(self.handle) else {
             return 0.0;
@@ -296,7 +270,8 @@ impl RapierArm {
             .iter()
             .filter_map(|&f| mb.link(f))
             .map(|l| f64::from(l.joint.coords()[0]))
-            .sum()
+            .sum::<f64>()
+            .clamp(0.0, GRIPPER_MAX_WIDTH_M)
     }
 
     /// Joint positions, rad.
@@ -325,8 +300,34 @@ impl RapierArm {
         dq
     }
 
-    /// Applies `tau` (Nm, gravity excluded) for one step of [`STEP_S`].
+    /// Applies `tau` (Nm, gravity excluded) less the joints' friction at the current velocity
+    /// for one step of [`STEP_S`].
     pub fn step(&mut self, tau: &[f64; N_JOINTS]) {
+        let f = controller::model::friction::torques(&self.dq());
+        let tau: [f64; N_JOINTS] = core::array::from_fn(|i| tau[i] - f[i]);
+        self.apply_and_step(&tau);
+    }
+
+    /// One step with the arm's brakes on: its joints stay where they are; the fingers and the
+    /// world go on.
+    pub fn step_braked(&mut self) {
+        self.stop_arm_joints();
+        self.apply_and_step(&[0.0; N_JOINTS]);
+        self.stop_arm_joints();
+    }
+
+    fn stop_arm_joints(&mut self) {
+        let Some((mb, _)) = self.world.multibody_joints.get_mut(self.handle) else {
+            return;
+        };
+        let dofs: [Option<usize>; N_JOINTS] =
+            core::array::from_fn(|j| mb.link(self.joints[j].link).map(|l| l.assembly_id()));
+        for dof in dofs.into_iter().flatten() {
+            mb.generalized_velocity_mut()[dof] = 0.0;
+        }
+    }
+
+    fn apply_and_step(&mut self, tau: &[f64; N_JOINTS]) {
         let Some((mb, _)) = self.world.multibody_joints.get(self.handle) else {
             return;
         };

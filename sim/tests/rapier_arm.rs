@@ -2,6 +2,7 @@
 //! says produce an acceleration produce it in rapier3d, and a link mass 20 % off in the model's
 //! URDF shows.
 
+use controller::JointImpedance;
 use controller::model::{ArmChain, ArmDynamics, DEFAULT_TCP_LINK, PANDA_URDF, READY_Q};
 use sim::rapier_arm::{RapierArm, STEP_S};
 
@@ -122,4 +123,72 @@ fn the_fingers_close_on_a_box_by_contact_or_on_nothing() {
             );
         }
     }
+}
+
+/// The controller's joint-impedance law (low-pass and rate limit included) holding `arm` at
+/// `q_d` for one step.
+fn impedance_step(
+    law: &mut JointImpedance,
+    arm: &mut RapierArm,
+    q_d: &[f64; 7],
+    last: &mut [f64; 7],
+) {
+    let tau = law
+        .process(q_d, &arm.q(), &arm.dq(), &[0.0; 7], last, 1_000_000)
+        .unwrap();
+    *last = tau;
+    arm.step(&tau);
+}
+
+#[test]
+fn a_box_on_the_table_lifts_with_the_hand_by_friction() {
+    let chain = controller::model::panda().unwrap();
+    let tcp = chain.forward(&READY_Q).tcp;
+    let t = tcp.translation.vector;
+    // The table 3 cm below the TCP; a 5 cm wide, 4 cm tall box standing on it between the
+    // open fingers, its top below the hand's body.
+    let table_z = t.z - 0.03;
+    let mut arm =
+        RapierArm::new(PANDA_URDF, &READY_Q)
+            .unwrap()
+            .with_table(table_z, [0.2, -0.5], [0.9, 0.5]);
+    for _ in 0..600 {
+        arm.command_fingers(0.08, 0.2, 70.0);
+        arm.step(&[0.0; 7]);
+    }
+    let body = arm.add_box([t.x, t.y, table_z + 0.02], [0.05, 0.05, 0.04], 0.3, false);
+    let mut law = JointImpedance::new(&igrasp_config::Config::defaults().unwrap());
+    let mut last = [0.0; 7];
+    for _ in 0..200 {
+        impedance_step(&mut law, &mut arm, &READY_Q, &mut last);
+    }
+    let rest = arm.body_position_m(body).unwrap();
+    for _ in 0..800 {
+        arm.command_fingers(0.0, 0.1, 40.0);
+        impedance_step(&mut law, &mut arm, &READY_Q, &mut last);
+    }
+    let width = arm.finger_width_m();
+    assert!((width - 0.05).abs() < 0.002, "{width}");
+    // Lift 0.15 m straight up over 1.5 s, then hold 0.5 s.
+    let config = controller::model::IkConfig::default();
+    let mut q_d = READY_Q;
+    for k in 0..2000 {
+        let s = (f64::from(k) / 1500.0).min(1.0);
+        let mut goal = tcp;
+        goal.translation.vector.z += 0.15 * s * s * (3.0 - 2.0 * s);
+        if k % 10 == 0 {
+            q_d = chain.inverse(&goal, &q_d, &READY_Q, &config).unwrap().q;
+        }
+        arm.command_fingers(0.0, 0.1, 40.0);
+        impedance_step(&mut law, &mut arm, &q_d, &mut last);
+    }
+    let p = arm.body_position_m(body).unwrap();
+    let hand = chain.forward(&arm.q()).tcp.translation.vector;
+    println!(
+        "box rose {:.4} m, the TCP {:.4} m, width {:.4}",
+        p[2] - rest[2],
+        hand.z - t.z,
+        arm.finger_width_m()
+    );
+    assert!(p[2] - rest[2] > 0.14, "{p:?} from {rest:?}");
 }

@@ -133,7 +133,7 @@ fn the_control_thread_allocates_and_frees_nothing_through_a_grasp_and_a_stop() {
         round: false,
     };
     let mut link = InProcessArm {
-        arm: FakeArm::new(&config).unwrap().with_objects(vec![object]),
+        arm: FakeArm::model(&config, vec![object]).unwrap(),
         command: None,
     };
     let mut queues = Queues::new();
@@ -213,7 +213,7 @@ fn over_shared_memory_each_cycle_allocates_only_its_iceoryx2_loan() {
     let state_tx = arm_side.publisher::<ArmState>().unwrap();
     let mut torque_rx = arm_side.subscriber::<TorqueCommand>().unwrap();
     let mut link = ShmArm::open(&controller_side).unwrap();
-    let mut arm = FakeArm::new(&config).unwrap();
+    let mut arm = FakeArm::model(&config, vec![]).unwrap();
     let mut queues = Queues::new();
     let (rt, mut io) = queues.split();
     let mut thread = ControlThread::new(ControlStateMachine::new(&config).unwrap(), rt);

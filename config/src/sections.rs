@@ -609,11 +609,13 @@ pub struct QosTable {
     pub arm_recovery: ServiceQos,
     /// The simulated world's ground truth.
     pub scene_truth: ServiceQos,
+    /// Where the simulated world's objects are now.
+    pub object_poses: ServiceQos,
 }
 
 impl QosTable {
     /// Every entry with its key, in declaration order.
-    pub fn entries(&self) -> [(&'static str, &ServiceQos); 14] {
+    pub fn entries(&self) -> [(&'static str, &ServiceQos); 15] {
         [
             ("camera_frames", &self.camera_frames),
             ("grounding", &self.grounding),
@@ -629,6 +631,7 @@ impl QosTable {
             ("controller_state", &self.controller_state),
             ("arm_recovery", &self.arm_recovery),
             ("scene_truth", &self.scene_truth),
+            ("object_poses", &self.object_poses),
         ]
     }
 }

@@ -15,8 +15,8 @@ use core::time::Duration;
 use shm_types::ipc::{Ipc, Publisher, Subscriber};
 use shm_types::process::{CommonArgs, Process, ProcessError, exit_with};
 use shm_types::{
-    ArmRecovery, ControllerState, FailureReason, GripperCommand, GroundingResult, MotionKind,
-    MotionRequest, MotionState, MotionStatus, StopRequest, monotonic_now_ns,
+    ArmRecovery, ControllerState, FailureReason, GripperCommand, GroundingResult, MotionRequest,
+    MotionState, MotionStatus, StopRequest, monotonic_now_ns,
 };
 use std::collections::VecDeque;
 use std::process::ExitCode;
@@ -90,6 +90,15 @@ fn run(args: &Args) -> Result<(), ProcessError> {
         );
         tracing::info!("latency {}", report.reaction);
         tracing::info!("latency {}", report.compute);
+        args.common.write_report(&serde_json::json!({
+            "cycles": report.counters.cycles,
+            "rejected_states": report.rejected,
+            "skipped_states": report.skipped,
+            "events_dropped": report.counters.events_dropped,
+            "realtime": format!("{:?}", report.realtime),
+            "state_to_command": report.reaction.summary_json(),
+            "compute": report.compute.summary_json(),
+        }))?;
         outcome
     })
 }
@@ -235,14 +244,8 @@ impl IoSide {
                     from_q,
                     epoch,
                 } => {
-                    // The object a grasp is for is not an obstacle.
-                    let grasp = request.kind() == Ok(MotionKind::Grasp);
-                    let obstacles = self
-                        .scene
-                        .iter()
-                        .filter(|o| !grasp || o.id != request.object_id)
-                        .copied()
-                        .collect();
+                    // The planner lets a grasp's own object near the hand from the approach on.
+                    let obstacles = self.scene.clone();
                     if let Err(e) = planning.submit(request, from_q, epoch, obstacles) {
                         let refused = PlanFailure {
                             request_id: request.request_id,

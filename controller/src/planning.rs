@@ -90,10 +90,53 @@ impl MotionPlanner {
     }
 
     /// Plans `request` from configuration `q` (rad, at rest), keeping clear of `obstacles`
-    /// (the object a grasp is for is left out by the caller).
+    /// (the object a grasp is for among them: it is spared from the approach on).
+    ///
+    /// A parallel gripper takes an object the same turned half a turn about its approach axis:
+    /// a grasp is planned both ways and the one that turns the joints least is kept (the other
+    /// may be past joint 7's range or on another branch).
     pub fn plan(
         &self,
         request: &MotionRequest,
+        q: &[f64; DOF],
+        obstacles: &[Obstacle],
+    ) -> Result<Motion, PlanFailure> {
+        let t = request.target_in_base;
+        let [x, y, z, w] = t.rotation_xyzw;
+        let pose = Isometry3::from_parts(
+            Translation3::from(Vector3::from(t.translation_m)),
+            UnitQuaternion::from_quaternion(Quaternion::new(w, x, y, z)),
+        );
+        let mut candidates = vec![self.plan_pose(request, &pose, q, obstacles)];
+        if request.kind() == Ok(MotionKind::Grasp) {
+            let turned =
+                pose * UnitQuaternion::from_axis_angle(&Vector3::z_axis(), std::f64::consts::PI);
+            candidates.push(self.plan_pose(request, &turned, q, obstacles));
+        }
+        let sweep = |m: &Motion| -> f64 {
+            m.task
+                .segments()
+                .iter()
+                .map(|s| {
+                    let (a, b) = (s.start(), s.goal());
+                    (0..DOF).map(|i| (b[i] - a[i]).abs()).fold(0.0, f64::max)
+                })
+                .sum()
+        };
+        let best = candidates
+            .iter()
+            .enumerate()
+            .filter_map(|(k, c)| c.as_ref().ok().map(|m| (k, sweep(m))))
+            .min_by(|a, b| a.1.total_cmp(&b.1))
+            .map_or(0, |(k, _)| k);
+        candidates.swap_remove(best)
+    }
+
+    /// Plans `request` with its target at `pose` (base frame).
+    fn plan_pose(
+        &self,
+        request: &MotionRequest,
+        pose: &Isometry3<f64>,
         q: &[f64; DOF],
         obstacles: &[Obstacle],
     ) -> Result<Motion, PlanFailure> {
@@ -115,15 +158,10 @@ impl MotionPlanner {
             ik: IkConfig::default(),
         };
         let t = request.target_in_base;
-        let [x, y, z, w] = t.rotation_xyzw;
-        let pose = Isometry3::from_parts(
-            Translation3::from(Vector3::from(t.translation_m)),
-            UnitQuaternion::from_quaternion(Quaternion::new(w, x, y, z)),
-        );
         let task = match request.kind() {
             Ok(MotionKind::PointAt) => planner.point_at(q, Vector3::from(t.translation_m)),
             Ok(MotionKind::Grasp) => {
-                planner.grasp(q, &pose, request.gripper_width_m, request.grasp_force_n)
+                planner.grasp(q, pose, request.gripper_width_m, request.grasp_force_n)
             }
             Ok(MotionKind::GoHome) => planner.move_to(q, &self.config.robot.home_q_rad),
             Ok(MotionKind::Stop | MotionKind::Recover) | Err(_) => {
@@ -144,8 +182,9 @@ impl MotionPlanner {
             ));
         }
         let task = self.cap_tcp_speed(task);
+        let grasped = (request.kind() == Ok(MotionKind::Grasp)).then_some(request.object_id);
         self.checker
-            .check_task(&task, obstacles)
+            .check_task(&task, obstacles, grasped)
             .map_err(|(segment, contact)| {
                 let reason = match contact {
                     Contact::Workspace { .. } => FailureReason::Workspace,

@@ -6,6 +6,9 @@
 //! `igrasp arm ...` checks and moves the arm through a running controller ([`arm_cli`]).
 
 pub mod arm_cli;
+pub mod hil;
+pub mod hil_driver;
+pub mod latency_plot;
 pub mod model_report;
 pub mod perception_eval;
 pub mod profile;

@@ -60,6 +60,44 @@ enum Command {
         #[arg(long, global = true)]
         json: bool,
     },
+    /// Hardware in the loop: start the controller and the fake arm, point at random free spots
+    /// of the table, grasp seeded objects, and report the arm's and the controller's figures.
+    /// Exit 0 only when the run completed without a reflex.
+    Hil {
+        /// Robot seconds of pointing.
+        #[arg(long, default_value_t = 10.0)]
+        seconds: f64,
+        /// Exactly this many pointing motions instead of --seconds.
+        #[arg(long)]
+        points: Option<usize>,
+        /// Grasps of different objects (by width), after the pointing.
+        #[arg(long, default_value_t = 1)]
+        grasps: usize,
+        /// Seed of the scene, the spots and the grasped objects.
+        #[arg(long, default_value_t = 1)]
+        seed: u64,
+        /// Scene file for the arm's world instead of a seeded scene.
+        #[arg(long, value_name = "FILE")]
+        scene: Option<PathBuf>,
+        /// Step the arm as soon as the controller answers (faster than real time).
+        #[arg(long)]
+        lockstep: bool,
+        /// Keep a core busy with a spinning thread for the whole run.
+        #[arg(long)]
+        cpu_hog: bool,
+        /// Write the state -> command latency histogram as an SVG picture here.
+        #[arg(long, value_name = "FILE")]
+        plot: Option<PathBuf>,
+        /// TOML file overriding any subset of the defaults, for both processes.
+        #[arg(long, value_name = "FILE")]
+        config: Option<PathBuf>,
+        /// Directory of the process binaries (default: the launcher's own).
+        #[arg(long, value_name = "DIR")]
+        bin_dir: Option<PathBuf>,
+        /// Print one JSON object on the last line (the only output format).
+        #[arg(long)]
+        json: bool,
+    },
     /// Print the effective configuration as TOML.
     Config {
         /// TOML file overriding any subset of the defaults.
@@ -189,11 +227,8 @@ fn main() -> ExitCode {
                 return ExitCode::FAILURE;
             };
             let supervision = SupervisorConfig {
-                bin_dir,
-                config_file: config,
-                ready_timeout: Duration::from_secs(20),
-                stop_grace: Duration::from_secs(5),
                 duration: duration.map(Duration::from_secs_f64),
+                ..SupervisorConfig::new(bin_dir, config)
             };
             match supervisor::run(profile.processes(), &supervision, &stop) {
                 Ok(report) => {
@@ -256,6 +291,59 @@ fn main() -> ExitCode {
                 Err(e) => {
                     eprintln!("[igrasp] {e}");
                     ExitCode::from(2)
+                }
+            }
+        }
+        Command::Hil {
+            seconds,
+            points,
+            grasps,
+            seed,
+            scene,
+            lockstep,
+            cpu_hog,
+            plot,
+            config,
+            bin_dir,
+            json: _,
+        } => {
+            let Some(bin_dir) = bin_dir.or_else(supervisor::own_bin_dir) else {
+                eprintln!("[igrasp] cannot locate the process binaries; pass --bin-dir");
+                return ExitCode::FAILURE;
+            };
+            if !(seconds.is_finite() && seconds >= 0.0) {
+                eprintln!("[igrasp] --seconds {seconds} must be a non-negative number");
+                return ExitCode::from(2);
+            }
+            let options = igrasp::hil::HilOptions {
+                seconds,
+                points,
+                grasps,
+                seed,
+                scene,
+                lockstep,
+                cpu_hog,
+                bin_dir,
+                config_file: config,
+            };
+            match igrasp::hil::run(&options) {
+                Ok(report) => {
+                    if let Some(file) = plot
+                        && let Err(e) = igrasp::latency_plot::write_svg(&file, &report.json)
+                    {
+                        eprintln!("[igrasp] {}: {e}", file.display());
+                        return ExitCode::FAILURE;
+                    }
+                    println!("{}", report.json);
+                    if report.ok {
+                        ExitCode::SUCCESS
+                    } else {
+                        ExitCode::FAILURE
+                    }
+                }
+                Err(e) => {
+                    eprintln!("[igrasp] {e}");
+                    ExitCode::FAILURE
                 }
             }
         }

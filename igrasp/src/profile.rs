@@ -37,11 +37,14 @@ pub enum Profile {
 }
 
 impl Profile {
-    /// The processes, in start order (producers of a stream before its consumers).
+    /// The processes, in start order (producers of a stream before its consumers, but for the
+    /// hardware-in-the-loop profile); they stop in the reverse order.
     pub fn processes(self) -> &'static [ProcessSpec] {
         match self {
             Profile::Demo => &[ARM, CONTROLLER, CAMERA, PERCEPTION, PLANNER, USER],
-            Profile::Hil => &[ARM, CONTROLLER],
+            // The controller first: it then stops after the arm, so the arm's counts end with
+            // a live controller (no lost commands or reflex at shutdown).
+            Profile::Hil => &[CONTROLLER, ARM],
         }
     }
 }

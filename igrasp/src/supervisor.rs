@@ -26,6 +26,25 @@ pub struct SupervisorConfig {
     pub stop_grace: Duration,
     /// Stop after this long (None: until a signal or a death).
     pub duration: Option<Duration>,
+    /// Arguments for named processes, after their profile's.
+    pub extra_args: Vec<(&'static str, Vec<String>)>,
+    /// Environment variables set for every process.
+    pub env: Vec<(&'static str, String)>,
+}
+
+impl SupervisorConfig {
+    /// Binaries in `bin_dir`, 20 s to become ready, 5 s to stop, no time limit.
+    pub fn new(bin_dir: PathBuf, config_file: Option<PathBuf>) -> Self {
+        Self {
+            bin_dir,
+            config_file,
+            ready_timeout: Duration::from_secs(20),
+            stop_grace: Duration::from_secs(5),
+            duration: None,
+            extra_args: Vec::new(),
+            env: Vec::new(),
+        }
+    }
 }
 
 /// Why a run could not start.
@@ -134,9 +153,15 @@ fn spawn(
         .stdin(Stdio::null())
         .stdout(Stdio::piped())
         .stderr(Stdio::piped());
+    for (name, args) in &config.extra_args {
+        if *name == spec.name {
+            command.args(args);
+        }
+    }
     if let Some(file) = &config.config_file {
         command.arg("--config").arg(file);
     }
+    command.envs(config.env.iter().map(|(k, v)| (k, v)));
     // SAFETY: prctl is async-signal-safe; it makes the child get SIGTERM if the launcher dies,
     // so no process outlives a killed launcher.
     unsafe {
@@ -257,29 +282,31 @@ pub fn run(
     Ok(RunReport { failure, exits })
 }
 
-/// SIGTERM to every live process in reverse start order, SIGKILL to those still alive after
-/// `grace`, and waits for all.
+/// Stops the live processes one at a time in reverse start order (consumers before what they
+/// consume; the process started first stops last): SIGTERM, then SIGKILL if it is still alive
+/// after `grace`, and waits for it before the next.
 fn stop_all(running: &mut [Running], events: &Receiver<Event>, grace: Duration) {
-    for r in running.iter().rev().filter(|r| r.exit.is_none()) {
+    for k in (0..running.len()).rev() {
+        if running[k].exit.is_some() {
+            continue;
+        }
         // SAFETY: kill(2) on a pid we spawned and have not reaped.
-        unsafe { libc::kill(r.pid, libc::SIGTERM) };
-    }
-    let deadline = Instant::now() + grace;
-    let mut killed = false;
-    while running.iter().any(|r| r.exit.is_none()) {
-        if !killed && Instant::now() > deadline {
-            for r in running.iter().filter(|r| r.exit.is_none()) {
+        unsafe { libc::kill(running[k].pid, libc::SIGTERM) };
+        let deadline = Instant::now() + grace;
+        let mut killed = false;
+        while running[k].exit.is_none() {
+            if !killed && Instant::now() > deadline {
                 log(&format!(
                     "{} ignored SIGTERM for {grace:?}; sending SIGKILL",
-                    r.spec.name
+                    running[k].spec.name
                 ));
                 // SAFETY: as above.
-                unsafe { libc::kill(r.pid, libc::SIGKILL) };
+                unsafe { libc::kill(running[k].pid, libc::SIGKILL) };
+                killed = true;
             }
-            killed = true;
-        }
-        if let Ok(Event::Exited(i, status)) = events.recv_timeout(Duration::from_millis(20)) {
-            running[i].exit = Some(status);
+            if let Ok(Event::Exited(i, status)) = events.recv_timeout(Duration::from_millis(20)) {
+                running[i].exit = Some(status);
+            }
         }
     }
 }

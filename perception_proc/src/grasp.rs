@@ -22,8 +22,7 @@ const FINGER_BELOW_TCP_M: f32 = 0.008;
 /// far above the TCP.
 const HAND_M: [f32; 3] = [0.22, 0.06, 0.08];
 const HAND_ABOVE_TCP_M: f32 = 0.0234;
-/// How far below its top the TCP closes on an object, m (at most half its height).
-const GRASP_DEPTH_M: f64 = 0.03;
+use shm_types::motion::GRASP_DEPTH_M;
 /// Least height of the object the finger pads must cover, m.
 const MIN_PAD_OVERLAP_M: f64 = 0.005;
 
@@ -112,7 +111,7 @@ impl GraspPlanner {
         let [length, width, height] = c.extent_m;
         let top = c.top_in_base_m[2].max(c.centroid_in_base_m[2] + height / 2.0);
         let (x, y) = (c.centroid_in_base_m[0], c.centroid_in_base_m[1]);
-        // Deep enough to hold: 3 cm below the top, at most half the height.
+        // Deep enough to hold, the hand clear of the top: at most half the height.
         let hold_z = (top - GRASP_DEPTH_M).max(top - height / 2.0);
         let fits = |span: f64| span + self.margin_m <= MAX_GRIPPER_WIDTH_M;
         // Both sides, each straight and turned by up to 30 degrees; the narrowest span first.
@@ -273,7 +272,8 @@ mod tests {
             closing(&g.tcp_in_base)
         );
         assert!((g.width_m - 0.04).abs() < 1e-9);
-        assert!((g.tcp_in_base.translation_m[2] - 0.02).abs() < 1e-9);
+        // The TCP the grasp depth below the 4 cm top (more than half the height).
+        assert!((g.tcp_in_base.translation_m[2] - (0.04 - GRASP_DEPTH_M)).abs() < 1e-9);
         let plate = [cluster(0.5, 0.0, [0.21, 0.2, 0.02], 0.3)];
         assert_eq!(
             PLANNER.plan(&plate, 0, &TABLE).verdict,

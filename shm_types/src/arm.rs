@@ -27,6 +27,42 @@ pub mod error_flags {
     pub const COLLISION: u32 = 1 << 5;
     /// Every defined bit.
     pub const ALL: u32 = (1 << 6) - 1;
+
+    /// libfranka's name of each bit.
+    pub const NAMES: [(u32, &str); 6] = [
+        (JOINT_POSITION_LIMIT, "joint_position_limits_violation"),
+        (JOINT_VELOCITY_LIMIT, "joint_velocity_violation"),
+        (TORQUE_LIMIT, "tau_j_range_violation"),
+        (
+            TORQUE_RATE_LIMIT,
+            "joint_motion_generator_torque_rate_limits_violation",
+        ),
+        (
+            COMMUNICATION_CONSTRAINTS,
+            "communication_constraints_violation",
+        ),
+        (COLLISION, "cartesian_reflex (collision)"),
+    ];
+
+    /// The names of the bits set in the flags, comma-separated, as `Display` (allocation-free).
+    #[derive(Debug, Clone, Copy)]
+    pub struct Names(pub u32);
+
+    impl core::fmt::Display for Names {
+        fn fmt(&self, f: &mut core::fmt::Formatter<'_>) -> core::fmt::Result {
+            let mut first = true;
+            for (bit, name) in NAMES {
+                if self.0 & bit != 0 {
+                    if !first {
+                        f.write_str(", ")?;
+                    }
+                    f.write_str(name)?;
+                    first = false;
+                }
+            }
+            Ok(())
+        }
+    }
 }
 
 /// The arm's state, sent every 1 ms.

@@ -48,6 +48,34 @@ impl LatencyReport {
     pub fn quantile_ns(&self, quantile: f64) -> u64 {
         self.histogram.value_at_quantile(quantile)
     }
+
+    /// The longest span, ns.
+    pub fn max_ns(&self) -> u64 {
+        self.histogram.max()
+    }
+
+    /// count, p50_us, p99_us, p999_us and max_us as a JSON object.
+    pub fn summary_json(&self) -> serde_json::Value {
+        let us = |ns: u64| ns as f64 / 1000.0;
+        serde_json::json!({
+            "count": self.count(),
+            "p50_us": us(self.quantile_ns(0.5)),
+            "p99_us": us(self.quantile_ns(0.99)),
+            "p999_us": us(self.quantile_ns(0.999)),
+            "max_us": us(self.max_ns()),
+        })
+    }
+
+    /// Counts in consecutive buckets `width_ns` wide from 0 up to the longest span:
+    /// (bucket start, ns; count). Allocates: for reports, never on a real-time path.
+    pub fn buckets(&self, width_ns: u64) -> Vec<(u64, u64)> {
+        let width = width_ns.max(1);
+        self.histogram
+            .iter_linear(width)
+            .enumerate()
+            .map(|(k, v)| (k as u64 * width, v.count_since_last_iteration()))
+            .collect()
+    }
 }
 
 impl fmt::Display for LatencyReport {
@@ -86,5 +114,10 @@ mod tests {
         let p50 = r.quantile_ns(0.5);
         assert!((499_000..=501_000).contains(&p50), "{p50}");
         assert!(r.to_string().starts_with("span: n=1000 p50=50"), "{r}");
+        let buckets = r.buckets(100_000);
+        assert_eq!(buckets.iter().map(|b| b.1).sum::<u64>(), 1000);
+        assert_eq!(buckets[0].0, 0);
+        assert_eq!(buckets[1].0, 100_000);
+        assert!((99..=101).contains(&buckets[3].1), "{buckets:?}");
     }
 }

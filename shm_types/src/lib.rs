@@ -44,7 +44,7 @@ pub use motion::{FailureReason, MotionKind, MotionRequest, MotionState, MotionSt
 pub use pose::Pose;
 pub use services::{Message, Topic};
 pub use text::{TEXT_CAPACITY, Text};
-pub use truth::{NO_COLOR, SceneTruth, TrueObject};
+pub use truth::{NO_COLOR, ObjectPoses, PlacedObject, SceneTruth, TrueObject};
 pub use validate::{Gate, Rejection, Validate};
 pub use vocabulary::{Attribute, COLORS, LOCATIONS, N_COLORS, N_LOCATIONS};
 pub use wire_code::WireCode;

@@ -9,6 +9,11 @@ use iceoryx2::prelude::ZeroCopySend;
 
 /// Widest gripper opening accepted in a request (finger distance), m. The Panda hand opens 0.08 m.
 pub const MAX_GRIPPER_WIDTH_M: f64 = 0.08;
+/// How far below an object's top a top-down grasp puts the TCP, m (at most half the object's
+/// height): the hand's underside is 0.0234 m above the TCP (config/panda.urdf), so this keeps
+/// it 9 mm above the top, room for the arm to overshoot the approach by a few millimetres.
+/// Perception plans with it, and the hardware-in-the-loop runs that stand in for perception.
+pub const GRASP_DEPTH_M: f64 = 0.014;
 /// Largest grasp force accepted, N (the Panda hand's peak force).
 pub const MAX_GRASP_FORCE_N: f64 = 140.0;
 

@@ -30,24 +30,50 @@ impl Pacer {
             self.overruns += 1;
             self.next_ns = now;
         } else {
-            let ts = libc::timespec {
-                tv_sec: (self.next_ns / 1_000_000_000) as libc::time_t,
-                tv_nsec: (self.next_ns % 1_000_000_000) as libc::c_long,
-            };
-            // SAFETY: `ts` is a valid timespec; a null remainder is allowed with TIMER_ABSTIME. An
-            // early return through EINTR (a signal) just makes this cycle short.
-            unsafe {
-                libc::clock_nanosleep(
-                    libc::CLOCK_MONOTONIC,
-                    libc::TIMER_ABSTIME,
-                    &ts,
-                    core::ptr::null_mut(),
-                )
-            };
+            sleep_until_ns(self.next_ns);
         }
         self.next_ns += self.period_ns;
     }
 
+    /// The next deadline, CLOCK_MONOTONIC ns.
+    pub fn next_ns(&self) -> u64 {
+        self.next_ns
+    }
+
+    /// Starts the schedule again: the next deadline is one period from now.
+    pub fn restart(&mut self) {
+        self.next_ns = monotonic_now_ns() + self.period_ns;
+    }
+}
+
+/// Sleeps until `deadline_ns` (CLOCK_MONOTONIC); returns at once if it has passed. An early
+/// return through EINTR (a signal) just makes the sleep short.
+pub fn sleep_until_ns(deadline_ns: u64) {
+    let ts = libc::timespec {
+        tv_sec: (deadline_ns / 1_000_000_000) as libc::time_t,
+        tv_nsec: (deadline_ns % 1_000_000_000) as libc::c_long,
+    };
+    // SAFETY: `ts` is a valid timespec; a null remainder is allowed with TIMER_ABSTIME.
+    unsafe {
+        libc::clock_nanosleep(
+            libc::CLOCK_MONOTONIC,
+            libc::TIMER_ABSTIME,
+            &ts,
+            core::ptr::null_mut(),
+        )
+    };
+}
+
+/// Asks the kernel to wake this thread's sleeps within `slack_ns` of their deadline (Linux's
+/// default timer slack is 50 us, more than a 1 kHz loop can spare). Best effort.
+pub fn set_timer_slack_ns(slack_ns: u64) {
+    // SAFETY: PR_SET_TIMERSLACK takes a plain integer and touches no memory of ours.
+    unsafe {
+        libc::prctl(libc::PR_SET_TIMERSLACK, slack_ns as libc::c_ulong, 0, 0, 0);
+    }
+}
+
+impl Pacer {
     /// Deadlines missed by more than a period so far.
     pub fn overruns(&self) -> u64 {
         self.overruns

@@ -13,6 +13,22 @@ pub struct CommonArgs {
     /// TOML file overriding any subset of the defaults in config/igrasp.toml.
     #[arg(long, value_name = "FILE", global = true)]
     pub config: Option<PathBuf>,
+    /// Write what the process measured (counters, latency percentiles) as one JSON object to
+    /// this file when it stops.
+    #[arg(long, value_name = "FILE", global = true)]
+    pub report: Option<PathBuf>,
+}
+
+impl CommonArgs {
+    /// Writes `report` to the `--report` file, if one was asked for.
+    pub fn write_report(&self, report: &serde_json::Value) -> Result<(), ProcessError> {
+        let Some(path) = &self.report else {
+            return Ok(());
+        };
+        std::fs::write(path, format!("{report}\n")).map_err(|e| {
+            ProcessError::Other(format!("{}: cannot write the report: {e}", path.display()))
+        })
+    }
 }
 
 /// Why a process could not start or had to stop.

@@ -2,8 +2,8 @@
 
 use crate::{
     ArmRecovery, ArmState, CameraFrameHeader, ControllerState, DialogueAnswer, DialogueQuestion,
-    GripperCommand, GroundingResult, MotionRequest, MotionStatus, Query, SceneTruth, StopRequest,
-    TorqueCommand,
+    GripperCommand, GroundingResult, MotionRequest, MotionStatus, ObjectPoses, Query, SceneTruth,
+    StopRequest, TorqueCommand,
 };
 use igrasp_config::{QosTable, ServiceQos};
 
@@ -38,11 +38,13 @@ pub enum Topic {
     ArmRecovery,
     /// [`SceneTruth`]: simulated world -> simulated user, tests.
     SceneTruth,
+    /// [`ObjectPoses`]: fake arm (whose world moves them) -> camera, tests.
+    ObjectPoses,
 }
 
 impl Topic {
     /// Every topic.
-    pub const ALL: [Topic; 14] = [
+    pub const ALL: [Topic; 15] = [
         Topic::CameraFrames,
         Topic::Grounding,
         Topic::Query,
@@ -57,6 +59,7 @@ impl Topic {
         Topic::ControllerState,
         Topic::ArmRecovery,
         Topic::SceneTruth,
+        Topic::ObjectPoses,
     ];
 
     /// The iceoryx2 service name.
@@ -76,6 +79,7 @@ impl Topic {
             Topic::ControllerState => "igrasp/controller/state",
             Topic::ArmRecovery => "igrasp/arm/recovery",
             Topic::SceneTruth => "igrasp/sim/truth",
+            Topic::ObjectPoses => "igrasp/sim/poses",
         }
     }
 
@@ -96,6 +100,7 @@ impl Topic {
             Topic::ControllerState => &table.controller_state,
             Topic::ArmRecovery => &table.arm_recovery,
             Topic::SceneTruth => &table.scene_truth,
+            Topic::ObjectPoses => &table.object_poses,
         }
     }
 
@@ -134,6 +139,7 @@ message! {
     ControllerState => ControllerState,
     ArmRecovery => ArmRecovery,
     SceneTruth => SceneTruth,
+    ObjectPoses => ObjectPoses,
 }
 
 /// The header type of [`Topic::CameraFrames`] (its payload is `[u8]`).

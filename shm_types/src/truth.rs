@@ -108,9 +108,92 @@ impl Validate for SceneTruth {
     }
 }
 
+/// One object where the simulated world has it now.
+#[derive(Debug, Clone, Copy, PartialEq, Default, ZeroCopySend)]
+#[repr(C)]
+pub struct PlacedObject {
+    /// Ground-truth id ([`TrueObject::id`]).
+    pub id: u32,
+    /// Zero.
+    pub reserved: u32,
+    /// Position of the object's frame (its footprint centre at the table top while it stands
+    /// where the scene put it), base frame, m.
+    pub position_in_base_m: [f64; 3],
+    /// Orientation of the object's frame in the base frame, unit quaternion (x, y, z, w).
+    pub orientation_xyzw: [f64; 4],
+}
+
+/// The poses of the simulated world's objects, published by the fake arm that moves them:
+/// the camera renders them where they are and the ground truth follows.
+#[derive(Debug, Clone, Copy, PartialEq, Default, ZeroCopySend)]
+#[type_name("igrasp.ObjectPoses.v1")]
+#[repr(C)]
+pub struct ObjectPoses {
+    /// The arm's cycle ([`crate::ArmState::seq`]) the poses belong to.
+    pub arm_seq: u64,
+    /// Valid entries of `objects`.
+    pub n_objects: u32,
+    /// Zero.
+    pub reserved: u32,
+    /// The objects.
+    pub objects: [PlacedObject; MAX_OBJECTS],
+}
+
+impl ObjectPoses {
+    /// The valid objects (clamped to capacity).
+    pub fn objects(&self) -> &[PlacedObject] {
+        &self.objects[..(self.n_objects as usize).min(MAX_OBJECTS)]
+    }
+}
+
+/// How far a quaternion's norm may be from 1.
+const QUATERNION_NORM_TOLERANCE: f64 = 1e-3;
+
+impl Validate for ObjectPoses {
+    fn validate(&self) -> Result<(), Rejection> {
+        count("poses.n_objects", u64::from(self.n_objects), MAX_OBJECTS)?;
+        for (i, o) in self.objects().iter().enumerate() {
+            let check = || -> Result<(), Rejection> {
+                within(
+                    "poses.objects.position_in_base_m",
+                    &o.position_in_base_m,
+                    -10.0,
+                    10.0,
+                )?;
+                finite("poses.objects.orientation_xyzw", &o.orientation_xyzw)?;
+                let norm = o.orientation_xyzw.iter().map(|c| c * c).sum::<f64>().sqrt();
+                within(
+                    "poses.objects.orientation_xyzw.norm",
+                    &[norm],
+                    1.0 - QUATERNION_NORM_TOLERANCE,
+                    1.0 + QUATERNION_NORM_TOLERANCE,
+                )
+            };
+            check().map_err(|why| why.at_index(i))?;
+        }
+        Ok(())
+    }
+}
+
 #[cfg(test)]
 mod tests {
     use super::*;
+
+    #[test]
+    fn bad_poses_are_named() {
+        let mut p = ObjectPoses {
+            n_objects: 1,
+            ..Default::default()
+        };
+        p.objects[0].orientation_xyzw = [0.0, 0.0, 0.0, 1.0];
+        assert!(p.validate().is_ok());
+        p.objects[0].orientation_xyzw = [0.0, 0.0, 0.0, 2.0];
+        assert!(p.validate().is_err());
+        p.objects[0].orientation_xyzw = [0.0, 0.0, f64::NAN, 1.0];
+        assert!(p.validate().is_err());
+        p.n_objects = MAX_OBJECTS as u32 + 1;
+        assert!(p.validate().is_err());
+    }
 
     #[test]
     fn bad_truth_is_named() {

@@ -1,10 +1,15 @@
-//! Cost of one 1 ms step of the Panda in rapier3d (the arm alone, seven joint torques applied).
+//! Cost of one 1 ms cycle of the fake arm: the Panda alone in rapier3d, then the whole
+//! `FakeArm` cycle (reflex checks, hand, state) on each engine, the rapier one with the default
+//! scene's table and objects in the world.
 //!
 //! `cargo bench -p sim --bench rapier_arm`
 
 use controller::model::{PANDA_URDF, READY_Q};
 use criterion::{Criterion, criterion_group, criterion_main};
+use igrasp_config::{ArmEngineKind, Config};
+use shm_types::TorqueCommand;
 use sim::rapier_arm::RapierArm;
+use sim::{FakeArm, Scene};
 use std::hint::black_box;
 
 fn step(c: &mut Criterion) {
@@ -18,5 +23,30 @@ fn step(c: &mut Criterion) {
     });
 }
 
-criterion_group!(benches, step);
+/// A whole cycle: the command answering the last state, holding zero torque.
+fn fake_arm_cycle(c: &mut Criterion) {
+    let scene = Scene::default_scene().expect("scene");
+    for (name, engine) in [
+        ("fake_arm/cycle/rapier_with_scene", ArmEngineKind::Rapier),
+        ("fake_arm/cycle/model", ArmEngineKind::Model),
+    ] {
+        let mut config = Config::defaults().expect("config");
+        config.sim.arm_engine = engine;
+        let mut arm = FakeArm::new(&config, PANDA_URDF, &scene).expect("arm");
+        let mut state = arm.state();
+        c.bench_function(name, |b| {
+            b.iter(|| {
+                let command = TorqueCommand {
+                    state_seq: state.seq,
+                    published_ns: 0,
+                    tau: [0.0; 7],
+                };
+                state = arm.step(Some(black_box(&command)));
+                black_box(state.q)
+            })
+        });
+    }
+}
+
+criterion_group!(benches, step, fake_arm_cycle);
 criterion_main!(benches);

@@ -69,6 +69,22 @@ pub struct FakeArm {
     lost_in_a_row: u32,
     received: [bool; SUCCESS_WINDOW],
     flags: u32,
+    counters: ArmCounters,
+}
+
+/// What the arm counted since it started.
+#[derive(Debug, Clone, Copy, Default, PartialEq, Eq)]
+pub struct ArmCounters {
+    /// Cycles stepped.
+    pub cycles: u64,
+    /// Commands that answered their state in time while controlled.
+    pub received: u64,
+    /// Cycles, while controlled, whose command did not arrive in time.
+    pub lost: u64,
+    /// Reflexes raised (each braking counts once).
+    pub reflexes: u64,
+    /// The lowest `control_command_success_rate` published while controlled.
+    pub min_success_rate_permille: u64,
 }
 
 impl FakeArm {
@@ -112,7 +128,16 @@ impl FakeArm {
             lost_in_a_row: 0,
             received: [true; SUCCESS_WINDOW],
             flags: 0,
+            counters: ArmCounters {
+                min_success_rate_permille: 1000,
+                ..Default::default()
+            },
         }
+    }
+
+    /// What the arm counted so far.
+    pub fn counters(&self) -> ArmCounters {
+        self.counters
     }
 
     /// The current mode.
@@ -195,7 +220,14 @@ impl FakeArm {
             self.tau_link = [0.0; N_JOINTS];
         }
         self.seq += 1;
-        self.state()
+        self.counters.cycles += 1;
+        let state = self.state();
+        if self.mode == ArmMode::Controlled {
+            let permille = (state.control_command_success_rate * 1000.0).round() as u64;
+            let c = &mut self.counters;
+            c.min_success_rate_permille = c.min_success_rate_permille.min(permille);
+        }
+        state
     }
 
     /// Starts a gripper command (the Franka Hand's move, grasp, stop or homing).
@@ -204,6 +236,9 @@ impl FakeArm {
     }
 
     fn brake(&mut self, flag: u32) {
+        if self.mode != ArmMode::Braked {
+            self.counters.reflexes += 1;
+        }
         self.flags |= flag;
         self.mode = ArmMode::Braked;
         self.engine.step_braked();
@@ -212,6 +247,7 @@ impl FakeArm {
     }
 
     fn apply(&mut self, command: &TorqueCommand) {
+        self.counters.received += 1;
         self.lost_in_a_row = 0;
         self.record(true);
         let max_step = PANDA.torque_rate_max_nm_per_s * CONTROL_PERIOD_NS as f64 * 1e-9;
@@ -229,6 +265,7 @@ impl FakeArm {
 
     /// A missing command: the last torques stay applied, as on the real robot.
     fn lose(&mut self) {
+        self.counters.lost += 1;
         self.lost_in_a_row += 1;
         self.record(false);
         if self.lost_in_a_row > MAX_LOST_COMMANDS {
@@ -242,6 +279,10 @@ impl FakeArm {
 
     fn check_reflexes(&mut self) {
         if self.engine.collision_force_n() > COLLISION_FORCE_N {
+            if let ArmEngine::Rapier(a) = &self.engine {
+                let q = a.q().map(|v| (v * 1e4).round() / 1e4);
+                tracing::warn!(contacts = a.describe_contacts(), q = ?q, "collision reflex");
+            }
             return self.brake(error_flags::COLLISION);
         }
         let (q, dq) = (self.engine.q(), self.engine.dq());

@@ -14,8 +14,8 @@ pub trait FingerDrive {
     fn finger_width_m(&self) -> f64;
 }
 
-/// Force with which `move` and `homing` drive the fingers, N (they are not force-controlled;
-/// this only lets them stall on an obstacle instead of crushing it).
+/// Force with which `move` and `homing` drive the fingers and an idle hand holds them, N (they
+/// are not force-controlled; this only lets them stall on an obstacle instead of crushing it).
 const MOVE_FORCE_N: f64 = 70.0;
 /// The fingers count as stopped when their distance changes less than this over
 /// [`STALL_S`], m.
@@ -126,7 +126,10 @@ impl FrankaHand {
         let w = fingers.finger_width_m();
         let stalled = self.stalled(w, dt_s);
         match self.task {
-            Task::Idle { width_m } => fingers.drive_fingers(width_m, DEFAULT_SPEED_M_PER_S, 0.0),
+            // Held where they stopped, as the Hand's drives do: free fingers would slide.
+            Task::Idle { width_m } => {
+                fingers.drive_fingers(width_m, DEFAULT_SPEED_M_PER_S, MOVE_FORCE_N)
+            }
             Task::Moving {
                 goal_m,
                 speed_m_per_s,

@@ -16,6 +16,7 @@
 //! on `igrasp/sim/truth`), `sim user` (reads its target from the truth).
 
 pub mod arm_engine;
+pub mod arm_run;
 pub mod catalog;
 mod fake_arm;
 mod file_error;
@@ -28,15 +29,16 @@ pub mod referring;
 mod renderer;
 mod scene;
 pub mod solid;
+pub mod truth_grasp;
 mod user;
 
 pub use arm_engine::ArmEngine;
 pub use catalog::{Catalog, CatalogEntry, CatalogError};
-pub use fake_arm::{ArmMode, COLLISION_FORCE_N, FakeArm, FakeArmError};
+pub use fake_arm::{ArmCounters, ArmMode, COLLISION_FORCE_N, FakeArm, FakeArmError};
 pub use file_error::FileError;
 pub use hand::FrankaHand;
 pub use model_arm::GraspableObject;
 pub use rapier_scene::{ContactForces, ObjectPose};
 pub use renderer::{Renderer, SensorNoise, frame_header, render};
-pub use scene::{DEFAULT_SCENE_TOML, Scene, SceneError, SceneLayout, SceneObject, Table};
+pub use scene::{DEFAULT_SCENE_TOML, Scene, SceneError, SceneLayout, SceneObject, Table, moved};
 pub use user::{SimulatedUser, TargetTruth};

@@ -2,12 +2,12 @@
 
 use clap::{Parser, Subcommand};
 use core::time::Duration;
-use shm_types::pacer::Pacer;
+use igrasp_config::ArmClock;
 use shm_types::process::{CommonArgs, Process, ProcessError, exit_with};
 use shm_types::{
-    ArmRecovery, ArmState, COLORS, CameraFrameHeader, DialogueAnswer, DialogueQuestion,
-    GripperCommand, GroundingResult, PinholeCamera, Query, QuestionKind, SceneTruth, Stage,
-    TorqueCommand, monotonic_now_ns, vocabulary,
+    COLORS, CameraFrameHeader, DialogueAnswer, DialogueQuestion, GroundingResult, ObjectPoses,
+    PinholeCamera, PlacedObject, Query, QuestionKind, SceneTruth, Stage, monotonic_now_ns,
+    vocabulary,
 };
 use sim::recorded::Recording;
 use sim::{FakeArm, Renderer, Scene, SensorNoise, SimulatedUser, TargetTruth};
@@ -30,6 +30,8 @@ enum Role {
     Arm {
         #[command(flatten)]
         scene: SceneArgs,
+        #[command(flatten)]
+        options: ArmArgs,
     },
     /// The RGB-D camera: publishes frames of the scene (or of a recording) at the configured
     /// rate, and the scene's ground truth on its own service.
@@ -45,6 +47,18 @@ enum Role {
     },
     /// The user: reads the scene's ground truth, says its query and answers the robot.
     User,
+}
+
+/// How the fake arm runs.
+#[derive(clap::Args)]
+struct ArmArgs {
+    /// The arm's URDF for the physics engine (default: the project's config/panda.urdf).
+    #[arg(long, value_name = "FILE")]
+    urdf: Option<PathBuf>,
+    /// Step as soon as the controller has answered (never later than 1 ms), whatever
+    /// `sim.arm_clock` says: evaluation runs faster than real time.
+    #[arg(long)]
+    lockstep: bool,
 }
 
 /// Which scene the world holds.
@@ -77,7 +91,9 @@ impl SceneArgs {
 fn main() -> ExitCode {
     let args = Args::parse();
     exit_with(match &args.role {
-        Role::Arm { scene } => scene.load().and_then(|s| run_arm(&args.common, &s)),
+        Role::Arm { scene, options } => scene
+            .load()
+            .and_then(|s| run_arm(&args.common, &s, options)),
         Role::Camera {
             recording: Some(dir),
             ..
@@ -91,42 +107,22 @@ fn main() -> ExitCode {
     })
 }
 
-fn run_arm(common: &CommonArgs, scene: &Scene) -> Result<(), ProcessError> {
-    let p = Process::start("sim_arm", common)?;
-    let states = p.ipc.publisher::<ArmState>()?;
-    let mut commands = p.ipc.subscriber::<TorqueCommand>()?;
-    let mut gripper = p.ipc.subscriber::<GripperCommand>()?;
-    let mut recovery = p.ipc.subscriber::<ArmRecovery>()?;
-    let mut arm = FakeArm::new(&p.config, controller::model::PANDA_URDF, scene)
-        .map_err(|e| ProcessError::Other(e.to_string()))?;
-    let mut pacer = Pacer::new(igrasp_config::hardware::CONTROL_PERIOD_NS);
-    let mut state = arm.state();
-    let mut flags = 0;
-    p.ready();
-    for cycle in 0u64.. {
-        state.published_ns = monotonic_now_ns();
-        states.send(state)?;
-        if state.error_flags != flags {
-            flags = state.error_flags;
-            tracing::warn!(flags = format!("{flags:#x}"), "reflex");
-        }
-        pacer.wait();
-        if recovery.receive_latest()?.is_some() {
-            tracing::info!("recovering from {:#x}", arm.flags());
-            arm.recover();
-        }
-        if let Some(g) = gripper.receive_latest()? {
-            arm.command_gripper(&g);
-        }
-        let command = commands.receive_latest()?;
-        state = arm.step(command.as_ref());
-        // Checking for SIGINT/SIGTERM costs a system call: do it every 10 ms.
-        if cycle.is_multiple_of(10) && !p.ipc.wait(Duration::ZERO) {
-            break;
-        }
+fn run_arm(common: &CommonArgs, scene: &Scene, options: &ArmArgs) -> Result<(), ProcessError> {
+    let mut p = Process::start("sim_arm", common)?;
+    if options.lockstep {
+        p.config.sim.arm_clock = ArmClock::Lockstep;
     }
-    tracing::info!(cycles = state.seq, overruns = pacer.overruns(), commands = %commands.gate(), "stopped");
-    Ok(())
+    let urdf = match &options.urdf {
+        Some(file) => std::fs::read_to_string(file)
+            .map_err(|e| ProcessError::Other(format!("{}: {e}", file.display())))?,
+        None => controller::model::PANDA_URDF.to_string(),
+    };
+    let arm =
+        FakeArm::new(&p.config, &urdf, scene).map_err(|e| ProcessError::Other(e.to_string()))?;
+    tracing::info!(engine = arm.engine().name(), clock = ?p.config.sim.arm_clock, "arm");
+    let (arm, run) = sim::arm_run::run(&p, arm, p.config.sim.arm_clock)?;
+    tracing::info!("latency {}", run.latency);
+    common.write_report(&run.report(&arm))
 }
 
 /// Noisy frames rendered ahead and cycled: each frame's noise differs, none costs a render.
@@ -138,8 +134,8 @@ fn run_camera(common: &CommonArgs, scene: &Scene, noisy: bool) -> Result<(), Pro
     let frames = p.ipc.frame_publisher(template.payload_len())?;
     let truths = p.ipc.publisher::<SceneTruth>()?;
     let renderer = Renderer::new(scene);
-    let variants = if noisy { NOISE_VARIANTS } else { 1 };
-    let images: Vec<Vec<u8>> = (0..variants)
+    let mut variants = if noisy { NOISE_VARIANTS } else { 1 };
+    let mut images: Vec<Vec<u8>> = (0..variants)
         .map(|k| {
             let noise = if noisy {
                 SensorNoise::d415(p.config.sim.seed.wrapping_mul(31).wrapping_add(k))
@@ -151,12 +147,31 @@ fn run_camera(common: &CommonArgs, scene: &Scene, noisy: bool) -> Result<(), Pro
             image
         })
         .collect();
-    let truth = scene.truth();
+    let mut poses = p.ipc.subscriber::<ObjectPoses>()?;
+    let mut shown: Vec<PlacedObject> = scene.placed();
+    let mut truth = scene.truth();
     truths.send(truth)?;
     let period = Duration::from_secs_f64(1.0 / p.config.camera.fps);
     p.ready();
     let mut seq = 0;
     while p.ipc.wait(period) {
+        // The arm's world moved something: render it where it is now.
+        if let Some(now) = poses.receive_latest()?
+            && sim::moved(&shown, now.objects())
+        {
+            shown = now.objects().to_vec();
+            let renderer = Renderer::with_poses(scene, &shown);
+            let noise = if noisy {
+                SensorNoise::d415(p.config.sim.seed.wrapping_mul(31).wrapping_add(seq))
+            } else {
+                SensorNoise::NONE
+            };
+            images.truncate(1);
+            renderer.render(&template, &noise, &mut images[0], None);
+            variants = 1;
+            truth = scene.truth_at(&shown);
+            truths.send(truth)?;
+        }
         let image = &images[(seq % variants) as usize];
         publish_frame(&frames, template, seq, image)?;
         // Late subscribers get the truth from the service's history; resend now and then for

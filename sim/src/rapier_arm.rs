@@ -103,6 +103,8 @@ pub struct RapierArm {
     joints: [ArmJoint; N_JOINTS],
     /// Multibody link ids of the two fingers.
     fingers: Vec<usize>,
+    /// The URDF link name of each arm collider, for reports.
+    pub(crate) collider_links: Vec<(ColliderHandle, String)>,
 }
 
 impl RapierArm {
@@ -143,6 +145,7 @@ impl RapierArm {
             &mut world.multibody_joints,
             UrdfMultibodyOptions::DISABLE_SELF_CONTACTS,
         );
+        let mut collider_links = Vec::new();
         for (link, name) in handles.links.iter().zip(&link_names) {
             let (groups, part) = if BASE_LINKS.contains(&name.as_str()) {
                 let g = InteractionGroups::new(BASE, OBJECT, InteractionTestMode::And);
@@ -157,6 +160,7 @@ impl RapierArm {
                     collider.set_collision_groups(groups);
                     collider.user_data = part as u128;
                     collider.set_friction(FINGER_FRICTION);
+                    collider_links.push((c.handle, name.clone()));
                 }
             }
         }
@@ -194,6 +198,7 @@ impl RapierArm {
             world,
             table: None,
             objects: Vec::new(),
+            collider_links,
             handle,
             joints,
             fingers,

@@ -8,10 +8,16 @@ use rapier3d::prelude::*;
 
 /// Thickness of the table slab, m.
 const TABLE_THICKNESS_M: f32 = 0.04;
+/// How far below the table top the floor is, m: what falls off the table lands there.
+const FLOOR_BELOW_TABLE_M: f32 = 0.75;
 
-/// Density of the scene's objects, kg/m^3: household objects are mostly air and plastic, fruit
-/// is nearer water; this gives a 7 cm apple 0.14 kg and a 6x6x10 cm box 0.29 kg.
-pub const OBJECT_DENSITY_KG_PER_M3: f32 = 800.0;
+/// Density of the scene's objects, kg/m^3: household objects are mostly air and card; this
+/// gives a coke can 0.17 kg, a sugar box 0.28 kg and a 7 cm apple 0.07 kg.
+pub const OBJECT_DENSITY_KG_PER_M3: f32 = 400.0;
+
+/// Angular damping of the objects, 1/s: rapier has no rolling resistance, and without it a
+/// ball or a lying capsule creeps away on a level table.
+const ROLLING_DAMPING: f32 = 5.0;
 
 /// Friction coefficient of the objects and of the table.
 const OBJECT_FRICTION: f32 = 0.8;
@@ -61,6 +67,20 @@ impl RapierArm {
                 InteractionTestMode::And,
             ));
         self.table = Some(self.world.colliders.insert(slab));
+        let floor = ColliderBuilder::cuboid(5.0, 5.0, 0.05)
+            .translation(Vector::new(
+                0.0,
+                0.0,
+                top_z_m as f32 - FLOOR_BELOW_TABLE_M - 0.05,
+            ))
+            .friction(TABLE_FRICTION)
+            .user_data(Part::Table as u128)
+            .collision_groups(InteractionGroups::new(
+                TABLE,
+                ARM | OBJECT,
+                InteractionTestMode::And,
+            ));
+        self.world.colliders.insert(floor);
         self
     }
 
@@ -74,17 +94,14 @@ impl RapierArm {
             [f64::from(t.max_m[0]), f64::from(t.max_m[1])],
         );
         for object in &scene.objects {
-            let frame = Pose::from_parts(
-                Vector::new(object.position_m[0], object.position_m[1], object.base_z_m),
-                Rotation::from_rotation_z(object.yaw_rad),
-            );
+            let frame = object.frame();
             let parts: Vec<(Pose, SharedShape)> = object_solids(object)
                 .into_iter()
                 .map(|s| (frame.inverse() * s.pose_in_base, s.shape))
                 .collect();
             let body = RigidBodyBuilder::dynamic()
                 .pose(frame)
-                .can_sleep(false)
+                .angular_damping(ROLLING_DAMPING)
                 .build();
             let h = arm.world.bodies.insert(body);
             let collider = ColliderBuilder::compound(parts)
@@ -195,6 +212,48 @@ impl RapierArm {
             }
         }
         forces
+    }
+
+    /// The contacts of the last step that pushed with more than 1 N, strongest first, as
+    /// "panda_hand on object 8: 35.2 N; ..." (for the log of a collision reflex).
+    pub fn describe_contacts(&self) -> String {
+        let dt = self.world.integration_parameters.dt;
+        let name = |h: ColliderHandle, c: &Collider| match Part::of(c) {
+            Part::Table => "table".to_string(),
+            Part::Object => {
+                let id = c
+                    .parent()
+                    .and_then(|b| self.objects.iter().find(|o| o.1 == b));
+                id.map_or("an object".into(), |o| format!("object {}", o.0))
+            }
+            _ => self
+                .collider_links
+                .iter()
+                .find(|l| l.0 == h)
+                .map_or("the arm".into(), |l| l.1.clone()),
+        };
+        let mut pairs: Vec<(f64, String)> = self
+            .world
+            .narrow_phase
+            .contact_pairs()
+            .filter_map(|pair| {
+                let a = self.world.colliders.get(pair.collider1)?;
+                let b = self.world.colliders.get(pair.collider2)?;
+                let f = f64::from(pair.total_impulse_magnitude() / dt);
+                (f > 1.0).then(|| {
+                    (
+                        f,
+                        format!("{} on {}", name(pair.collider1, a), name(pair.collider2, b)),
+                    )
+                })
+            })
+            .collect();
+        pairs.sort_by(|a, b| b.0.total_cmp(&a.0));
+        let parts: Vec<String> = pairs
+            .iter()
+            .map(|(f, s)| format!("{s}: {f:.1} N"))
+            .collect();
+        parts.join("; ")
     }
 
     /// Force between the arm and the table during the last step, N (0 without a table).

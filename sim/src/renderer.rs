@@ -3,7 +3,7 @@
 //! sensor's depth noise, which grows with z^2, and its missing depth at silhouettes.
 
 use crate::scene::Scene;
-use crate::solid::{Solid, scene_solids};
+use crate::solid::{Solid, scene_solids, scene_solids_at};
 use igrasp_config::CameraConfig;
 use parry3d::math::Vector;
 use parry3d::partitioning::{Bvh, BvhBuildStrategy};
@@ -88,7 +88,23 @@ pub struct Renderer {
 impl Renderer {
     /// Prepares `scene`.
     pub fn new(scene: &Scene) -> Self {
-        let solids = scene_solids(scene);
+        Self::of_solids(scene_solids(scene))
+    }
+
+    /// Prepares `scene` with its objects where `poses` puts them (those it names).
+    pub fn with_poses(scene: &Scene, poses: &[shm_types::PlacedObject]) -> Self {
+        Self::of_solids(scene_solids_at(scene, |id| {
+            let p = poses.iter().find(|p| p.id == id)?;
+            let [x, y, z] = p.position_in_base_m.map(|v| v as f32);
+            let [qx, qy, qz, qw] = p.orientation_xyzw.map(|v| v as f32);
+            Some(parry3d::math::Pose::from_parts(
+                parry3d::math::Vector::new(x, y, z),
+                parry3d::math::Rotation::from_xyzw(qx, qy, qz, qw).normalize(),
+            ))
+        }))
+    }
+
+    fn of_solids(solids: Vec<Solid>) -> Self {
         let boxes: Vec<_> = solids
             .iter()
             .map(|s| s.shape.compute_aabb(&s.pose_in_base))

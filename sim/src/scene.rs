@@ -108,6 +108,15 @@ impl SceneObject {
         )
     }
 
+    /// The object's frame in the base frame: the footprint centre at the table top, turned by
+    /// the yaw about the base z axis.
+    pub fn frame(&self) -> parry3d::math::Pose {
+        parry3d::math::Pose::from_parts(
+            parry3d::math::Vector::new(self.position_m[0], self.position_m[1], self.base_z_m),
+            parry3d::math::Rotation::from_rotation_z(self.yaw_rad),
+        )
+    }
+
     /// Half the footprint's diagonal: no point of the object is further from its axis, m.
     pub fn footprint_radius_m(&self) -> f32 {
         Vec2::new(self.size_m[0], self.size_m[1]).length() / 2.0
@@ -346,6 +355,38 @@ impl Scene {
         t
     }
 
+    /// Every object where the scene puts it.
+    pub fn placed(&self) -> Vec<shm_types::PlacedObject> {
+        self.objects
+            .iter()
+            .map(|o| {
+                let f = o.frame();
+                let (t, r) = (f.translation, f.rotation);
+                shm_types::PlacedObject {
+                    id: o.id,
+                    reserved: 0,
+                    position_in_base_m: [t.x, t.y, t.z].map(f64::from),
+                    orientation_xyzw: [r.x, r.y, r.z, r.w].map(f64::from),
+                }
+            })
+            .collect()
+    }
+
+    /// The ground truth with the objects where `poses` has them (those it names): position of
+    /// the object frame and its rotation about the base z axis.
+    pub fn truth_at(&self, poses: &[shm_types::PlacedObject]) -> shm_types::SceneTruth {
+        let mut t = self.truth();
+        let n = t.n_objects as usize;
+        for o in &mut t.objects[..n] {
+            if let Some(p) = poses.iter().find(|p| p.id == o.id) {
+                let [x, y, z, w] = p.orientation_xyzw;
+                o.position_in_base_m = p.position_in_base_m;
+                o.yaw_rad = (2.0 * (w * z + x * y)).atan2(1.0 - 2.0 * (y * y + z * z));
+            }
+        }
+        t
+    }
+
     /// The target object.
     pub fn target_object(&self) -> &SceneObject {
         &self.objects[self.target]
@@ -355,6 +396,30 @@ impl Scene {
     pub fn table_bounds(&self) -> (Vec2, Vec2) {
         (Vec2::from(self.table.min_m), Vec2::from(self.table.max_m))
     }
+}
+
+/// How far an object must move, m, or turn, rad, before the camera renders it anew.
+const MOVED_M: f64 = 1e-3;
+const TURNED_RAD: f64 = 0.01;
+
+/// Whether any object of `after` is more than 1 mm or 0.01 rad from where `before` has it (or
+/// `before` lacks it).
+pub fn moved(before: &[shm_types::PlacedObject], after: &[shm_types::PlacedObject]) -> bool {
+    after.iter().any(|a| {
+        let Some(b) = before.iter().find(|b| b.id == a.id) else {
+            return true;
+        };
+        let d = (0..3)
+            .map(|k| (a.position_in_base_m[k] - b.position_in_base_m[k]).powi(2))
+            .sum::<f64>()
+            .sqrt();
+        let dot = (0..4)
+            .map(|k| a.orientation_xyzw[k] * b.orientation_xyzw[k])
+            .sum::<f64>()
+            .abs()
+            .min(1.0);
+        d > MOVED_M || 2.0 * dot.acos() > TURNED_RAD
+    })
 }
 
 #[cfg(test)]
@@ -406,5 +471,25 @@ mod tests {
             Scene::generate(&catalog, &layout, 1),
             Scene::generate(&catalog, &layout, 2)
         );
+    }
+
+    #[test]
+    fn a_lifted_object_is_moved_and_the_truth_follows_it() {
+        let scene = Scene::default_scene().unwrap();
+        let placed = scene.placed();
+        assert!(!moved(&placed, &placed));
+        let mut lifted = placed.clone();
+        lifted[1].position_in_base_m[2] += 0.1;
+        let (s, c) = (0.25f64.sin(), 0.25f64.cos());
+        lifted[1].orientation_xyzw = [0.0, 0.0, s, c];
+        assert!(moved(&placed, &lifted));
+        let mut nudged = placed.clone();
+        nudged[0].position_in_base_m[0] += 0.0005;
+        assert!(!moved(&placed, &nudged));
+        let truth = scene.truth_at(&lifted);
+        let o = truth.objects()[1];
+        assert_eq!(o.position_in_base_m, lifted[1].position_in_base_m);
+        assert!((o.yaw_rad - 0.5).abs() < 1e-9, "{}", o.yaw_rad);
+        assert_eq!(truth.objects()[0], scene.truth().objects()[0]);
     }
 }

@@ -23,6 +23,12 @@ pub struct Solid {
 
 /// Every solid of `scene`: the table slab, then each object's parts.
 pub fn scene_solids(scene: &Scene) -> Vec<Solid> {
+    scene_solids_at(scene, |_| None)
+}
+
+/// Every solid of `scene`, each object's parts placed at `frame_of(id)` (its frame in the base
+/// frame: see [`SceneObject::frame`]) where that gives one, else where the scene puts it.
+pub fn scene_solids_at(scene: &Scene, frame_of: impl Fn(u32) -> Option<Pose>) -> Vec<Solid> {
     let t = &scene.table;
     let half = Vector::new(
         (t.max_m[0] - t.min_m[0]) / 2.0,
@@ -40,17 +46,19 @@ pub fn scene_solids(scene: &Scene) -> Vec<Solid> {
         object_id: 0,
     }];
     for object in &scene.objects {
-        solids.extend(object_solids(object));
+        let frame = frame_of(object.id).unwrap_or_else(|| object.frame());
+        solids.extend(object_solids_at(object, frame));
     }
     solids
 }
 
-/// The parts of `object`, placed in the base frame.
+/// The parts of `object`, placed in the base frame where the scene puts it.
 pub fn object_solids(object: &SceneObject) -> Vec<Solid> {
-    let object_in_base = Pose::from_parts(
-        Vector::new(object.position_m[0], object.position_m[1], object.base_z_m),
-        Rotation::from_rotation_z(object.yaw_rad),
-    );
+    object_solids_at(object, object.frame())
+}
+
+/// The parts of `object` with its frame at `object_in_base`.
+pub fn object_solids_at(object: &SceneObject, object_in_base: Pose) -> Vec<Solid> {
     let size = Vector::from(object.size_m);
     object
         .entry
@@ -103,7 +111,13 @@ fn primitive(kind: Primitive, size: Vector) -> (SharedShape, Rotation) {
                 hull(
                     h,
                     |a, z: f32| {
-                        let r = (1.0 - z * z).max(0.0).sqrt();
+                        // A flat base half as wide as the waist: a pear or a potato rests on
+                        // the table instead of balancing on a point and rolling away.
+                        let r = if z <= -1.0 {
+                            0.5
+                        } else {
+                            (1.0 - z * z).max(0.0).sqrt()
+                        };
                         Vector::new(r * a.cos(), r * a.sin(), 0.0)
                     },
                     &rings,

@@ -192,3 +192,126 @@ fn a_box_on_the_table_lifts_with_the_hand_by_friction() {
     );
     assert!(p[2] - rest[2] > 0.14, "{p:?} from {rest:?}");
 }
+
+#[test]
+fn the_open_hand_at_a_truth_grasp_touches_nothing_but_what_it_will_close_on() {
+    let chain = controller::model::panda().unwrap();
+    let catalog = sim::Catalog::builtin().unwrap();
+    let config = controller::model::IkConfig::default();
+    let mut checked = 0;
+    for seed in 0..4 {
+        let scene = sim::Scene::generate(&catalog, &sim::SceneLayout::default(), seed);
+        for o in &scene.objects {
+            let Some(g) = sim::truth_grasp::truth_grasp(o, 0.0, 0.01) else {
+                continue;
+            };
+            let [x, y, z, w] = g.tcp_in_base.rotation_xyzw;
+            let pose = nalgebra::Isometry3::from_parts(
+                nalgebra::Translation3::from(nalgebra::Vector3::from(g.tcp_in_base.translation_m)),
+                nalgebra::UnitQuaternion::from_quaternion(nalgebra::Quaternion::new(w, x, y, z)),
+            );
+            // Yaws the wrist cannot reach are the controller's to refuse.
+            let Ok(solution) = chain.inverse(&pose, &READY_Q, &READY_Q, &config) else {
+                continue;
+            };
+            let q = solution.q;
+            let mut arm = RapierArm::new(PANDA_URDF, &q).unwrap().with_scene(&scene);
+            arm.step_braked();
+            let f = arm.contact_forces();
+            println!("seed {seed} {}: {}", o.entry.name, arm.describe_contacts());
+            assert!(
+                f.collision_n < 1.0 && f.grasp_n < 1.0,
+                "seed {seed} {}: {}",
+                o.entry.name,
+                arm.describe_contacts()
+            );
+            checked += 1;
+        }
+    }
+    assert!(checked > 5, "{checked}");
+}
+
+#[test]
+fn seeded_scenes_stand_still_on_the_table() {
+    let catalog = sim::Catalog::builtin().unwrap();
+    for seed in 0..12 {
+        let scene = sim::Scene::generate(&catalog, &sim::SceneLayout::default(), seed);
+        let mut arm = RapierArm::new(PANDA_URDF, &READY_Q)
+            .unwrap()
+            .with_scene(&scene);
+        let start: Vec<_> = arm.object_poses().collect();
+        for _ in 0..3000 {
+            arm.step_braked();
+        }
+        for (a, b) in start.iter().zip(arm.object_poses()) {
+            let d = (0..3)
+                .map(|k| (a.position_m[k] - b.position_m[k]).powi(2))
+                .sum::<f64>()
+                .sqrt();
+            let o = scene.objects.iter().find(|o| o.id == a.id).unwrap();
+            assert!(
+                d < 0.005,
+                "seed {seed}: {} moved {d:.4} m to {:?}",
+                o.entry.name,
+                b.position_m
+            );
+        }
+    }
+}
+
+/// Over a scripted motion (every joint swinging 0.3 rad at 0.8 Hz, tracked by the controller's
+/// joint impedance in the engine), the RMS difference between what `model`'s RNEA says the
+/// measured motion needs (q, dq, and ddq from the engine's velocities) and what the engine was
+/// given (torque minus the joints' friction), relative to the RMS torque.
+fn rnea_mismatch(model: &ArmDynamics) -> f64 {
+    let mut arm = RapierArm::new(PANDA_URDF, &READY_Q).unwrap();
+    let mut law = JointImpedance::new(&igrasp_config::Config::defaults().unwrap());
+    let mut last = [0.0; 7];
+    let dt = f64::from(STEP_S);
+    let (mut err2, mut tau2) = (0.0, 0.0);
+    for k in 0..2000 {
+        let t = f64::from(k) * dt;
+        let q_d: [f64; 7] = core::array::from_fn(|i| {
+            READY_Q[i]
+                + 0.3 * (std::f64::consts::TAU * 0.8 * t + i as f64).sin() * (t / 0.5).min(1.0)
+        });
+        let (q, dq) = (arm.q(), arm.dq());
+        let tau = law
+            .process(&q_d, &q, &dq, &[0.0; 7], &last, 1_000_000)
+            .unwrap();
+        last = tau;
+        arm.step(&tau);
+        let ddq: [f64; 7] = core::array::from_fn(|i| (arm.dq()[i] - dq[i]) / dt);
+        if k < 500 {
+            continue; // the start-up ramp
+        }
+        let predicted = model.rnea(&q, &dq, &ddq, false);
+        let f = controller::model::friction::torques(&dq);
+        for i in 0..7 {
+            let applied = tau[i] - f[i];
+            err2 += (predicted[i] - applied).powi(2);
+            tau2 += applied.powi(2);
+        }
+    }
+    (err2 / tau2).sqrt()
+}
+
+#[test]
+fn the_models_inverse_dynamics_explain_what_the_engine_needed() {
+    let model = ArmDynamics::new(ArmChain::from_urdf_str(PANDA_URDF, DEFAULT_TCP_LINK).unwrap());
+    let ours = rnea_mismatch(&model);
+    let heavier = PANDA_URDF.replacen(
+        r#"<mass value="3.587895"/>"#,
+        r#"<mass value="4.305474"/>"#,
+        1,
+    );
+    let wrong = ArmDynamics::new(ArmChain::from_urdf_str(&heavier, DEFAULT_TCP_LINK).unwrap());
+    let off = rnea_mismatch(&wrong);
+    println!("RNEA vs engine, RMS relative: our model {ours:.4}, link 4 20 % heavier {off:.4}");
+    assert!(ours < RNEA_TOLERANCE, "{ours}");
+    assert!(off > RNEA_TOLERANCE, "{off}");
+}
+
+/// Largest RMS mismatch, relative to the RMS torque, between the model's inverse dynamics and
+/// the engine (f32 and a finite-difference acceleration account for most of it).
+const RNEA_TOLERANCE: f64 = 0.01;

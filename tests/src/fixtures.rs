@@ -266,6 +266,26 @@ pub fn scene_truth() -> SceneTruth {
     t
 }
 
+/// Object poses with every slot filled.
+pub fn object_poses() -> ObjectPoses {
+    let mut p = ObjectPoses {
+        arm_seq: 123_456,
+        n_objects: MAX_OBJECTS as u32,
+        ..Default::default()
+    };
+    for (i, o) in p.objects.iter_mut().enumerate() {
+        let f = i as f64;
+        let half = 0.05 * f;
+        *o = PlacedObject {
+            id: i as u32 + 1,
+            reserved: 0,
+            position_in_base_m: [0.4 + 0.01 * f, -0.3 + 0.02 * f, 0.002 * f],
+            orientation_xyzw: [0.0, 0.0, half.sin(), half.cos()],
+        };
+    }
+    p
+}
+
 /// The bytes of a padding-free wire value (every wire type is; `shm_types` asserts the sizes).
 pub fn bytes_of<T: Copy>(value: &T) -> &[u8] {
     // SAFETY: wire types are repr(C) without implicit padding, so every byte is initialised.

@@ -264,3 +264,22 @@ pub fn check_process_binary(program: &Path, args: &[&str]) {
     let file = temp_file("depth.toml", "[planner]\ndepth = 12\n");
     fails_on_config(program, args, &file, &["`planner.depth` = 12", "[1, 6]"]);
 }
+
+/// Runs the workspace binary `name` with `args` to its end (at most `timeout`): its exit code,
+/// the JSON object of its last `{` line, and its whole log.
+pub fn run_json(
+    name: &str,
+    args: &[&str],
+    timeout: Duration,
+) -> (Option<i32>, serde_json::Value, String) {
+    let mut p = Spawned::start(&workspace_bin(name), args, "unused_");
+    let status = p.wait_exit(timeout);
+    let log = p.log_text();
+    let last = log
+        .lines()
+        .rev()
+        .find(|l| l.starts_with('{'))
+        .unwrap_or_else(|| panic!("{name} printed no JSON line:\n{log}"));
+    let json = serde_json::from_str(last).unwrap_or_else(|e| panic!("{e}: {last}"));
+    (status.code(), json, log)
+}

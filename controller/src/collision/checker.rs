@@ -210,14 +210,42 @@ impl CollisionChecker {
 
     /// Checks every segment of `task`, at samples no further apart than the configured steps.
     /// Returns the first contact and the segment (0-based) it is in.
-    pub fn check_task(&self, task: &Task, obstacles: &[Obstacle]) -> Result<(), (usize, Contact)> {
+    ///
+    /// `grasped` names the obstacle a grasp is for: the hand must reach it, so it stops being an
+    /// obstacle from the approach (the task's first straight line) on, and only then; the moves
+    /// before must keep clear of it like of any other.
+    pub fn check_task(
+        &self,
+        task: &Task,
+        obstacles: &[Obstacle],
+        grasped: Option<u64>,
+    ) -> Result<(), (usize, Contact)> {
+        let others: Vec<Obstacle> = obstacles
+            .iter()
+            .filter(|o| Some(o.id) != grasped)
+            .copied()
+            .collect();
+        let approach = grasped
+            .and_then(|_| {
+                task.segments()
+                    .iter()
+                    .position(|s| matches!(s, Segment::Line(_)))
+            })
+            .unwrap_or(usize::MAX);
+        let around = |k: usize| {
+            if k >= approach {
+                &others[..]
+            } else {
+                obstacles
+            }
+        };
         // Where each segment ends first: a goal outside the workspace is named as such, not as
         // whatever the way there runs into.
         for (k, segment) in task.segments().iter().enumerate() {
-            self.check(&segment.goal(), obstacles).map_err(|c| (k, c))?;
+            self.check(&segment.goal(), around(k)).map_err(|c| (k, c))?;
         }
         for (k, segment) in task.segments().iter().enumerate() {
-            self.check_segment(segment, obstacles).map_err(|c| (k, c))?;
+            self.check_segment(segment, around(k)).map_err(|c| (k, c))?;
         }
         Ok(())
     }

@@ -23,6 +23,12 @@ pub const LIFT_M: f64 = 0.15;
 pub const GRIPPER_TIME_S: f64 = GRIPPER_MAX_WIDTH_M / GRIPPER_SPEED_M_PER_S + 0.2;
 /// Clearance the open fingers need beyond the object's width before the approach, m.
 pub const OPEN_CLEARANCE_M: f64 = 0.01;
+/// Largest TCP speed, m/s, and acceleration, m/s^2, of a grasp's approach and lift: near the
+/// object slowly, so the arm tracks the line to a millimetre or two instead of overshooting
+/// it onto the object's top (the hand's underside clears it by under a centimetre).
+pub const APPROACH_SPEED_M_PER_S: f64 = 0.1;
+/// See [`APPROACH_SPEED_M_PER_S`].
+pub const APPROACH_ACCELERATION_M_PER_S2: f64 = 0.5;
 /// Grasp tolerances below and above the commanded width (the Franka Hand's defaults), m.
 pub const GRASP_EPSILON_M: f64 = 0.005;
 
@@ -207,11 +213,19 @@ impl TaskPlanner<'_> {
         );
         let q_pre = self.solve(&pre, q)?;
         let to_pre = JointTrajectory::plan(q, &q_pre, &self.joints)?;
+        let slow = CartesianLimits {
+            velocity_m_per_s: self.cartesian.velocity_m_per_s.min(APPROACH_SPEED_M_PER_S),
+            acceleration_m_per_s2: self
+                .cartesian
+                .acceleration_m_per_s2
+                .min(APPROACH_ACCELERATION_M_PER_S2),
+            ..self.cartesian
+        };
         let approach = CartesianPath::plan(
             self.chain,
             &q_pre,
             grasp,
-            &self.cartesian,
+            &slow,
             &self.joints,
             self.dt_s,
             &self.ik,
@@ -225,7 +239,7 @@ impl TaskPlanner<'_> {
             self.chain,
             &q_grasp,
             &lifted,
-            &self.cartesian,
+            &slow,
             &self.joints,
             self.dt_s,
             &self.ik,

@@ -71,9 +71,12 @@ impl core::fmt::Display for FaultRecord {
         let j = self.joint;
         match self.code {
             FaultCode::None => write!(f, "no fault"),
-            FaultCode::ArmReflex => {
-                write!(f, "the arm raised a reflex (flags {:#x})", self.arm_flags)
-            }
+            FaultCode::ArmReflex => write!(
+                f,
+                "the arm raised a reflex: {} (flags {:#x})",
+                shm_types::error_flags::Names(self.arm_flags),
+                self.arm_flags
+            ),
             FaultCode::ArmRestarted => write!(
                 f,
                 "the arm's state sequence went back from {} to {}: the arm restarted",

@@ -6,8 +6,12 @@ use crate::model::DOF;
 use crate::motion::{GripperMove, JointSample, Segment};
 use shm_types::{ArmState, GripperAction};
 
-/// How close every joint must come to the goal for a motion to count as finished, rad.
-pub const SETTLE_TOLERANCE_RAD: f64 = 0.01;
+/// How close every joint must come to the goal for a motion to count as finished, rad: at the
+/// Panda's reach a few millimetres at the TCP, so "done" pointing means there (0.01 rad let a
+/// shoulder error put the TCP 7 mm off when the motion was reported done), while the static
+/// sag of joint impedance under an unmodelled load of a few hundred grams still counts as
+/// there.
+pub const SETTLE_TOLERANCE_RAD: f64 = 0.003;
 /// How long after the plan ends the arm may take to settle, s.
 pub const SETTLE_TIMEOUT_S: f64 = 2.0;
 /// How long the approach waits for the fingers to open, s.

@@ -79,6 +79,7 @@ fn send() -> Result<ExitCode, Box<dyn std::error::Error>> {
     let ctl = ipc.publisher()?;
     let rec = ipc.publisher()?;
     let truth = ipc.publisher()?;
+    let poses = ipc.publisher()?;
     let payload = fixtures::camera_payload();
     eprintln!("contract_sender: ready process=contract_sender");
     while ipc.wait(Duration::from_millis(10)) {
@@ -96,6 +97,7 @@ fn send() -> Result<ExitCode, Box<dyn std::error::Error>> {
         ctl.send(fixtures::controller_state())?;
         rec.send(fixtures::arm_recovery())?;
         truth.send(fixtures::scene_truth())?;
+        poses.send(fixtures::object_poses())?;
     }
     Ok(ExitCode::SUCCESS)
 }
@@ -142,8 +144,9 @@ fn expect() -> Result<ExitCode, Box<dyn std::error::Error>> {
     let mut ctl = ipc.subscriber()?;
     let mut rec = ipc.subscriber()?;
     let mut truth = ipc.subscriber()?;
+    let mut poses = ipc.subscriber()?;
     eprintln!("contract_receiver: ready process=contract_receiver");
-    let mut seen = [false; 14];
+    let mut seen = [false; 15];
     let mut mismatches = 0;
     let deadline = Instant::now() + Duration::from_secs(30);
     let (header, payload) = (fixtures::camera_header(), fixtures::camera_payload());
@@ -229,6 +232,12 @@ fn expect() -> Result<ExitCode, Box<dyn std::error::Error>> {
             &mut truth,
             &fixtures::scene_truth(),
             &mut seen[13],
+            &mut mismatches,
+        )?;
+        check(
+            &mut poses,
+            &fixtures::object_poses(),
+            &mut seen[14],
             &mut mismatches,
         )?;
     }

@@ -1,0 +1,323 @@
+//! `igrasp hil`: the controller against the fake arm process, as a lab runs it before a
+//! deployment. It starts both, points at random free spots of the table, grasps seeded objects,
+//! and reports what the arm measured (cycles, lost commands, success rate, state -> command
+//! latency), what the controller measured (compute per cycle), the worst pointing error and
+//! whether each grasped object rose with the hand.
+
+use crate::hil_driver::{DriveError, Driver};
+use crate::profile::Profile;
+use crate::supervisor::{self, LaunchError, SupervisorConfig};
+use igrasp_config::{Config, IPC_PREFIX_ENV};
+use rand::{RngExt, SeedableRng};
+use rand_chacha::ChaCha8Rng;
+use serde_json::{Value, json};
+use shm_types::ipc::Ipc;
+use shm_types::{MotionKind, ObjectPoses};
+use sim::truth_grasp::{TruthGrasp, truth_grasp, truth_grounding};
+use sim::{Catalog, Scene, SceneLayout};
+use std::path::{Path, PathBuf};
+use std::sync::atomic::{AtomicBool, Ordering};
+use std::time::Instant;
+
+/// A grasped object must rise at least this much with the hand, m.
+pub const MIN_LIFT_M: f64 = 0.10;
+/// Clearance kept between a pointed-at spot and any object's footprint, m.
+const POINT_CLEARANCE_M: f64 = 0.06;
+/// Refused spots in a row after which the run gives up.
+const MAX_REFUSALS: usize = 50;
+/// Spare opening the fingers need beyond an object's width, m.
+const GRASP_MARGIN_M: f64 = 0.01;
+
+/// What a run does.
+#[derive(Debug, Clone)]
+pub struct HilOptions {
+    /// Robot seconds to keep pointing for (when `points` is None).
+    pub seconds: f64,
+    /// Exactly this many pointing motions instead.
+    pub points: Option<usize>,
+    /// Grasps of different objects (by width), after the pointing (the last one's object stays
+    /// in the hand).
+    pub grasps: usize,
+    /// Seed of the scene (unless `scene` is given), the spots and the grasped objects.
+    pub seed: u64,
+    /// Scene file for the arm's world instead of a seeded one.
+    pub scene: Option<PathBuf>,
+    /// Step the arm as soon as the controller answers.
+    pub lockstep: bool,
+    /// Keep a core busy with a spinning thread for the whole run.
+    pub cpu_hog: bool,
+    /// Where the process binaries are.
+    pub bin_dir: PathBuf,
+    /// `--config FILE` for both processes.
+    pub config_file: Option<PathBuf>,
+}
+
+/// Why a run could not be carried out.
+#[derive(Debug, thiserror::Error)]
+pub enum HilError {
+    /// Configuration.
+    #[error(transparent)]
+    Config(#[from] igrasp_config::ConfigError),
+    /// The scene.
+    #[error("scene: {0}")]
+    Scene(String),
+    /// Starting the processes.
+    #[error(transparent)]
+    Launch(#[from] LaunchError),
+    /// Driving the run.
+    #[error(transparent)]
+    Drive(#[from] DriveError),
+    /// IPC.
+    #[error(transparent)]
+    Ipc(#[from] shm_types::ipc::IpcError),
+    /// A process's report.
+    #[error("{0}")]
+    Report(String),
+}
+
+/// The run's result: the JSON line and whether it passed (completed, no reflex).
+#[derive(Debug)]
+pub struct HilReport {
+    /// The JSON object.
+    pub json: Value,
+    /// Exit 0 when true.
+    pub ok: bool,
+}
+
+fn load_scene(options: &HilOptions) -> Result<Scene, HilError> {
+    let catalog = Catalog::builtin().map_err(|e| HilError::Scene(e.to_string()))?;
+    match &options.scene {
+        Some(f) => Scene::load(&catalog, f).map_err(|e| HilError::Scene(e.to_string())),
+        None => Ok(Scene::generate(
+            &catalog,
+            &SceneLayout::default(),
+            options.seed,
+        )),
+    }
+}
+
+/// `n` graspable objects of the scene spread over their widths (seeded when there are more).
+fn pick_grasps(scene: &Scene, n: usize, rng: &mut ChaCha8Rng) -> Vec<TruthGrasp> {
+    let table = f64::from(scene.table.top_z_m);
+    let mut all: Vec<TruthGrasp> = scene
+        .objects
+        .iter()
+        .filter_map(|o| truth_grasp(o, table, GRASP_MARGIN_M))
+        .collect();
+    all.sort_by(|a, b| a.width_m.total_cmp(&b.width_m));
+    match n {
+        0 => Vec::new(),
+        1 if !all.is_empty() => vec![all[rng.random_range(0..all.len())]],
+        _ if n >= all.len() => all,
+        _ => (0..n).map(|k| all[k * (all.len() - 1) / (n - 1)]).collect(),
+    }
+}
+
+/// A random spot of the table at least [`POINT_CLEARANCE_M`] from every object's footprint.
+fn free_spot(scene: &Scene, rng: &mut ChaCha8Rng) -> [f64; 3] {
+    let z = f64::from(scene.table.top_z_m);
+    let mut best = [0.5, 0.0, z];
+    for _ in 0..200 {
+        let p = [rng.random_range(0.35..0.65), rng.random_range(-0.3..0.3), z];
+        let free = scene.objects.iter().all(|o| {
+            let d = ((p[0] - f64::from(o.position_m[0])).powi(2)
+                + (p[1] - f64::from(o.position_m[1])).powi(2))
+            .sqrt();
+            d > f64::from(o.footprint_radius_m()) + POINT_CLEARANCE_M
+        });
+        best = p;
+        if free {
+            break;
+        }
+    }
+    best
+}
+
+fn object_z(poses: Option<&ObjectPoses>, id: u32) -> Option<f64> {
+    poses?
+        .objects()
+        .iter()
+        .find(|o| o.id == id)
+        .map(|o| o.position_in_base_m[2])
+}
+
+/// What the driving part measured.
+#[derive(Default)]
+struct Driven {
+    points: usize,
+    /// Spots refused in a row by the controller's check.
+    refused: usize,
+    point_failures: Vec<String>,
+    point_error_m: f64,
+    grasps: Vec<Value>,
+    grasp_ok: bool,
+}
+
+fn drive(
+    driver: &mut Driver<'_>,
+    scene: &Scene,
+    options: &HilOptions,
+    rng: &mut ChaCha8Rng,
+) -> Result<Driven, HilError> {
+    let grasps = pick_grasps(scene, options.grasps, rng);
+    let mut out = Driven {
+        grasp_ok: !grasps.is_empty(),
+        ..Default::default()
+    };
+    let start_seq = driver.state().arm_seq;
+    let robot_s = |d: &Driver<'_>| d.state().arm_seq.saturating_sub(start_seq) as f64 * 1e-3;
+    let enough = |d: &Driver<'_>, n: usize| match options.points {
+        Some(p) => n >= p,
+        None => robot_s(d) >= options.seconds,
+    };
+    while !enough(driver, out.points) {
+        let (o, error) = driver.point(free_spot(scene, rng))?;
+        if o.refused() {
+            // The controller's check found the way there blocked: try another spot.
+            out.refused += 1;
+            if out.refused > MAX_REFUSALS {
+                out.point_failures
+                    .push(format!("{} spots in a row refused", out.refused));
+                break;
+            }
+            continue;
+        }
+        out.refused = 0;
+        out.points += 1;
+        if o.done() {
+            out.point_error_m = out.point_error_m.max(error);
+        } else {
+            out.point_failures.push(o.why());
+        }
+    }
+    // Last: a held object would hang below the hand into the table at the next pointing pose.
+    for g in &grasps {
+        let before = object_z(driver.poses()?.as_ref(), g.id);
+        let o = driver.execute(MotionKind::Grasp, g.tcp_in_base, g.width_m, u64::from(g.id))?;
+        let after = object_z(driver.poses()?.as_ref(), g.id);
+        let lift = after.zip(before).map(|(a, b)| a - b);
+        let ok = o.done() && lift.is_some_and(|l| l >= MIN_LIFT_M);
+        out.grasp_ok &= ok;
+        let name = scene
+            .objects
+            .iter()
+            .find(|s| s.id == g.id)
+            .map(|s| s.entry.name.clone());
+        out.grasps.push(json!({
+            "object": name, "id": g.id, "width_m": g.width_m,
+            "status": o.why(), "grasped": o.done(), "lifted_m": lift, "ok": ok,
+        }));
+    }
+    Ok(out)
+}
+
+fn read_report(path: &Path) -> Result<Value, HilError> {
+    let text = std::fs::read_to_string(path)
+        .map_err(|e| HilError::Report(format!("{}: {e}", path.display())))?;
+    serde_json::from_str(&text).map_err(|e| HilError::Report(format!("{}: {e}", path.display())))
+}
+
+/// Runs the processes and the motions; the report is built from what each measured.
+pub fn run(options: &HilOptions) -> Result<HilReport, HilError> {
+    let mut config = Config::load_for_process(options.config_file.as_deref())?;
+    config.ipc.prefix = format!("hil{}_", std::process::id());
+    let scene = load_scene(options)?;
+    let mut rng = ChaCha8Rng::seed_from_u64(options.seed);
+    let dir = std::env::temp_dir().join(format!("igrasp_hil_{}", std::process::id()));
+    std::fs::create_dir_all(&dir)
+        .map_err(|e| HilError::Report(format!("{}: {e}", dir.display())))?;
+    let (arm_report, controller_report) = (dir.join("arm.json"), dir.join("controller.json"));
+    let mut arm_args = vec!["--report".to_string(), arm_report.display().to_string()];
+    match &options.scene {
+        Some(f) => arm_args.extend(["--scene".into(), f.display().to_string()]),
+        None => arm_args.extend(["--scene-seed".into(), options.seed.to_string()]),
+    }
+    if options.lockstep {
+        arm_args.push("--lockstep".into());
+    }
+    let supervision = SupervisorConfig {
+        extra_args: vec![
+            ("arm", arm_args),
+            (
+                "controller",
+                vec!["--report".into(), controller_report.display().to_string()],
+            ),
+        ],
+        env: vec![(IPC_PREFIX_ENV, config.ipc.prefix.clone())],
+        ..SupervisorConfig::new(options.bin_dir.clone(), options.config_file.clone())
+    };
+    let (stop, died) = (AtomicBool::new(false), AtomicBool::new(false));
+    let started = Instant::now();
+    let (run_report, driven) = std::thread::scope(|scope| {
+        let hog = options.cpu_hog.then(|| {
+            scope.spawn(|| {
+                while !stop.load(Ordering::Relaxed) {
+                    std::hint::spin_loop();
+                }
+            })
+        });
+        let processes = scope.spawn(|| {
+            let r = supervisor::run(Profile::Hil.processes(), &supervision, &stop);
+            died.store(true, Ordering::Relaxed);
+            r
+        });
+        let driven = Ipc::open("igrasp_hil", &config.ipc)
+            .map_err(HilError::from)
+            .and_then(|ipc| {
+                let mut driver = Driver::connect(&ipc, &died, truth_grounding(&scene))?;
+                drive(&mut driver, &scene, options, &mut rng)
+            });
+        stop.store(true, Ordering::Relaxed);
+        if let Some(h) = hog {
+            let _ = h.join();
+        }
+        let report = processes.join().unwrap_or_else(|_| {
+            Err(LaunchError::Spawn {
+                name: "supervisor",
+                source: std::io::Error::other("the supervisor thread panicked"),
+            })
+        });
+        (report, driven)
+    });
+    let run_report = run_report?;
+    let driven = driven?;
+    let arm = read_report(&arm_report)?;
+    let controller = read_report(&controller_report)?;
+    let _ = std::fs::remove_dir_all(&dir);
+    let num = |v: &Value, path: &[&str]| -> f64 {
+        path.iter()
+            .fold(v, |v, k| &v[*k])
+            .as_f64()
+            .unwrap_or(f64::NAN)
+    };
+    let reflexes = arm["reflexes"].as_u64().unwrap_or(u64::MAX);
+    let json = json!({
+        "cycles": arm["cycles"],
+        "lost_commands": arm["lost_commands"],
+        "success_rate": arm["success_rate"],
+        "min_window_success_rate": arm["min_window_success_rate"],
+        "latency_us_p50": num(&arm, &["latency", "p50_us"]),
+        "latency_us_p99": num(&arm, &["latency", "p99_us"]),
+        "latency_us_p999": num(&arm, &["latency", "p999_us"]),
+        "latency_us_max": num(&arm, &["latency", "max_us"]),
+        "compute_us_p50": num(&controller, &["compute", "p50_us"]),
+        "compute_us_p99": num(&controller, &["compute", "p99_us"]),
+        "compute_us_max": num(&controller, &["compute", "max_us"]),
+        "point_error_mm_max": driven.point_error_m * 1e3,
+        "points": driven.points,
+        "point_failures": driven.point_failures,
+        "grasp_ok": driven.grasp_ok,
+        "grasps": driven.grasps,
+        "reflexes": reflexes,
+        "arm_flags": arm["flags"],
+        "overruns": arm["overruns"],
+        "engine": arm["engine"],
+        "clock": arm["clock"],
+        "cpu_hog": options.cpu_hog,
+        "controller_realtime": controller["realtime"],
+        "wall_s": started.elapsed().as_secs_f64(),
+        "latency_histogram_10us": arm["latency_histogram_10us"],
+    });
+    let ok = run_report.failure.is_none() && reflexes == 0 && driven.point_failures.is_empty();
+    Ok(HilReport { json, ok })
+}

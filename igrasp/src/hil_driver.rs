@@ -1,0 +1,230 @@
+//! The operator's side of a hardware-in-the-loop run: sends motion requests to the controller
+//! over its services, waits for their outcome, and measures what the arm did (TCP error at the
+//! pointing pose, how far a grasped object rose).
+
+use controller::model::DOF;
+use controller::motion::POINT_HEIGHT_M;
+use shm_types::ipc::{Ipc, IpcError, Publisher, Subscriber};
+use shm_types::{
+    ControllerMode, ControllerState, FailureReason, GroundingResult, MotionKind, MotionRequest,
+    MotionState, MotionStatus, ObjectPoses, Pose, monotonic_now_ns,
+};
+use std::sync::atomic::{AtomicBool, Ordering};
+use std::time::{Duration, Instant};
+
+/// How long the controller may take to be holding after start.
+const READY_TIMEOUT: Duration = Duration::from_secs(30);
+/// How long one motion may take.
+const MOTION_TIMEOUT: Duration = Duration::from_secs(60);
+/// How long a pointing pose is held and watched, s.
+pub const HOLD: Duration = Duration::from_millis(200);
+
+/// Why the run could not go on.
+#[derive(Debug, thiserror::Error)]
+pub enum DriveError {
+    /// IPC failed.
+    #[error(transparent)]
+    Ipc(#[from] IpcError),
+    /// The controller never came up holding.
+    #[error("the controller was not holding within {0:?}")]
+    NotReady(Duration),
+    /// A motion got no final status.
+    #[error("request {0}: no final status within {1:?}")]
+    NoStatus(u64, Duration),
+    /// A process of the run died.
+    #[error("a process of the run stopped")]
+    ProcessDied,
+}
+
+/// The outcome of one motion.
+#[derive(Debug, Clone, Copy)]
+pub struct Outcome {
+    /// The final status.
+    pub status: MotionStatus,
+    /// The newest controller state after it.
+    pub after: ControllerState,
+}
+
+impl Outcome {
+    /// Whether the motion ended done.
+    pub fn done(&self) -> bool {
+        self.status.state() == Ok(MotionState::Done)
+    }
+
+    /// Whether the controller refused to plan it (the way is blocked or out of reach): the arm
+    /// did not move.
+    pub fn refused(&self) -> bool {
+        matches!(
+            self.status.reason(),
+            Ok(FailureReason::Collision | FailureReason::Unreachable | FailureReason::Workspace)
+        )
+    }
+
+    /// Why it failed, in words.
+    pub fn why(&self) -> String {
+        match self.status.reason() {
+            Ok(FailureReason::None) => "done".into(),
+            Ok(r) => format!("{r:?}: {}", self.status.detail.as_str()),
+            Err(_) => self.status.detail.as_str().into(),
+        }
+    }
+}
+
+/// The driver's services.
+pub struct Driver<'a> {
+    ipc: &'a Ipc,
+    requests: Publisher<MotionRequest>,
+    obstacles: Publisher<GroundingResult>,
+    /// The world's objects, as the controller's collision check is to see them.
+    scene: GroundingResult,
+    statuses: Subscriber<MotionStatus>,
+    states: Subscriber<ControllerState>,
+    poses: Subscriber<ObjectPoses>,
+    newest: ControllerState,
+    newest_poses: Option<ObjectPoses>,
+    /// Set by the supervisor when a process dies.
+    died: &'a AtomicBool,
+    next_id: u64,
+}
+
+impl<'a> Driver<'a> {
+    /// Opens the services and waits for the controller to hold the arm.
+    /// `scene` holds the objects the controller is told to keep clear of (none run perception
+    /// here).
+    pub fn connect(
+        ipc: &'a Ipc,
+        died: &'a AtomicBool,
+        scene: GroundingResult,
+    ) -> Result<Self, DriveError> {
+        let mut d = Self {
+            ipc,
+            requests: ipc.publisher()?,
+            obstacles: ipc.publisher()?,
+            scene,
+            statuses: ipc.subscriber()?,
+            states: ipc.subscriber()?,
+            poses: ipc.subscriber()?,
+            newest: ControllerState::default(),
+            newest_poses: None,
+            died,
+            next_id: monotonic_now_ns(),
+        };
+        let deadline = Instant::now() + READY_TIMEOUT;
+        while d.newest.mode() != Ok(ControllerMode::Holding) || d.newest.arm_seq == 0 {
+            if Instant::now() > deadline {
+                return Err(DriveError::NotReady(READY_TIMEOUT));
+            }
+            d.pump(Duration::from_millis(5))?;
+        }
+        Ok(d)
+    }
+
+    /// Takes in what arrived, after waiting `wait` at most.
+    fn pump(&mut self, wait: Duration) -> Result<(), DriveError> {
+        if self.died.load(Ordering::Relaxed) || !self.ipc.wait(wait) {
+            return Err(DriveError::ProcessDied);
+        }
+        while let Some(s) = self.states.receive()? {
+            self.newest = s;
+        }
+        if let Some(p) = self.poses.receive_latest()? {
+            self.newest_poses = Some(p);
+        }
+        Ok(())
+    }
+
+    /// The newest controller state.
+    pub fn state(&self) -> &ControllerState {
+        &self.newest
+    }
+
+    /// The newest object poses from the arm's world, waiting for a first one if need be.
+    pub fn poses(&mut self) -> Result<Option<ObjectPoses>, DriveError> {
+        let deadline = Instant::now() + Duration::from_millis(500);
+        while self.newest_poses.is_none() && Instant::now() < deadline {
+            self.pump(Duration::from_millis(5))?;
+        }
+        Ok(self.newest_poses)
+    }
+
+    /// Sends `kind` to `target` and waits for its final status.
+    pub fn execute(
+        &mut self,
+        kind: MotionKind,
+        target: Pose,
+        width_m: f64,
+        object_id: u64,
+    ) -> Result<Outcome, DriveError> {
+        self.next_id += 1;
+        let request_id = self.next_id;
+        let scene = self.scene;
+        self.obstacles.send_with(|g| *g = scene)?;
+        self.requests.send(MotionRequest {
+            request_id,
+            object_id,
+            target_in_base: target,
+            gripper_width_m: width_m,
+            grasp_force_n: 40.0,
+            speed_fraction: 0.5,
+            kind: kind as u8,
+            ..Default::default()
+        })?;
+        let deadline = Instant::now() + MOTION_TIMEOUT;
+        loop {
+            while let Some(s) = self.statuses.receive()? {
+                if s.request_id == request_id && s.state() != Ok(MotionState::Running) {
+                    // The state that follows the status, not one from before it.
+                    let stamp = s.stamp_ns;
+                    while self.newest.stamp_ns < stamp {
+                        if Instant::now() > deadline {
+                            return Err(DriveError::NoStatus(request_id, MOTION_TIMEOUT));
+                        }
+                        self.pump(Duration::from_millis(2))?;
+                    }
+                    return Ok(Outcome {
+                        status: s,
+                        after: self.newest,
+                    });
+                }
+            }
+            if Instant::now() > deadline {
+                return Err(DriveError::NoStatus(request_id, MOTION_TIMEOUT));
+            }
+            self.pump(Duration::from_millis(2))?;
+        }
+    }
+
+    /// Points at `at` (base frame, m) and holds for [`HOLD`]: the outcome and the largest TCP
+    /// distance from the pointing pose seen while holding, m.
+    pub fn point(&mut self, at: [f64; 3]) -> Result<(Outcome, f64), DriveError> {
+        let target = Pose {
+            translation_m: at,
+            ..Pose::IDENTITY
+        };
+        let outcome = self.execute(MotionKind::PointAt, target, 0.0, 0)?;
+        let goal = [at[0], at[1], at[2] + POINT_HEIGHT_M];
+        let error = |s: &ControllerState| {
+            (0..3)
+                .map(|i| (s.tcp_in_base_m[i] - goal[i]).powi(2))
+                .sum::<f64>()
+                .sqrt()
+        };
+        let mut worst = error(&outcome.after);
+        let end = Instant::now() + HOLD;
+        while Instant::now() < end {
+            self.pump(Duration::from_millis(5))?;
+            worst = worst.max(error(&self.newest));
+        }
+        Ok((outcome, worst))
+    }
+
+    /// Leaves a fault (a no-op request when there is none).
+    pub fn recover(&mut self) -> Result<Outcome, DriveError> {
+        self.execute(MotionKind::Recover, Pose::IDENTITY, 0.0, 0)
+    }
+
+    /// The arm's joint positions now, rad.
+    pub fn q(&self) -> [f64; DOF] {
+        self.newest.q_rad
+    }
+}

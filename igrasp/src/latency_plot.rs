@@ -1,0 +1,76 @@
+//! The state -> command latency histogram of a hardware-in-the-loop run as an SVG picture: one
+//! bar per 10 us bucket, counts on a log scale so the tail a real-time PC cares about shows.
+
+use plotters::prelude::*;
+use serde_json::Value;
+use std::path::Path;
+
+/// Why the picture could not be drawn.
+#[derive(Debug, thiserror::Error)]
+pub enum PlotError {
+    /// The report has no histogram.
+    #[error("the report has no latency_histogram_10us")]
+    NoHistogram,
+    /// plotters failed.
+    #[error("drawing: {0}")]
+    Draw(String),
+}
+
+fn draw_err(e: impl std::fmt::Display) -> PlotError {
+    PlotError::Draw(e.to_string())
+}
+
+/// Writes the histogram of `report` (an `igrasp hil` JSON object) to `file`.
+pub fn write_svg(file: &Path, report: &Value) -> Result<(), PlotError> {
+    let buckets: Vec<(u64, u64)> = report["latency_histogram_10us"]
+        .as_array()
+        .ok_or(PlotError::NoHistogram)?
+        .iter()
+        .filter_map(|b| Some((b.get(0)?.as_u64()?, b.get(1)?.as_u64()?)))
+        .collect();
+    if buckets.is_empty() {
+        return Err(PlotError::NoHistogram);
+    }
+    let max_us = buckets
+        .iter()
+        .map(|b| b.0 + 10)
+        .max()
+        .unwrap_or(10)
+        .max(100);
+    let max_count = buckets.iter().map(|b| b.1).max().unwrap_or(1).max(1);
+    let root = SVGBackend::new(file, (900, 420)).into_drawing_area();
+    root.fill(&WHITE).map_err(draw_err)?;
+    let title = format!(
+        "state -> command at the arm: p50 {:.0} us, p99 {:.0} us, max {:.0} us ({} cycles, {}{})",
+        report["latency_us_p50"].as_f64().unwrap_or(f64::NAN),
+        report["latency_us_p99"].as_f64().unwrap_or(f64::NAN),
+        report["latency_us_max"].as_f64().unwrap_or(f64::NAN),
+        report["cycles"].as_u64().unwrap_or(0),
+        report["clock"].as_str().unwrap_or("?"),
+        if report["cpu_hog"].as_bool() == Some(true) {
+            ", CPU hog"
+        } else {
+            ""
+        },
+    );
+    let mut chart = ChartBuilder::on(&root)
+        .caption(title, ("sans-serif", 16))
+        .margin(12)
+        .x_label_area_size(40)
+        .y_label_area_size(60)
+        .build_cartesian_2d(0u64..max_us, (1u64..max_count * 2).log_scale())
+        .map_err(draw_err)?;
+    chart
+        .configure_mesh()
+        .x_desc("latency, us (10 us buckets)")
+        .y_desc("cycles")
+        .draw()
+        .map_err(draw_err)?;
+    chart
+        .draw_series(buckets.iter().map(|&(start, n)| {
+            Rectangle::new([(start, 1), (start + 10, n.max(1))], BLUE.mix(0.7).filled())
+        }))
+        .map_err(draw_err)?;
+    root.present().map_err(draw_err)?;
+    Ok(())
+}

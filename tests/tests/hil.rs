@@ -1,0 +1,77 @@
+//! The hardware-in-the-loop suite through `igrasp hil`: the real controller process against the
+//! fake arm process on rapier3d physics, with the arm in lockstep (the same code and physics as
+//! the real-time clock, faster). Every assertion is on what the arm and the world measured.
+
+use igrasp_tests::harness::run_json;
+use serde_json::Value;
+use std::path::Path;
+use std::time::Duration;
+
+/// Runs `igrasp hil --json args`: its exit code, last-line JSON and log.
+fn hil(args: &[&str]) -> (Option<i32>, Value, String) {
+    let mut all = vec!["hil", "--json"];
+    all.extend_from_slice(args);
+    run_json("igrasp", &all, Duration::from_secs(600))
+}
+
+fn fixture(name: &str) -> String {
+    Path::new(env!("CARGO_MANIFEST_DIR"))
+        .join("fixtures")
+        .join(name)
+        .display()
+        .to_string()
+}
+
+#[test]
+fn twenty_pointing_poses_are_held_within_5_mm() {
+    let (code, r, log) = hil(&[
+        "--points",
+        "20",
+        "--grasps",
+        "0",
+        "--seed",
+        "3",
+        "--lockstep",
+    ]);
+    assert_eq!(code, Some(0), "{r}\n{log}");
+    assert_eq!(r["points"], 20, "{r}");
+    assert_eq!(r["point_failures"].as_array().unwrap().len(), 0, "{r}");
+    let error = r["point_error_mm_max"].as_f64().unwrap();
+    assert!(error < 5.0, "worst pointing error {error} mm");
+    assert_eq!(
+        (r["reflexes"].as_u64(), r["arm_flags"].as_u64()),
+        (Some(0), Some(0))
+    );
+    assert_eq!(r["engine"], "rapier");
+}
+
+#[test]
+fn five_objects_of_different_widths_rise_with_the_hand() {
+    let scene = fixture("hil_grasps.toml");
+    let (code, r, log) = hil(&[
+        "--points",
+        "0",
+        "--grasps",
+        "5",
+        "--scene",
+        &scene,
+        "--lockstep",
+    ]);
+    assert_eq!(code, Some(0), "{r}\n{log}");
+    let grasps = r["grasps"].as_array().unwrap();
+    assert_eq!(grasps.len(), 5, "{r}");
+    let mut widths: Vec<f64> = grasps
+        .iter()
+        .map(|g| g["width_m"].as_f64().unwrap())
+        .collect();
+    widths.sort_by(f64::total_cmp);
+    assert!(widths.windows(2).all(|w| w[1] - w[0] > 0.002), "{widths:?}");
+    for g in grasps {
+        // The gripper reported the grasp (done, not missed), and the world says the object rose.
+        assert_eq!(g["grasped"], true, "{g}");
+        let lift = g["lifted_m"].as_f64().unwrap();
+        assert!(lift >= 0.10, "{g}");
+    }
+    assert_eq!(r["grasp_ok"], true);
+    assert_eq!(r["reflexes"], 0, "{r}");
+}

@@ -1,0 +1,264 @@
+//! Faults of the hardware-in-the-loop setup, with real processes: the controller or the fake arm
+//! killed with SIGKILL mid-motion, each restarted, and the hand pushed into a table the
+//! controller does not know about. Times are the robot's (arm cycles) or the controller's own
+//! measurement of the silence it reacted to, never the test's wall clock.
+
+use igrasp_config::Config;
+use igrasp_tests::harness::{Spawned, eventually, temp_file, unique_prefix, workspace_bin};
+use shm_types::ipc::{Ipc, Publisher, Subscriber};
+use shm_types::{
+    ArmState, ControllerMode, ControllerState, FaultCode, MotionKind, MotionRequest, MotionState,
+    MotionStatus, Pose, TorqueCommand, error_flags,
+};
+use std::path::Path;
+use std::time::Duration;
+
+/// The arm-lost time-out these tests run with, ms: below the 50 ms the controller must meet,
+/// above what a shared test machine descheduling the arm for a moment needs.
+const ARM_LOST_MS: u64 = 30;
+
+/// One test at a time: each runs two processes at 1 kHz, and the machine has two cores.
+static ONE_AT_A_TIME: std::sync::Mutex<()> = std::sync::Mutex::new(());
+
+struct Bench {
+    prefix: String,
+    config: String,
+    arm: Option<Spawned>,
+    controller: Option<Spawned>,
+    ipc: Ipc,
+    requests: Publisher<MotionRequest>,
+    statuses: Subscriber<MotionStatus>,
+    states: Subscriber<ControllerState>,
+    arm_states: Subscriber<ArmState>,
+    commands: Subscriber<TorqueCommand>,
+    next_id: u64,
+}
+
+impl Bench {
+    fn new(tag: &str) -> (Self, std::sync::MutexGuard<'static, ()>) {
+        let guard = ONE_AT_A_TIME.lock().unwrap_or_else(|e| e.into_inner());
+        (Self::open(tag), guard)
+    }
+
+    fn open(tag: &str) -> Self {
+        let prefix = unique_prefix(tag);
+        let config = temp_file(
+            "hil_faults.toml",
+            &format!("[controller]\narm_lost_timeout_ms = {ARM_LOST_MS}\n"),
+        );
+        let mut c = Config::defaults().unwrap();
+        c.ipc.prefix = prefix.clone();
+        let ipc = Ipc::open("hil_faults_test", &c.ipc).unwrap();
+        Self {
+            prefix,
+            config: config.display().to_string(),
+            arm: None,
+            controller: None,
+            requests: ipc.publisher().unwrap(),
+            statuses: ipc.subscriber().unwrap(),
+            states: ipc.subscriber().unwrap(),
+            arm_states: ipc.subscriber().unwrap(),
+            commands: ipc.subscriber().unwrap(),
+            ipc,
+            next_id: 100,
+        }
+    }
+
+    fn start_arm(&mut self, extra: &[&str]) {
+        let mut args = vec!["arm", "--config", &self.config];
+        args.extend_from_slice(extra);
+        let mut a = Spawned::start(&workspace_bin("sim"), &args, &self.prefix);
+        a.wait_ready();
+        self.arm = Some(a);
+    }
+
+    fn start_controller(&mut self) {
+        let mut c = Spawned::start(
+            &workspace_bin("controller"),
+            &["--config", &self.config],
+            &self.prefix,
+        );
+        c.wait_ready();
+        self.controller = Some(c);
+    }
+
+    fn kill(p: &mut Option<Spawned>) {
+        let mut p = p.take().expect("running");
+        p.signal(libc::SIGKILL);
+        assert_eq!(p.wait_exit(Duration::from_secs(10)).code(), None);
+    }
+
+    /// The first controller state that `want` accepts.
+    fn until(&mut self, what: &str, want: impl Fn(&ControllerState) -> bool) -> ControllerState {
+        let states = &mut self.states;
+        eventually(&self.ipc, what, || {
+            std::iter::from_fn(|| states.receive().unwrap()).find(|s| want(s))
+        })
+    }
+
+    fn send(&mut self, kind: MotionKind, at: [f64; 3]) -> u64 {
+        self.next_id += 1;
+        self.requests
+            .send(MotionRequest {
+                request_id: self.next_id,
+                target_in_base: Pose {
+                    translation_m: at,
+                    ..Pose::IDENTITY
+                },
+                speed_fraction: 0.3,
+                kind: kind as u8,
+                ..Default::default()
+            })
+            .unwrap();
+        self.next_id
+    }
+
+    fn final_status(&mut self, id: u64) -> MotionStatus {
+        let statuses = &mut self.statuses;
+        eventually(&self.ipc, "final status", || {
+            std::iter::from_fn(|| statuses.receive().unwrap())
+                .find(|s| s.request_id == id && s.state() != Ok(MotionState::Running))
+        })
+    }
+
+    /// Recovers and points: the system works again.
+    fn recover_and_point(&mut self) {
+        let id = self.send(MotionKind::Recover, [0.0; 3]);
+        let s = self.final_status(id);
+        assert_eq!(s.state(), Ok(MotionState::Done), "{}", s.detail.as_str());
+        self.until("holding after recovery", |s| {
+            s.mode() == Ok(ControllerMode::Holding) && s.arm_error_flags == 0
+        });
+        let id = self.send(MotionKind::PointAt, [0.45, -0.1, 0.05]);
+        let s = self.final_status(id);
+        assert_eq!(s.state(), Ok(MotionState::Done), "{}", s.detail.as_str());
+    }
+
+    fn log_has_no_stale_resource(p: &mut Option<Spawned>) {
+        let log = p.as_mut().unwrap().log_text();
+        assert!(!log.to_lowercase().contains("stale"), "{log}");
+    }
+}
+
+fn holding(s: &ControllerState) -> bool {
+    s.mode() == Ok(ControllerMode::Holding)
+}
+
+fn moving(s: &ControllerState) -> bool {
+    s.mode() == Ok(ControllerMode::Moving)
+}
+
+#[test]
+fn a_killed_controller_leaves_the_arm_braked_within_21_ms_and_a_new_one_recovers_it() {
+    let (mut b, _one) = Bench::new("kill_ctl");
+    b.start_arm(&[]);
+    b.start_controller();
+    b.until("holding", holding);
+    b.send(MotionKind::PointAt, [0.4, 0.3, 0.05]);
+    b.until("moving", moving);
+    std::thread::sleep(Duration::from_millis(300));
+    // Watch the arm and the commands from before the kill on, draining every millisecond.
+    let (mut states, mut commands) = (Vec::new(), Vec::new());
+    commands.extend(std::iter::from_fn(|| b.commands.receive().unwrap()));
+    states.extend(std::iter::from_fn(|| b.arm_states.receive().unwrap()));
+    b.controller.as_ref().unwrap().signal(libc::SIGKILL);
+    // The arm brakes with communication_constraints_violation once more than 20 commands in
+    // a row are missing. The last command it applied in time is the one whose torques the
+    // state before the reflex still carries (a lost command reuses them): the reflex comes 21
+    // cycles of robot time after the state that command answered, and the state showing it
+    // one cycle later.
+    let (arm_states, sent) = (&mut b.arm_states, &mut b.commands);
+    eventually(&b.ipc, "the arm's reflex", || {
+        commands.extend(std::iter::from_fn(|| sent.receive().unwrap()));
+        states.extend(std::iter::from_fn(|| arm_states.receive().unwrap()));
+        states
+            .iter()
+            .any(|s| s.error_flags & error_flags::COMMUNICATION_CONSTRAINTS != 0)
+            .then_some(())
+    });
+    let k = states
+        .iter()
+        .position(|s| s.error_flags != 0)
+        .expect("a braked state");
+    let (before, braked) = (&states[k - 1], &states[k]);
+    assert_eq!(before.seq + 1, braked.seq, "consecutive states");
+    let last = commands
+        .iter()
+        .rev()
+        .find(|c| c.tau == before.tau_commanded)
+        .expect("the last applied command was seen");
+    let after = braked.seq - last.state_seq;
+    assert!(
+        (21..=22).contains(&after),
+        "braked {after} cycles after the last command"
+    );
+    Bench::kill(&mut b.controller);
+    // Held: the next states do not move.
+    std::thread::sleep(Duration::from_millis(50));
+    let held: Vec<ArmState> = std::iter::from_fn(|| b.arm_states.receive().unwrap()).collect();
+    assert!(!held.is_empty());
+    for s in &held {
+        assert_eq!(s.dq, [0.0; 7], "{s:?}");
+        assert_eq!(s.q, held[0].q);
+    }
+    // A new controller finds the latched reflex, and a recovery brings the system back.
+    b.start_controller();
+    let s = b.until("the reflex seen", |s| s.mode() == Ok(ControllerMode::Fault));
+    assert_eq!(s.fault(), Ok(FaultCode::ArmReflex), "{}", s.detail.as_str());
+    b.recover_and_point();
+    Bench::log_has_no_stale_resource(&mut b.controller);
+}
+
+#[test]
+fn a_killed_arm_is_reported_lost_within_50_ms_and_a_new_one_runs_after_recovery() {
+    let (mut b, _one) = Bench::new("kill_arm");
+    b.start_arm(&[]);
+    b.start_controller();
+    b.until("holding", holding);
+    b.send(MotionKind::PointAt, [0.4, 0.3, 0.05]);
+    b.until("moving", moving);
+    std::thread::sleep(Duration::from_millis(300));
+    Bench::kill(&mut b.arm);
+    let lost = b.until("arm lost", |s| s.fault() == Ok(FaultCode::ArmLost));
+    // The controller's own measure of the silence it reacted to, ms.
+    assert!(
+        lost.fault_value <= 50.0,
+        "lost after {} ms: {}",
+        lost.fault_value,
+        lost.detail.as_str()
+    );
+    // It stops commanding: nothing published after the fault.
+    std::thread::sleep(Duration::from_millis(100));
+    let late: Vec<TorqueCommand> = std::iter::from_fn(|| b.commands.receive().unwrap())
+        .filter(|c| c.published_ns > lost.stamp_ns)
+        .collect();
+    assert!(late.is_empty(), "{} commands after the fault", late.len());
+    b.start_arm(&[]);
+    b.recover_and_point();
+    Bench::log_has_no_stale_resource(&mut b.arm);
+}
+
+#[test]
+fn the_hand_pushed_into_an_unknown_table_trips_the_collision_reflex() {
+    let (mut b, _one) = Bench::new("table");
+    let scene = Path::new(env!("CARGO_MANIFEST_DIR")).join("fixtures/raised_table.toml");
+    b.start_arm(&["--scene", scene.to_str().unwrap()]);
+    b.start_controller();
+    b.until("holding", holding);
+    // The controller believes the table is at z = 0: a point 0.15 m above z = 0.03 is free
+    // to it, and 2 cm inside the real table.
+    let id = b.send(MotionKind::PointAt, [0.5, 0.0, 0.03]);
+    let status = b.final_status(id);
+    assert_eq!(status.state(), Ok(MotionState::Failed));
+    let s = b.until("the fault", |s| s.mode() == Ok(ControllerMode::Fault));
+    let detail = s.detail.as_str().to_owned();
+    match s.fault() {
+        Ok(FaultCode::ArmReflex) => {
+            assert_ne!(s.arm_error_flags & error_flags::COLLISION, 0, "{detail}");
+            assert!(detail.contains("collision"), "{detail}");
+        }
+        // The controller's own external-torque estimate may see the contact first.
+        Ok(FaultCode::ExternalTorque) => assert!(detail.contains("external"), "{detail}"),
+        other => panic!("{other:?}: {detail}"),
+    }
+}

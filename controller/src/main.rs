@@ -13,7 +13,7 @@ use controller::{Command, ControlStateMachine};
 use core::sync::atomic::{AtomicBool, Ordering};
 use core::time::Duration;
 use shm_types::ipc::{Ipc, Publisher, Subscriber};
-use shm_types::process::{CommonArgs, Process, ProcessError, exit_with};
+use shm_types::process::{CommonArgs, Process, ProcessError, ReportArg, exit_with};
 use shm_types::{
     ArmRecovery, ControllerState, FailureReason, GripperCommand, GroundingResult, MotionRequest,
     MotionState, MotionStatus, StopRequest, monotonic_now_ns,
@@ -27,6 +27,8 @@ use std::process::ExitCode;
 struct Args {
     #[command(flatten)]
     common: CommonArgs,
+    #[command(flatten)]
+    report: ReportArg,
 }
 
 /// How often the controller state is published when nothing changes, ns.
@@ -90,7 +92,7 @@ fn run(args: &Args) -> Result<(), ProcessError> {
         );
         tracing::info!("latency {}", report.reaction);
         tracing::info!("latency {}", report.compute);
-        args.common.write_report(&serde_json::json!({
+        args.report.write(&serde_json::json!({
             "cycles": report.counters.cycles,
             "rejected_states": report.rejected,
             "skipped_states": report.skipped,
@@ -284,6 +286,13 @@ impl IoSide {
 
     /// Stops the arm and waits (at most [`EXIT_STOP_TIMEOUT`]) until it is at rest.
     fn stop_before_exit(&mut self, planning: &Planning, io: &mut IoEnds<'_>) {
+        // A faulted controller already brakes or holds, and answers no stop.
+        if self
+            .snapshot
+            .is_some_and(|s| s.mode == shm_types::ControllerMode::Fault)
+        {
+            return tracing::info!("in a fault: nothing to bring to rest; stopping");
+        }
         let stop = StopRequest {
             request_id: EXIT_STOP_ID,
             stamp_ns: monotonic_now_ns(),

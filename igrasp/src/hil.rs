@@ -28,6 +28,75 @@ const MAX_REFUSALS: usize = 50;
 /// Spare opening the fingers need beyond an object's width, m.
 const GRASP_MARGIN_M: f64 = 0.01;
 
+/// `igrasp hil`'s arguments.
+#[derive(Debug, Clone, clap::Args)]
+pub struct HilArgs {
+    /// Robot seconds of pointing.
+    #[arg(long, default_value_t = 10.0)]
+    pub seconds: f64,
+    /// Exactly this many pointing motions instead of --seconds.
+    #[arg(long)]
+    pub points: Option<usize>,
+    /// Grasps of different objects (by width), after the pointing.
+    #[arg(long, default_value_t = 1)]
+    pub grasps: usize,
+    /// Seed of the scene, the spots and the grasped objects.
+    #[arg(long, default_value_t = 1)]
+    pub seed: u64,
+    /// Scene file for the arm's world instead of a seeded scene.
+    #[arg(long, value_name = "FILE")]
+    pub scene: Option<PathBuf>,
+    /// Step the arm as soon as the controller answers (faster than real time).
+    #[arg(long)]
+    pub lockstep: bool,
+    /// Keep a core busy with a spinning thread for the whole run.
+    #[arg(long)]
+    pub cpu_hog: bool,
+    /// Pin the fake arm to this CPU (with a controller pinned to another by its `cpu`).
+    #[arg(long, value_name = "N")]
+    pub arm_cpu: Option<usize>,
+    /// Run the fake arm under SCHED_FIFO at this priority (with a real-time controller).
+    #[arg(long, value_name = "P")]
+    pub arm_realtime_priority: Option<u32>,
+    /// Write the state -> command latency histogram as an SVG picture here.
+    #[arg(long, value_name = "FILE")]
+    pub plot: Option<PathBuf>,
+    /// TOML file overriding any subset of the defaults, for both processes.
+    #[arg(long, value_name = "FILE")]
+    pub config: Option<PathBuf>,
+    /// Directory of the process binaries (default: the launcher's own).
+    #[arg(long, value_name = "DIR")]
+    pub bin_dir: Option<PathBuf>,
+    /// Print one JSON object on the last line (the only output format).
+    #[arg(long)]
+    pub json: bool,
+}
+
+impl HilArgs {
+    /// The run's options with the binaries in `bin_dir`, or what is wrong with the arguments.
+    pub fn options(&self, bin_dir: PathBuf) -> Result<HilOptions, String> {
+        if !(self.seconds.is_finite() && self.seconds >= 0.0) {
+            return Err(format!(
+                "--seconds {} must be a non-negative number",
+                self.seconds
+            ));
+        }
+        Ok(HilOptions {
+            seconds: self.seconds,
+            points: self.points,
+            grasps: self.grasps,
+            seed: self.seed,
+            scene: self.scene.clone(),
+            lockstep: self.lockstep,
+            cpu_hog: self.cpu_hog,
+            arm_cpu: self.arm_cpu,
+            arm_realtime_priority: self.arm_realtime_priority,
+            bin_dir,
+            config_file: self.config.clone(),
+        })
+    }
+}
+
 /// What a run does.
 #[derive(Debug, Clone)]
 pub struct HilOptions {
@@ -46,6 +115,10 @@ pub struct HilOptions {
     pub lockstep: bool,
     /// Keep a core busy with a spinning thread for the whole run.
     pub cpu_hog: bool,
+    /// Pin the fake arm to this CPU.
+    pub arm_cpu: Option<usize>,
+    /// SCHED_FIFO priority of the fake arm.
+    pub arm_realtime_priority: Option<u32>,
     /// Where the process binaries are.
     pub bin_dir: PathBuf,
     /// `--config FILE` for both processes.
@@ -149,6 +222,7 @@ struct Driven {
     refused: usize,
     point_failures: Vec<String>,
     point_error_m: f64,
+    point_error_at_done_m: f64,
     grasps: Vec<Value>,
     grasp_ok: bool,
 }
@@ -171,7 +245,7 @@ fn drive(
         None => robot_s(d) >= options.seconds,
     };
     while !enough(driver, out.points) {
-        let (o, error) = driver.point(free_spot(scene, rng))?;
+        let (o, at_done, error) = driver.point(free_spot(scene, rng))?;
         if o.refused() {
             // The controller's check found the way there blocked: try another spot.
             out.refused += 1;
@@ -186,6 +260,7 @@ fn drive(
         out.points += 1;
         if o.done() {
             out.point_error_m = out.point_error_m.max(error);
+            out.point_error_at_done_m = out.point_error_at_done_m.max(at_done);
         } else {
             out.point_failures.push(o.why());
         }
@@ -234,6 +309,12 @@ pub fn run(options: &HilOptions) -> Result<HilReport, HilError> {
     }
     if options.lockstep {
         arm_args.push("--lockstep".into());
+    }
+    if let Some(cpu) = options.arm_cpu {
+        arm_args.extend(["--cpu".into(), cpu.to_string()]);
+    }
+    if let Some(p) = options.arm_realtime_priority {
+        arm_args.extend(["--realtime-priority".into(), p.to_string()]);
     }
     let supervision = SupervisorConfig {
         extra_args: vec![
@@ -304,8 +385,10 @@ pub fn run(options: &HilOptions) -> Result<HilReport, HilError> {
         "compute_us_p99": num(&controller, &["compute", "p99_us"]),
         "compute_us_max": num(&controller, &["compute", "max_us"]),
         "point_error_mm_max": driven.point_error_m * 1e3,
+        "point_error_at_done_mm_max": driven.point_error_at_done_m * 1e3,
         "points": driven.points,
-        "point_failures": driven.point_failures,
+        "point_failures": driven.point_failures.iter().take(5).collect::<Vec<_>>(),
+        "point_failure_count": driven.point_failures.len(),
         "grasp_ok": driven.grasp_ok,
         "grasps": driven.grasps,
         "reflexes": reflexes,

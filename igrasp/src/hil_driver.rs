@@ -18,6 +18,8 @@ const READY_TIMEOUT: Duration = Duration::from_secs(30);
 const MOTION_TIMEOUT: Duration = Duration::from_secs(60);
 /// How long a pointing pose is held and watched, s.
 pub const HOLD: Duration = Duration::from_millis(200);
+/// Robot time after "done" from which the held pose is measured, ms of arm cycles.
+pub const SETTLE_CYCLES: u64 = 50;
 
 /// Why the run could not go on.
 #[derive(Debug, thiserror::Error)]
@@ -194,9 +196,10 @@ impl<'a> Driver<'a> {
         }
     }
 
-    /// Points at `at` (base frame, m) and holds for [`HOLD`]: the outcome and the largest TCP
-    /// distance from the pointing pose seen while holding, m.
-    pub fn point(&mut self, at: [f64; 3]) -> Result<(Outcome, f64), DriveError> {
+    /// Points at `at` (base frame, m) and holds for [`HOLD`]: the outcome, the TCP distance
+    /// from the pointing pose when the motion was reported done, m, and the largest one while
+    /// holding from [`SETTLE_CYCLES`] after that on, m.
+    pub fn point(&mut self, at: [f64; 3]) -> Result<(Outcome, f64, f64), DriveError> {
         let target = Pose {
             translation_m: at,
             ..Pose::IDENTITY
@@ -209,13 +212,17 @@ impl<'a> Driver<'a> {
                 .sum::<f64>()
                 .sqrt()
         };
-        let mut worst = error(&outcome.after);
+        let at_done = error(&outcome.after);
+        let (start, mut worst) = (self.newest.arm_seq, 0.0f64);
         let end = Instant::now() + HOLD;
         while Instant::now() < end {
             self.pump(Duration::from_millis(5))?;
-            worst = worst.max(error(&self.newest));
+            // Robot time: a motion is done within 0.003 rad per joint, and converges after.
+            if self.newest.arm_seq >= start + SETTLE_CYCLES {
+                worst = worst.max(error(&self.newest));
+            }
         }
-        Ok((outcome, worst))
+        Ok((outcome, at_done, worst))
     }
 
     /// Leaves a fault (a no-op request when there is none).

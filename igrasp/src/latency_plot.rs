@@ -1,5 +1,6 @@
 //! The state -> command latency histogram of a hardware-in-the-loop run as an SVG picture: one
-//! bar per 10 us bucket, counts on a log scale so the tail a real-time PC cares about shows.
+//! bar per 10 us bucket, both axes on a log scale so the body and the millisecond tail a
+//! real-time PC cares about both show.
 
 use plotters::prelude::*;
 use serde_json::Value;
@@ -58,17 +59,23 @@ pub fn write_svg(file: &Path, report: &Value) -> Result<(), PlotError> {
         .margin(12)
         .x_label_area_size(40)
         .y_label_area_size(60)
-        .build_cartesian_2d(0u64..max_us, (1u64..max_count * 2).log_scale())
+        .build_cartesian_2d(
+            (1u64..max_us).log_scale(),
+            (1u64..max_count * 2).log_scale(),
+        )
         .map_err(draw_err)?;
     chart
         .configure_mesh()
-        .x_desc("latency, us (10 us buckets)")
+        .x_desc("latency, us (10 us buckets, log scale)")
         .y_desc("cycles")
         .draw()
         .map_err(draw_err)?;
     chart
         .draw_series(buckets.iter().map(|&(start, n)| {
-            Rectangle::new([(start, 1), (start + 10, n.max(1))], BLUE.mix(0.7).filled())
+            Rectangle::new(
+                [(start.max(1), 1), (start + 10, n.max(1))],
+                BLUE.mix(0.7).filled(),
+            )
         }))
         .map_err(draw_err)?;
     root.present().map_err(draw_err)?;

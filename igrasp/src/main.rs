@@ -63,41 +63,7 @@ enum Command {
     /// Hardware in the loop: start the controller and the fake arm, point at random free spots
     /// of the table, grasp seeded objects, and report the arm's and the controller's figures.
     /// Exit 0 only when the run completed without a reflex.
-    Hil {
-        /// Robot seconds of pointing.
-        #[arg(long, default_value_t = 10.0)]
-        seconds: f64,
-        /// Exactly this many pointing motions instead of --seconds.
-        #[arg(long)]
-        points: Option<usize>,
-        /// Grasps of different objects (by width), after the pointing.
-        #[arg(long, default_value_t = 1)]
-        grasps: usize,
-        /// Seed of the scene, the spots and the grasped objects.
-        #[arg(long, default_value_t = 1)]
-        seed: u64,
-        /// Scene file for the arm's world instead of a seeded scene.
-        #[arg(long, value_name = "FILE")]
-        scene: Option<PathBuf>,
-        /// Step the arm as soon as the controller answers (faster than real time).
-        #[arg(long)]
-        lockstep: bool,
-        /// Keep a core busy with a spinning thread for the whole run.
-        #[arg(long)]
-        cpu_hog: bool,
-        /// Write the state -> command latency histogram as an SVG picture here.
-        #[arg(long, value_name = "FILE")]
-        plot: Option<PathBuf>,
-        /// TOML file overriding any subset of the defaults, for both processes.
-        #[arg(long, value_name = "FILE")]
-        config: Option<PathBuf>,
-        /// Directory of the process binaries (default: the launcher's own).
-        #[arg(long, value_name = "DIR")]
-        bin_dir: Option<PathBuf>,
-        /// Print one JSON object on the last line (the only output format).
-        #[arg(long)]
-        json: bool,
-    },
+    Hil(igrasp::hil::HilArgs),
     /// Print the effective configuration as TOML.
     Config {
         /// TOML file overriding any subset of the defaults.
@@ -183,18 +149,21 @@ fn arm(action: ArmCommand, config: Option<PathBuf>) -> ExitCode {
         .map_err(igrasp::arm_cli::ArmCliError::from)
         .and_then(|ipc| run(&ipc, action, wait, speed, &config.robot.home_q_rad));
     match result {
-        Ok(report) => {
-            println!("{}", report.json);
-            if report.ok {
-                ExitCode::SUCCESS
-            } else {
-                ExitCode::FAILURE
-            }
-        }
+        Ok(report) => print_report(&report.json, report.ok),
         Err(e) => {
             eprintln!("[igrasp] {e}");
             ExitCode::FAILURE
         }
+    }
+}
+
+/// Prints the JSON line; exit 0 when `ok`.
+fn print_report(json: &serde_json::Value, ok: bool) -> ExitCode {
+    println!("{json}");
+    if ok {
+        ExitCode::SUCCESS
+    } else {
+        ExitCode::FAILURE
     }
 }
 
@@ -294,52 +263,27 @@ fn main() -> ExitCode {
                 }
             }
         }
-        Command::Hil {
-            seconds,
-            points,
-            grasps,
-            seed,
-            scene,
-            lockstep,
-            cpu_hog,
-            plot,
-            config,
-            bin_dir,
-            json: _,
-        } => {
-            let Some(bin_dir) = bin_dir.or_else(supervisor::own_bin_dir) else {
+        Command::Hil(args) => {
+            let Some(bin_dir) = args.bin_dir.clone().or_else(supervisor::own_bin_dir) else {
                 eprintln!("[igrasp] cannot locate the process binaries; pass --bin-dir");
                 return ExitCode::FAILURE;
             };
-            if !(seconds.is_finite() && seconds >= 0.0) {
-                eprintln!("[igrasp] --seconds {seconds} must be a non-negative number");
-                return ExitCode::from(2);
-            }
-            let options = igrasp::hil::HilOptions {
-                seconds,
-                points,
-                grasps,
-                seed,
-                scene,
-                lockstep,
-                cpu_hog,
-                bin_dir,
-                config_file: config,
+            let options = match args.options(bin_dir) {
+                Ok(o) => o,
+                Err(e) => {
+                    eprintln!("[igrasp] {e}");
+                    return ExitCode::from(2);
+                }
             };
             match igrasp::hil::run(&options) {
                 Ok(report) => {
-                    if let Some(file) = plot
-                        && let Err(e) = igrasp::latency_plot::write_svg(&file, &report.json)
+                    if let Some(file) = &args.plot
+                        && let Err(e) = igrasp::latency_plot::write_svg(file, &report.json)
                     {
                         eprintln!("[igrasp] {}: {e}", file.display());
                         return ExitCode::FAILURE;
                     }
-                    println!("{}", report.json);
-                    if report.ok {
-                        ExitCode::SUCCESS
-                    } else {
-                        ExitCode::FAILURE
-                    }
+                    print_report(&report.json, report.ok)
                 }
                 Err(e) => {
                     eprintln!("[igrasp] {e}");

@@ -13,15 +13,21 @@ pub struct CommonArgs {
     /// TOML file overriding any subset of the defaults in config/igrasp.toml.
     #[arg(long, value_name = "FILE", global = true)]
     pub config: Option<PathBuf>,
+}
+
+/// `--report FILE`, for the processes that measure something worth keeping (the controller, the
+/// fake arm).
+#[derive(Debug, Clone, Default, clap::Args)]
+pub struct ReportArg {
     /// Write what the process measured (counters, latency percentiles) as one JSON object to
     /// this file when it stops.
-    #[arg(long, value_name = "FILE", global = true)]
+    #[arg(long, value_name = "FILE")]
     pub report: Option<PathBuf>,
 }
 
-impl CommonArgs {
+impl ReportArg {
     /// Writes `report` to the `--report` file, if one was asked for.
-    pub fn write_report(&self, report: &serde_json::Value) -> Result<(), ProcessError> {
+    pub fn write(&self, report: &serde_json::Value) -> Result<(), ProcessError> {
         let Some(path) = &self.report else {
             return Ok(());
         };

@@ -77,7 +77,11 @@ pub fn run(
         ports.states.send(state)?;
         if state.error_flags != flags {
             flags = state.error_flags;
-            tracing::warn!(flags = format!("{flags:#x}"), "reflex");
+            let names = shm_types::error_flags::Names(flags);
+            match arm.collision() {
+                Some(contacts) => tracing::warn!(flags = %names, contacts, "reflex"),
+                None => tracing::warn!(flags = %names, "reflex"),
+            }
         }
         let command = await_answer(&mut ports.commands, &state, &mut pacer, &mut run)?;
         if ports.recovery.receive_latest()?.is_some() {

@@ -70,6 +70,8 @@ pub struct FakeArm {
     received: [bool; SUCCESS_WINDOW],
     flags: u32,
     counters: ArmCounters,
+    /// The contacts that tripped the last collision reflex, for the log.
+    collision: Option<String>,
 }
 
 /// What the arm counted since it started.
@@ -132,6 +134,7 @@ impl FakeArm {
                 min_success_rate_permille: 1000,
                 ..Default::default()
             },
+            collision: None,
         }
     }
 
@@ -160,6 +163,12 @@ impl FakeArm {
         self.flags
     }
 
+    /// What tripped the last collision reflex ("panda_hand on object 7: 35.7 N; ..."), if one
+    /// did since the last recovery.
+    pub fn collision(&self) -> Option<&str> {
+        self.collision.as_deref()
+    }
+
     /// The scene objects' poses now (none on the model engine).
     pub fn object_poses(&self, out: &mut Vec<ObjectPose>) {
         self.engine.object_poses(out);
@@ -168,6 +177,7 @@ impl FakeArm {
     /// Clears the latched reflexes; the arm waits, braked, for its next command.
     pub fn recover(&mut self) {
         self.flags = 0;
+        self.collision = None;
         self.lost_in_a_row = 0;
         if self.mode == ArmMode::Braked {
             self.mode = ArmMode::Idle;
@@ -278,11 +288,12 @@ impl FakeArm {
     }
 
     fn check_reflexes(&mut self) {
-        if self.engine.collision_force_n() > COLLISION_FORCE_N {
-            if let ArmEngine::Rapier(a) = &self.engine {
-                let q = a.q().map(|v| (v * 1e4).round() / 1e4);
-                tracing::warn!(contacts = a.describe_contacts(), q = ?q, "collision reflex");
-            }
+        let force = self.engine.collision_force_n();
+        if force > COLLISION_FORCE_N {
+            self.collision = Some(match &self.engine {
+                ArmEngine::Rapier(a) => a.describe_contacts(),
+                ArmEngine::Model(_) => format!("the TCP pushed into the table: {force:.1} N"),
+            });
             return self.brake(error_flags::COLLISION);
         }
         let (q, dq) = (self.engine.q(), self.engine.dq());

@@ -12,8 +12,12 @@
 //! - [`referring`]: the expressions a person would use for an object of a scene;
 //! - [`SimulatedUser`]: answers the robot's questions about a target it knows.
 //!
-//! The `sim` binary runs each as a process: `sim arm`, `sim camera` (frames and the ground truth
-//! on `igrasp/sim/truth`), `sim user` (reads its target from the truth).
+//! - [`truth_grasp`]: grasps and obstacles from the ground truth, for runs without perception.
+//!
+//! The `sim` binary runs each as a process: `sim arm` ([`arm_run`]: the robot's 1 kHz clock, real
+//! time or lockstep, the object poses on `igrasp/sim/poses`), `sim camera` (frames of the objects
+//! where they are, and the ground truth on `igrasp/sim/truth`), `sim user` (reads its target from
+//! the truth).
 
 pub mod arm_engine;
 pub mod arm_run;

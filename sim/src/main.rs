@@ -3,7 +3,7 @@
 use clap::{Parser, Subcommand};
 use core::time::Duration;
 use igrasp_config::ArmClock;
-use shm_types::process::{CommonArgs, Process, ProcessError, exit_with};
+use shm_types::process::{CommonArgs, Process, ProcessError, ReportArg, exit_with};
 use shm_types::{
     COLORS, CameraFrameHeader, DialogueAnswer, DialogueQuestion, GroundingResult, ObjectPoses,
     PinholeCamera, PlacedObject, Query, QuestionKind, SceneTruth, Stage, monotonic_now_ns,
@@ -59,6 +59,16 @@ struct ArmArgs {
     /// `sim.arm_clock` says: evaluation runs faster than real time.
     #[arg(long)]
     lockstep: bool,
+    /// Run on this CPU only (keep it off a real-time controller's core: on the robot the arm
+    /// is not on the PC at all).
+    #[arg(long, value_name = "N")]
+    cpu: Option<usize>,
+    /// Run under SCHED_FIFO at this priority (1..99), as a real robot's clock is never late
+    /// for the PC's scheduler.
+    #[arg(long, value_name = "P", value_parser = clap::value_parser!(u32).range(1..100))]
+    realtime_priority: Option<u32>,
+    #[command(flatten)]
+    report: ReportArg,
 }
 
 /// Which scene the world holds.
@@ -117,12 +127,20 @@ fn run_arm(common: &CommonArgs, scene: &Scene, options: &ArmArgs) -> Result<(), 
             .map_err(|e| ProcessError::Other(format!("{}: {e}", file.display())))?,
         None => controller::model::PANDA_URDF.to_string(),
     };
+    if let Some(cpu) = options.cpu {
+        controller::realtime::pin_to_cpu(cpu)
+            .map_err(|e| ProcessError::Other(format!("--cpu {cpu}: {e}")))?;
+    }
+    if let Some(p) = options.realtime_priority {
+        controller::realtime::set_fifo_priority(p)
+            .map_err(|e| ProcessError::Other(format!("--realtime-priority {p}: {e}")))?;
+    }
     let arm =
         FakeArm::new(&p.config, &urdf, scene).map_err(|e| ProcessError::Other(e.to_string()))?;
     tracing::info!(engine = arm.engine().name(), clock = ?p.config.sim.arm_clock, "arm");
     let (arm, run) = sim::arm_run::run(&p, arm, p.config.sim.arm_clock)?;
     tracing::info!("latency {}", run.latency);
-    common.write_report(&run.report(&arm))
+    options.report.write(&run.report(&arm))
 }
 
 /// Noisy frames rendered ahead and cycled: each frame's noise differs, none costs a render.

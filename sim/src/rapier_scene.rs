@@ -53,34 +53,23 @@ impl RapierArm {
     pub fn with_table(mut self, top_z_m: f64, min_m: [f64; 2], max_m: [f64; 2]) -> Self {
         let half = |k: usize| ((max_m[k] - min_m[k]) / 2.0).abs().max(1e-3) as f32;
         let mid = |k: usize| ((max_m[k] + min_m[k]) / 2.0) as f32;
-        let slab = ColliderBuilder::cuboid(half(0), half(1), TABLE_THICKNESS_M / 2.0)
-            .translation(Vector::new(
-                mid(0),
-                mid(1),
-                top_z_m as f32 - TABLE_THICKNESS_M / 2.0,
-            ))
-            .friction(TABLE_FRICTION)
-            .user_data(Part::Table as u128)
-            .collision_groups(InteractionGroups::new(
-                TABLE,
-                ARM | OBJECT,
-                InteractionTestMode::And,
-            ));
-        self.table = Some(self.world.colliders.insert(slab));
-        let floor = ColliderBuilder::cuboid(5.0, 5.0, 0.05)
-            .translation(Vector::new(
-                0.0,
-                0.0,
-                top_z_m as f32 - FLOOR_BELOW_TABLE_M - 0.05,
-            ))
-            .friction(TABLE_FRICTION)
-            .user_data(Part::Table as u128)
-            .collision_groups(InteractionGroups::new(
-                TABLE,
-                ARM | OBJECT,
-                InteractionTestMode::And,
-            ));
-        self.world.colliders.insert(floor);
+        let surface = |c: ColliderBuilder| {
+            c.friction(TABLE_FRICTION)
+                .user_data(Part::Table as u128)
+                .collision_groups(InteractionGroups::new(
+                    TABLE,
+                    ARM | OBJECT,
+                    InteractionTestMode::And,
+                ))
+        };
+        let slab = ColliderBuilder::cuboid(half(0), half(1), TABLE_THICKNESS_M / 2.0).translation(
+            Vector::new(mid(0), mid(1), top_z_m as f32 - TABLE_THICKNESS_M / 2.0),
+        );
+        self.table = Some(self.world.colliders.insert(surface(slab)));
+        let floor_z = top_z_m as f32 - FLOOR_BELOW_TABLE_M - 0.05;
+        let floor =
+            ColliderBuilder::cuboid(5.0, 5.0, 0.05).translation(Vector::new(0.0, 0.0, floor_z));
+        self.world.colliders.insert(surface(floor));
         self
     }
 
@@ -103,19 +92,8 @@ impl RapierArm {
                 .pose(frame)
                 .angular_damping(ROLLING_DAMPING)
                 .build();
-            let h = arm.world.bodies.insert(body);
-            let collider = ColliderBuilder::compound(parts)
-                .density(OBJECT_DENSITY_KG_PER_M3)
-                .friction(OBJECT_FRICTION)
-                .user_data(Part::Object as u128)
-                .collision_groups(InteractionGroups::new(
-                    OBJECT,
-                    Group::ALL,
-                    InteractionTestMode::And,
-                ));
-            arm.world
-                .colliders
-                .insert_with_parent(collider, h, &mut arm.world.bodies);
+            let collider = ColliderBuilder::compound(parts).density(OBJECT_DENSITY_KG_PER_M3);
+            let h = arm.insert_object(body, collider);
             arm.objects.push((object.id, h));
         }
         arm
@@ -139,11 +117,17 @@ impl RapierArm {
             .gravity_scale(if weightless { 0.0 } else { 1.0 })
             .can_sleep(false)
             .build();
-        let h = self.world.bodies.insert(body);
         let half = size_m.map(|s| (s / 2.0) as f32);
         let volume = size_m.iter().product::<f64>().max(1e-9);
-        let collider = ColliderBuilder::cuboid(half[0], half[1], half[2])
-            .density((mass_kg / volume) as f32)
+        let collider =
+            ColliderBuilder::cuboid(half[0], half[1], half[2]).density((mass_kg / volume) as f32);
+        self.insert_object(body, collider)
+    }
+
+    /// Inserts `body` with `collider` as an object: its friction, its tag, its contacts.
+    fn insert_object(&mut self, body: RigidBody, collider: ColliderBuilder) -> RigidBodyHandle {
+        let h = self.world.bodies.insert(body);
+        let collider = collider
             .friction(OBJECT_FRICTION)
             .user_data(Part::Object as u128)
             .collision_groups(InteractionGroups::new(

@@ -134,6 +134,16 @@ impl Bench {
         assert_eq!(s.state(), Ok(MotionState::Done), "{}", s.detail.as_str());
     }
 
+    /// Both processes up, the arm 0.3 s into a long pointing motion.
+    fn mid_motion(&mut self) {
+        self.start_arm(&[]);
+        self.start_controller();
+        self.until("holding", holding);
+        self.send(MotionKind::PointAt, [0.4, 0.3, 0.05]);
+        self.until("moving", moving);
+        std::thread::sleep(Duration::from_millis(300));
+    }
+
     fn log_has_no_stale_resource(p: &mut Option<Spawned>) {
         let log = p.as_mut().unwrap().log_text();
         assert!(!log.to_lowercase().contains("stale"), "{log}");
@@ -151,12 +161,7 @@ fn moving(s: &ControllerState) -> bool {
 #[test]
 fn a_killed_controller_leaves_the_arm_braked_within_21_ms_and_a_new_one_recovers_it() {
     let (mut b, _one) = Bench::new("kill_ctl");
-    b.start_arm(&[]);
-    b.start_controller();
-    b.until("holding", holding);
-    b.send(MotionKind::PointAt, [0.4, 0.3, 0.05]);
-    b.until("moving", moving);
-    std::thread::sleep(Duration::from_millis(300));
+    b.mid_motion();
     // Watch the arm and the commands from before the kill on, draining every millisecond.
     let (mut states, mut commands) = (Vec::new(), Vec::new());
     commands.extend(std::iter::from_fn(|| b.commands.receive().unwrap()));
@@ -212,12 +217,7 @@ fn a_killed_controller_leaves_the_arm_braked_within_21_ms_and_a_new_one_recovers
 #[test]
 fn a_killed_arm_is_reported_lost_within_50_ms_and_a_new_one_runs_after_recovery() {
     let (mut b, _one) = Bench::new("kill_arm");
-    b.start_arm(&[]);
-    b.start_controller();
-    b.until("holding", holding);
-    b.send(MotionKind::PointAt, [0.4, 0.3, 0.05]);
-    b.until("moving", moving);
-    std::thread::sleep(Duration::from_millis(300));
+    b.mid_motion();
     Bench::kill(&mut b.arm);
     let lost = b.until("arm lost", |s| s.fault() == Ok(FaultCode::ArmLost));
     // The controller's own measure of the silence it reacted to, ms.

@@ -5,8 +5,8 @@
 use igrasp_config::Config;
 use igrasp_tests::harness::{Spawned, eventually, unique_prefix, workspace_bin};
 use shm_types::ipc::Ipc;
-use shm_types::{GroundingResult, Query, SceneTruth, Text};
-use sim::{Catalog, Scene, SceneLayout};
+use shm_types::{GroundingResult, ObjectPoses, Query, SceneTruth, Text};
+use sim::{Catalog, Renderer, Scene, SceneLayout, SensorNoise};
 use std::time::Duration;
 
 fn config(prefix: &str) -> Config {
@@ -233,4 +233,52 @@ fn perception_serves_the_next_frame_after_bad_frames_and_queries() {
         !log.contains("query_id=7"),
         "the bad query was used:\n{log}"
     );
+}
+
+#[test]
+fn the_camera_renders_objects_where_the_arms_world_has_moved_them() {
+    let prefix = unique_prefix("moved");
+    let c = config(&prefix);
+    let observer = Ipc::open("observer", &c.ipc).unwrap();
+    let poses_out = observer.publisher::<ObjectPoses>().unwrap();
+    let mut truths = observer.subscriber::<SceneTruth>().unwrap();
+    let header = sim::frame_header(&c.camera);
+    let mut frames = observer.frame_subscriber(header.payload_len()).unwrap();
+    let mut camera = Spawned::start(&workspace_bin("sim"), &["camera", "--no-noise"], &prefix);
+    camera.wait_ready();
+    let scene = Scene::default_scene().unwrap();
+    // The fake arm's world: the second object lifted 12 cm and turned a quarter, as a grasp
+    // would carry it.
+    let mut placed = scene.placed();
+    placed[1].position_in_base_m[2] += 0.12;
+    let half = std::f64::consts::FRAC_PI_4;
+    placed[1].orientation_xyzw = [0.0, 0.0, half.sin(), half.cos()];
+    let mut poses = ObjectPoses {
+        arm_seq: 1,
+        n_objects: placed.len() as u32,
+        ..Default::default()
+    };
+    poses.objects[..placed.len()].copy_from_slice(&placed);
+    let truth = eventually(&observer, "the moved truth", || {
+        poses_out.send(poses).unwrap();
+        std::iter::from_fn(|| truths.receive().unwrap())
+            .find(|t| t.objects()[1].position_in_base_m[2] > 0.1)
+    });
+    assert_eq!(truth, scene.truth_at(&placed));
+    let mut expected = vec![0; header.payload_len()];
+    let template = sim::frame_header(&c.camera);
+    Renderer::with_poses(&scene, &placed).render(
+        &template,
+        &SensorNoise::NONE,
+        &mut expected,
+        None,
+    );
+    let mut still = vec![0; header.payload_len()];
+    Renderer::new(&scene).render(&template, &SensorNoise::NONE, &mut still, None);
+    assert_ne!(expected, still, "the lift shows in the image");
+    eventually(&observer, "a frame of the moved scene", || {
+        std::iter::from_fn(|| frames.receive().unwrap())
+            .find(|f| f.payload() == expected.as_slice())
+    });
+    stop(camera);
 }

@@ -12,6 +12,8 @@ use shm_types::{ArmState, GripperAction};
 /// sag of joint impedance under an unmodelled load of a few hundred grams still counts as
 /// there.
 pub const SETTLE_TOLERANCE_RAD: f64 = 0.003;
+/// How slow every joint must be for a motion to count as finished, rad/s.
+pub const SETTLE_VELOCITY_RAD_PER_S: f64 = 0.02;
 /// How long after the plan ends the arm may take to settle, s.
 pub const SETTLE_TIMEOUT_S: f64 = 2.0;
 /// How long the approach waits for the fingers to open, s.
@@ -123,7 +125,9 @@ impl Running {
         let (joint, error_rad) = (0..DOF)
             .map(|i| (i, (arm.q[i] - goal[i]).abs()))
             .fold((0, 0.0), |best, e| if e.1 > best.1 { e } else { best });
-        let outcome = if error_rad <= SETTLE_TOLERANCE_RAD {
+        // There and still: an arm swinging through the goal is not done yet.
+        let still = arm.dq.iter().all(|v| v.abs() <= SETTLE_VELOCITY_RAD_PER_S);
+        let outcome = if error_rad <= SETTLE_TOLERANCE_RAD && still {
             Some(self.missed.unwrap_or(Outcome::Done))
         } else if self.settle_s > SETTLE_TIMEOUT_S {
             Some(Outcome::NotReached {

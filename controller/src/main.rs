@@ -286,12 +286,13 @@ impl IoSide {
 
     /// Stops the arm and waits (at most [`EXIT_STOP_TIMEOUT`]) until it is at rest.
     fn stop_before_exit(&mut self, planning: &Planning, io: &mut IoEnds<'_>) {
-        // A faulted controller already brakes or holds, and answers no stop.
+        // A faulted controller is already on its own stop profile (or the arm has braked),
+        // and answers no stop request.
         if self
             .snapshot
             .is_some_and(|s| s.mode == shm_types::ControllerMode::Fault)
         {
-            return tracing::info!("in a fault: nothing to bring to rest; stopping");
+            return tracing::info!("in a fault: the fault's own stop brings the arm to rest");
         }
         let stop = StopRequest {
             request_id: EXIT_STOP_ID,

@@ -13,7 +13,7 @@ use rand_chacha::ChaCha8Rng;
 use serde_json::{Value, json};
 use shm_types::ipc::Ipc;
 use shm_types::{MotionKind, ObjectPoses};
-use sim::truth_grasp::{TruthGrasp, truth_grasp, truth_grounding};
+use sim::truth_grasp::{TruthGrasp, truth_grasp};
 use sim::{Catalog, Scene, SceneLayout};
 use std::path::{Path, PathBuf};
 use std::sync::atomic::{AtomicBool, Ordering};
@@ -148,7 +148,8 @@ pub enum HilError {
     Report(String),
 }
 
-/// The run's result: the JSON line and whether it passed (completed, no reflex).
+/// The run's result: the JSON line and whether it passed (every motion completed, every grasped
+/// object lifted, no reflex).
 #[derive(Debug)]
 pub struct HilReport {
     /// The JSON object.
@@ -224,7 +225,8 @@ struct Driven {
     point_error_m: f64,
     point_error_at_done_m: f64,
     grasps: Vec<Value>,
-    grasp_ok: bool,
+    /// Every grasp succeeded (None: none was asked for).
+    grasp_ok: Option<bool>,
 }
 
 fn drive(
@@ -235,7 +237,7 @@ fn drive(
 ) -> Result<Driven, HilError> {
     let grasps = pick_grasps(scene, options.grasps, rng);
     let mut out = Driven {
-        grasp_ok: !grasps.is_empty(),
+        grasp_ok: (!grasps.is_empty()).then_some(true),
         ..Default::default()
     };
     let start_seq = driver.state().arm_seq;
@@ -272,7 +274,7 @@ fn drive(
         let after = object_z(driver.poses()?.as_ref(), g.id);
         let lift = after.zip(before).map(|(a, b)| a - b);
         let ok = o.done() && lift.is_some_and(|l| l >= MIN_LIFT_M);
-        out.grasp_ok &= ok;
+        out.grasp_ok = out.grasp_ok.map(|all| all && ok);
         let name = scene
             .objects
             .iter()
@@ -345,7 +347,7 @@ pub fn run(options: &HilOptions) -> Result<HilReport, HilError> {
         let driven = Ipc::open("igrasp_hil", &config.ipc)
             .map_err(HilError::from)
             .and_then(|ipc| {
-                let mut driver = Driver::connect(&ipc, &died, truth_grounding(&scene))?;
+                let mut driver = Driver::connect(&ipc, &died, &scene)?;
                 drive(&mut driver, &scene, options, &mut rng)
             });
         stop.store(true, Ordering::Relaxed);
@@ -401,6 +403,9 @@ pub fn run(options: &HilOptions) -> Result<HilReport, HilError> {
         "wall_s": started.elapsed().as_secs_f64(),
         "latency_histogram_10us": arm["latency_histogram_10us"],
     });
-    let ok = run_report.failure.is_none() && reflexes == 0 && driven.point_failures.is_empty();
+    let ok = run_report.failure.is_none()
+        && reflexes == 0
+        && driven.point_failures.is_empty()
+        && driven.grasp_ok != Some(false);
     Ok(HilReport { json, ok })
 }

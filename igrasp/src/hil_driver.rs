@@ -9,6 +9,8 @@ use shm_types::{
     ControllerMode, ControllerState, FailureReason, GroundingResult, MotionKind, MotionRequest,
     MotionState, MotionStatus, ObjectPoses, Pose, monotonic_now_ns,
 };
+use sim::Scene;
+use sim::truth_grasp::truth_grounding;
 use std::sync::atomic::{AtomicBool, Ordering};
 use std::time::{Duration, Instant};
 
@@ -77,8 +79,10 @@ pub struct Driver<'a> {
     ipc: &'a Ipc,
     requests: Publisher<MotionRequest>,
     obstacles: Publisher<GroundingResult>,
-    /// The world's objects, as the controller's collision check is to see them.
-    scene: GroundingResult,
+    /// The world, whose objects the controller's collision check is to see where they are.
+    scene: &'a Scene,
+    /// The object the last grasp took, until the next motion.
+    held: Option<u32>,
     statuses: Subscriber<MotionStatus>,
     states: Subscriber<ControllerState>,
     poses: Subscriber<ObjectPoses>,
@@ -91,18 +95,19 @@ pub struct Driver<'a> {
 
 impl<'a> Driver<'a> {
     /// Opens the services and waits for the controller to hold the arm.
-    /// `scene` holds the objects the controller is told to keep clear of (none run perception
-    /// here).
+    /// `scene`'s objects, where the arm's world has them, are what the controller is told to
+    /// keep clear of (no perception runs here).
     pub fn connect(
         ipc: &'a Ipc,
         died: &'a AtomicBool,
-        scene: GroundingResult,
+        scene: &'a Scene,
     ) -> Result<Self, DriveError> {
         let mut d = Self {
             ipc,
             requests: ipc.publisher()?,
             obstacles: ipc.publisher()?,
             scene,
+            held: None,
             statuses: ipc.subscriber()?,
             states: ipc.subscriber()?,
             poses: ipc.subscriber()?,
@@ -159,8 +164,24 @@ impl<'a> Driver<'a> {
     ) -> Result<Outcome, DriveError> {
         self.next_id += 1;
         let request_id = self.next_id;
-        let scene = self.scene;
-        self.obstacles.send_with(|g| *g = scene)?;
+        let placed = match self.newest_poses {
+            Some(p) => p.objects().to_vec(),
+            None => self.scene.placed(),
+        };
+        let mut obstacles = truth_grounding(&self.scene.truth_at(&placed));
+        // What the hand holds moves with it: not an obstacle to it. (A grasp opens the hand
+        // first: the object falls, and the next plan sees it where it lands.)
+        if let Some(held) = self.held.take() {
+            let n = obstacles.n_objects as usize;
+            if let Some(k) = obstacles.objects[..n]
+                .iter()
+                .position(|o| o.id == u64::from(held))
+            {
+                obstacles.objects.copy_within(k + 1..n, k);
+                obstacles.n_objects -= 1;
+            }
+        }
+        self.obstacles.send_with(|g| *g = obstacles)?;
         self.requests.send(MotionRequest {
             request_id,
             object_id,
@@ -183,10 +204,14 @@ impl<'a> Driver<'a> {
                         }
                         self.pump(Duration::from_millis(2))?;
                     }
-                    return Ok(Outcome {
+                    let outcome = Outcome {
                         status: s,
                         after: self.newest,
-                    });
+                    };
+                    if kind == MotionKind::Grasp && outcome.done() {
+                        self.held = u32::try_from(object_id).ok();
+                    }
+                    return Ok(outcome);
                 }
             }
             if Instant::now() > deadline {

@@ -59,9 +59,10 @@ pub fn write_svg(file: &Path, report: &Value) -> Result<(), PlotError> {
         .margin(12)
         .x_label_area_size(40)
         .y_label_area_size(60)
+        // The count axis starts below 1 so a bucket of one cycle (the tail) still shows.
         .build_cartesian_2d(
-            (1u64..max_us).log_scale(),
-            (1u64..max_count * 2).log_scale(),
+            (1.0f64..max_us as f64).log_scale(),
+            (0.5f64..max_count as f64 * 2.0).log_scale(),
         )
         .map_err(draw_err)?;
     chart
@@ -73,7 +74,10 @@ pub fn write_svg(file: &Path, report: &Value) -> Result<(), PlotError> {
     chart
         .draw_series(buckets.iter().map(|&(start, n)| {
             Rectangle::new(
-                [(start.max(1), 1), (start + 10, n.max(1))],
+                [
+                    (start.max(1) as f64, 0.5),
+                    ((start + 10) as f64, n.max(1) as f64),
+                ],
                 BLUE.mix(0.7).filled(),
             )
         }))

@@ -67,6 +67,14 @@ impl ArmEngine {
         }
     }
 
+    /// Stops the joints where they are, without stepping (the brakes engage).
+    pub fn halt(&mut self) {
+        match self {
+            ArmEngine::Rapier(a) => a.halt(),
+            ArmEngine::Model(a) => a.brake(),
+        }
+    }
+
     /// Clamps a model-engine joint that passed its limit back onto it (rapier's joints have
     /// their limits built in).
     pub fn clamp_q(&mut self, min: &[f64; N_JOINTS], max: &[f64; N_JOINTS]) {
@@ -77,10 +85,14 @@ impl ArmEngine {
     }
 
     /// External force on the arm during the last step, N: what the collision reflex watches
-    /// (arm on table, links on objects; never the fingers on what they grasp).
-    pub fn collision_force_n(&self) -> f64 {
+    /// (arm on table, links on objects, and with `fingers` the objects' net push on the
+    /// fingers; a hand closing on an object feels its reaction, which is no collision).
+    pub fn collision_force_n(&self, fingers: bool) -> f64 {
         match self {
-            ArmEngine::Rapier(a) => a.contact_forces().collision_n,
+            ArmEngine::Rapier(a) => {
+                let f = a.contact_forces();
+                f.collision_n + if fingers { f.fingers_net_n } else { 0.0 }
+            }
             ArmEngine::Model(a) => a.table_force_n(),
         }
     }

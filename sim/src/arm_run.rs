@@ -35,10 +35,15 @@ struct ArmPorts {
     recovery: Subscriber<ArmRecovery>,
 }
 
+/// States remembered for timing the answers that come late, cycles.
+const LATE_WINDOW: usize = 64;
+
 /// What a run measured.
 pub struct ArmRun {
-    /// State published -> answering command received.
+    /// State published -> answering command received, late answers included.
     pub latency: LatencyReport,
+    /// (seq, published ns) of the last [`LATE_WINDOW`] states, by seq modulo the window.
+    sent: [(u64, u64); LATE_WINDOW],
     /// Cycles whose deadline had passed by more than a period (real-time clock).
     pub overruns: u64,
     /// The clock used.
@@ -61,6 +66,7 @@ pub fn run(
     set_timer_slack_ns(1_000);
     let mut run = ArmRun {
         latency: LatencyReport::new("state->command at the arm"),
+        sent: [(u64::MAX, 0); LATE_WINDOW],
         overruns: 0,
         clock,
     };
@@ -75,6 +81,7 @@ pub fn run(
         }
         state.published_ns = monotonic_now_ns();
         ports.states.send(state)?;
+        run.published(state.seq, state.published_ns);
         if state.error_flags != flags {
             flags = state.error_flags;
             let names = shm_types::error_flags::Names(flags);
@@ -113,11 +120,9 @@ fn await_answer(
     let mut answered = false;
     loop {
         while let Some(c) = commands.receive()? {
-            if c.state_seq == state.seq && !answered {
-                answered = true;
-                run.latency
-                    .record_since(state.published_ns, monotonic_now_ns());
-            }
+            answered |= c.state_seq == state.seq;
+            // Late answers count too: the tail is what a real-time PC is judged by.
+            run.record_answer(c.state_seq, monotonic_now_ns());
             newest = Some(c);
         }
         let now = monotonic_now_ns();
@@ -161,6 +166,20 @@ fn publish_poses(
 }
 
 impl ArmRun {
+    fn published(&mut self, seq: u64, at_ns: u64) {
+        self.sent[seq as usize % LATE_WINDOW] = (seq, at_ns);
+    }
+
+    /// Times the answer to state `seq`, if that state is still remembered.
+    fn record_answer(&mut self, seq: u64, now_ns: u64) {
+        let (s, at) = self.sent[seq as usize % LATE_WINDOW];
+        if s == seq {
+            self.latency.record_since(at, now_ns);
+            // Each state is answered once: a repeat is not timed twice.
+            self.sent[seq as usize % LATE_WINDOW].0 = u64::MAX;
+        }
+    }
+
     /// The run's report with the arm's counters, as one JSON object.
     pub fn report(&self, arm: &FakeArm) -> serde_json::Value {
         let c = arm.counters();

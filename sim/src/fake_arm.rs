@@ -19,7 +19,7 @@ use crate::rapier_arm::{RapierArm, RapierArmError};
 use crate::rapier_scene::ObjectPose;
 use crate::scene::Scene;
 use controller::model::{ArmDynamics, ModelError, friction, panda};
-use igrasp_config::hardware::{CONTROL_PERIOD_NS, MAX_LOST_COMMANDS, PANDA};
+use igrasp_config::hardware::{CONTROL_PERIOD_NS, GRIPPER_MAX_WIDTH_M, MAX_LOST_COMMANDS, PANDA};
 use igrasp_config::{ArmEngineKind, Config};
 use shm_types::{ArmState, GripperCommand, N_JOINTS, TorqueCommand, error_flags};
 
@@ -30,7 +30,11 @@ const SUCCESS_WINDOW: usize = 100;
 /// force threshold, `setCollisionBehavior` in libfranka's examples).
 pub const COLLISION_FORCE_N: f64 = 20.0;
 
-/// A joint this close to its hardware limit trips the position reflex, rad.
+/// Fingers within this of fully open count as open (their contacts are collisions), m.
+const OPEN_FINGERS_M: f64 = 0.01;
+
+/// A joint this close to its hardware limit and moving further into it trips the position
+/// reflex, rad.
 pub const LIMIT_REFLEX_MARGIN_RAD: f64 = 1e-3;
 
 /// Whether the arm is being controlled.
@@ -251,7 +255,7 @@ impl FakeArm {
         }
         self.flags |= flag;
         self.mode = ArmMode::Braked;
-        self.engine.step_braked();
+        self.engine.halt();
         self.tau = [0.0; N_JOINTS];
         self.tau_link = [0.0; N_JOINTS];
     }
@@ -288,7 +292,11 @@ impl FakeArm {
     }
 
     fn check_reflexes(&mut self) {
-        let force = self.engine.collision_force_n();
+        // Open fingers pushed by an object are a collision (landing on it, sweeping it); fingers
+        // that have closed on one feel its reaction, which is not.
+        let open = self.engine.finger_width_m() >= GRIPPER_MAX_WIDTH_M - OPEN_FINGERS_M;
+        let fingers = open && !self.hand.is_closing_on_something();
+        let force = self.engine.collision_force_n(fingers);
         if force > COLLISION_FORCE_N {
             self.collision = Some(match &self.engine {
                 ArmEngine::Rapier(a) => a.describe_contacts(),
@@ -302,7 +310,8 @@ impl FakeArm {
                 PANDA.q_min_rad[i] + LIMIT_REFLEX_MARGIN_RAD,
                 PANDA.q_max_rad[i] - LIMIT_REFLEX_MARGIN_RAD,
             );
-            if q[i] < min || q[i] > max {
+            // At the limit and pushing further in: a recovered arm can still move back out.
+            if (q[i] < min && dq[i] <= 0.0) || (q[i] > max && dq[i] >= 0.0) {
                 self.engine.clamp_q(&PANDA.q_min_rad, &PANDA.q_max_rad);
                 return self.brake(error_flags::JOINT_POSITION_LIMIT);
             }

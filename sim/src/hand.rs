@@ -192,6 +192,12 @@ impl FrankaHand {
         self.grasped
     }
 
+    /// Whether the fingers are closing on an object or holding one (a grasp, running or
+    /// succeeded): what pushes back on them then is the object they squeeze.
+    pub fn is_closing_on_something(&self) -> bool {
+        matches!(self.task, Task::Grasping { .. } | Task::Holding { .. })
+    }
+
     /// Whether a command is still running.
     pub fn is_busy(&self) -> bool {
         matches!(self.task, Task::Moving { .. } | Task::Grasping { .. })

@@ -151,46 +151,47 @@ fn run_camera(common: &CommonArgs, scene: &Scene, noisy: bool) -> Result<(), Pro
     let template = sim::frame_header(&p.config.camera);
     let frames = p.ipc.frame_publisher(template.payload_len())?;
     let truths = p.ipc.publisher::<SceneTruth>()?;
-    let renderer = Renderer::new(scene);
-    let mut variants = if noisy { NOISE_VARIANTS } else { 1 };
-    let mut images: Vec<Vec<u8>> = (0..variants)
-        .map(|k| {
-            let noise = if noisy {
-                SensorNoise::d415(p.config.sim.seed.wrapping_mul(31).wrapping_add(k))
-            } else {
-                SensorNoise::NONE
-            };
-            let mut image = vec![0; template.payload_len()];
-            renderer.render(&template, &noise, &mut image, None);
-            image
-        })
-        .collect();
+    let variants = if noisy { NOISE_VARIANTS } else { 1 };
+    // `n` frames of `renderer`, each with its own noise from `first` on.
+    let render = |renderer: &Renderer, first: u64, n: u64| -> Vec<Vec<u8>> {
+        (first..first + n)
+            .map(|k| {
+                let noise = if noisy {
+                    SensorNoise::d415(p.config.sim.seed.wrapping_mul(31).wrapping_add(k))
+                } else {
+                    SensorNoise::NONE
+                };
+                let mut image = vec![0; template.payload_len()];
+                renderer.render(&template, &noise, &mut image, None);
+                image
+            })
+            .collect()
+    };
+    let mut images = render(&Renderer::new(scene), 0, variants);
     let mut poses = p.ipc.subscriber::<ObjectPoses>()?;
     let mut shown: Vec<PlacedObject> = scene.placed();
+    // Rendered once since the last move: the noise variants follow when the world is still.
+    let mut single = false;
     let mut truth = scene.truth();
     truths.send(truth)?;
     let period = Duration::from_secs_f64(1.0 / p.config.camera.fps);
     p.ready();
     let mut seq = 0;
     while p.ipc.wait(period) {
-        // The arm's world moved something: render it where it is now.
-        if let Some(now) = poses.receive_latest()?
-            && sim::moved(&shown, now.objects())
-        {
+        // The arm's world moved something: render it where it is now, once a frame while it
+        // moves, with every noise variant again once it has stopped.
+        let latest = poses.receive_latest()?;
+        if let Some(now) = latest.filter(|now| sim::moved(&shown, now.objects())) {
             shown = now.objects().to_vec();
-            let renderer = Renderer::with_poses(scene, &shown);
-            let noise = if noisy {
-                SensorNoise::d415(p.config.sim.seed.wrapping_mul(31).wrapping_add(seq))
-            } else {
-                SensorNoise::NONE
-            };
-            images.truncate(1);
-            renderer.render(&template, &noise, &mut images[0], None);
-            variants = 1;
+            images = render(&Renderer::with_poses(scene, &shown), seq, 1);
+            single = true;
             truth = scene.truth_at(&shown);
             truths.send(truth)?;
+        } else if single {
+            images = render(&Renderer::with_poses(scene, &shown), seq, variants);
+            single = false;
         }
-        let image = &images[(seq % variants) as usize];
+        let image = &images[(seq % images.len() as u64) as usize];
         publish_frame(&frames, template, seq, image)?;
         // Late subscribers get the truth from the service's history; resend now and then for
         // those that missed it.

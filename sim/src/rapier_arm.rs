@@ -43,6 +43,10 @@ const CONTACT_HZ: f32 = 300.0;
 /// Reflected inertia of each finger's drive, kg: the Hand's fingers are geared, not 15 g free.
 const FINGER_ARMATURE_KG: f32 = 0.5;
 
+/// Holding torque of a braked joint, Nm: far beyond anything the arm or a grasped object puts
+/// on it.
+const BRAKE_TORQUE_NM: f32 = 1e4;
+
 /// Friction coefficient of the arm's surfaces (the finger pads are rubber-like).
 const FINGER_FRICTION: f32 = 1.0;
 
@@ -308,6 +312,7 @@ impl RapierArm {
     /// Applies `tau` (Nm, gravity excluded) less the joints' friction at the current velocity
     /// for one step of [`STEP_S`].
     pub fn step(&mut self, tau: &[f64; N_JOINTS]) {
+        self.set_brakes(false);
         let f = controller::model::friction::torques(&self.dq());
         let tau: [f64; N_JOINTS] = core::array::from_fn(|i| tau[i] - f[i]);
         self.apply_and_step(&tau);
@@ -316,12 +321,31 @@ impl RapierArm {
     /// One step with the arm's brakes on: its joints stay where they are; the fingers and the
     /// world go on.
     pub fn step_braked(&mut self) {
-        self.stop_arm_joints();
+        self.set_brakes(true);
+        self.halt();
         self.apply_and_step(&[0.0; N_JOINTS]);
-        self.stop_arm_joints();
+        self.halt();
     }
 
-    fn stop_arm_joints(&mut self) {
+    /// Brakes as joint motors holding zero velocity with [`BRAKE_TORQUE_NM`] (a held object's
+    /// weight or a push must not make a braked arm creep), or released.
+    fn set_brakes(&mut self, on: bool) {
+        let Some((mb, _)) = self.world.multibody_joints.get_mut(self.handle) else {
+            return;
+        };
+        let force = if on { BRAKE_TORQUE_NM } else { 0.0 };
+        for joint in &self.joints {
+            if let Some(link) = mb.link_mut(joint.link) {
+                link.joint
+                    .data
+                    .set_motor_velocity(JointAxis::AngX, 0.0, 0.0)
+                    .set_motor_max_force(JointAxis::AngX, force);
+            }
+        }
+    }
+
+    /// Stops the arm's joints where they are (their velocities zeroed), without stepping.
+    pub fn halt(&mut self) {
         let Some((mb, _)) = self.world.multibody_joints.get_mut(self.handle) else {
             return;
         };

@@ -27,10 +27,14 @@ const TABLE_FRICTION: f32 = 0.5;
 #[derive(Debug, Clone, Copy, Default, PartialEq)]
 pub struct ContactForces {
     /// Between the arm (links, hand or fingers) and the table, plus between the links or hand
-    /// and any object: what the robot's collision reflex sees.
+    /// and any object: what the robot's collision reflex sees (with [`Self::fingers_net_n`]
+    /// while the hand is not closing on something).
     pub collision_n: f64,
-    /// Between the fingers and objects: a grasp.
+    /// Between the fingers and objects, every contact's size added: how hard a grasp squeezes.
     pub grasp_n: f64,
+    /// The objects' net push on the fingers (vector sum): a held object's weight, or fingers
+    /// pushed onto or with an object.
+    pub fingers_net_n: f64,
     /// Between the arm and the table alone.
     pub table_n: f64,
 }
@@ -172,6 +176,9 @@ impl RapierArm {
     pub fn contact_forces(&self) -> ContactForces {
         let dt = self.world.integration_parameters.dt;
         let mut forces = ContactForces::default();
+        // The objects' push on the fingers, summed as vectors: a squeeze cancels, fingertips
+        // landing on an object or a held object pressed into the table do not.
+        let mut on_fingers = Vector::ZERO;
         for pair in self.world.narrow_phase.contact_pairs() {
             let (Some(a), Some(b)) = (
                 self.world.colliders.get(pair.collider1),
@@ -193,8 +200,15 @@ impl RapierArm {
                 forces.collision_n += f;
             } else if has(Part::Object) && has(Part::Finger) {
                 forces.grasp_n += f;
+                // The contact impulse pushes collider 2 along the normal, collider 1 against it.
+                let sign = if pa == Part::Finger { -1.0 } else { 1.0 };
+                for m in pair.manifolds() {
+                    let impulse: f32 = m.points.iter().map(|p| p.data.impulse).sum();
+                    on_fingers += m.data.normal * (sign * impulse / dt);
+                }
             }
         }
+        forces.fingers_net_n = f64::from(on_fingers.length());
         forces
     }
 

@@ -5,9 +5,9 @@
 //! spanning the whole footprint), so the width the fingers stop at is the object's width.
 
 use crate::catalog::Primitive;
-use crate::scene::{Scene, SceneObject};
+use crate::scene::SceneObject;
 use shm_types::motion::{GRASP_DEPTH_M, MAX_GRIPPER_WIDTH_M};
-use shm_types::{GroundingResult, ObjectGrounding, Pose};
+use shm_types::{GroundingResult, ObjectGrounding, Pose, SceneTruth};
 
 /// Lowest TCP height above the table, m: the fingertips reach 5 mm below the TCP, and the
 /// controller keeps them its collision margin (1 cm by default) above the table.
@@ -75,17 +75,18 @@ pub fn truth_grasp(object: &SceneObject, table_z_m: f64, margin_m: f64) -> Optio
     })
 }
 
-/// The scene's objects as perception would report them to the controller (centroid, oriented
-/// extent, id), so the controller's collision check keeps motions clear of them when no
-/// perception runs; nothing else in it is meaningful.
-pub fn truth_grounding(scene: &Scene) -> GroundingResult {
+/// The world's objects (`truth`: where they are now, see [`crate::Scene::truth_at`]) as perception
+/// would report them to the controller (centroid, oriented extent, id), so the controller's
+/// collision check keeps motions clear of them when no perception runs; nothing else in it is
+/// meaningful. An object is taken as standing upright on its frame.
+pub fn truth_grounding(truth: &SceneTruth) -> GroundingResult {
     let mut g = GroundingResult::default();
-    for (slot, o) in g.objects.iter_mut().zip(&scene.objects) {
-        let [sx, sy, h] = o.size_m.map(f64::from);
+    for (slot, o) in g.objects.iter_mut().zip(truth.objects()) {
+        let [sx, sy, h] = o.size_m;
         let (major, minor, yaw) = if sx >= sy {
-            (sx, sy, f64::from(o.yaw_rad))
+            (sx, sy, o.yaw_rad)
         } else {
-            (sy, sx, f64::from(o.yaw_rad) + core::f64::consts::FRAC_PI_2)
+            (sy, sx, o.yaw_rad + core::f64::consts::FRAC_PI_2)
         };
         // Fold into (-pi/2, pi/2]: a box's axis has no sign.
         let yaw = yaw - core::f64::consts::PI * (yaw / core::f64::consts::PI).round();
@@ -94,13 +95,10 @@ pub fn truth_grounding(scene: &Scene) -> GroundingResult {
         } else {
             yaw
         };
+        let p = o.position_in_base_m;
         *slot = ObjectGrounding {
             id: u64::from(o.id),
-            centroid_in_base_m: [
-                f64::from(o.position_m[0]),
-                f64::from(o.position_m[1]),
-                f64::from(o.base_z_m) + h / 2.0,
-            ],
+            centroid_in_base_m: [p[0], p[1], p[2] + h / 2.0],
             extent_m: [major, minor, h],
             yaw_rad: yaw,
             ..Default::default()

@@ -115,6 +115,12 @@ fn the_fingers_close_on_a_box_by_contact_or_on_nothing() {
         // Stopped by the box's sides (within a millimetre), not by the command.
         let width = arm.finger_width_m();
         assert!((width - want).abs() < 0.001, "{width} vs {want}");
+        // A squeeze: large contact forces that cancel, so no collision for the reflex.
+        let f = arm.contact_forces();
+        if object.is_some() {
+            assert!(f.grasp_n > 40.0, "{f:?}");
+        }
+        assert!(f.fingers_net_n < 2.0 && f.collision_n < 2.0, "{f:?}");
         if let Some(b) = body {
             let p = arm.body_position_m(b).unwrap();
             assert!(

@@ -7,8 +7,14 @@ use serde_json::Value;
 use std::path::Path;
 use std::time::Duration;
 
+/// One run at a time: each is two processes stepping as fast as the other answers, and the
+/// machine has two cores (run together they starve each other past the robot's 20 lost
+/// commands).
+static ONE_AT_A_TIME: std::sync::Mutex<()> = std::sync::Mutex::new(());
+
 /// Runs `igrasp hil --json args`: its exit code, last-line JSON and log.
 fn hil(args: &[&str]) -> (Option<i32>, Value, String) {
+    let _one = ONE_AT_A_TIME.lock().unwrap_or_else(|e| e.into_inner());
     let mut all = vec!["hil", "--json"];
     all.extend_from_slice(args);
     run_json("igrasp", &all, Duration::from_secs(600))
@@ -38,6 +44,10 @@ fn twenty_pointing_poses_are_held_within_5_mm() {
     assert_eq!(r["point_failures"].as_array().unwrap().len(), 0, "{r}");
     let error = r["point_error_mm_max"].as_f64().unwrap();
     assert!(error < 5.0, "worst pointing error {error} mm");
+    // "Done" means there and still, not swinging through.
+    let at_done = r["point_error_at_done_mm_max"].as_f64().unwrap();
+    assert!(at_done < 5.0, "worst pointing error when done {at_done} mm");
+    assert!(r["grasp_ok"].is_null(), "{r}");
     assert_eq!(
         (r["reflexes"].as_u64(), r["arm_flags"].as_u64()),
         (Some(0), Some(0))

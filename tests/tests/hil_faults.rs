@@ -42,11 +42,17 @@ impl Bench {
 
     fn open(tag: &str) -> Self {
         let prefix = unique_prefix(tag);
+        // Deep buffers on the 1 kHz services, so the test's own subscribers miss no state or
+        // command while it looks elsewhere.
         let config = temp_file(
             "hil_faults.toml",
-            &format!("[controller]\narm_lost_timeout_ms = {ARM_LOST_MS}\n"),
+            &format!(
+                "[controller]\narm_lost_timeout_ms = {ARM_LOST_MS}\n\
+                 [ipc.qos.arm_state]\nbuffer = 256\n\
+                 [ipc.qos.torque_command]\nbuffer = 256\n"
+            ),
         );
-        let mut c = Config::defaults().unwrap();
+        let mut c = Config::load(&config).unwrap();
         c.ipc.prefix = prefix.clone();
         let ipc = Ipc::open("hil_faults_test", &c.ipc).unwrap();
         Self {
@@ -184,7 +190,8 @@ fn a_killed_controller_leaves_the_arm_braked_within_21_ms_and_a_new_one_recovers
     let k = states
         .iter()
         .position(|s| s.error_flags != 0)
-        .expect("a braked state");
+        .filter(|&k| k > 0)
+        .expect("a braked state after an unbraked one");
     let (before, braked) = (&states[k - 1], &states[k]);
     assert_eq!(before.seq + 1, braked.seq, "consecutive states");
     let last = commands

@@ -36,4 +36,5 @@ fn a_30_s_run_keeps_its_commands_and_raises_no_reflex() {
     );
     assert_eq!(r["point_failures"].as_array().unwrap().len(), 0, "{r}");
     assert!(r["points"].as_u64().unwrap() >= 5, "{r}");
+    assert_eq!(r["grasp_ok"], true, "{r}");
 }

@@ -10,12 +10,16 @@ use shm_types::{ArmState, GripperAction};
 /// Panda's reach a few millimetres at the TCP, so "done" pointing means there (0.01 rad let a
 /// shoulder error put the TCP 7 mm off when the motion was reported done), while the static
 /// sag of joint impedance under an unmodelled load of a few hundred grams still counts as
-/// there.
-pub const SETTLE_TOLERANCE_RAD: f64 = 0.003;
+/// there. Joint 7 turns the hand about the TCP and moves it not at all; its stiffness is a
+/// twelfth of the shoulder's, so the real joint's stiction (about 0.3 Nm) alone can hold it
+/// 6 mrad short.
+pub const SETTLE_TOLERANCE_RAD: [f64; DOF] = [0.003, 0.003, 0.003, 0.003, 0.003, 0.003, 0.01];
 /// How slow every joint must be for a motion to count as finished, rad/s.
 pub const SETTLE_VELOCITY_RAD_PER_S: f64 = 0.02;
 /// How long after the plan ends the arm may take to settle, s.
 pub const SETTLE_TIMEOUT_S: f64 = 2.0;
+/// How far under the needed width the fingers may read and still count as open, m.
+pub const OPEN_TOLERANCE_M: f64 = 5e-4;
 /// How long the approach waits for the fingers to open, s.
 pub const OPEN_TIMEOUT_S: f64 = 3.0;
 
@@ -92,10 +96,12 @@ impl Running {
                 }
             }
             if let Segment::AwaitOpen { q, min_width_m } = segment {
-                if arm.gripper_width_m >= *min_width_m {
+                // A hand's widest opening may read a hair under the nominal 0.08 m.
+                let open = arm.gripper_width_m >= *min_width_m - OPEN_TOLERANCE_M;
+                if open {
                     self.fingers_moving = false;
                 }
-                if arm.gripper_width_m < *min_width_m {
+                if !open {
                     self.waited_s += remaining;
                     let outcome =
                         (self.waited_s > OPEN_TIMEOUT_S).then_some(Outcome::GripperNotOpen {
@@ -122,12 +128,20 @@ impl Running {
     fn settle(&mut self, dt_s: f64, arm: &ArmState) -> (JointSample, Option<Outcome>) {
         let goal = self.motion.task.goal();
         self.settle_s += dt_s;
-        let (joint, error_rad) = (0..DOF)
-            .map(|i| (i, (arm.q[i] - goal[i]).abs()))
-            .fold((0, 0.0), |best, e| if e.1 > best.1 { e } else { best });
+        // The joint furthest outside its tolerance (as a fraction of it), and its error.
+        let (joint, error_rad) =
+            (0..DOF)
+                .map(|i| (i, (arm.q[i] - goal[i]).abs()))
+                .fold((0, 0.0), |best, e| {
+                    if e.1 / SETTLE_TOLERANCE_RAD[e.0] > best.1 / SETTLE_TOLERANCE_RAD[best.0] {
+                        e
+                    } else {
+                        best
+                    }
+                });
         // There and still: an arm swinging through the goal is not done yet.
         let still = arm.dq.iter().all(|v| v.abs() <= SETTLE_VELOCITY_RAD_PER_S);
-        let outcome = if error_rad <= SETTLE_TOLERANCE_RAD && still {
+        let outcome = if error_rad <= SETTLE_TOLERANCE_RAD[joint] && still {
             Some(self.missed.unwrap_or(Outcome::Done))
         } else if self.settle_s > SETTLE_TIMEOUT_S {
             Some(Outcome::NotReached {

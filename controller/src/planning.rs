@@ -117,10 +117,7 @@ impl MotionPlanner {
             m.task
                 .segments()
                 .iter()
-                .map(|s| {
-                    let (a, b) = (s.start(), s.goal());
-                    (0..DOF).map(|i| (b[i] - a[i]).abs()).fold(0.0, f64::max)
-                })
+                .map(|s| joint_turns(s).map(|(_, d)| d).fold(0.0, f64::max))
                 .sum()
         };
         let best = candidates
@@ -204,9 +201,7 @@ impl MotionPlanner {
     fn widest_sweep(&self, task: &Task) -> Option<(usize, usize, f64)> {
         let bound = self.config.controller.max_joint_sweep_rad;
         task.segments().iter().enumerate().find_map(|(k, s)| {
-            let (a, b) = (s.start(), s.goal());
-            (0..DOF)
-                .map(|i| (i, (b[i] - a[i]).abs()))
+            joint_turns(s)
                 .find(|(_, d)| *d > bound)
                 .map(|(i, d)| (k, i + 1, d))
         })
@@ -244,6 +239,12 @@ impl MotionPlanner {
             })
             .fold(0.0, f64::max)
     }
+}
+
+/// How far each joint (0-based) turns over `segment`, rad.
+fn joint_turns(segment: &Segment) -> impl Iterator<Item = (usize, f64)> {
+    let (a, b) = (segment.start(), segment.goal());
+    (0..DOF).map(move |i| (i, (b[i] - a[i]).abs()))
 }
 
 /// The planning thread's handle.

@@ -13,8 +13,8 @@ use rand_chacha::ChaCha8Rng;
 use serde_json::{Value, json};
 use shm_types::ipc::Ipc;
 use shm_types::{MotionKind, ObjectPoses};
+use sim::Scene;
 use sim::truth_grasp::{TruthGrasp, truth_grasp};
-use sim::{Catalog, Scene, SceneLayout};
 use std::path::{Path, PathBuf};
 use std::sync::atomic::{AtomicBool, Ordering};
 use std::time::Instant;
@@ -159,15 +159,8 @@ pub struct HilReport {
 }
 
 fn load_scene(options: &HilOptions) -> Result<Scene, HilError> {
-    let catalog = Catalog::builtin().map_err(|e| HilError::Scene(e.to_string()))?;
-    match &options.scene {
-        Some(f) => Scene::load(&catalog, f).map_err(|e| HilError::Scene(e.to_string())),
-        None => Ok(Scene::generate(
-            &catalog,
-            &SceneLayout::default(),
-            options.seed,
-        )),
-    }
+    Scene::from_file_or_seed(options.scene.as_deref(), Some(options.seed))
+        .map_err(|e| HilError::Scene(e.to_string()))
 }
 
 /// `n` graspable objects of the scene spread over their widths (seeded when there are more).

@@ -96,6 +96,20 @@ impl Default for ObjectGrounding {
     }
 }
 
+/// `angle` (rad) turned by whole half turns into (-pi/2, pi/2]: the direction of an axis that
+/// has no sign, as [`ObjectGrounding::yaw_rad`] carries it.
+pub fn axis_angle_rad(angle: f64) -> f64 {
+    use core::f64::consts::{FRAC_PI_2, PI};
+    let a = angle - PI * (angle / PI).round();
+    if a <= -FRAC_PI_2 {
+        a + PI
+    } else if a > FRAC_PI_2 {
+        a - PI
+    } else {
+        a
+    }
+}
+
 impl ObjectGrounding {
     fn check(&self) -> Result<(), Rejection> {
         finite("objects.bbox_px", &self.bbox_px)?;
@@ -204,6 +218,23 @@ impl Validate for GroundingResult {
 #[cfg(test)]
 mod tests {
     use super::*;
+
+    #[test]
+    fn an_axis_angle_folds_into_the_half_open_half_turn() {
+        use core::f64::consts::{FRAC_PI_2, PI};
+        for (angle, folded) in [
+            (0.3, 0.3),
+            (FRAC_PI_2, FRAC_PI_2),
+            (-FRAC_PI_2, FRAC_PI_2),
+            (PI - 0.2, -0.2),
+            (-PI + 0.2, 0.2),
+            (2.0 * PI + 0.4, 0.4),
+            (-3.0 * PI - 0.4, -0.4),
+        ] {
+            let a = axis_angle_rad(angle);
+            assert!((a - folded).abs() < 1e-12, "{angle} -> {a}, not {folded}");
+        }
+    }
 
     #[test]
     fn rejects_too_many_objects_and_bad_numbers() {

@@ -37,7 +37,7 @@ pub use arm::{ArmState, GripperAction, GripperCommand, N_JOINTS, TorqueCommand, 
 pub use camera::{CameraFrameHeader, FrameView, Intrinsics, PinholeCamera, frame_payload_len};
 pub use controller::{ArmRecovery, ControllerMode, ControllerState, FaultCode, StopRequest};
 pub use dialogue::{AnswerKind, DialogueAnswer, DialogueQuestion, NO_OBJECT, Query, QuestionKind};
-pub use grounding::{GraspStatus, GroundingResult, MAX_OBJECTS, ObjectGrounding};
+pub use grounding::{GraspStatus, GroundingResult, MAX_OBJECTS, ObjectGrounding, axis_angle_rad};
 pub use latency::{LatencyTrail, Stage, monotonic_now_ns};
 pub use latency_report::LatencyReport;
 pub use motion::{FailureReason, MotionKind, MotionRequest, MotionState, MotionStatus};

@@ -84,17 +84,8 @@ struct SceneArgs {
 
 impl SceneArgs {
     fn load(&self) -> Result<Scene, ProcessError> {
-        let other = |e: sim::SceneError| ProcessError::Other(e.to_string());
-        let catalog = sim::Catalog::builtin().map_err(other)?;
-        match (&self.scene, self.scene_seed) {
-            (Some(f), _) => Scene::load(&catalog, f).map_err(other),
-            (None, Some(seed)) => Ok(Scene::generate(
-                &catalog,
-                &sim::SceneLayout::default(),
-                seed,
-            )),
-            (None, None) => Scene::default_scene().map_err(other),
-        }
+        Scene::from_file_or_seed(self.scene.as_deref(), self.scene_seed)
+            .map_err(|e| ProcessError::Other(e.to_string()))
     }
 }
 

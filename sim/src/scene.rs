@@ -176,6 +176,17 @@ pub struct Scene {
 }
 
 impl Scene {
+    /// The scene of `file`, else a random one from `seed`, else the default scene, with the
+    /// built-in catalog: what `sim` and `igrasp hil` offer on their command lines.
+    pub fn from_file_or_seed(file: Option<&Path>, seed: Option<u64>) -> Result<Self, SceneError> {
+        let catalog = crate::Catalog::builtin()?;
+        match (file, seed) {
+            (Some(f), _) => Self::load(&catalog, f),
+            (None, Some(seed)) => Ok(Self::generate(&catalog, &SceneLayout::default(), seed)),
+            (None, None) => Self::default_scene(),
+        }
+    }
+
     /// The default scene with the built-in catalog.
     pub fn default_scene() -> Result<Self, SceneError> {
         Self::parse(

@@ -88,13 +88,8 @@ pub fn truth_grounding(truth: &SceneTruth) -> GroundingResult {
         } else {
             (sy, sx, o.yaw_rad + core::f64::consts::FRAC_PI_2)
         };
-        // Fold into (-pi/2, pi/2]: a box's axis has no sign.
-        let yaw = yaw - core::f64::consts::PI * (yaw / core::f64::consts::PI).round();
-        let yaw = if yaw <= -core::f64::consts::FRAC_PI_2 {
-            yaw + core::f64::consts::PI
-        } else {
-            yaw
-        };
+        // A box's axis has no sign.
+        let yaw = shm_types::axis_angle_rad(yaw);
         let p = o.position_in_base_m;
         *slot = ObjectGrounding {
             id: u64::from(o.id),

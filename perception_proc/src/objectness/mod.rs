@@ -89,18 +89,7 @@ impl Cluster {
     }
 }
 
-/// `angle` (rad) turned by a half turn, if needed, into (-pi/2, pi/2]: the direction of an
-/// axis that has no sign.
-pub fn axis_angle_rad(angle: f64) -> f64 {
-    use std::f64::consts::{FRAC_PI_2, PI};
-    if angle > FRAC_PI_2 {
-        angle - PI
-    } else if angle <= -FRAC_PI_2 {
-        angle + PI
-    } else {
-        angle
-    }
-}
+pub use shm_types::axis_angle_rad;
 
 /// The objectness stage. Buffers are sized for the frame and reused.
 #[derive(Debug)]

@@ -6,7 +6,7 @@ set -euo pipefail
 cd "$(dirname "$0")/.."
 n=${1:-1000}
 seed=${2:-1}
-cargo build --release --quiet -p planner_proc --bin disambig
+cargo build --release --quiet -p igrasp --bin disambig
 bin=target/release/disambig
 dir=$(mktemp -d)
 trap 'rm -rf "$dir"' EXIT

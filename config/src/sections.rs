@@ -289,6 +289,14 @@ pub struct PlannerConfig {
     pub point_yes_probability: f64,
     /// RandAsk grasps once max(b) reaches this.
     pub randask_confidence: f64,
+    /// How long the robot waits for an answer before asking again, and again before it gives
+    /// up and goes home, s.
+    pub answer_timeout_s: f64,
+    /// How long a running dialogue goes without a grounding (perception publishes one every
+    /// frame) before the robot says it cannot see and goes home, s.
+    pub perception_timeout_s: f64,
+    /// Grasps tried per query before the robot gives up.
+    pub max_grasp_attempts: u32,
     /// Attributes that can be asked about, in tie-break order.
     pub attributes: Vec<AttributeConfig>,
 }
@@ -350,6 +358,19 @@ impl PlannerConfig {
             0.0,
             1.0,
         )?;
+        c.range(
+            "planner.answer_timeout_s",
+            self.answer_timeout_s,
+            0.1,
+            600.0,
+        )?;
+        c.range(
+            "planner.perception_timeout_s",
+            self.perception_timeout_s,
+            0.1,
+            60.0,
+        )?;
+        c.range("planner.max_grasp_attempts", self.max_grasp_attempts, 1, 10)?;
         c.range(
             "planner.attributes (count)",
             self.attributes.len(),
@@ -510,6 +531,9 @@ impl PerceptionConfig {
 pub struct SimConfig {
     /// Probability that the simulated user answers truthfully.
     pub user_reliability: f64,
+    /// Probability that the simulated user answers a question with a fresh description of its
+    /// target instead ("the one next to the bowl").
+    pub user_description_rate: f64,
     /// Seed of every random choice in the simulation.
     pub seed: u64,
     /// The fake arm's physics.
@@ -542,7 +566,13 @@ pub enum ArmClock {
 
 impl SimConfig {
     fn check(&self, c: &Checker) -> Result<(), ConfigError> {
-        c.range("sim.user_reliability", self.user_reliability, 0.0, 1.0)
+        c.range("sim.user_reliability", self.user_reliability, 0.0, 1.0)?;
+        c.range(
+            "sim.user_description_rate",
+            self.user_description_rate,
+            0.0,
+            1.0,
+        )
     }
 }
 
@@ -611,11 +641,13 @@ pub struct QosTable {
     pub scene_truth: ServiceQos,
     /// Where the simulated world's objects are now.
     pub object_poses: ServiceQos,
+    /// What the dialogue did and believed.
+    pub dialogue_event: ServiceQos,
 }
 
 impl QosTable {
     /// Every entry with its key, in declaration order.
-    pub fn entries(&self) -> [(&'static str, &ServiceQos); 15] {
+    pub fn entries(&self) -> [(&'static str, &ServiceQos); 16] {
         [
             ("camera_frames", &self.camera_frames),
             ("grounding", &self.grounding),
@@ -632,6 +664,7 @@ impl QosTable {
             ("arm_recovery", &self.arm_recovery),
             ("scene_truth", &self.scene_truth),
             ("object_poses", &self.object_poses),
+            ("dialogue_event", &self.dialogue_event),
         ]
     }
 }

@@ -6,13 +6,20 @@
 //! `igrasp arm ...` checks and moves the arm through a running controller ([`arm_cli`]).
 
 pub mod arm_cli;
+pub mod episode_play;
+pub mod eval;
+pub mod eval_configurations;
+pub mod eval_run;
 pub mod hil;
 pub mod hil_driver;
 pub mod latency_plot;
 pub mod model_report;
 pub mod perception_eval;
 pub mod profile;
+pub mod run_pictures;
+pub mod run_watch;
 pub mod supervisor;
+pub mod terminal_user;
 
 pub use profile::{ProcessSpec, Profile};
 pub use supervisor::{LaunchError, ProcessExit, RunReport, SupervisorConfig};

@@ -32,6 +32,17 @@ enum Command {
         /// Directory of the process binaries (default: the launcher's own).
         #[arg(long, value_name = "DIR")]
         bin_dir: Option<PathBuf>,
+        /// Who answers the robot: the simulated user, or a person typing at this terminal
+        /// (demo profile; the run ends when the dialogue does).
+        #[arg(long, value_enum, default_value = "sim")]
+        user: User,
+        /// Say the robot's words aloud through espeak-ng too (with --user terminal).
+        #[arg(long)]
+        speak: bool,
+        /// Folder for the demo's pictures (camera with boxes, belief bars, joints, verdict);
+        /// default demo_runs/<unix time>/, named at the end of the run.
+        #[arg(long, value_name = "DIR")]
+        pictures: Option<PathBuf>,
     },
     /// Kinematics and dynamics of an arm URDF at one configuration.
     Model {
@@ -64,6 +75,10 @@ enum Command {
     /// of the table, grasp seeded objects, and report the arm's and the controller's figures.
     /// Exit 0 only when the run completed without a reflex.
     Hil(igrasp::hil::HilArgs),
+    /// The paper's Table III on the fake robot: seeded configurations (8-10 objects, a target,
+    /// an ambiguous query) each run through the whole system with the simulated user; success
+    /// is the target lifted in the gripper. Progress on stderr, one JSON object last.
+    Eval(igrasp::eval::EvalArgs),
     /// Print the effective configuration as TOML.
     Config {
         /// TOML file overriding any subset of the defaults.
@@ -86,6 +101,15 @@ enum Command {
         #[arg(long)]
         json: bool,
     },
+}
+
+/// Who answers the robot.
+#[derive(Debug, Clone, Copy, PartialEq, Eq, clap::ValueEnum)]
+enum User {
+    /// `sim user`: knows its target from the world's truth.
+    Sim,
+    /// A person typing at the launcher's terminal.
+    Terminal,
 }
 
 #[derive(Subcommand)]
@@ -167,6 +191,43 @@ fn print_report(json: &serde_json::Value, ok: bool) -> ExitCode {
     }
 }
 
+fn eval(args: &igrasp::eval::EvalArgs) -> ExitCode {
+    if let Some(file) = &args.write_configurations {
+        let written = igrasp::eval::configurations(args).and_then(|c| {
+            igrasp::eval_configurations::EvalConfigurations {
+                seed: args.seed,
+                configuration: c,
+            }
+            .save(file)
+            .map_err(Into::into)
+        });
+        return match written {
+            Ok(()) => ExitCode::SUCCESS,
+            Err(e) => {
+                eprintln!("[igrasp] {e}");
+                ExitCode::from(2)
+            }
+        };
+    }
+    let Some(bin_dir) = args.bin_dir.clone().or_else(supervisor::own_bin_dir) else {
+        eprintln!("[igrasp] cannot locate the process binaries; pass --bin-dir");
+        return ExitCode::FAILURE;
+    };
+    match igrasp::eval::run(args, bin_dir) {
+        Ok((json, table)) => {
+            if let Some(t) = table {
+                print!("{t}");
+            }
+            println!("{json}");
+            ExitCode::SUCCESS
+        }
+        Err(e) => {
+            eprintln!("[igrasp] {e}");
+            ExitCode::from(2)
+        }
+    }
+}
+
 fn main() -> ExitCode {
     match Args::parse().command {
         Command::Arm {
@@ -179,10 +240,25 @@ fn main() -> ExitCode {
             config,
             duration,
             bin_dir,
+            user,
+            speak,
+            pictures,
         } => {
-            if let Err(e) = igrasp_config::Config::load_for_process(config.as_deref()) {
-                eprintln!("[igrasp] {e}");
+            let loaded = match igrasp_config::Config::load_for_process(config.as_deref()) {
+                Ok(c) => c,
+                Err(e) => {
+                    eprintln!("[igrasp] {e}");
+                    return ExitCode::from(2);
+                }
+            };
+            if user == User::Terminal && profile != Profile::Demo {
+                eprintln!("[igrasp] --user terminal needs the demo profile");
                 return ExitCode::from(2);
+            }
+            if speak && !igrasp::terminal_user::espeak_available() {
+                eprintln!(
+                    "[igrasp] --speak: espeak-ng is not installed; the questions are printed only"
+                );
             }
             let stop = Arc::new(AtomicBool::new(false));
             for signal in [signal_hook::consts::SIGINT, signal_hook::consts::SIGTERM] {
@@ -199,7 +275,63 @@ fn main() -> ExitCode {
                 duration: duration.map(Duration::from_secs_f64),
                 ..SupervisorConfig::new(bin_dir, config)
             };
-            match supervisor::run(profile.processes(), &supervision, &stop) {
+            let processes: Vec<_> = profile
+                .processes()
+                .iter()
+                .copied()
+                .filter(|p| user == User::Sim || p.name != "user")
+                .collect();
+            let outcome = std::thread::scope(|scope| {
+                let run = scope.spawn(|| supervisor::run(&processes, &supervision, &stop));
+                let watcher = (profile == Profile::Demo).then(|| {
+                    let dir = pictures.clone().unwrap_or_else(|| {
+                        let now = std::time::SystemTime::now()
+                            .duration_since(std::time::UNIX_EPOCH)
+                            .map_or(0, |d| d.as_secs());
+                        PathBuf::from(format!("demo_runs/{now}"))
+                    });
+                    let (loaded, stop) = (&loaded, &stop);
+                    scope.spawn(move || {
+                        let verdict = shm_types::ipc::Ipc::open("igrasp_watch", &loaded.ipc)
+                            .map_err(|e| e.to_string())
+                            .and_then(|ipc| {
+                                igrasp::run_watch::watch_demo(&ipc, loaded, stop, &dir)
+                            });
+                        match verdict {
+                            Ok(v) => {
+                                eprintln!("[igrasp] pictures in {}", dir.display());
+                                eprintln!("[igrasp] {v}");
+                            }
+                            Err(e) => eprintln!("[igrasp] watching the demo: {e}"),
+                        }
+                    })
+                });
+                if user == User::Terminal {
+                    let talked = shm_types::ipc::Ipc::open("igrasp_terminal", &loaded.ipc)
+                        .map_err(|e| e.to_string())
+                        .and_then(|ipc| {
+                            igrasp::terminal_user::run(&ipc, &stop, speak)
+                                .map_err(|e| e.to_string())
+                        });
+                    if let Err(e) = talked {
+                        eprintln!("[igrasp] terminal user: {e}");
+                    }
+                    stop.store(true, std::sync::atomic::Ordering::Relaxed);
+                }
+                let report = run.join();
+                // The run is over: the watcher writes what it saw.
+                stop.store(true, std::sync::atomic::Ordering::Relaxed);
+                if let Some(w) = watcher {
+                    let _ = w.join();
+                }
+                report.unwrap_or_else(|_| {
+                    Err(igrasp::LaunchError::Spawn {
+                        name: "supervisor",
+                        source: std::io::Error::other("the supervisor thread panicked"),
+                    })
+                })
+            });
+            match outcome {
                 Ok(report) => {
                     for exit in &report.exits {
                         eprintln!("[igrasp] {}: {}", exit.name, exit.status);
@@ -291,6 +423,7 @@ fn main() -> ExitCode {
                 }
             }
         }
+        Command::Eval(args) => eval(&args),
         Command::Config { config } => {
             match igrasp_config::Config::load_for_process(config.as_deref()) {
                 Ok(c) => {

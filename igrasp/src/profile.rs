@@ -9,22 +9,33 @@ pub struct ProcessSpec {
     pub binary: &'static str,
     /// Arguments before the common ones.
     pub args: &'static [&'static str],
+    /// Scheduling niceness (0 normal, up to 19 lowest). The camera and perception burst for
+    /// tens of milliseconds a frame; niced, they never starve the 1 kHz pair of a core, as a
+    /// deployment's real-time priorities would ensure (on 2 cores an un-niced render stalled
+    /// the fake arm for 10 ms and the controller latched `arm_lost`).
+    pub nice: i32,
 }
 
 const fn spec(
     name: &'static str,
     binary: &'static str,
     args: &'static [&'static str],
+    nice: i32,
 ) -> ProcessSpec {
-    ProcessSpec { name, binary, args }
+    ProcessSpec {
+        name,
+        binary,
+        args,
+        nice,
+    }
 }
 
-const ARM: ProcessSpec = spec("arm", "sim", &["arm"]);
-const CONTROLLER: ProcessSpec = spec("controller", "controller", &[]);
-const CAMERA: ProcessSpec = spec("camera", "sim", &["camera"]);
-const PERCEPTION: ProcessSpec = spec("perception", "perception_proc", &[]);
-const PLANNER: ProcessSpec = spec("planner", "planner_proc", &[]);
-const USER: ProcessSpec = spec("user", "sim", &["user"]);
+const ARM: ProcessSpec = spec("arm", "sim", &["arm"], 0);
+const CONTROLLER: ProcessSpec = spec("controller", "controller", &[], 0);
+const CAMERA: ProcessSpec = spec("camera", "sim", &["camera"], 10);
+const PERCEPTION: ProcessSpec = spec("perception", "perception_proc", &[], 10);
+const PLANNER: ProcessSpec = spec("planner", "planner_proc", &[], 0);
+const USER: ProcessSpec = spec("user", "sim", &["user"], 0);
 
 /// A named set of processes.
 #[derive(Debug, Clone, Copy, PartialEq, Eq, clap::ValueEnum)]

@@ -8,6 +8,7 @@ use std::os::unix::process::{CommandExt, ExitStatusExt};
 use std::path::{Path, PathBuf};
 use std::process::{Child, Command, ExitStatus, Stdio};
 use std::sync::atomic::{AtomicBool, Ordering};
+use std::sync::{Arc, Mutex};
 use std::time::{Duration, Instant};
 
 /// The log line a process prints once its services are open (see `shm_types::process`).
@@ -30,6 +31,9 @@ pub struct SupervisorConfig {
     pub extra_args: Vec<(&'static str, Vec<String>)>,
     /// Environment variables set for every process.
     pub env: Vec<(&'static str, String)>,
+    /// Write each process's log to `<dir>/<name>.log` and the supervisor's to
+    /// `<dir>/igrasp.log` instead of the launcher's stderr (None: stderr, prefixed).
+    pub log_dir: Option<PathBuf>,
 }
 
 impl SupervisorConfig {
@@ -43,6 +47,30 @@ impl SupervisorConfig {
             duration: None,
             extra_args: Vec::new(),
             env: Vec::new(),
+            log_dir: None,
+        }
+    }
+
+    /// Where the log of `name` goes: its file in `log_dir`, or None for stderr.
+    fn log_file(&self, name: &str) -> Option<Arc<Mutex<std::fs::File>>> {
+        let dir = self.log_dir.as_ref()?;
+        let file = std::fs::OpenOptions::new()
+            .create(true)
+            .append(true)
+            .open(dir.join(format!("{name}.log")))
+            .ok()?;
+        Some(Arc::new(Mutex::new(file)))
+    }
+
+    /// Logs one line of the supervisor's own.
+    fn log(&self, line: &str) {
+        match self.log_file("igrasp") {
+            Some(file) => {
+                if let Ok(mut f) = file.lock() {
+                    let _ = writeln!(f, "[igrasp] {line}");
+                }
+            }
+            None => log(line),
         }
     }
 }
@@ -123,13 +151,23 @@ fn forward(
     index: usize,
     pipe: impl Read + Send + 'static,
     events: Sender<Event>,
+    file: Option<Arc<Mutex<std::fs::File>>>,
 ) {
     std::thread::spawn(move || {
         for line in BufReader::new(pipe).lines().map_while(Result::ok) {
             if line.contains(READY_MARKER) {
                 let _ = events.send(Event::Ready(index));
             }
-            let _ = writeln!(std::io::stderr().lock(), "[{name}] {line}");
+            match &file {
+                Some(f) => {
+                    if let Ok(mut f) = f.lock() {
+                        let _ = writeln!(f, "[{name}] {line}");
+                    }
+                }
+                None => {
+                    let _ = writeln!(std::io::stderr().lock(), "[{name}] {line}");
+                }
+            }
         }
     });
 }
@@ -162,11 +200,16 @@ fn spawn(
         command.arg("--config").arg(file);
     }
     command.envs(config.env.iter().map(|(k, v)| (k, v)));
-    // SAFETY: prctl is async-signal-safe; it makes the child get SIGTERM if the launcher dies,
-    // so no process outlives a killed launcher.
+    let nice = spec.nice;
+    // SAFETY: prctl and setpriority are async-signal-safe system calls. The first makes the
+    // child get SIGTERM if the launcher dies, so no process outlives a killed launcher; the
+    // second lowers the child's priority (a failure leaves it at normal priority).
     unsafe {
-        command.pre_exec(|| {
+        command.pre_exec(move || {
             libc::prctl(libc::PR_SET_PDEATHSIG, libc::SIGTERM);
+            if nice != 0 {
+                libc::setpriority(libc::PRIO_PROCESS, 0, nice);
+            }
             Ok(())
         });
     }
@@ -175,12 +218,13 @@ fn spawn(
         source,
     })?;
     let pid = child.id() as libc::pid_t;
-    log(&format!("started {} (pid {pid})", spec.name));
+    config.log(&format!("started {} (pid {pid})", spec.name));
+    let file = config.log_file(spec.name);
     if let Some(out) = child.stdout.take() {
-        forward(spec.name, index, out, events.clone());
+        forward(spec.name, index, out, events.clone(), file.clone());
     }
     if let Some(err) = child.stderr.take() {
-        forward(spec.name, index, err, events.clone());
+        forward(spec.name, index, err, events.clone(), file);
     }
     let exited = events.clone();
     std::thread::spawn(move || {
@@ -210,7 +254,7 @@ pub fn run(
         match spawn(index, spec, config, &tx) {
             Ok(r) => running.push(r),
             Err(e) => {
-                stop_all(&mut running, &rx, config.stop_grace);
+                stop_all(&mut running, &rx, config);
                 return Err(e);
             }
         }
@@ -228,7 +272,7 @@ pub fn run(
                     break 'start;
                 }
                 Err(_) if Instant::now() > deadline => {
-                    log(&format!(
+                    config.log(&format!(
                         "{} did not report ready within {:?}",
                         spec.name, config.ready_timeout
                     ));
@@ -241,7 +285,7 @@ pub fn run(
     }
 
     if failure.is_none() && !stop.load(Ordering::Relaxed) {
-        log(&format!("all {} processes ready", running.len()));
+        config.log(&format!("all {} processes ready", running.len()));
         let end = config.duration.map(|d| Instant::now() + d);
         while !stop.load(Ordering::Relaxed) && end.is_none_or(|e| Instant::now() < e) {
             if let Ok(Event::Exited(i, status)) = rx.recv_timeout(poll) {
@@ -256,12 +300,12 @@ pub fn run(
             .exit
             .map(describe)
             .map_or_else(|| "not ready".to_owned(), |(s, _)| s);
-        log(&format!(
+        config.log(&format!(
             "{} stopped the run ({status}); stopping the others",
             running[i].spec.name
         ));
     }
-    stop_all(&mut running, &rx, config.stop_grace);
+    stop_all(&mut running, &rx, config);
 
     let exits: Vec<ProcessExit> = running
         .iter()
@@ -285,7 +329,8 @@ pub fn run(
 /// Stops the live processes one at a time in reverse start order (consumers before what they
 /// consume; the process started first stops last): SIGTERM, then SIGKILL if it is still alive
 /// after `grace`, and waits for it before the next.
-fn stop_all(running: &mut [Running], events: &Receiver<Event>, grace: Duration) {
+fn stop_all(running: &mut [Running], events: &Receiver<Event>, config: &SupervisorConfig) {
+    let grace = config.stop_grace;
     for k in (0..running.len()).rev() {
         if running[k].exit.is_some() {
             continue;
@@ -296,7 +341,7 @@ fn stop_all(running: &mut [Running], events: &Receiver<Event>, grace: Duration) 
         let mut killed = false;
         while running[k].exit.is_none() {
             if !killed && Instant::now() > deadline {
-                log(&format!(
+                config.log(&format!(
                     "{} ignored SIGTERM for {grace:?}; sending SIGKILL",
                     running[k].spec.name
                 ));

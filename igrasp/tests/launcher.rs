@@ -62,6 +62,8 @@ fn a_dead_process_stops_the_rest_and_is_named() {
 
 #[test]
 fn the_demo_profile_runs_the_pipeline_end_to_end() {
+    let pictures =
+        std::env::temp_dir().join(format!("igrasp_demo_pictures_{}", std::process::id()));
     let config = shared_machine_config();
     let config = config.to_str().unwrap();
     let mut l = launcher(&[
@@ -72,6 +74,8 @@ fn the_demo_profile_runs_the_pipeline_end_to_end() {
         "30",
         "--config",
         config,
+        "--pictures",
+        pictures.to_str().unwrap(),
     ]);
     let status = l.wait_exit(Duration::from_secs(90));
     let log = l.log_text();
@@ -93,13 +97,29 @@ fn the_demo_profile_runs_the_pipeline_end_to_end() {
     assert!(log.contains("objects=6"), "{log}");
     assert!(log.contains("green at middle-right"), "{log}");
     // "give me the apple" leaves the two apples: one colour question offering only their
-    // colours, answered "green", then the grasp, which the controller executes to the end.
+    // colours, answered in words with "green", then the grasp, which the controller executes
+    // to the end, and the verdict.
     assert!(
-        log.contains("asks: what is the color of your target, red or green?"),
+        log.contains("says: what is the color of your target, red or green?")
+            || log.contains("says: what is the color of your target, green or red?"),
         "{log}"
     );
-    assert!(log.contains("heard: green"), "{log}");
+    assert!(
+        log.lines()
+            .any(|l| l.starts_with("[planner]") && l.contains("heard: ") && l.contains("green")),
+        "{log}"
+    );
     assert!(log.contains("decided: grasp object"), "{log}");
+    assert!(
+        log.contains("grasped the green apple, the target"),
+        "the verdict line:\n{log}"
+    );
+    assert!(log.contains("[igrasp] pictures in "), "{log}");
+    for file in ["camera.svg", "belief.svg", "joints.svg", "verdict.txt"] {
+        let bytes = std::fs::metadata(pictures.join(file)).map_or(0, |m| m.len());
+        assert!(bytes > 100, "{file}: {bytes} bytes");
+    }
+    let _ = std::fs::remove_dir_all(&pictures);
     let grasp_done = log.lines().any(|l| {
         l.starts_with("[controller]") && l.contains("state=Done") && l.contains("request=1")
     });

@@ -45,6 +45,7 @@ fn run(args: &Args) -> Result<(), ProcessError> {
                 groundings.send_with(|g: &mut GroundingResult| {
                     // The trail is the request's: it times query to grounding.
                     g.query_id = query.query_id;
+                    g.query_revision = query.revision;
                     g.trail = query.trail;
                     if let Err(e) = perception.reground(query.text.as_str(), g) {
                         g.n_objects = 0;
@@ -64,6 +65,7 @@ fn run(args: &Args) -> Result<(), ProcessError> {
         let Some(view) = newest.view() else { continue };
         groundings.send_with(|g: &mut GroundingResult| {
             g.query_id = query.query_id;
+            g.query_revision = query.revision;
             g.trail = view.header.trail;
             match perception.process(&view, query.text.as_str(), g) {
                 Ok(()) => published += 1,

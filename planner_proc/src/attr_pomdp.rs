@@ -8,8 +8,9 @@
 //! Memory: one belief array per tree level on the stack; nothing is allocated.
 
 use crate::belief::Belief;
+use crate::belief::MIN_NORMALISER;
 use crate::model::{Action, ObservationModel, Rewards, argmax};
-use crate::search::{Best, Beta, branch, weigh};
+use crate::search::{Best, Beta, leaf_branch, mass_and_max, weigh_argmax};
 use igrasp_config::PlannerConfig;
 
 /// The Attr-POMDP planner.
@@ -51,8 +52,13 @@ impl AttrPomdp {
 
     /// Root Q-values at `belief`, with the attributes in the bit mask `used` already asked.
     pub fn q_values(&self, model: &ObservationModel, belief: &Belief, used: u32) -> AttrQValues {
-        let beta = belief.as_array();
         let (xb, max) = argmax(belief.probabilities());
+        let root = Node {
+            beta: belief.as_array(),
+            mass: 1.0,
+            xb,
+            max,
+        };
         let mut ask_attribute = [None; crate::model::MAX_ATTRIBUTES];
         if self.depth > 0 {
             for (a, q) in ask_attribute
@@ -61,12 +67,12 @@ impl AttrPomdp {
                 .take(model.n_attributes)
             {
                 if used & (1 << a) == 0 {
-                    *q = Some(self.ask_attribute(model, beta, 1.0, self.depth, used, a));
+                    *q = Some(self.ask_attribute(model, &root, self.depth, used, a));
                 }
             }
         }
         let point = if self.depth > 0 {
-            self.ask_point(model, beta, 1.0, self.depth, used, xb)
+            self.ask_point(model, &root, self.depth, used)
         } else {
             f64::NEG_INFINITY
         };
@@ -92,72 +98,113 @@ impl AttrPomdp {
     }
 
     /// `mass * V(beta / mass, depth)`.
-    fn value(&self, m: &ObservationModel, beta: &Beta, mass: f64, depth: u32, used: u32) -> f64 {
-        let (xb, max) = argmax(&beta[..m.n]);
-        let mut best = self.rewards.grasp_value(max, mass);
+    ///
+    /// Only the largest value matters here, so a question is not searched when even perfect
+    /// knowledge after it (grasping right with all the mass) could not beat the best value
+    /// found: the result is exactly the full search's. The root ([`Self::q_values`]) searches
+    /// every question, as its Q-values are reported.
+    fn value(&self, m: &ObservationModel, node: &Node<'_>, depth: u32, used: u32) -> f64 {
+        let mut best = self.rewards.grasp_value(node.max, node.mass);
         if depth == 0 {
             return best;
         }
+        let r = &self.rewards;
+        let ceiling = |ask: f64| (ask + r.grasp_correct.max(r.grasp_wrong)) * node.mass;
         for a in 0..m.n_attributes {
-            if used & (1 << a) == 0 {
-                best = best.max(self.ask_attribute(m, beta, mass, depth, used, a));
+            if used & (1 << a) == 0 && ceiling(r.ask_attribute) > best {
+                best = best.max(self.ask_attribute(m, node, depth, used, a));
             }
         }
-        best.max(self.ask_point(m, beta, mass, depth, used, xb))
+        if ceiling(r.ask_point) > best {
+            best = best.max(self.ask_point(m, node, depth, used));
+        }
+        best
     }
 
     fn ask_attribute(
         &self,
         m: &ObservationModel,
-        beta: &Beta,
-        mass: f64,
+        node: &Node<'_>,
         depth: u32,
         used: u32,
         a: usize,
     ) -> f64 {
         let table = &m.attributes[a];
-        let used = used | (1 << a);
-        let mut child = [0.0; shm_types::MAX_OBJECTS];
-        let mut q = self.rewards.ask_attribute * mass;
-        for o in 0..table.m {
-            let l = &table.likelihood[o];
-            let child_mass = weigh(beta, m.n, |x| l[x], &mut child);
-            q += branch(beta, mass, &child, child_mass, |b, z| {
-                self.value(m, b, z, depth - 1, used)
-            });
-        }
-        q
+        let q = self.rewards.ask_attribute * node.mass;
+        let answers = (0..table.m).map(|o| &table.likelihood[o]);
+        q + self.answers(
+            m,
+            node,
+            depth,
+            used | (1 << a),
+            answers.map(|l| move |x: usize| l[x]),
+        )
     }
 
-    fn ask_point(
+    fn ask_point(&self, m: &ObservationModel, node: &Node<'_>, depth: u32, used: u32) -> f64 {
+        let (yes, xb) = (m.point_yes, node.xb);
+        let w = move |said_yes: bool| {
+            move |x: usize| {
+                if (x == xb) == said_yes {
+                    yes
+                } else {
+                    1.0 - yes
+                }
+            }
+        };
+        let q = self.rewards.ask_point * node.mass;
+        q + self.answers(m, node, depth, used, [w(true), w(false)].into_iter())
+    }
+
+    /// `sum_o p(o | b, a) V(b'_o, depth - 1)` over the answers whose likelihoods are `answers`.
+    fn answers<W: Fn(usize) -> f64>(
         &self,
         m: &ObservationModel,
-        beta: &Beta,
-        mass: f64,
+        node: &Node<'_>,
         depth: u32,
         used: u32,
-        xb: usize,
+        answers: impl Iterator<Item = W>,
     ) -> f64 {
-        let yes = m.point_yes;
+        let mut q = 0.0;
+        if depth == 1 {
+            // The children are leaves, most of the tree: their values need only their mass and
+            // largest entry, no stored belief.
+            let parent_leaf = self.rewards.grasp_value(node.max, node.mass);
+            for w in answers {
+                let (z, top) = mass_and_max(node.beta, m.n, w);
+                q += leaf_branch(node.mass, parent_leaf, z, top, |top, z| {
+                    self.rewards.grasp_value(top, z)
+                });
+            }
+            return q;
+        }
         let mut child = [0.0; shm_types::MAX_OBJECTS];
-        let mut q = self.rewards.ask_point * mass;
-        for said_yes in [true, false] {
-            let child_mass = weigh(
-                beta,
-                m.n,
-                |x| {
-                    if (x == xb) == said_yes {
-                        yes
-                    } else {
-                        1.0 - yes
-                    }
-                },
-                &mut child,
-            );
-            q += branch(beta, mass, &child, child_mass, |b, z| {
-                self.value(m, b, z, depth - 1, used)
-            });
+        for w in answers {
+            let (mass, xb, max) = weigh_argmax(node.beta, m.n, w, &mut child);
+            if mass.is_nan() || mass <= 0.0 {
+                continue;
+            }
+            // The branch rule of `search::branch`: a refused update keeps the parent's belief.
+            q += if mass < MIN_NORMALISER * node.mass {
+                mass / node.mass * self.value(m, node, depth - 1, used)
+            } else {
+                let child = Node {
+                    beta: &child,
+                    mass,
+                    xb,
+                    max,
+                };
+                self.value(m, &child, depth - 1, used)
+            };
         }
         q
     }
+}
+
+/// A belief of the search: unnormalised entries, their mass, and the largest entry x_b.
+struct Node<'a> {
+    beta: &'a Beta,
+    mass: f64,
+    xb: usize,
+    max: f64,
 }

@@ -1,34 +1,93 @@
-//! The live dialogue: grounding results and answers in, questions and motion requests out.
-//! A stage with no I/O; `planner_proc` runs it between its subscribers and publishers.
+//! The live dialogue: groundings, answers, motion statuses and the clock in; questions, motion
+//! requests, re-grounding requests and dialogue events out. A stage with no I/O; `planner_proc`
+//! runs it between its subscribers and publishers, tests and the evaluation drive it directly.
+//!
+//! One query at a time. Its first grounding starts it; the method's policy decides each turn.
+//! Answers are words ([`crate::answer_parser`]); a new description of the target is grounded
+//! again and fused into the belief; an answer that says nothing, or none within
+//! `planner.answer_timeout_s`, is asked once more. A failed grasp is said and lowers that
+//! object's belief, and the dialogue goes on. Without groundings for
+//! `planner.perception_timeout_s` the robot says it cannot see and goes home.
 //!
 //! Only attributes with a wire code ([`shm_types::Attribute`]: colour, location) can be asked
 //! live; further configured attributes need a grounding source and are skipped here.
 
-use crate::attr_pomdp::AttrPomdp;
+use crate::answer_parser::{Expected, ParsedAnswer, parse_answer};
 use crate::belief::Belief;
+use crate::dialogue_speech as speech;
 use crate::model::{Action, Answer, AttributeTable, MAX_ATTRIBUTES, ObservationModel};
-use crate::policy::History;
+use crate::policy::{History, Method, Policy};
 use crate::prepared::{AttributeSetError, colour_location_indices};
 use igrasp_config::PlannerConfig;
 use shm_types::vocabulary::location_distribution;
 use shm_types::{
-    AnswerKind, Attribute, DialogueAnswer, DialogueQuestion, GraspStatus, GroundingResult,
-    LatencyTrail, MotionKind, MotionRequest, MotionState, MotionStatus, NO_OBJECT, ObjectGrounding,
-    Pose, QuestionKind, Stage, Text, WireCode,
+    AnswerKind, Attribute, DialogueAnswer, DialogueEvent, DialogueEventKind, DialogueQuestion,
+    FailureReason, GraspStatus, GroundingResult, LatencyTrail, MotionRequest, MotionState,
+    MotionStatus, NO_OBJECT, Query, QuestionKind, Stage, Text, WireCode,
 };
 
-/// What the dialogue wants published.
+/// Weight every candidate keeps when a re-grounding is fused, so one description cannot rule
+/// out an object the earlier answers favour.
+const REGROUND_FLOOR: f64 = 0.05;
+
+/// A failed grasp multiplies that object's belief by this.
+const FAILED_GRASP_WEIGHT: f64 = 0.25;
+
+/// Re-grounded objects match the dialogue's within this distance of their centroids, m.
+const REGROUND_MATCH_M: f64 = 0.05;
+
+/// Most events one step emits.
+pub const MAX_STEP_EVENTS: usize = 4;
+
+/// What the dialogue wants published, in order: `said`, `question`, `reground`, `motion`.
 #[derive(Debug, Clone, Default, PartialEq)]
 pub struct DialogueStep {
+    /// Something the robot says before anything else (why a grasp failed, that it gives up).
+    pub said: Option<DialogueQuestion>,
     /// A question for the user.
     pub question: Option<DialogueQuestion>,
-    /// A motion for the arm (pointing with a question, or the final grasp).
+    /// Ground the target again with the user's new description.
+    pub reground: Option<Query>,
+    /// A motion for the arm (pointing with a question, a grasp, home).
     pub motion: Option<MotionRequest>,
-    /// Set when the dialogue ended with a grasp: (object index, questions asked).
-    pub finished: Option<(usize, u32)>,
+    /// What happened, for logs, evaluation and pictures.
+    pub events: heapless::Vec<DialogueEvent, MAX_STEP_EVENTS>,
+    /// Set when the dialogue decided to grasp: (object index, questions asked).
+    pub grasping: Option<(usize, u32)>,
     /// Set when the dialogue ended on an object the gripper cannot take: (object index, why).
     /// The robot points at it and says so instead of grasping.
     pub declined: Option<(usize, GraspStatus)>,
+}
+
+impl DialogueStep {
+    /// Whether the step publishes nothing.
+    pub fn is_empty(&self) -> bool {
+        *self == Self::default()
+    }
+}
+
+/// What the dialogue waits for.
+#[derive(Debug, Clone, Copy)]
+enum Waiting {
+    /// Nothing yet: the next turn is being planned.
+    Deciding,
+    /// The arm points (request `request_id`) before `question` is asked.
+    Pointing {
+        request_id: u64,
+        question: DialogueQuestion,
+        action: Action,
+    },
+    /// An answer to `question`, asked at `asked_ns`; `reasked` once it was asked again.
+    Answer {
+        question: DialogueQuestion,
+        action: Action,
+        asked_ns: u64,
+        reasked: bool,
+    },
+    /// The grounding of the description the answer to `action` gave.
+    Regrounding { revision: u32, action: Action },
+    /// The grasp of `object` (request `request_id`).
+    Grasp { request_id: u64, object: usize },
 }
 
 struct Session {
@@ -38,15 +97,17 @@ struct Session {
     codes: [Attribute; MAX_ATTRIBUTES],
     belief: Belief,
     history: History,
-    pending: Option<(u64, Action)>,
-    /// "Do you mean this one?" waits for the pointing motion with this request id.
-    deferred: Option<(u64, DialogueQuestion)>,
+    waiting: Waiting,
     trail: LatencyTrail,
+    last_grounding_ns: u64,
+    revision: u32,
+    grasp_attempts: u32,
 }
 
 /// The dialogue of one query at a time.
 pub struct Dialogue {
-    planner: AttrPomdp,
+    method: Method,
+    policy: Box<dyn Policy>,
     config: PlannerConfig,
     session: Option<Session>,
     finished_query: u64,
@@ -54,12 +115,22 @@ pub struct Dialogue {
 }
 
 impl Dialogue {
-    /// A dialogue planned by Attr-POMDP with `config`; refused, like the offline benchmark
-    /// refuses it, if "color" or "location" do not keep the wire vocabularies.
+    /// A dialogue planned by Attr-POMDP with `config`.
     pub fn new(config: &PlannerConfig) -> Result<Self, AttributeSetError> {
+        Self::with_method(config, Method::Attr, 1)
+    }
+
+    /// A dialogue planned by `method` (`seed` drives RandAsk); refused, like the offline
+    /// benchmark refuses it, if "color" or "location" do not keep the wire vocabularies.
+    pub fn with_method(
+        config: &PlannerConfig,
+        method: Method,
+        seed: u64,
+    ) -> Result<Self, AttributeSetError> {
         colour_location_indices(config)?;
         Ok(Self {
-            planner: AttrPomdp::new(config),
+            method,
+            policy: method.policy(config, seed),
             config: config.clone(),
             session: None,
             finished_query: 0,
@@ -67,31 +138,384 @@ impl Dialogue {
         })
     }
 
+    /// The method planning the questions.
+    pub fn method(&self) -> Method {
+        self.method
+    }
+
     /// The current belief, if a dialogue is running.
     pub fn belief(&self) -> Option<&Belief> {
         self.session.as_ref().map(|s| &s.belief)
     }
 
-    /// Starts the dialogue of a new query from its first grounding; later groundings of the same
-    /// query are ignored (the scene is held fixed while asking).
-    pub fn on_grounding(&mut self, g: &GroundingResult) -> DialogueStep {
-        let running = self
-            .session
-            .as_ref()
-            .is_some_and(|s| s.query_id == g.query_id);
-        if g.query_id == 0 || g.n_objects == 0 || running || g.query_id == self.finished_query {
+    /// Whether a dialogue is running.
+    pub fn is_running(&self) -> bool {
+        self.session.is_some()
+    }
+
+    /// Starts the dialogue of a new query from its first grounding; fuses the grounding of a
+    /// re-grounding the dialogue asked for; otherwise notes that perception is alive (the scene
+    /// is held fixed while asking).
+    pub fn on_grounding(&mut self, g: &GroundingResult, now_ns: u64) -> DialogueStep {
+        if let Some(s) = self.session.as_mut()
+            && s.query_id == g.query_id
+        {
+            s.last_grounding_ns = now_ns;
+            return match s.waiting {
+                Waiting::Regrounding { revision, action } if g.query_revision == revision => {
+                    fuse_regrounding(s, g);
+                    count_question(s, action);
+                    let mut step = DialogueStep::default();
+                    push_event(
+                        &mut step,
+                        s,
+                        DialogueEventKind::Regrounded,
+                        None,
+                        Text::default(),
+                        now_ns,
+                    );
+                    self.next_action(step, now_ns)
+                }
+                _ => DialogueStep::default(),
+            };
+        }
+        if g.query_id == 0 || g.n_objects == 0 || g.query_id == self.finished_query {
             return DialogueStep::default();
         }
+        let (model, codes) = self.model_of(g);
+        self.policy.reset();
+        let s = Session {
+            query_id: g.query_id,
+            grounding: Box::new(*g),
+            model,
+            codes,
+            belief: Belief::from_scores(&scores_of(g)),
+            history: History::default(),
+            waiting: Waiting::Deciding,
+            trail: g.trail,
+            last_grounding_ns: now_ns,
+            revision: g.query_revision,
+            grasp_attempts: 0,
+        };
+        let mut step = DialogueStep::default();
+        push_event(
+            &mut step,
+            &s,
+            DialogueEventKind::Started,
+            None,
+            Text::default(),
+            now_ns,
+        );
+        self.session = Some(s);
+        self.next_action(step, now_ns)
+    }
+
+    /// Reads the user's answer to the pending question and plans the next turn.
+    pub fn on_answer(&mut self, a: &DialogueAnswer, now_ns: u64) -> DialogueStep {
+        let Some(s) = self.session.as_mut() else {
+            return DialogueStep::default();
+        };
+        let Waiting::Answer {
+            question,
+            action,
+            reasked,
+            ..
+        } = s.waiting
+        else {
+            return DialogueStep::default();
+        };
+        if a.query_id != s.query_id || a.question_id != question.question_id {
+            return DialogueStep::default();
+        }
+        let mut step = DialogueStep::default();
+        let expected = match action {
+            Action::AskAttribute(k) if s.codes[k] == Attribute::Color => Expected::Colour,
+            Action::AskAttribute(_) => Expected::Location,
+            _ => Expected::YesNo,
+        };
+        let parsed = match a.kind() {
+            Ok(AnswerKind::Yes) => ParsedAnswer::Yes,
+            Ok(AnswerKind::No) => ParsedAnswer::No,
+            Ok(AnswerKind::AttributeValue) => coded_value(a),
+            _ => parse_answer(a.text.as_str(), expected),
+        };
+        match parsed {
+            ParsedAnswer::Yes | ParsedAnswer::No => {
+                let answer = if parsed == ParsedAnswer::Yes {
+                    Answer::Yes
+                } else {
+                    Answer::No
+                };
+                self.policy.observe(&s.model, &mut s.belief, action, answer);
+            }
+            ParsedAnswer::Values { colour, location } => {
+                for (code, value) in [(Attribute::Color, colour), (Attribute::Location, location)] {
+                    let (Some(v), Some(k)) = (value, s.codes.iter().position(|c| *c == code))
+                    else {
+                        continue;
+                    };
+                    let asked = Action::AskAttribute(k);
+                    // The asked attribute goes through the policy; a value volunteered for
+                    // another attribute is evidence all the same.
+                    if asked == action {
+                        self.policy.observe(
+                            &s.model,
+                            &mut s.belief,
+                            asked,
+                            Answer::Value(v.into()),
+                        );
+                    } else if k < s.model.n_attributes {
+                        s.belief.update(&s.model, asked, Answer::Value(v.into()));
+                    }
+                }
+            }
+            ParsedAnswer::Description => {
+                s.revision += 1;
+                let mut query = Query {
+                    query_id: s.query_id,
+                    revision: s.revision,
+                    text: a.text,
+                    trail: s.trail,
+                    ..Default::default()
+                };
+                query.trail.stamp(Stage::Asked);
+                step.reground = Some(query);
+                s.waiting = Waiting::Regrounding {
+                    revision: s.revision,
+                    action,
+                };
+                push_event(
+                    &mut step,
+                    s,
+                    DialogueEventKind::Regrounding,
+                    None,
+                    a.text,
+                    now_ns,
+                );
+                return step;
+            }
+            ParsedAnswer::Unintelligible if !reasked => {
+                push_event(&mut step, s, DialogueEventKind::Heard, None, a.text, now_ns);
+                let mut again = question;
+                again.text = Text::new("Sorry, I didn't understand. ");
+                again.text.push_str(question.text.as_str());
+                s.waiting = Waiting::Answer {
+                    question,
+                    action,
+                    asked_ns: now_ns,
+                    reasked: true,
+                };
+                push_event(
+                    &mut step,
+                    s,
+                    DialogueEventKind::Asked,
+                    question_object(&again),
+                    again.text,
+                    now_ns,
+                );
+                step.question = Some(again);
+                return step;
+            }
+            // Asked twice and still nothing: the turn is spent, the next one is planned.
+            ParsedAnswer::Unintelligible => {}
+        }
+        count_question(s, action);
+        // The belief after the answer, for the pictures of a run.
+        push_event(&mut step, s, DialogueEventKind::Heard, None, a.text, now_ns);
+        self.next_action(step, now_ns)
+    }
+
+    /// Asks the pointing question once the arm points (or failed to: the words still tell),
+    /// and follows the grasp: done ends the dialogue, a failure is said and the dialogue goes on.
+    pub fn on_motion_status(&mut self, status: &MotionStatus, now_ns: u64) -> DialogueStep {
+        let Some(s) = self.session.as_mut() else {
+            return DialogueStep::default();
+        };
+        let state = status.state();
+        if !matches!(state, Ok(MotionState::Done | MotionState::Failed)) {
+            return DialogueStep::default();
+        }
+        let mut step = DialogueStep::default();
+        match s.waiting {
+            Waiting::Pointing {
+                request_id,
+                question,
+                action,
+            } if request_id == status.request_id => {
+                s.waiting = Waiting::Answer {
+                    question,
+                    action,
+                    asked_ns: now_ns,
+                    reasked: false,
+                };
+                push_event(
+                    &mut step,
+                    s,
+                    DialogueEventKind::Asked,
+                    question_object(&question),
+                    question.text,
+                    now_ns,
+                );
+                step.question = Some(question);
+                step
+            }
+            Waiting::Grasp { request_id, object } if request_id == status.request_id => {
+                if state == Ok(MotionState::Done) {
+                    push_event(
+                        &mut step,
+                        s,
+                        DialogueEventKind::Grasped,
+                        Some(object),
+                        Text::default(),
+                        now_ns,
+                    );
+                    self.end();
+                    return step;
+                }
+                s.grasp_attempts += 1;
+                let reason = status.reason().unwrap_or(FailureReason::None);
+                let words = speech::grasp_failure_words(reason, status.detail.as_str());
+                push_event(
+                    &mut step,
+                    s,
+                    DialogueEventKind::GraspFailed,
+                    Some(object),
+                    words,
+                    now_ns,
+                );
+                // A faulted arm waits for a person to recover it: no second try.
+                if reason == FailureReason::ControllerFault {
+                    let mut said = words;
+                    said.push_str(". I stop here until my arm is recovered.");
+                    return self.give_up(step, said, now_ns);
+                }
+                if s.grasp_attempts >= self.config.max_grasp_attempts {
+                    let mut said = words;
+                    said.push_str(". I have tried enough and stop here.");
+                    return self.give_up(step, said, now_ns);
+                }
+                let mut said = speech::question(
+                    s.query_id,
+                    u64::from(s.history.questions),
+                    s.trail,
+                    QuestionKind::Inform,
+                    words,
+                );
+                said.pointed_object = object as u32;
+                step.said = Some(said);
+                // A missed grasp may take on a second try; a plan refused for this object (out of
+                // reach, in collision) will be refused again: the next object is tried.
+                if reason == FailureReason::GraspMissed {
+                    s.belief.reweight(|x| {
+                        if x == object {
+                            FAILED_GRASP_WEIGHT
+                        } else {
+                            1.0
+                        }
+                    });
+                } else {
+                    s.belief.reject(object);
+                }
+                self.next_action(step, now_ns)
+            }
+            _ => step,
+        }
+    }
+
+    /// The clock: asks again when no answer came in time, then gives up; gives up when
+    /// perception has gone quiet. Call it every loop turn.
+    pub fn on_tick(&mut self, now_ns: u64) -> DialogueStep {
+        let Some(s) = self.session.as_mut() else {
+            return DialogueStep::default();
+        };
+        let step = DialogueStep::default();
+        let perception_ns = secs_to_ns(self.config.perception_timeout_s);
+        let grasping = matches!(s.waiting, Waiting::Grasp { .. });
+        if !grasping && now_ns.saturating_sub(s.last_grounding_ns) > perception_ns {
+            let said =
+                Text::new("I can't see the table any more: my perception stopped. I'm going home.");
+            return self.give_up(step, said, now_ns);
+        }
+        let Waiting::Answer {
+            question,
+            action,
+            asked_ns,
+            reasked,
+        } = s.waiting
+        else {
+            return step;
+        };
+        if now_ns.saturating_sub(asked_ns) <= secs_to_ns(self.config.answer_timeout_s) {
+            return step;
+        }
+        if reasked {
+            let said = Text::new("I didn't hear an answer, so I stop here and go home.");
+            return self.give_up(step, said, now_ns);
+        }
+        let mut step = step;
+        let mut again = question;
+        again.text = Text::new("Sorry, I didn't hear you. ");
+        again.text.push_str(question.text.as_str());
+        s.waiting = Waiting::Answer {
+            question,
+            action,
+            asked_ns: now_ns,
+            reasked: true,
+        };
+        push_event(
+            &mut step,
+            s,
+            DialogueEventKind::Asked,
+            question_object(&again),
+            again.text,
+            now_ns,
+        );
+        step.question = Some(again);
+        step
+    }
+
+    /// Says `said`, goes home and ends the dialogue.
+    fn give_up(&mut self, mut step: DialogueStep, said: Text, now_ns: u64) -> DialogueStep {
+        let Some(s) = self.session.as_ref() else {
+            return step;
+        };
+        push_event(&mut step, s, DialogueEventKind::GaveUp, None, said, now_ns);
+        step.said = Some(speech::question(
+            s.query_id,
+            u64::from(s.history.questions),
+            s.trail,
+            QuestionKind::Inform,
+            said,
+        ));
+        step.motion = Some(speech::go_home(self.next_request_id, s.trail));
+        self.next_request_id += 1;
+        self.end();
+        step
+    }
+
+    fn end(&mut self) {
+        if let Some(s) = self.session.take() {
+            self.finished_query = s.query_id;
+        }
+    }
+
+    /// The observation model of a grounding: colour rows from its colour probabilities,
+    /// location rows from where the objects are in the image.
+    fn model_of(&self, g: &GroundingResult) -> (ObservationModel, [Attribute; MAX_ATTRIBUTES]) {
         let (w, h) = (f64::from(g.image_size_px[0]), f64::from(g.image_size_px[1]));
         let eps = self.config.attribute_noise;
-        let mut tables = Vec::with_capacity(MAX_ATTRIBUTES);
+        let mut tables = [AttributeTable::new(1); MAX_ATTRIBUTES];
         let mut codes = [Attribute::Color; MAX_ATTRIBUTES];
+        let mut n = 0;
         for a in &self.config.attributes {
             let code = match a.name.as_str() {
                 "color" => Attribute::Color,
                 "location" => Attribute::Location,
                 _ => continue,
             };
+            if n == MAX_ATTRIBUTES {
+                break;
+            }
             let mut t = AttributeTable::new(code.values().len());
             for (x, o) in g.objects().iter().enumerate() {
                 match code {
@@ -99,113 +523,41 @@ impl Dialogue {
                     Attribute::Location => t.set_row(
                         x,
                         &location_distribution(
-                            o.centre_px[0] / w,
-                            o.centre_px[1] / h,
+                            o.centre_px[0] / w.max(1.0),
+                            o.centre_px[1] / h.max(1.0),
                             self.config.location_lambda,
                         ),
                         eps,
                     ),
                 }
             }
-            if tables.len() < MAX_ATTRIBUTES {
-                codes[tables.len()] = code;
-                tables.push(t);
-            }
+            codes[n] = code;
+            tables[n] = t;
+            n += 1;
         }
-        let colour = codes[..tables.len()]
-            .iter()
-            .position(|c| *c == Attribute::Color);
-        let location = codes[..tables.len()]
-            .iter()
-            .position(|c| *c == Attribute::Location);
+        let position = |c: Attribute| codes[..n].iter().position(|k| *k == c);
         let model = ObservationModel::new(
             g.objects().len(),
-            &tables,
+            &tables[..n],
             self.config.point_yes_probability,
-            colour.zip(location),
+            position(Attribute::Color).zip(position(Attribute::Location)),
         );
-        let scores: Vec<f64> = g.objects().iter().map(|o| o.target_score).collect();
-        self.session = Some(Session {
-            query_id: g.query_id,
-            grounding: Box::new(*g),
-            model,
-            codes,
-            belief: Belief::from_scores(&scores),
-            history: History::default(),
-            pending: None,
-            deferred: None,
-            trail: g.trail,
-        });
-        self.next_action()
+        (model, codes)
     }
 
-    /// Folds in the user's answer to the pending question and plans the next action.
-    pub fn on_answer(&mut self, a: &DialogueAnswer) -> DialogueStep {
+    /// Plans the next turn and adds it to `step`.
+    fn next_action(&mut self, mut step: DialogueStep, now_ns: u64) -> DialogueStep {
         let Some(s) = self.session.as_mut() else {
-            return DialogueStep::default();
+            return step;
         };
-        let Some((question_id, action)) = s.pending else {
-            return DialogueStep::default();
-        };
-        if a.query_id != s.query_id || a.question_id != question_id {
-            return DialogueStep::default();
-        }
-        s.pending = None;
-        let answer = match a.kind() {
-            Ok(AnswerKind::Yes) => Some(Answer::Yes),
-            Ok(AnswerKind::No) => Some(Answer::No),
-            // An answer about another attribute than the one asked carries no usable value.
-            Ok(AnswerKind::AttributeValue) => match action {
-                Action::AskAttribute(k) if s.codes[k].code() == a.attribute => {
-                    Some(Answer::Value(usize::from(a.value)))
-                }
-                _ => None,
-            },
-            _ => None,
-        };
-        if let Some(answer) = answer {
-            s.belief.update(&s.model, action, answer);
-        }
-        s.history.questions += 1;
-        if let Action::AskAttribute(k) = action {
-            s.history.used_attributes |= 1 << k;
-        }
-        self.next_action()
-    }
-
-    /// Releases the pointing question once the arm points (or failed to: the question is asked
-    /// anyway, the user can still tell from the words).
-    pub fn on_motion_status(&mut self, status: &MotionStatus) -> DialogueStep {
-        let Some(s) = self.session.as_mut() else {
-            return DialogueStep::default();
-        };
-        let finished = matches!(status.state(), Ok(MotionState::Done | MotionState::Failed));
-        match s.deferred {
-            Some((request_id, question)) if request_id == status.request_id && finished => {
-                s.deferred = None;
-                DialogueStep {
-                    question: Some(question),
-                    ..Default::default()
-                }
-            }
-            _ => DialogueStep::default(),
-        }
-    }
-
-    fn next_action(&mut self) -> DialogueStep {
-        let Some(s) = self.session.as_mut() else {
-            return DialogueStep::default();
-        };
-        let mut action = self
-            .planner
-            .decide(&s.model, &s.belief, s.history.used_attributes);
+        let mut action = self.policy.decide(&s.model, &s.belief, &s.history);
         if action.is_question() && s.history.questions >= self.config.question_cap {
             action = Action::Grasp(s.belief.best().0);
         }
         let mut trail = s.trail;
         trail.stamp(Stage::Decided);
         let question_id = u64::from(s.history.questions);
-        let mut step = DialogueStep::default();
+        let request_id = self.next_request_id;
         match action {
             Action::Grasp(i) if !s.grounding.objects[i].is_graspable() => {
                 // Never grasp what perception says the gripper cannot take: point and say why.
@@ -222,125 +574,215 @@ impl Dialogue {
                         "I can't pick this one up: there is no room for my fingers around it"
                     }
                 };
-                let mut q = question(s.query_id, question_id, trail, QuestionKind::Inform, text);
+                let mut q = speech::question(
+                    s.query_id,
+                    question_id,
+                    trail,
+                    QuestionKind::Inform,
+                    Text::new(text),
+                );
                 q.pointed_object = i as u32;
+                push_event(
+                    &mut step,
+                    s,
+                    DialogueEventKind::Declined,
+                    Some(i),
+                    q.text,
+                    now_ns,
+                );
                 step.question = Some(q);
-                step.motion = Some(point_at(self.next_request_id, o, trail));
+                step.motion = Some(speech::point_at(request_id, o, trail));
                 self.next_request_id += 1;
                 step.declined = Some((i, why));
-                self.finished_query = s.query_id;
-                self.session = None;
+                self.end();
             }
             Action::Grasp(i) => {
-                let o = &s.grounding.objects[i];
-                step.motion = Some(MotionRequest {
-                    request_id: self.next_request_id,
-                    object_id: o.id,
-                    target_in_base: o.grasp_in_base,
-                    gripper_width_m: o.grasp_width_m,
-                    grasp_force_n: 60.0,
-                    speed_fraction: 0.3,
-                    trail,
-                    kind: MotionKind::Grasp as u8,
-                    ..Default::default()
-                });
+                step.motion = Some(speech::grasp(request_id, &s.grounding.objects[i], trail));
                 self.next_request_id += 1;
-                step.finished = Some((i, s.history.questions));
-                self.finished_query = s.query_id;
-                self.session = None;
+                step.grasping = Some((i, s.history.questions));
+                s.waiting = Waiting::Grasp {
+                    request_id,
+                    object: i,
+                };
+                push_event(
+                    &mut step,
+                    s,
+                    DialogueEventKind::Grasping,
+                    Some(i),
+                    Text::default(),
+                    now_ns,
+                );
             }
             Action::AskAttribute(k) => {
                 let code = s.codes[k];
-                let offered = offered_values(&s.model.attributes[k], &s.belief);
-                let words: Vec<&str> = offered
-                    .iter()
-                    .map(|&v| code.values()[usize::from(v)])
-                    .collect();
-                let text = format!(
-                    "what is the {} of your target, {}?",
-                    code.name(),
-                    words.join(" or ")
-                );
-                let mut q = question(
+                let (offered, n) = speech::offered_values(&s.model.attributes[k], &s.belief);
+                let mut words = [""; speech::MAX_OFFERED];
+                for (w, &v) in words.iter_mut().zip(&offered[..n]) {
+                    *w = code.values()[usize::from(v)];
+                }
+                let text = speech::attribute_question(code.name(), &words[..n]);
+                let mut q = speech::question(
                     s.query_id,
                     question_id,
                     trail,
                     QuestionKind::AskAttribute,
-                    &text,
+                    text,
                 );
                 q.attribute = code.code();
-                q.n_offered = offered.len() as u8;
-                q.offered_values[..offered.len()].copy_from_slice(&offered);
+                q.n_offered = n as u8;
+                q.offered_values[..n].copy_from_slice(&offered[..n]);
+                s.waiting = Waiting::Answer {
+                    question: q,
+                    action,
+                    asked_ns: now_ns,
+                    reasked: false,
+                };
+                push_event(&mut step, s, DialogueEventKind::Asked, None, q.text, now_ns);
                 step.question = Some(q);
-                s.pending = Some((question_id, action));
             }
-            Action::AskPoint(i) | Action::Describe(i) => {
+            Action::Describe(i) => {
+                let top = |c: Attribute| {
+                    s.codes[..s.model.n_attributes]
+                        .iter()
+                        .position(|k| *k == c)
+                        .map_or(0, |k| s.model.attributes[k].top_value(i))
+                };
+                let (colour, cell) = (top(Attribute::Color), top(Attribute::Location));
+                let text = speech::describe_question(colour, cell);
+                let mut q = speech::question(
+                    s.query_id,
+                    question_id,
+                    trail,
+                    QuestionKind::AskDescribe,
+                    text,
+                );
+                q.pointed_object = i as u32;
+                q.n_offered = 2;
+                q.offered_values[..2].copy_from_slice(&[colour as u8, cell as u8]);
+                s.waiting = Waiting::Answer {
+                    question: q,
+                    action,
+                    asked_ns: now_ns,
+                    reasked: false,
+                };
+                push_event(
+                    &mut step,
+                    s,
+                    DialogueEventKind::Asked,
+                    Some(i),
+                    q.text,
+                    now_ns,
+                );
+                step.question = Some(q);
+            }
+            Action::AskPoint(i) => {
                 let o = &s.grounding.objects[i];
-                let mut q = question(
+                let mut q = speech::question(
                     s.query_id,
                     question_id,
                     trail,
                     QuestionKind::AskPoint,
-                    "do you mean this one?",
+                    Text::new("do you mean this one?"),
                 );
                 q.pointed_object = i as u32;
                 // Asked once the arm points; see `on_motion_status`.
-                s.deferred = Some((self.next_request_id, q));
-                step.motion = Some(point_at(self.next_request_id, o, trail));
+                s.waiting = Waiting::Pointing {
+                    request_id,
+                    question: q,
+                    action,
+                };
+                step.motion = Some(speech::point_at(request_id, o, trail));
                 self.next_request_id += 1;
-                s.pending = Some((question_id, Action::AskPoint(i)));
             }
         }
         step
     }
 }
 
-/// A request to point at `o`.
-fn point_at(request_id: u64, o: &ObjectGrounding, trail: LatencyTrail) -> MotionRequest {
-    MotionRequest {
-        request_id,
-        object_id: o.id,
-        target_in_base: Pose {
-            translation_m: o.centroid_in_base_m,
-            ..Pose::IDENTITY
+/// A coded attribute answer as parsed values.
+fn coded_value(a: &DialogueAnswer) -> ParsedAnswer {
+    match Attribute::decode("answer.attribute", a.attribute) {
+        Ok(Attribute::Color) => ParsedAnswer::Values {
+            colour: Some(a.value),
+            location: None,
         },
-        speed_fraction: 0.3,
-        trail,
-        kind: MotionKind::PointAt as u8,
-        ..Default::default()
+        Ok(Attribute::Location) => ParsedAnswer::Values {
+            colour: None,
+            location: Some(a.value),
+        },
+        Err(_) => ParsedAnswer::Unintelligible,
     }
 }
 
-fn question(
-    query_id: u64,
-    question_id: u64,
-    trail: LatencyTrail,
-    kind: QuestionKind,
-    text: &str,
-) -> DialogueQuestion {
-    DialogueQuestion {
-        query_id,
-        question_id,
-        trail,
-        pointed_object: NO_OBJECT,
+/// The question was asked and answered (usefully or not).
+fn count_question(s: &mut Session, action: Action) {
+    s.history.questions += 1;
+    if let Action::AskAttribute(k) = action {
+        s.history.used_attributes |= 1 << k;
+    }
+}
+
+fn question_object(q: &DialogueQuestion) -> Option<usize> {
+    (q.pointed_object != NO_OBJECT).then_some(q.pointed_object as usize)
+}
+
+/// Fuses the scores of a re-grounding into the belief: each candidate is weighted by the score
+/// of the re-grounded object at its place (objects are matched by centroid, as a newer frame
+/// may list them in another order), plus [`REGROUND_FLOOR`].
+fn fuse_regrounding(s: &mut Session, g: &GroundingResult) {
+    let fresh = Belief::from_scores(&scores_of(g));
+    let mine = s.grounding.objects();
+    let theirs = g.objects();
+    let neutral = 1.0 / theirs.len().max(1) as f64;
+    let weight = |x: usize| {
+        let c = mine[x].centroid_in_base_m;
+        let nearest = theirs
+            .iter()
+            .enumerate()
+            .map(|(y, o)| {
+                let d = o.centroid_in_base_m;
+                (
+                    y,
+                    ((c[0] - d[0]).powi(2) + (c[1] - d[1]).powi(2) + (c[2] - d[2]).powi(2)).sqrt(),
+                )
+            })
+            .filter(|(_, d)| *d < REGROUND_MATCH_M)
+            .min_by(|a, b| a.1.total_cmp(&b.1));
+        REGROUND_FLOOR + nearest.map_or(neutral, |(y, _)| fresh.probabilities()[y])
+    };
+    s.belief.reweight(weight);
+}
+
+fn scores_of(g: &GroundingResult) -> heapless::Vec<f64, { shm_types::MAX_OBJECTS }> {
+    g.objects().iter().map(|o| o.target_score).collect()
+}
+
+fn push_event(
+    step: &mut DialogueStep,
+    s: &Session,
+    kind: DialogueEventKind,
+    object: Option<usize>,
+    text: Text,
+    now_ns: u64,
+) {
+    let mut e = DialogueEvent {
+        query_id: s.query_id,
+        time_ns: now_ns,
         kind: kind as u8,
-        text: Text::new(text),
+        questions: s.history.questions,
+        object: object.map_or(NO_OBJECT, |o| o as u32),
+        n_objects: s.belief.len() as u32,
+        text,
         ..Default::default()
+    };
+    e.belief = *s.belief.as_array();
+    for (c, o) in e.centroid_in_base_m.iter_mut().zip(s.grounding.objects()) {
+        *c = o.centroid_in_base_m;
     }
+    // A step emits at most a handful; a full list drops the rest rather than fail the turn.
+    let _ = step.events.push(e);
 }
 
-/// The top values of the likely objects ("red or green"), most likely object first, at most 4.
-fn offered_values(table: &AttributeTable, belief: &Belief) -> Vec<u8> {
-    let p = belief.probabilities();
-    let (_, max) = belief.best();
-    let mut order: Vec<usize> = (0..p.len()).filter(|&x| p[x] >= 0.1 * max).collect();
-    order.sort_by(|&a, &b| p[b].total_cmp(&p[a]));
-    let mut offered: Vec<u8> = Vec::with_capacity(4);
-    for x in order {
-        let v = table.top_value(x) as u8;
-        if !offered.contains(&v) && offered.len() < 4 {
-            offered.push(v);
-        }
-    }
-    offered
+fn secs_to_ns(s: f64) -> u64 {
+    (s * 1e9) as u64
 }

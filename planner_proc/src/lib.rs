@@ -2,15 +2,19 @@
 //!
 //! The dialogue side of igrasp: the Attr-POMDP planner ([`AttrPomdp`]), the four baselines it is
 //! compared with ([`ObjectPomdp`] for FETCH and INGRESS, [`RandAsk`], [`Reg`]), the episode format
-//! and generator, and the simulation that plays them ([`simulation`]). Searches allocate nothing
+//! and generator. Searches allocate nothing
 //! and keep their beliefs in fixed arrays sized for [`shm_types::MAX_OBJECTS`].
 //!
-//! The `disambig` binary generates episodes, benchmarks the methods on them and prints Q-values;
-//! the `planner_proc` binary follows the live pipeline.
+//! The `planner_proc` binary runs the live dialogue ([`Dialogue`]) on the robot; it links
+//! nothing of the simulation. The offline benchmark (`disambig`) and the evaluation harness live
+//! in the `igrasp` crate, beside the simulated user.
 
+pub mod answer_parser;
 mod attr_pomdp;
 pub mod belief;
+mod colour_words;
 mod dialogue;
+pub mod dialogue_speech;
 pub mod episode;
 pub mod generator;
 pub mod model;
@@ -19,7 +23,6 @@ pub mod policy;
 pub mod prepared;
 mod scene_summary;
 mod search;
-pub mod simulation;
 
 pub use attr_pomdp::{AttrPomdp, AttrQValues};
 pub use belief::Belief;

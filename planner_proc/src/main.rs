@@ -2,12 +2,12 @@
 
 use clap::Parser;
 use core::time::Duration;
-use planner_proc::{Dialogue, DialogueStep, SceneSummary};
+use planner_proc::{Dialogue, DialogueStep, Method, SceneSummary};
 use shm_types::ipc::{IpcError, Publisher};
 use shm_types::process::{CommonArgs, Process, ProcessError, exit_with};
 use shm_types::{
-    DialogueAnswer, DialogueQuestion, GroundingResult, LatencyReport, MotionRequest, MotionStatus,
-    Query, Stage, monotonic_now_ns,
+    DialogueAnswer, DialogueEvent, DialogueQuestion, GroundingResult, LatencyReport, MotionRequest,
+    MotionStatus, Query, Stage, monotonic_now_ns,
 };
 use std::process::ExitCode;
 
@@ -17,32 +17,53 @@ use std::process::ExitCode;
 struct Args {
     #[command(flatten)]
     common: CommonArgs,
+    /// How the robot disambiguates: Attr-POMDP or one of the paper's baselines.
+    #[arg(long, value_enum, default_value = "attr")]
+    method: Method,
+}
+
+/// Where a step's samples go.
+struct Outputs {
+    questions: Publisher<DialogueQuestion>,
+    regroundings: Publisher<Query>,
+    motions: Publisher<MotionRequest>,
+    events: Publisher<DialogueEvent>,
+}
+
+impl Outputs {
+    fn publish(&self, step: DialogueStep) -> Result<(), IpcError> {
+        for e in &step.events {
+            tracing::info!(
+                query = e.query_id,
+                questions = e.questions,
+                object = ?e.object(),
+                belief = ?e.belief().iter().map(|p| (p * 1000.0).round() / 1000.0).collect::<Vec<_>>(),
+                "{:?} {}",
+                e.kind(),
+                e.text.as_str()
+            );
+            self.events.send(*e)?;
+        }
+        for q in [step.said, step.question].into_iter().flatten() {
+            tracing::info!(question = q.question_id, "says: {}", q.text.as_str());
+            self.questions.send(q)?;
+        }
+        if let Some(q) = step.reground {
+            tracing::info!(revision = q.revision, "grounds again: {}", q.text.as_str());
+            self.regroundings.send(q)?;
+        }
+        if let Some((object, asked)) = step.grasping {
+            tracing::info!(object, questions = asked, "decided: grasp object {object}");
+        }
+        if let Some(m) = step.motion {
+            self.motions.send(m)?;
+        }
+        Ok(())
+    }
 }
 
 fn main() -> ExitCode {
     exit_with(run(&Args::parse()))
-}
-
-fn publish(
-    step: DialogueStep,
-    questions: &Publisher<DialogueQuestion>,
-    motions: &Publisher<MotionRequest>,
-) -> Result<(), IpcError> {
-    if let Some(q) = step.question {
-        tracing::info!(question = q.question_id, "asks: {}", q.text.as_str());
-        questions.send(q)?;
-    }
-    if let Some((object, asked)) = step.finished {
-        tracing::info!(
-            object,
-            questions = asked,
-            "decided: grasp object {object} after {asked} questions"
-        );
-    }
-    if let Some(m) = step.motion {
-        motions.send(m)?;
-    }
-    Ok(())
 }
 
 fn run(args: &Args) -> Result<(), ProcessError> {
@@ -51,18 +72,25 @@ fn run(args: &Args) -> Result<(), ProcessError> {
     let mut groundings = p.ipc.subscriber::<GroundingResult>()?;
     let mut answers = p.ipc.subscriber::<DialogueAnswer>()?;
     let mut statuses = p.ipc.subscriber::<MotionStatus>()?;
-    let questions = p.ipc.publisher::<DialogueQuestion>()?;
-    let motions = p.ipc.publisher::<MotionRequest>()?;
-    let mut dialogue =
-        Dialogue::new(&p.config.planner).map_err(|e| ProcessError::Other(e.to_string()))?;
+    let out = Outputs {
+        questions: p.ipc.publisher()?,
+        regroundings: p.ipc.publisher()?,
+        motions: p.ipc.publisher()?,
+        events: p.ipc.publisher()?,
+    };
+    let mut dialogue = Dialogue::with_method(&p.config.planner, args.method, p.config.sim.seed)
+        .map_err(|e| ProcessError::Other(e.to_string()))?;
+    tracing::info!(method = args.method.name(), "dialogue");
     let mut perceived = LatencyReport::new("captured->perceived");
     let mut delivered = LatencyReport::new("perceived->planner");
     p.ready();
 
     while p.ipc.wait(Duration::from_millis(2)) {
-        if let Some(query) = queries.receive_latest()? {
+        out.publish(dialogue.on_tick(monotonic_now_ns()))?;
+        while let Some(query) = queries.receive()? {
             tracing::info!(
                 query_id = query.query_id,
+                revision = query.revision,
                 text = query.text.as_str(),
                 "query"
             );
@@ -77,8 +105,9 @@ fn run(args: &Args) -> Result<(), ProcessError> {
                 g.trail.at(Stage::Perceived).unwrap_or(0),
                 monotonic_now_ns(),
             );
-            let step = dialogue.on_grounding(&g);
-            if step != DialogueStep::default() {
+            let starts = !dialogue.is_running();
+            let step = dialogue.on_grounding(&g, monotonic_now_ns());
+            if starts && !step.is_empty() {
                 tracing::info!(
                     query_id = g.query_id,
                     objects = g.n_objects,
@@ -86,15 +115,15 @@ fn run(args: &Args) -> Result<(), ProcessError> {
                     SceneSummary::of(&g)
                 );
             }
-            publish(step, &questions, &motions)?;
+            out.publish(step)?;
         }
         while let Some(a) = answers.receive()? {
             tracing::info!(question = a.question_id, "heard: {}", a.text.as_str());
-            publish(dialogue.on_answer(&a), &questions, &motions)?;
+            out.publish(dialogue.on_answer(&a, monotonic_now_ns()))?;
         }
         while let Some(s) = statuses.receive()? {
             tracing::info!(request = s.request_id, state = ?s.state(), detail = s.detail.as_str(), "motion status");
-            publish(dialogue.on_motion_status(&s), &questions, &motions)?;
+            out.publish(dialogue.on_motion_status(&s, monotonic_now_ns()))?;
         }
     }
     tracing::info!(groundings = %groundings.gate(), answers = %answers.gate(), "stopped");

@@ -46,6 +46,65 @@ pub fn weigh(parent: &Beta, n: usize, w: impl Fn(usize) -> f64, child: &mut Beta
     mass
 }
 
+/// [`weigh`], also returning the child's largest entry and its index (lowest on ties, as
+/// [`crate::model::argmax`]): (mass, x_b, max).
+#[inline]
+pub fn weigh_argmax(
+    parent: &Beta,
+    n: usize,
+    w: impl Fn(usize) -> f64,
+    child: &mut Beta,
+) -> (f64, usize, f64) {
+    let mut mass = 0.0;
+    let (mut xb, mut max) = (0, f64::NEG_INFINITY);
+    for x in 0..n {
+        let c = w(x) * parent[x];
+        child[x] = c;
+        mass += c;
+        if c > max {
+            (xb, max) = (x, c);
+        }
+    }
+    (mass, xb, max)
+}
+
+/// The mass and the largest entry of `w[x] * parent[x]` over x < n, without storing the child:
+/// all a leaf's value needs. The same products, sum and comparison as [`weigh`] followed by
+/// [`crate::model::argmax`], so the result is bit for bit what the stored child gives.
+#[inline]
+pub fn mass_and_max(parent: &Beta, n: usize, w: impl Fn(usize) -> f64) -> (f64, f64) {
+    let mut mass = 0.0;
+    let mut max = f64::NEG_INFINITY;
+    for (x, &p) in parent[..n].iter().enumerate() {
+        let c = w(x) * p;
+        mass += c;
+        if c > max {
+            max = c;
+        }
+    }
+    (mass, max)
+}
+
+/// [`branch`] for a child at depth 0, whose value is `grasp(max, mass)`: from its mass and
+/// largest entry alone. `parent_leaf` is the parent's own depth-0 value, used when the update
+/// is refused.
+#[inline]
+pub fn leaf_branch(
+    parent_mass: f64,
+    parent_leaf: f64,
+    child_mass: f64,
+    child_max: f64,
+    grasp: impl FnOnce(f64, f64) -> f64,
+) -> f64 {
+    if child_mass.is_nan() || child_mass <= 0.0 {
+        return 0.0;
+    }
+    if child_mass < MIN_NORMALISER * parent_mass {
+        return child_mass / parent_mass * parent_leaf;
+    }
+    grasp(child_max, child_mass)
+}
+
 /// Keeps the first-preferred of equally good candidates: feed candidates in preference order.
 #[derive(Debug, Clone, Copy)]
 pub struct Best<A> {

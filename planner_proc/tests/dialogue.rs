@@ -1,14 +1,19 @@
-//! The live dialogue on the default synthetic scene: rendered, perceived and grounded for the
-//! user's query, asked about by Attr-POMDP and answered by the simulated user, it ends by
-//! grasping the target.
+//! The live dialogue on the default synthetic scene and on hand-made groundings: rendered,
+//! perceived and grounded for the user's query, asked about by each method and answered in
+//! words by the simulated user; re-asking, re-grounding, failed grasps and giving up.
 
 use igrasp_config::Config;
 use perception_proc::Perception;
-use planner_proc::Dialogue;
+use planner_proc::answer_parser::{Expected, ParsedAnswer, parse_answer};
+use planner_proc::{Dialogue, DialogueStep, Method};
 use shm_types::{
-    FrameView, GroundingResult, MotionKind, MotionState, MotionStatus, PinholeCamera, vocabulary,
+    Attribute, DialogueAnswer, DialogueEventKind, DialogueQuestion, FailureReason, FrameView,
+    GroundingResult, MotionKind, MotionState, MotionStatus, ObjectGrounding, PinholeCamera,
+    QuestionKind, Text, vocabulary,
 };
 use sim::{Scene, SimulatedUser, TargetTruth};
+
+const SECOND: u64 = 1_000_000_000;
 
 fn grounded_scene(config: &Config, scene: &Scene) -> GroundingResult {
     let header = sim::frame_header(&config.camera);
@@ -36,12 +41,7 @@ fn target_index(g: &GroundingResult, scene: &Scene) -> usize {
         .unwrap()
 }
 
-#[test]
-fn asks_then_grasps_the_green_apple() {
-    let config = Config::defaults().unwrap();
-    let scene = Scene::default_scene().unwrap();
-    let g = grounded_scene(&config, &scene);
-    let target = target_index(&g, &scene);
+fn user_for(config: &Config, scene: &Scene, seed: u64) -> SimulatedUser {
     let camera = PinholeCamera::of(&sim::frame_header(&config.camera));
     let [u, v] = camera
         .project(scene.target_object().centre().as_dvec3().to_array())
@@ -50,57 +50,403 @@ fn asks_then_grasps_the_green_apple() {
         u / f64::from(config.camera.width_px),
         v / f64::from(config.camera.height_px),
     );
-    let mut user = SimulatedUser::new(
-        TargetTruth {
-            color: scene.target_object().color_index(),
-            location,
-        },
+    SimulatedUser::new(
+        TargetTruth::new(scene.target_object().color_index(), location),
         1.0,
-        7,
-    );
+        seed,
+    )
+}
 
-    let mut dialogue = Dialogue::new(&config.planner).unwrap();
-    let mut step = dialogue.on_grounding(&g);
+fn done(request_id: u64) -> MotionStatus {
+    MotionStatus {
+        request_id,
+        state: MotionState::Done as u8,
+        ..Default::default()
+    }
+}
+
+/// A dialogue with the user until it decides to grasp: the pointing motions finish at once.
+/// Returns the grasping step and every question asked.
+fn converse(
+    dialogue: &mut Dialogue,
+    mut step: DialogueStep,
+    user: &mut SimulatedUser,
+    target: usize,
+) -> (DialogueStep, Vec<DialogueQuestion>) {
     let mut asked = Vec::new();
-    let mut first_offered = Vec::new();
-    while step.finished.is_none() {
+    let mut now = 0;
+    while step.grasping.is_none() && step.declined.is_none() {
+        now += SECOND;
         if let Some(point) = step.motion {
             // Pointing first; the question comes once the arm reports that it points.
             assert_eq!(point.kind, MotionKind::PointAt as u8);
             assert!(step.question.is_none(), "asked before pointing");
-            let done = MotionStatus {
-                request_id: point.request_id,
-                state: MotionState::Done as u8,
-                ..Default::default()
-            };
-            step = dialogue.on_motion_status(&done);
+            step = dialogue.on_motion_status(&done(point.request_id), now);
         }
         let question = step.question.expect("a question until the grasp");
-        if asked.is_empty() {
-            first_offered = question
-                .offered()
-                .iter()
-                .map(|v| shm_types::COLORS[usize::from(*v)])
-                .collect::<Vec<_>>();
-        }
-        asked.push(question.text.as_str().to_owned());
+        asked.push(question);
         let answer = user.answer(&question, Some(target));
-        step = dialogue.on_answer(&answer);
-        assert!(asked.len() <= 10);
+        step = dialogue.on_answer(&answer, now);
+        assert!(asked.len() <= 12, "{:?}", texts(&asked));
     }
-    let (grasped, questions) = step.finished.unwrap();
-    assert_eq!(grasped, target, "asked {asked:?}");
+    (step, asked)
+}
+
+fn texts(asked: &[DialogueQuestion]) -> Vec<String> {
+    asked.iter().map(|q| q.text.as_str().to_owned()).collect()
+}
+
+#[test]
+fn asks_then_grasps_the_green_apple() {
+    let config = Config::defaults().unwrap();
+    let scene = Scene::default_scene().unwrap();
+    let g = grounded_scene(&config, &scene);
+    let target = target_index(&g, &scene);
+    let mut user = user_for(&config, &scene, 7);
+    let mut dialogue = Dialogue::new(&config.planner).unwrap();
+    let first = dialogue.on_grounding(&g, 0);
+    assert_eq!(first.events[0].kind(), Ok(DialogueEventKind::Started));
+    let (step, asked) = converse(&mut dialogue, first, &mut user, target);
+    let (grasped, questions) = step.grasping.unwrap();
+    assert_eq!(grasped, target, "asked {:?}", texts(&asked));
     assert!(questions >= 1, "two apples: the robot must ask");
     let grasp = step.motion.unwrap();
     assert_eq!(
         (grasp.kind, grasp.object_id),
         (MotionKind::Grasp as u8, g.objects[target].id)
     );
-    assert!(asked[0].starts_with("what is the"), "{asked:?}");
+    assert!(asked[0].text.as_str().starts_with("what is the"));
     // "give me the apple" leaves only the apples: the colour question offers their colours.
-    assert_eq!(first_offered, vec!["red", "green"], "{asked:?}");
-    // The same query does not start again on the next frame.
-    assert_eq!(dialogue.on_grounding(&g), Default::default());
+    let mut offered: Vec<_> = asked[0]
+        .offered()
+        .iter()
+        .map(|v| shm_types::COLORS[usize::from(*v)])
+        .collect();
+    offered.sort_unstable();
+    assert_eq!(offered, vec!["green", "red"], "{:?}", texts(&asked));
+    assert!(
+        ["red or green?", "green or red?"]
+            .iter()
+            .any(|end| asked[0].text.as_str().ends_with(end)),
+        "{:?}",
+        texts(&asked)
+    );
+    // The grasp done ends the dialogue; the same query does not start again.
+    let end = dialogue.on_motion_status(&done(grasp.request_id), 100 * SECOND);
+    assert_eq!(end.events[0].kind(), Ok(DialogueEventKind::Grasped));
+    assert!(!dialogue.is_running());
+    assert!(dialogue.on_grounding(&g, 101 * SECOND).is_empty());
+}
+
+#[test]
+fn every_method_finds_the_green_apple_through_the_live_dialogue() {
+    let config = Config::defaults().unwrap();
+    let scene = Scene::default_scene().unwrap();
+    let g = grounded_scene(&config, &scene);
+    let target = target_index(&g, &scene);
+    for method in [
+        Method::Attr,
+        Method::Fetch,
+        Method::Ingress,
+        Method::Randask,
+        Method::Reg,
+    ] {
+        let mut user = user_for(&config, &scene, 3);
+        let mut dialogue = Dialogue::with_method(&config.planner, method, 5).unwrap();
+        let first = dialogue.on_grounding(&g, 0);
+        let (step, asked) = converse(&mut dialogue, first, &mut user, target);
+        assert_eq!(
+            step.grasping.map(|(i, _)| i),
+            Some(target),
+            "{method:?} asked {:?}",
+            texts(&asked)
+        );
+        let kinds: Vec<_> = asked.iter().map(|q| q.kind().unwrap()).collect();
+        match method {
+            Method::Fetch => assert!(kinds.iter().all(|k| *k == QuestionKind::AskPoint)),
+            Method::Reg => assert!(kinds.iter().all(|k| *k == QuestionKind::AskDescribe)),
+            Method::Ingress => assert!(
+                kinds
+                    .iter()
+                    .all(|k| matches!(k, QuestionKind::AskPoint | QuestionKind::AskDescribe))
+            ),
+            _ => {}
+        }
+        if let Some(q) = asked
+            .iter()
+            .find(|q| q.kind() == Ok(QuestionKind::AskDescribe))
+        {
+            assert!(
+                q.text.as_str().starts_with("is it the ") && q.text.as_str().ends_with('?'),
+                "{}",
+                q.text.as_str()
+            );
+        }
+    }
+}
+
+/// Two candidates, red at the left and green at the right, equally likely.
+fn two_candidates() -> GroundingResult {
+    let mut g = GroundingResult {
+        query_id: 5,
+        image_size_px: [640, 480],
+        ..Default::default()
+    };
+    for (k, (colour, u)) in [(2usize, 100.0), (4usize, 540.0)].into_iter().enumerate() {
+        let mut o = ObjectGrounding {
+            id: 10 + k as u64,
+            centre_px: [u, 240.0],
+            centroid_in_base_m: [0.5, -0.2 + 0.4 * k as f64, 0.04],
+            grasp_status: shm_types::GraspStatus::Graspable as u32,
+            grasp_width_m: 0.05,
+            target_score: 0.5,
+            ..Default::default()
+        };
+        o.color_prob[colour] = 1.0;
+        g.push(o);
+    }
+    g
+}
+
+fn said(text: &str, q: &DialogueQuestion) -> DialogueAnswer {
+    DialogueAnswer {
+        query_id: q.query_id,
+        question_id: q.question_id,
+        text: Text::new(text),
+        ..Default::default()
+    }
+}
+
+#[test]
+fn an_answer_that_says_nothing_is_asked_again_once() {
+    let config = Config::defaults().unwrap();
+    let mut dialogue = Dialogue::new(&config.planner).unwrap();
+    let q = dialogue
+        .on_grounding(&two_candidates(), 0)
+        .question
+        .unwrap();
+    assert_eq!(q.attribute, Attribute::Color as u8);
+    let again = dialogue.on_answer(&said("hmm, what?", &q), SECOND);
+    let q2 = again.question.expect("asked again");
+    assert_eq!(q2.question_id, q.question_id);
+    assert!(q2.text.as_str().starts_with("Sorry, I didn't understand."));
+    // Garbage for the wrong question is ignored.
+    let stale = DialogueAnswer {
+        question_id: 77,
+        ..said("green", &q)
+    };
+    assert!(dialogue.on_answer(&stale, SECOND).is_empty());
+    // Twice nothing: the turn is spent and the next one planned (colour is used up).
+    let next = dialogue.on_answer(&said("uh... um", &q2), 2 * SECOND);
+    assert!(next.question.is_some() || next.motion.is_some());
+    assert_ne!(
+        next.question.map(|q| q.attribute),
+        Some(Attribute::Color as u8)
+    );
+}
+
+#[test]
+fn a_user_who_never_answers_is_asked_again_then_the_robot_goes_home() {
+    let config = Config::defaults().unwrap();
+    let timeout = (config.planner.answer_timeout_s * 1e9) as u64;
+    let mut dialogue = Dialogue::new(&config.planner).unwrap();
+    let g = two_candidates();
+    let q = dialogue.on_grounding(&g, 0).question.unwrap();
+    // Perception stays alive throughout.
+    let mut now = 0;
+    let mut alive = |d: &mut Dialogue, until: u64| {
+        while now < until {
+            now += SECOND / 2;
+            assert!(d.on_grounding(&g, now).is_empty());
+        }
+    };
+    alive(&mut dialogue, timeout - SECOND);
+    assert!(dialogue.on_tick(timeout - SECOND).is_empty());
+    alive(&mut dialogue, timeout + SECOND);
+    let again = dialogue.on_tick(timeout + SECOND);
+    let q2 = again.question.expect("asked again");
+    assert_eq!(q2.question_id, q.question_id);
+    assert!(q2.text.as_str().starts_with("Sorry, I didn't hear you."));
+    alive(&mut dialogue, 2 * timeout + 2 * SECOND);
+    let gave_up = dialogue.on_tick(2 * timeout + 2 * SECOND);
+    assert_eq!(gave_up.events[0].kind(), Ok(DialogueEventKind::GaveUp));
+    assert_eq!(gave_up.motion.unwrap().kind, MotionKind::GoHome as u8);
+    assert!(
+        gave_up
+            .said
+            .unwrap()
+            .text
+            .as_str()
+            .contains("didn't hear an answer")
+    );
+    assert!(!dialogue.is_running());
+}
+
+#[test]
+fn perception_going_quiet_mid_dialogue_sends_the_arm_home() {
+    let config = Config::defaults().unwrap();
+    let mut dialogue = Dialogue::new(&config.planner).unwrap();
+    let g = two_candidates();
+    dialogue.on_grounding(&g, 0);
+    assert!(dialogue.on_tick(SECOND).is_empty());
+    let quiet = (config.planner.perception_timeout_s * 1e9) as u64 + SECOND;
+    let step = dialogue.on_tick(quiet);
+    assert_eq!(step.events[0].kind(), Ok(DialogueEventKind::GaveUp));
+    assert_eq!(step.motion.unwrap().kind, MotionKind::GoHome as u8);
+    assert!(
+        step.said
+            .unwrap()
+            .text
+            .as_str()
+            .contains("perception stopped")
+    );
+}
+
+#[test]
+fn a_new_description_is_grounded_again_and_fused_into_the_belief() {
+    let config = Config::defaults().unwrap();
+    let mut dialogue = Dialogue::new(&config.planner).unwrap();
+    let g = two_candidates();
+    let q = dialogue.on_grounding(&g, 0).question.unwrap();
+    let step = dialogue.on_answer(&said("the one next to the bowl", &q), SECOND);
+    let query = step.reground.expect("grounded again");
+    assert_eq!(
+        (query.query_id, query.revision, query.text.as_str()),
+        (5, 1, "the one next to the bowl")
+    );
+    assert_eq!(
+        step.events.last().unwrap().kind(),
+        Ok(DialogueEventKind::Regrounding)
+    );
+    // A frame's grounding of the old revision changes nothing.
+    assert!(dialogue.on_grounding(&g, 2 * SECOND).is_empty());
+    // Perception says the second object fits the description.
+    let mut fresh = g;
+    fresh.query_revision = 1;
+    fresh.objects[0].target_score = 0.05;
+    fresh.objects[1].target_score = 0.95;
+    let step = dialogue.on_grounding(&fresh, 3 * SECOND);
+    assert_eq!(step.events[0].kind(), Ok(DialogueEventKind::Regrounded));
+    let b = step.events[0].belief();
+    assert!(b[1] > 0.8 && b[0] < 0.2, "{b:?}");
+    assert_eq!(step.events[0].questions, 1);
+}
+
+#[test]
+fn a_failed_grasp_is_said_and_the_dialogue_goes_on_until_it_gives_up() {
+    let config = Config::defaults().unwrap();
+    let mut dialogue = Dialogue::new(&config.planner).unwrap();
+    let g = two_candidates();
+    let q = dialogue.on_grounding(&g, 0).question.unwrap();
+    let mut step = dialogue.on_answer(&said("green", &q), SECOND);
+    let mut now = SECOND;
+    for attempt in 1..=config.planner.max_grasp_attempts {
+        let (object, _) = step.grasping.expect("a grasp");
+        let grasp = step.motion.unwrap();
+        let failed = MotionStatus {
+            request_id: grasp.request_id,
+            state: MotionState::Failed as u8,
+            reason: FailureReason::GraspMissed as u8,
+            detail: Text::new("fingers closed at 0.001 m"),
+            ..Default::default()
+        };
+        now += SECOND;
+        step = dialogue.on_motion_status(&failed, now);
+        assert_eq!(step.events[0].kind(), Ok(DialogueEventKind::GraspFailed));
+        assert_eq!(step.events[0].object(), Some(object));
+        let words = step.said.unwrap().text;
+        assert!(
+            words
+                .as_str()
+                .starts_with("I couldn't pick it up: my fingers closed on nothing")
+        );
+        if attempt == config.planner.max_grasp_attempts {
+            assert_eq!(step.events[1].kind(), Ok(DialogueEventKind::GaveUp));
+            assert_eq!(step.motion.unwrap().kind, MotionKind::GoHome as u8);
+            assert!(!dialogue.is_running());
+            return;
+        }
+        // The dialogue goes on: another question or another grasp.
+        assert!(dialogue.is_running());
+        while step.grasping.is_none() {
+            if let Some(point) = step.motion.filter(|m| m.kind == MotionKind::PointAt as u8) {
+                step = dialogue.on_motion_status(&done(point.request_id), now);
+            }
+            let q = step.question.expect("asks on");
+            step = dialogue.on_answer(&said("yes", &q), now);
+        }
+    }
+}
+
+#[test]
+fn every_phrasing_of_the_simulated_user_parses_to_what_it_means() {
+    for colour in 0..shm_types::COLORS.len() {
+        for location in 0..shm_types::LOCATIONS.len() {
+            let mut user = SimulatedUser::new(TargetTruth::new(colour, location), 1.0, 9);
+            for _ in 0..30 {
+                for (attribute, expected) in [
+                    (Attribute::Color, Expected::Colour),
+                    (Attribute::Location, Expected::Location),
+                ] {
+                    let q = DialogueQuestion {
+                        kind: QuestionKind::AskAttribute as u8,
+                        attribute: attribute as u8,
+                        ..Default::default()
+                    };
+                    let a = user.answer(&q, None);
+                    let parsed = parse_answer(a.text.as_str(), expected);
+                    let heard = match (parsed, attribute) {
+                        (
+                            ParsedAnswer::Values {
+                                colour: Some(c), ..
+                            },
+                            Attribute::Color,
+                        ) => c,
+                        (
+                            ParsedAnswer::Values {
+                                location: Some(l), ..
+                            },
+                            Attribute::Location,
+                        ) => l,
+                        _ => panic!("{:?} -> {parsed:?}", a.text.as_str()),
+                    };
+                    let truth = if attribute == Attribute::Color {
+                        colour
+                    } else {
+                        location
+                    };
+                    assert_eq!(usize::from(heard), truth, "{:?}", a.text.as_str());
+                }
+                let point = DialogueQuestion {
+                    kind: QuestionKind::AskPoint as u8,
+                    pointed_object: 1,
+                    ..Default::default()
+                };
+                for (target, want) in [(Some(1), ParsedAnswer::Yes), (Some(0), ParsedAnswer::No)] {
+                    let a = user.answer(&point, target);
+                    assert_eq!(
+                        parse_answer(a.text.as_str(), Expected::YesNo),
+                        want,
+                        "{:?}",
+                        a.text.as_str()
+                    );
+                }
+            }
+        }
+    }
+}
+
+#[test]
+fn offered_values_are_values_some_candidate_has() {
+    let config = Config::defaults().unwrap();
+    let mut dialogue = Dialogue::new(&config.planner).unwrap();
+    let q = dialogue
+        .on_grounding(&two_candidates(), 0)
+        .question
+        .unwrap();
+    let mut offered = q.offered().to_vec();
+    offered.sort_unstable();
+    assert_eq!(offered, vec![2, 4], "{}", q.text.as_str());
 }
 
 #[test]
@@ -123,7 +469,7 @@ fn an_object_the_gripper_cannot_take_is_pointed_at_never_grasped() {
         ..Default::default()
     };
     // One candidate with all the belief: a plate, wider than the gripper opens.
-    let mut plate = shm_types::ObjectGrounding {
+    let mut plate = ObjectGrounding {
         id: 7,
         centroid_in_base_m: [0.5, 0.1, 0.01],
         extent_m: [0.21, 0.2, 0.02],
@@ -135,11 +481,11 @@ fn an_object_the_gripper_cannot_take_is_pointed_at_never_grasped() {
     plate.location_prob[4] = 1.0;
     g.push(plate);
     let mut dialogue = Dialogue::new(&config.planner).unwrap();
-    let step = dialogue.on_grounding(&g);
-    assert!(step.finished.is_none());
+    let step = dialogue.on_grounding(&g, 0);
+    assert!(step.grasping.is_none());
     assert_eq!(step.declined, Some((0, shm_types::GraspStatus::TooWide)));
     let say = step.question.unwrap();
-    assert_eq!(say.kind, shm_types::QuestionKind::Inform as u8);
+    assert_eq!(say.kind, QuestionKind::Inform as u8);
     assert!(
         say.text.as_str().contains("wider than my gripper"),
         "{}",
@@ -151,5 +497,5 @@ fn an_object_the_gripper_cannot_take_is_pointed_at_never_grasped() {
         (MotionKind::PointAt as u8, 7)
     );
     // The episode is over: the same query does not start again.
-    assert_eq!(dialogue.on_grounding(&g), Default::default());
+    assert!(dialogue.on_grounding(&g, SECOND).is_empty());
 }

@@ -13,11 +13,16 @@ pub const NO_OBJECT: u32 = u32::MAX;
 
 /// "Give me the apple": what the user asked for.
 #[derive(Debug, Clone, Copy, PartialEq, Default, ZeroCopySend)]
-#[type_name("igrasp.Query.v1")]
+#[type_name("igrasp.Query.v2")]
 #[repr(C)]
 pub struct Query {
     /// Identifier of the query, unique per run; ties grounding, questions and answers to it.
     pub query_id: u64,
+    /// 0 for what the user asked; the planner asks for grounding again with the user's new
+    /// description of the same target as revisions 1, 2, ...
+    pub revision: u32,
+    /// Zero.
+    pub reserved: u32,
     /// Pipeline stamps.
     pub trail: LatencyTrail,
     /// The utterance.
@@ -42,7 +47,8 @@ crate::wire_code! {
         /// attribute in [`Attribute::ALL`] order.
         AskDescribe = 3,
         /// Not a question: the robot says why it will not do something ("I can't pick that one
-        /// up: it is wider than my gripper"), pointing at `pointed_object`. Expects no answer.
+        /// up: it is wider than my gripper"), pointing at `pointed_object` or at nothing
+        /// ([`NO_OBJECT`]). Expects no answer.
         Inform = 4,
     }
 }
@@ -123,11 +129,17 @@ impl Validate for DialogueQuestion {
                     )?;
                 }
             }
-            QuestionKind::AskPoint | QuestionKind::Inform => index(
+            QuestionKind::AskPoint => index(
                 "question.pointed_object",
                 u64::from(self.pointed_object),
                 MAX_OBJECTS,
             )?,
+            QuestionKind::Inform if self.pointed_object != NO_OBJECT => index(
+                "question.pointed_object",
+                u64::from(self.pointed_object),
+                MAX_OBJECTS,
+            )?,
+            QuestionKind::Inform => {}
             QuestionKind::AskDescribe => {
                 index(
                     "question.pointed_object",
@@ -161,7 +173,8 @@ crate::wire_code! {
         Yes = 2,
         /// No.
         No = 3,
-        /// Something the parser could not map to a value; `text` holds it.
+        /// Words to be parsed by the planner (what a person says or types); `text` holds them.
+        /// Every user sends this; the coded kinds are for tools that already know the meaning.
         Unparsed = 4,
     }
 }

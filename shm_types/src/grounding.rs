@@ -138,7 +138,7 @@ impl ObjectGrounding {
 
 /// Grounding of one query on one frame.
 #[derive(Debug, Clone, Copy, PartialEq, ZeroCopySend)]
-#[type_name("igrasp.GroundingResult.v2")]
+#[type_name("igrasp.GroundingResult.v3")]
 #[repr(C)]
 pub struct GroundingResult {
     /// Sequence number of the camera frame grounded.
@@ -149,8 +149,8 @@ pub struct GroundingResult {
     pub image_size_px: [u32; 2],
     /// Number of valid entries in `objects`, at most [`MAX_OBJECTS`].
     pub n_objects: u32,
-    /// Zero; keeps the layout free of implicit padding.
-    pub reserved: u32,
+    /// The [`crate::Query::revision`] grounded.
+    pub query_revision: u32,
     /// The candidates; entries at and past `n_objects` are meaningless.
     pub objects: [ObjectGrounding; MAX_OBJECTS],
     /// Pipeline stamps.
@@ -164,7 +164,7 @@ impl Default for GroundingResult {
             query_id: 0,
             image_size_px: [640, 480],
             n_objects: 0,
-            reserved: 0,
+            query_revision: 0,
             objects: [ObjectGrounding::default(); MAX_OBJECTS],
             trail: LatencyTrail::default(),
         }

@@ -18,6 +18,7 @@ pub mod arm;
 pub mod camera;
 pub mod controller;
 pub mod dialogue;
+pub mod dialogue_event;
 pub mod grounding;
 pub mod ipc;
 pub mod latency;
@@ -37,6 +38,7 @@ pub use arm::{ArmState, GripperAction, GripperCommand, N_JOINTS, TorqueCommand, 
 pub use camera::{CameraFrameHeader, FrameView, Intrinsics, PinholeCamera, frame_payload_len};
 pub use controller::{ArmRecovery, ControllerMode, ControllerState, FaultCode, StopRequest};
 pub use dialogue::{AnswerKind, DialogueAnswer, DialogueQuestion, NO_OBJECT, Query, QuestionKind};
+pub use dialogue_event::{DialogueEvent, DialogueEventKind};
 pub use grounding::{GraspStatus, GroundingResult, MAX_OBJECTS, ObjectGrounding, axis_angle_rad};
 pub use latency::{LatencyTrail, Stage, monotonic_now_ns};
 pub use latency_report::LatencyReport;
@@ -63,7 +65,8 @@ assert_layout! {
     CameraFrameHeader: 184, 8;
     ObjectGrounding: 344, 8;
     GroundingResult: 11_104, 8;
-    Query: 328, 8;
+    Query: 336, 8;
+    DialogueEvent: 1312, 8;
     DialogueQuestion: 360, 8;
     DialogueAnswer: 344, 8;
     MotionRequest: 168, 8;

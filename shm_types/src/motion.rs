@@ -137,9 +137,10 @@ crate::wire_code! {
         GraspMissed = 4,
         /// Superseded by a newer request or a stop.
         Preempted = 5,
-        /// The arm or the control loop reported an error.
+        /// The arm or the control loop reported an error, or the controller is in a fault and
+        /// refuses motions until a recovery.
         ControllerFault = 6,
-        /// The request itself was invalid, or the controller cannot accept it now (in a fault).
+        /// The request itself was invalid, or the controller cannot accept it now (busy).
         Rejected = 7,
         /// The motion would take the TCP out of the configured workspace box.
         Workspace = 8,

@@ -1,9 +1,9 @@
 //! Service names: the one place that says which payload travels on which service.
 
 use crate::{
-    ArmRecovery, ArmState, CameraFrameHeader, ControllerState, DialogueAnswer, DialogueQuestion,
-    GripperCommand, GroundingResult, MotionRequest, MotionStatus, ObjectPoses, Query, SceneTruth,
-    StopRequest, TorqueCommand,
+    ArmRecovery, ArmState, CameraFrameHeader, ControllerState, DialogueAnswer, DialogueEvent,
+    DialogueQuestion, GripperCommand, GroundingResult, MotionRequest, MotionStatus, ObjectPoses,
+    Query, SceneTruth, StopRequest, TorqueCommand,
 };
 use igrasp_config::{QosTable, ServiceQos};
 
@@ -40,11 +40,13 @@ pub enum Topic {
     SceneTruth,
     /// [`ObjectPoses`]: fake arm (whose world moves them) -> camera, tests.
     ObjectPoses,
+    /// [`DialogueEvent`]: planner -> evaluation, profiling, pictures, logs.
+    DialogueEvent,
 }
 
 impl Topic {
     /// Every topic.
-    pub const ALL: [Topic; 15] = [
+    pub const ALL: [Topic; 16] = [
         Topic::CameraFrames,
         Topic::Grounding,
         Topic::Query,
@@ -60,6 +62,7 @@ impl Topic {
         Topic::ArmRecovery,
         Topic::SceneTruth,
         Topic::ObjectPoses,
+        Topic::DialogueEvent,
     ];
 
     /// The iceoryx2 service name.
@@ -80,6 +83,7 @@ impl Topic {
             Topic::ArmRecovery => "igrasp/arm/recovery",
             Topic::SceneTruth => "igrasp/sim/truth",
             Topic::ObjectPoses => "igrasp/sim/poses",
+            Topic::DialogueEvent => "igrasp/dialogue/event",
         }
     }
 
@@ -101,6 +105,7 @@ impl Topic {
             Topic::ArmRecovery => &table.arm_recovery,
             Topic::SceneTruth => &table.scene_truth,
             Topic::ObjectPoses => &table.object_poses,
+            Topic::DialogueEvent => &table.dialogue_event,
         }
     }
 
@@ -140,6 +145,7 @@ message! {
     ArmRecovery => ArmRecovery,
     SceneTruth => SceneTruth,
     ObjectPoses => ObjectPoses,
+    DialogueEvent => DialogueEvent,
 }
 
 /// The header type of [`Topic::CameraFrames`] (its payload is `[u8]`).

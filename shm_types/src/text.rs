@@ -49,15 +49,46 @@ impl Text {
         })
     }
 
+    /// Appends `s`, truncated at a character boundary where the capacity ends.
+    pub fn push_str(&mut self, s: &str) {
+        let len = usize::from(self.len).min(TEXT_CAPACITY);
+        let mut end = s.len().min(TEXT_CAPACITY - len);
+        while !s.is_char_boundary(end) {
+            end -= 1;
+        }
+        self.bytes[len..len + end].copy_from_slice(&s.as_bytes()[..end]);
+        self.len = (len + end) as u16;
+    }
+
     /// The text of a validated sample; empty if it was not valid (never panics).
     pub fn as_str(&self) -> &str {
         self.checked("text").unwrap_or("")
     }
 }
 
+/// `write!` into a text without allocating; what does not fit is cut off.
+impl core::fmt::Write for Text {
+    fn write_str(&mut self, s: &str) -> core::fmt::Result {
+        self.push_str(s);
+        Ok(())
+    }
+}
+
 #[cfg(test)]
 mod tests {
     use super::*;
+
+    #[test]
+    fn pushes_and_writes_up_to_the_capacity() {
+        use core::fmt::Write;
+        let mut text = Text::new("is it ");
+        let colour = "red";
+        write!(text, "the {colour} one?").unwrap();
+        assert_eq!(text.as_str(), "is it the red one?");
+        text.push_str(&"é".repeat(200));
+        assert_eq!(text.len as usize, TEXT_CAPACITY);
+        assert!(text.checked("t").is_ok());
+    }
 
     #[test]
     fn truncates_at_a_char_boundary() {

@@ -34,7 +34,7 @@ mod renderer;
 mod scene;
 pub mod solid;
 pub mod truth_grasp;
-mod user;
+pub mod user;
 
 pub use arm_engine::ArmEngine;
 pub use catalog::{Catalog, CatalogEntry, CatalogError};

@@ -46,7 +46,21 @@ enum Role {
         no_noise: bool,
     },
     /// The user: reads the scene's ground truth, says its query and answers the robot.
-    User,
+    User {
+        #[command(flatten)]
+        options: UserArgs,
+    },
+}
+
+/// How the simulated user behaves.
+#[derive(clap::Args)]
+struct UserArgs {
+    /// Seconds a person takes to answer.
+    #[arg(long, default_value_t = 0.0)]
+    answer_delay_s: f64,
+    /// Say the query, then never answer (a person who walked away).
+    #[arg(long)]
+    mute: bool,
 }
 
 /// How the fake arm runs.
@@ -80,12 +94,22 @@ struct SceneArgs {
     /// A random scene of 8-10 catalog objects from this seed, instead.
     #[arg(long, conflicts_with = "scene")]
     scene_seed: Option<u64>,
+    /// The user means this object of the scene (index into its objects) instead.
+    #[arg(long, requires = "query")]
+    target: Option<usize>,
+    /// ... and says this.
+    #[arg(long, requires = "target")]
+    query: Option<String>,
 }
 
 impl SceneArgs {
     fn load(&self) -> Result<Scene, ProcessError> {
-        Scene::from_file_or_seed(self.scene.as_deref(), self.scene_seed)
-            .map_err(|e| ProcessError::Other(e.to_string()))
+        let scene = Scene::from_file_or_seed(self.scene.as_deref(), self.scene_seed);
+        match (self.target, &self.query) {
+            (Some(t), Some(q)) => scene.and_then(|s| s.with_intent(t, q)),
+            _ => scene,
+        }
+        .map_err(|e| ProcessError::Other(e.to_string()))
     }
 }
 
@@ -104,7 +128,7 @@ fn main() -> ExitCode {
         } => scene
             .load()
             .and_then(|s| run_camera(&args.common, &s, !no_noise)),
-        Role::User => run_user(&args.common),
+        Role::User { options } => run_user(&args.common, options),
     })
 }
 
@@ -248,7 +272,14 @@ fn run_recording(common: &CommonArgs, dir: &std::path::Path) -> Result<(), Proce
     Ok(())
 }
 
-fn run_user(common: &CommonArgs) -> Result<(), ProcessError> {
+fn run_user(common: &CommonArgs, options: &UserArgs) -> Result<(), ProcessError> {
+    if !(options.answer_delay_s.is_finite() && options.answer_delay_s >= 0.0) {
+        return Err(ProcessError::Other(format!(
+            "--answer-delay-s {} must be a non-negative number",
+            options.answer_delay_s
+        )));
+    }
+    let delay_ns = (options.answer_delay_s * 1e9) as u64;
     let p = Process::start("sim_user", common)?;
     let queries = p.ipc.publisher::<Query>()?;
     let answers = p.ipc.publisher::<DialogueAnswer>()?;
@@ -289,10 +320,12 @@ fn run_user(common: &CommonArgs) -> Result<(), ProcessError> {
         TargetTruth {
             color: usize::from(target.colors[0]),
             location,
+            descriptions: sim::user::fresh_descriptions(&truth),
         },
         p.config.sim.user_reliability,
         p.config.sim.seed,
-    );
+    )
+    .describing(p.config.sim.user_description_rate);
     let mut query = Query {
         query_id: 1,
         text: truth.query,
@@ -306,12 +339,14 @@ fn run_user(common: &CommonArgs) -> Result<(), ProcessError> {
         "said"
     );
     let mut latest: Option<GroundingResult> = None;
+    // Answers being thought about: (due time, answer).
+    let mut thinking: std::collections::VecDeque<(u64, DialogueAnswer)> = Default::default();
     while p.ipc.wait(Duration::from_millis(5)) {
         if let Some(g) = groundings.receive_latest()? {
             latest = Some(g);
         }
         while let Some(question) = questions.receive()? {
-            if question.kind() == Ok(QuestionKind::Inform) {
+            if question.kind() == Ok(QuestionKind::Inform) || options.mute {
                 tracing::info!(said = question.text.as_str(), "heard");
                 continue;
             }
@@ -320,9 +355,17 @@ fn run_user(common: &CommonArgs) -> Result<(), ProcessError> {
             tracing::info!(
                 question = question.text.as_str(),
                 answer = answer.text.as_str(),
-                "answered"
+                "answers"
             );
-            answers.send(answer)?;
+            thinking.push_back((monotonic_now_ns() + delay_ns, answer));
+        }
+        while thinking
+            .front()
+            .is_some_and(|(due, _)| *due <= monotonic_now_ns())
+        {
+            if let Some((_, answer)) = thinking.pop_front() {
+                answers.send(answer)?;
+            }
         }
     }
     tracing::info!(questions = %questions.gate(), "stopped");

@@ -187,6 +187,23 @@ impl Scene {
         }
     }
 
+    /// The same objects with another intent: the user means `objects[target]` and says `query`
+    /// (an evaluation configuration's). Refused when `target` is not an object of the scene.
+    pub fn with_intent(mut self, target: usize, query: &str) -> Result<Self, SceneError> {
+        if target >= self.objects.len() {
+            return Err(SceneError::invalid(
+                "<--target>",
+                format!(
+                    "target {target} is not an object of the scene (it has {})",
+                    self.objects.len()
+                ),
+            ));
+        }
+        self.target = target;
+        self.query = query.to_owned();
+        Ok(self)
+    }
+
     /// The default scene with the built-in catalog.
     pub fn default_scene() -> Result<Self, SceneError> {
         Self::parse(

@@ -1,22 +1,39 @@
-//! The simulated user: answers the robot's questions about a target it knows, truthfully with
-//! probability `reliability`, otherwise with a uniformly random other answer.
+//! The simulated user: knows its target, answers the robot's questions in words a person would
+//! use ("it's the red one", "nope", "top left", "yes that's it"), truthfully with probability
+//! `reliability`, otherwise with a uniformly random other answer; and now and then answers with
+//! a fresh description of the target instead ("the apple next to the bowl").
+//!
+//! The user speaks from behind the camera, facing the robot: its left and right are the image's,
+//! "near me" the image's bottom (the convention of the planner's answer parser).
 
 use rand::{RngExt, SeedableRng};
 use rand_chacha::ChaCha8Rng;
 use shm_types::{
-    AnswerKind, Attribute, DialogueAnswer, DialogueQuestion, QuestionKind, Text, WireCode,
+    Attribute, COLORS, DialogueAnswer, DialogueQuestion, QuestionKind, SceneTruth, Text, WireCode,
 };
 
 /// What the user knows about the target.
-#[derive(Debug, Clone, Copy, PartialEq, Eq)]
+#[derive(Debug, Clone, PartialEq, Eq)]
 pub struct TargetTruth {
     /// Index of the target's colour in [`shm_types::COLORS`].
     pub color: usize,
     /// Index of the target's location cell in [`shm_types::LOCATIONS`].
     pub location: usize,
+    /// How the user may describe the target afresh ("the green apple", "the apple next to the
+    /// bowl"); empty for a user who never does.
+    pub descriptions: Vec<String>,
 }
 
 impl TargetTruth {
+    /// A target with `color` and `location` and no fresh descriptions.
+    pub fn new(color: usize, location: usize) -> Self {
+        Self {
+            color,
+            location,
+            descriptions: Vec::new(),
+        }
+    }
+
     /// The true value of `attribute`.
     pub fn value(&self, attribute: Attribute) -> usize {
         match attribute {
@@ -26,26 +43,77 @@ impl TargetTruth {
     }
 }
 
+const YES: &[&str] = &[
+    "yes",
+    "yeah",
+    "yes, that's it",
+    "that's the one",
+    "correct",
+    "yep",
+    "that's right",
+    "yes please",
+];
+const NO: &[&str] = &[
+    "no",
+    "nope",
+    "not that one",
+    "no, the other one",
+    "wrong one",
+    "that's not it",
+    "no, not that",
+];
+const COLOUR_FORMS: &[&str] = &[
+    "{}",
+    "it's {}",
+    "the {} one",
+    "it's the {} one",
+    "{}, I think",
+];
+const PLACE_FORMS: &[&str] = &["{}", "it's {}", "the one {}"];
+
+/// Ways to say each location cell, in [`shm_types::LOCATIONS`] order.
+const PLACES: [&[&str]; 9] = [
+    &["top left", "upper left", "at the top left"],
+    &["at the top", "top middle", "at the back"],
+    &["top right", "upper right", "at the top right"],
+    &["on the left", "left", "middle left"],
+    &["in the middle", "in the centre", "center"],
+    &["on the right", "right side", "middle right"],
+    &["bottom left", "lower left", "in front on the left"],
+    &["at the bottom", "near me", "in front"],
+    &["bottom right", "lower right", "in front on the right"],
+];
+
 /// A user with a fixed target and a seeded random source.
 #[derive(Debug, Clone)]
 pub struct SimulatedUser {
     truth: TargetTruth,
     reliability: f64,
+    description_rate: f64,
     rng: ChaCha8Rng,
 }
 
 impl SimulatedUser {
-    /// A user meaning the object with `truth`, truthful with probability `reliability`.
+    /// A user meaning the object with `truth`, truthful with probability `reliability`, never
+    /// describing afresh.
     pub fn new(truth: TargetTruth, reliability: f64, seed: u64) -> Self {
         Self {
             truth,
             reliability,
+            description_rate: 0.0,
             rng: ChaCha8Rng::seed_from_u64(seed),
         }
     }
 
-    /// Answers `question`. `target_index` is the index, among the objects the question refers
-    /// to, of the user's target (`None` when the robot does not see it).
+    /// The same user, answering with a fresh description with probability `rate` (when it
+    /// has one).
+    pub fn describing(mut self, rate: f64) -> Self {
+        self.description_rate = rate;
+        self
+    }
+
+    /// Answers `question` in words. `target_index` is the index, among the objects the
+    /// question refers to, of the user's target (`None` when the robot does not see it).
     pub fn answer(
         &mut self,
         question: &DialogueQuestion,
@@ -57,22 +125,26 @@ impl SimulatedUser {
             trail: question.trail,
             ..Default::default()
         };
-        match question.kind() {
+        let describes =
+            !self.truth.descriptions.is_empty() && self.rng.random::<f64>() < self.description_rate;
+        let text = match question.kind() {
+            Ok(QuestionKind::Inform) => "ok".to_owned(),
+            _ if describes => {
+                let k = self.rng.random_range(0..self.truth.descriptions.len());
+                self.truth.descriptions[k].clone()
+            }
             Ok(QuestionKind::AskAttribute) => {
                 match Attribute::decode("question.attribute", question.attribute) {
                     Ok(attribute) => {
                         let value = self.attribute_value(attribute);
-                        answer.kind = AnswerKind::AttributeValue as u8;
-                        answer.attribute = attribute.code();
-                        answer.value = value as u8;
-                        answer.text = Text::new(attribute.values()[value]);
+                        self.say_value(attribute, value)
                     }
-                    Err(_) => answer.text = Text::new("I don't understand"),
+                    Err(_) => "I don't understand".to_owned(),
                 }
             }
             Ok(QuestionKind::AskPoint) => {
                 let is_target = target_index == Some(question.pointed_object as usize);
-                self.yes_no(&mut answer, is_target);
+                self.say_yes_no(is_target)
             }
             Ok(QuestionKind::AskDescribe) => {
                 let fits = question
@@ -80,12 +152,36 @@ impl SimulatedUser {
                     .iter()
                     .zip(Attribute::ALL)
                     .all(|(&v, &a)| usize::from(v) == self.truth.value(a));
-                self.yes_no(&mut answer, fits);
+                self.say_yes_no(fits)
             }
-            Ok(QuestionKind::Inform) => answer.text = Text::new("ok"),
-            Err(_) => answer.text = Text::new("I don't understand"),
-        }
+            Err(_) => "I don't understand".to_owned(),
+        };
+        answer.text = Text::new(&text);
         answer
+    }
+
+    fn pick<'a>(&mut self, options: &[&'a str]) -> &'a str {
+        options[self.rng.random_range(0..options.len())]
+    }
+
+    fn say_value(&mut self, attribute: Attribute, value: usize) -> String {
+        let (forms, word) = match attribute {
+            Attribute::Color => {
+                let word = match COLORS[value] {
+                    // People write both.
+                    "gray" if self.rng.random::<bool>() => "grey",
+                    w => w,
+                };
+                (COLOUR_FORMS, word)
+            }
+            Attribute::Location => (PLACE_FORMS, self.pick(PLACES[value])),
+        };
+        self.pick(forms).replacen("{}", word, 1)
+    }
+
+    fn say_yes_no(&mut self, truth: bool) -> String {
+        let says_yes = self.noisy_confirm(truth);
+        self.pick(if says_yes { YES } else { NO }).to_owned()
     }
 
     fn truthful(&mut self) -> bool {
@@ -112,16 +208,41 @@ impl SimulatedUser {
     pub fn noisy_confirm(&mut self, truth: bool) -> bool {
         truth == self.truthful()
     }
+}
 
-    fn yes_no(&mut self, answer: &mut DialogueAnswer, truth: bool) {
-        let says_yes = self.noisy_confirm(truth);
-        answer.kind = if says_yes {
-            AnswerKind::Yes
-        } else {
-            AnswerKind::No
-        } as u8;
-        answer.text = Text::new(if says_yes { "yes" } else { "no" });
+/// Fresh descriptions of the target of `truth` a person could give: its colour and category
+/// when no other object shares both, and its category next to its nearest neighbour of another
+/// category.
+pub fn fresh_descriptions(truth: &SceneTruth) -> Vec<String> {
+    let objects = &truth.objects[..(truth.n_objects as usize).min(truth.objects.len())];
+    let Some(t) = objects.get(truth.target as usize) else {
+        return Vec::new();
+    };
+    let category = t.category.as_str();
+    let colour = COLORS.get(usize::from(t.colors[0])).copied().unwrap_or("");
+    let mut out = Vec::new();
+    let twins = objects
+        .iter()
+        .filter(|o| o.category.as_str() == category && o.colors[0] == t.colors[0])
+        .count();
+    if twins == 1 && !colour.is_empty() {
+        out.push(format!("the {colour} {category}"));
     }
+    let distance = |o: &shm_types::TrueObject| {
+        let (a, b) = (o.position_in_base_m, t.position_in_base_m);
+        (a[0] - b[0]).hypot(a[1] - b[1])
+    };
+    if let Some(anchor) = objects
+        .iter()
+        .filter(|o| o.category.as_str() != category)
+        .min_by(|a, b| distance(a).total_cmp(&distance(b)))
+    {
+        out.push(format!(
+            "the {category} next to the {}",
+            anchor.category.as_str()
+        ));
+    }
+    out
 }
 
 #[cfg(test)]
@@ -129,10 +250,9 @@ mod tests {
     use super::*;
     use shm_types::Validate;
 
-    const TRUTH: TargetTruth = TargetTruth {
-        color: 4,
-        location: 2,
-    };
+    fn truth() -> TargetTruth {
+        TargetTruth::new(4, 2)
+    }
 
     fn ask(attribute: Attribute) -> DialogueQuestion {
         DialogueQuestion {
@@ -143,21 +263,27 @@ mod tests {
     }
 
     #[test]
-    fn a_reliable_user_tells_the_truth() {
-        let mut user = SimulatedUser::new(TRUTH, 1.0, 7);
-        let a = user.answer(&ask(Attribute::Color), None);
-        assert_eq!(
-            (a.kind(), a.value, a.text.as_str()),
-            (Ok(AnswerKind::AttributeValue), 4, "green")
-        );
-        assert!(a.validate().is_ok());
+    fn a_reliable_user_tells_the_truth_in_words() {
+        let mut user = SimulatedUser::new(truth(), 1.0, 7);
+        for _ in 0..20 {
+            let a = user.answer(&ask(Attribute::Color), None);
+            assert!(a.text.as_str().contains("green"), "{}", a.text.as_str());
+            assert!(a.validate().is_ok());
+            let place = user.answer(&ask(Attribute::Location), None);
+            let said = place.text.as_str();
+            assert!(PLACES[2].iter().any(|p| said.contains(p)), "{said}");
+        }
         let point = DialogueQuestion {
             kind: QuestionKind::AskPoint as u8,
             pointed_object: 3,
             ..Default::default()
         };
-        assert_eq!(user.answer(&point, Some(3)).kind(), Ok(AnswerKind::Yes));
-        assert_eq!(user.answer(&point, Some(1)).kind(), Ok(AnswerKind::No));
+        for _ in 0..20 {
+            let yes = user.answer(&point, Some(3));
+            assert!(YES.contains(&yes.text.as_str()), "{}", yes.text.as_str());
+            let no = user.answer(&point, Some(1));
+            assert!(NO.contains(&no.text.as_str()), "{}", no.text.as_str());
+        }
         let mut describe = DialogueQuestion {
             kind: QuestionKind::AskDescribe as u8,
             pointed_object: 0,
@@ -165,14 +291,30 @@ mod tests {
             ..Default::default()
         };
         describe.offered_values[..2].copy_from_slice(&[4, 2]);
-        assert_eq!(user.answer(&describe, None).kind(), Ok(AnswerKind::Yes));
+        assert!(YES.contains(&user.answer(&describe, None).text.as_str()));
         describe.offered_values[1] = 5;
-        assert_eq!(user.answer(&describe, None).kind(), Ok(AnswerKind::No));
+        assert!(NO.contains(&user.answer(&describe, None).text.as_str()));
+    }
+
+    #[test]
+    fn a_describing_user_sometimes_answers_with_a_description() {
+        let mut target = truth();
+        target.descriptions = vec!["the apple next to the bowl".into()];
+        let mut user = SimulatedUser::new(target, 1.0, 3).describing(0.2);
+        let n = 2000;
+        let described = (0..n)
+            .filter(|_| {
+                user.answer(&ask(Attribute::Color), None).text.as_str()
+                    == "the apple next to the bowl"
+            })
+            .count();
+        let rate = described as f64 / n as f64;
+        assert!((rate - 0.2).abs() < 0.03, "{rate}");
     }
 
     #[test]
     fn noise_rate_matches_reliability_and_never_repeats_the_truth_when_lying() {
-        let mut user = SimulatedUser::new(TRUTH, 0.8, 11);
+        let mut user = SimulatedUser::new(truth(), 0.8, 11);
         let n = 20_000;
         let mut wrong = 0;
         for _ in 0..n {
@@ -187,9 +329,9 @@ mod tests {
     #[test]
     fn same_seed_same_answers() {
         let run = |seed| {
-            let mut user = SimulatedUser::new(TRUTH, 0.5, seed);
+            let mut user = SimulatedUser::new(truth(), 0.5, seed);
             (0..50)
-                .map(|_| user.attribute_value(Attribute::Color))
+                .map(|_| user.answer(&ask(Attribute::Color), None).text)
                 .collect::<Vec<_>>()
         };
         assert_eq!(run(3), run(3));

@@ -86,10 +86,31 @@ pub fn grounding() -> GroundingResult {
     g
 }
 
+/// A dialogue event over every object.
+pub fn dialogue_event() -> DialogueEvent {
+    let mut e = DialogueEvent {
+        query_id: 9,
+        time_ns: 123_456_789,
+        kind: DialogueEventKind::Heard as u8,
+        questions: 3,
+        object: 5,
+        n_objects: MAX_OBJECTS as u32,
+        text: text(7),
+        ..Default::default()
+    };
+    for i in 0..MAX_OBJECTS {
+        e.belief[i] = (i + 1) as f64 / 528.0;
+        e.centroid_in_base_m[i] = [0.3 + 0.01 * i as f64, -0.2, 0.04];
+    }
+    e
+}
+
 /// A query.
 pub fn query() -> Query {
     Query {
         query_id: 9,
+        revision: 2,
+        reserved: 0,
         trail: trail(1),
         text: text(1),
     }

@@ -282,7 +282,10 @@ fn a_stalled_controller_faults_without_a_lunge_and_runs_again_after_recovery() {
     );
     // Refused while in fault, accepted after a recovery.
     rig.send(2, MotionKind::GoHome, [0.0; 3]);
-    assert_eq!(rig.final_status(2).reason(), Ok(FailureReason::Rejected));
+    assert_eq!(
+        rig.final_status(2).reason(),
+        Ok(FailureReason::ControllerFault)
+    );
     rig.send(3, MotionKind::Recover, [0.0; 3]);
     assert_eq!(rig.final_status(3).state(), Ok(MotionState::Done));
     rig.until_state("holding after recovery", holding);

@@ -29,8 +29,11 @@ pub const OPEN_CLEARANCE_M: f64 = 0.01;
 pub const APPROACH_SPEED_M_PER_S: f64 = 0.1;
 /// See [`APPROACH_SPEED_M_PER_S`].
 pub const APPROACH_ACCELERATION_M_PER_S2: f64 = 0.5;
-/// Grasp tolerances below and above the commanded width (the Franka Hand's defaults), m.
-pub const GRASP_EPSILON_M: f64 = 0.005;
+/// Grasp tolerances below and above the commanded width, m. Wider than the Franka Hand's 5 mm
+/// defaults: the width comes from perception, whose depth silhouettes measure a round object up
+/// to a centimetre wide (an apple of 59.3 mm was seen as 67.3 mm), and an empty grasp still
+/// closes far outside it.
+pub const GRASP_EPSILON_M: f64 = 0.015;
 
 /// What the gripper is told at the start of a [`Segment::Gripper`].
 #[derive(Debug, Clone, Copy, PartialEq)]

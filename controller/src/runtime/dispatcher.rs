@@ -230,8 +230,9 @@ impl Dispatcher {
         }
         self.remember(id, trail);
         if let Some(f) = self.fault {
+            // A fault, not the request, is why: the caller must not simply try another motion.
             let detail = format!("the controller is in a fault ({f}); recover first");
-            out.push(self.fail(id, FailureReason::Rejected, &detail));
+            out.push(self.fail(id, FailureReason::ControllerFault, &detail));
             return out;
         }
         let Some(from_q) = self.hold_q else {
@@ -432,6 +433,10 @@ impl Dispatcher {
                     out.push(self.plan(request, from_q));
                 }
                 (other, _, _) => {
+                    let reason = match other {
+                        Refusal::InFault(_) => FailureReason::ControllerFault,
+                        _ => FailureReason::Rejected,
+                    };
                     let detail = match other {
                         Refusal::InFault(code) => {
                             format!(
@@ -449,7 +454,7 @@ impl Dispatcher {
                             "the plan starts {by_rad:.2e} rad away from the held configuration at joint {joint}"
                         ),
                     };
-                    out.push(self.fail(request_id, FailureReason::Rejected, &detail));
+                    out.push(self.fail(request_id, reason, &detail));
                 }
             },
             Event::Faulted { fault, aborted } => {
@@ -643,7 +648,11 @@ mod tests {
         let out = d.on_request(&request(1, MotionKind::PointAt));
         assert_eq!(
             statuses(&out),
-            [(1, Some(MotionState::Failed), Some(FailureReason::Rejected))]
+            [(
+                1,
+                Some(MotionState::Failed),
+                Some(FailureReason::ControllerFault)
+            )]
         );
         d.on_request(&request(2, MotionKind::Recover));
         d.on_request(&request(3, MotionKind::Recover));

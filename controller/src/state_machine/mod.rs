@@ -35,6 +35,14 @@ pub use events::{Command, Event, Events, FaultRecord, Motion, Outcome, Refusal, 
 pub use external_torque::ExternalTorque;
 pub use running::{OPEN_TIMEOUT_S, SETTLE_TIMEOUT_S, SETTLE_TOLERANCE_RAD};
 
+/// While the fingers close on an object (and the grasp is checked) the external-torque
+/// thresholds are this many times the configured ones: the hand pushes the object and feels
+/// the reaction. A TCP a few millimetres off a can's axis turns part of the grasp force into a
+/// push on the hand (38 Nm were seen at joint 2 on the rapier arm with no other contact). The
+/// fake arm's own collision reflex likewise leaves fingers closing on an object out; outside
+/// this phase the configured thresholds stand. Still below the joints' 87 Nm.
+pub const GRASP_CONTACT_TORQUE_FACTOR: f64 = 2.5;
+
 use crate::JointImpedance;
 use crate::model::{ArmDynamics, DOF, ModelError, panda};
 use crate::motion::{JointLimits, JointSample, StopProfile};
@@ -482,13 +490,20 @@ impl ControlStateMachine {
         }
         if let Some(tau_ext) = external {
             let l = &self.limits;
+            let closing =
+                matches!(&self.setpoint, Some(Setpoint::Plan(r)) if r.closing_on_object());
+            let scale = if closing {
+                GRASP_CONTACT_TORQUE_FACTOR
+            } else {
+                1.0
+            };
             let (joint, ratio) =
-                largest((0..DOF).map(|i| tau_ext[i].abs() / l.external_torque_nm[i]));
+                largest((0..DOF).map(|i| tau_ext[i].abs() / (scale * l.external_torque_nm[i])));
             if ratio > 1.0 {
                 let mut f = FaultRecord::plain(FaultCode::ExternalTorque);
                 f.joint = joint as u8 + 1;
                 f.value = tau_ext[joint];
-                f.limit = l.external_torque_nm[joint];
+                f.limit = scale * l.external_torque_nm[joint];
                 self.raise(f, Some(state), events);
             }
         }

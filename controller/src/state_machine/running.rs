@@ -14,6 +14,11 @@ use shm_types::{ArmState, GripperAction};
 /// twelfth of the shoulder's, so the real joint's stiction (about 0.3 Nm) alone can hold it
 /// 6 mrad short.
 pub const SETTLE_TOLERANCE_RAD: [f64; DOF] = [0.003, 0.003, 0.003, 0.003, 0.003, 0.003, 0.01];
+
+/// Settle tolerance per joint at the end of a grasp, rad: the arm carries an object whose
+/// weight the impedance law does not know, so it sags by torque / stiffness (a 0.4 kg box held
+/// at the home pose left joint 4 0.008 rad low); a transport needs no pointing accuracy.
+pub const SETTLE_TOLERANCE_CARRYING_RAD: [f64; DOF] = [0.02; DOF];
 /// How slow every joint must be for a motion to count as finished, rad/s.
 pub const SETTLE_VELOCITY_RAD_PER_S: f64 = 0.02;
 /// How long after the plan ends the arm may take to settle, s.
@@ -62,6 +67,20 @@ impl Running {
 
     pub(crate) fn request_id(&self) -> u64 {
         self.motion.request_id
+    }
+
+    /// Whether the fingers are closing on the object or the grasp is being checked: the hand
+    /// then pushes on the object and feels its reaction.
+    pub(crate) fn closing_on_object(&self) -> bool {
+        matches!(
+            self.motion.task.segments().get(self.segment),
+            Some(
+                Segment::Gripper {
+                    command: GripperMove::Grasp { .. },
+                    ..
+                } | Segment::CheckGrasp { .. }
+            )
+        )
     }
 
     /// Whether the fingers are still opening or closing for this motion: a stop then stops them
@@ -128,12 +147,23 @@ impl Running {
     fn settle(&mut self, dt_s: f64, arm: &ArmState) -> (JointSample, Option<Outcome>) {
         let goal = self.motion.task.goal();
         self.settle_s += dt_s;
+        let carrying = self
+            .motion
+            .task
+            .segments()
+            .iter()
+            .any(|s| matches!(s, Segment::CheckGrasp { .. }));
+        let tolerance = if carrying {
+            &SETTLE_TOLERANCE_CARRYING_RAD
+        } else {
+            &SETTLE_TOLERANCE_RAD
+        };
         // The joint furthest outside its tolerance (as a fraction of it), and its error.
         let (joint, error_rad) =
             (0..DOF)
                 .map(|i| (i, (arm.q[i] - goal[i]).abs()))
                 .fold((0, 0.0), |best, e| {
-                    if e.1 / SETTLE_TOLERANCE_RAD[e.0] > best.1 / SETTLE_TOLERANCE_RAD[best.0] {
+                    if e.1 / tolerance[e.0] > best.1 / tolerance[best.0] {
                         e
                     } else {
                         best
@@ -141,7 +171,7 @@ impl Running {
                 });
         // There and still: an arm swinging through the goal is not done yet.
         let still = arm.dq.iter().all(|v| v.abs() <= SETTLE_VELOCITY_RAD_PER_S);
-        let outcome = if error_rad <= SETTLE_TOLERANCE_RAD[joint] && still {
+        let outcome = if error_rad <= tolerance[joint] && still {
             Some(self.missed.unwrap_or(Outcome::Done))
         } else if self.settle_s > SETTLE_TIMEOUT_S {
             Some(Outcome::NotReached {

@@ -80,6 +80,7 @@ fn send() -> Result<ExitCode, Box<dyn std::error::Error>> {
     let rec = ipc.publisher()?;
     let truth = ipc.publisher()?;
     let poses = ipc.publisher()?;
+    let events = ipc.publisher()?;
     let payload = fixtures::camera_payload();
     eprintln!("contract_sender: ready process=contract_sender");
     while ipc.wait(Duration::from_millis(10)) {
@@ -98,6 +99,7 @@ fn send() -> Result<ExitCode, Box<dyn std::error::Error>> {
         rec.send(fixtures::arm_recovery())?;
         truth.send(fixtures::scene_truth())?;
         poses.send(fixtures::object_poses())?;
+        events.send(fixtures::dialogue_event())?;
     }
     Ok(ExitCode::SUCCESS)
 }
@@ -145,8 +147,9 @@ fn expect() -> Result<ExitCode, Box<dyn std::error::Error>> {
     let mut rec = ipc.subscriber()?;
     let mut truth = ipc.subscriber()?;
     let mut poses = ipc.subscriber()?;
+    let mut events = ipc.subscriber()?;
     eprintln!("contract_receiver: ready process=contract_receiver");
-    let mut seen = [false; 15];
+    let mut seen = [false; 16];
     let mut mismatches = 0;
     let deadline = Instant::now() + Duration::from_secs(30);
     let (header, payload) = (fixtures::camera_header(), fixtures::camera_payload());
@@ -238,6 +241,12 @@ fn expect() -> Result<ExitCode, Box<dyn std::error::Error>> {
             &mut poses,
             &fixtures::object_poses(),
             &mut seen[14],
+            &mut mismatches,
+        )?;
+        check(
+            &mut events,
+            &fixtures::dialogue_event(),
+            &mut seen[15],
             &mut mismatches,
         )?;
     }

@@ -1,11 +1,11 @@
 //! `disambig`: generate episodes, benchmark the disambiguation methods on them, print Q-values.
 
 use clap::{Parser, Subcommand};
+use igrasp::episode_play::bench;
 use igrasp_config::Config;
 use planner_proc::episode::{Episode, parse_episodes};
 use planner_proc::generator::{Ambiguity, GeneratorConfig, generate, initial_accuracy};
 use planner_proc::policy::Method;
-use planner_proc::simulation::bench;
 use planner_proc::{AttrPomdp, PreparedEpisode};
 use serde_json::json;
 use shm_types::process::CommonArgs;
@@ -177,14 +177,7 @@ fn run(args: &Args) -> Result<(), String> {
             if !(0.0..=1.0).contains(&noise) {
                 return Err(format!("--user-noise {noise} is outside [0, 1]"));
             }
-            let mut user = SimulatedUser::new(
-                sim::TargetTruth {
-                    color: 0,
-                    location: 0,
-                },
-                1.0 - noise,
-                *seed,
-            );
+            let mut user = SimulatedUser::new(sim::TargetTruth::new(0, 0), 1.0 - noise, *seed);
             let mut policy = method.policy(&config.planner, *seed);
             let report = bench(
                 method.name(),

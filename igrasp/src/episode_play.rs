@@ -1,11 +1,11 @@
 //! Plays episodes: a policy asks, the simulated user answers, until the policy grasps or the
 //! question cap forces a grasp of x_b. Decision times are measured around each `decide`.
 
-use crate::belief::Belief;
-use crate::model::{Action, Answer};
-use crate::policy::{History, Policy};
-use crate::prepared::PreparedEpisode;
 use hdrhistogram::Histogram;
+use planner_proc::belief::Belief;
+use planner_proc::model::{Action, Answer};
+use planner_proc::policy::{History, Policy};
+use planner_proc::prepared::PreparedEpisode;
 use sim::SimulatedUser;
 use std::time::Instant;
 

@@ -1,0 +1,281 @@
+//! `igrasp eval`: the paper's Table III on the fake robot. Every configuration runs through the
+//! whole system ([`crate::eval_run`]); the summary has success / trials (the target lifted, from
+//! the world's truth), accuracy (the decided object was the target), mean questions, and the
+//! grounding-only accuracy (grasping the argmax of the initial belief).
+
+use crate::eval_configurations::{EvalConfiguration, EvalConfigurations, generate};
+use crate::eval_run::{TrialOptions, TrialOutcome, run_trial};
+use serde_json::{Value, json};
+use std::path::PathBuf;
+use std::time::Duration;
+
+/// The methods of Table III, in its row order.
+pub const METHODS: [&str; 5] = ["randask", "reg", "fetch", "ingress", "attr"];
+
+/// `igrasp eval`'s arguments.
+#[derive(Debug, Clone, clap::Args)]
+pub struct EvalArgs {
+    /// Configurations generated from --seed (ignored with --configurations).
+    #[arg(long, default_value_t = 10)]
+    pub configs: usize,
+    /// Seed of the generated configurations and of the users' answers.
+    #[arg(long, default_value_t = 1)]
+    pub seed: u64,
+    /// Read the configurations from this file (e.g. config/eval_configurations.toml).
+    #[arg(long, value_name = "FILE")]
+    pub configurations: Option<PathBuf>,
+    /// Write the generated configurations to this file and exit.
+    #[arg(long, value_name = "FILE")]
+    pub write_configurations: Option<PathBuf>,
+    /// The method under test.
+    #[arg(long, default_value = "attr", value_parser = clap::builder::PossibleValuesParser::new(METHODS))]
+    pub method: String,
+    /// Every method on the same configurations, and a markdown table.
+    #[arg(long)]
+    pub all: bool,
+    /// Run the fake arm on the real-time clock instead of lockstep.
+    #[arg(long)]
+    pub realtime: bool,
+    /// Wall-clock limit of one trial, s.
+    #[arg(long, default_value_t = 240.0)]
+    pub trial_timeout_s: f64,
+    /// Keep every trial's process logs under this folder.
+    #[arg(long, value_name = "DIR")]
+    pub log_dir: Option<PathBuf>,
+    /// Write every trial's pictures (camera with boxes, belief bars, joints, verdict) under
+    /// this folder, one folder a trial, named on its progress line.
+    #[arg(long, value_name = "DIR")]
+    pub pictures: Option<PathBuf>,
+    /// TOML file overriding any subset of the defaults, for every process.
+    #[arg(long, value_name = "FILE")]
+    pub config: Option<PathBuf>,
+    /// Directory of the process binaries (default: the launcher's own).
+    #[arg(long, value_name = "DIR")]
+    pub bin_dir: Option<PathBuf>,
+    /// Print one JSON object on the last line (the only output format).
+    #[arg(long)]
+    pub json: bool,
+}
+
+/// Why an evaluation could not run.
+#[derive(Debug, thiserror::Error)]
+pub enum EvalError {
+    /// The arguments.
+    #[error("{0}")]
+    Arguments(String),
+    /// The configurations.
+    #[error(transparent)]
+    Configurations(#[from] crate::eval_configurations::ConfigurationsError),
+    /// A trial could not start.
+    #[error(transparent)]
+    Trial(#[from] crate::eval_run::TrialError),
+    /// Configuration.
+    #[error(transparent)]
+    Config(#[from] igrasp_config::ConfigError),
+}
+
+/// The summary of one method over the configurations.
+#[derive(Debug, Clone, PartialEq)]
+pub struct MethodSummary {
+    /// The method.
+    pub method: String,
+    /// Trials run.
+    pub trials: usize,
+    /// Trials whose target was lifted.
+    pub successes: usize,
+    /// Trials whose decided object was the target.
+    pub correct: usize,
+    /// Trials whose initial belief's argmax was the target.
+    pub grounding_correct: usize,
+    /// Questions over all trials.
+    pub questions: u64,
+    /// Trials in which a process did not exit cleanly.
+    pub unclean: usize,
+}
+
+impl MethodSummary {
+    fn of(method: &str, outcomes: &[TrialOutcome]) -> Self {
+        let count = |f: fn(&TrialOutcome) -> bool| outcomes.iter().filter(|o| f(o)).count();
+        Self {
+            method: method.to_owned(),
+            trials: outcomes.len(),
+            successes: count(|o| o.success),
+            correct: count(|o| o.correct),
+            grounding_correct: count(|o| o.grounding_correct),
+            questions: outcomes.iter().map(|o| u64::from(o.questions)).sum(),
+            unclean: count(|o| !o.clean_exits),
+        }
+    }
+
+    fn ratio(&self, n: usize) -> f64 {
+        if self.trials == 0 {
+            0.0
+        } else {
+            n as f64 / self.trials as f64
+        }
+    }
+
+    /// The JSON object of the summary.
+    pub fn to_json(&self) -> Value {
+        json!({
+            "method": self.method,
+            "trials": self.trials,
+            "successes": self.successes,
+            "success_rate": self.ratio(self.successes),
+            "accuracy": self.ratio(self.correct),
+            "mean_questions": if self.trials == 0 { 0.0 } else { self.questions as f64 / self.trials as f64 },
+            "grounding_only_accuracy": self.ratio(self.grounding_correct),
+            "unclean_exits": self.unclean,
+        })
+    }
+
+    /// A row of the markdown table.
+    fn markdown_row(&self) -> String {
+        format!(
+            "| {} | {} / {} | {:.1} % | {:.2} |",
+            self.method,
+            self.successes,
+            self.trials,
+            100.0 * self.ratio(self.correct),
+            if self.trials == 0 {
+                0.0
+            } else {
+                self.questions as f64 / self.trials as f64
+            }
+        )
+    }
+}
+
+/// The configurations the arguments name.
+pub fn configurations(args: &EvalArgs) -> Result<Vec<EvalConfiguration>, EvalError> {
+    let catalog = sim::Catalog::builtin().map_err(|e| EvalError::Arguments(e.to_string()))?;
+    if let Some(file) = &args.configurations {
+        return Ok(EvalConfigurations::load(file, &catalog)?.configuration);
+    }
+    if args.configs == 0 {
+        return Err(EvalError::Arguments("--configs must be at least 1".into()));
+    }
+    let config = igrasp_config::Config::load_for_process(args.config.as_deref())?;
+    let header = sim::frame_header(&config.camera);
+    let camera = shm_types::PinholeCamera::of(&header);
+    Ok(generate(
+        &catalog,
+        &camera,
+        [header.width, header.height],
+        args.configs,
+        args.seed,
+    ))
+}
+
+/// Runs the evaluation; prints progress to stderr as it goes. Returns the JSON line and the
+/// markdown table (for --all).
+pub fn run(args: &EvalArgs, bin_dir: PathBuf) -> Result<(Value, Option<String>), EvalError> {
+    if !(args.trial_timeout_s.is_finite() && args.trial_timeout_s > 0.0) {
+        return Err(EvalError::Arguments(format!(
+            "--trial-timeout-s {} must be a positive number",
+            args.trial_timeout_s
+        )));
+    }
+    let configurations = configurations(args)?;
+    let methods: Vec<&str> = if args.all {
+        METHODS.to_vec()
+    } else {
+        vec![args.method.as_str()]
+    };
+    let mut summaries = Vec::new();
+    let mut trials = Vec::new();
+    for method in &methods {
+        let mut outcomes = Vec::with_capacity(configurations.len());
+        for (k, c) in configurations.iter().enumerate() {
+            let log_dir = args
+                .log_dir
+                .as_ref()
+                .map(|d| d.join(format!("{method}_{k:03}")));
+            let pictures = args
+                .pictures
+                .as_ref()
+                .map(|d| d.join(format!("{method}_{k:03}")));
+            if let Some(d) = &log_dir {
+                std::fs::create_dir_all(d)
+                    .map_err(|e| EvalError::Arguments(format!("{}: {e}", d.display())))?;
+            }
+            let options = TrialOptions {
+                method: (*method).to_owned(),
+                bin_dir: bin_dir.clone(),
+                config_file: args.config.clone(),
+                lockstep: !args.realtime,
+                timeout: Duration::from_secs_f64(args.trial_timeout_s),
+                seed: args.seed,
+                log_dir,
+                pictures: pictures.clone(),
+            };
+            let prefix = format!("ev{}_{k}_", std::process::id());
+            let o = run_trial(c, &options, &prefix)?;
+            eprintln!(
+                "[eval] {method} {}/{}: seed {} \"{}\" (target {}): {}, decided {}, target rose {:.3} m, {} questions, {:.1} s{}",
+                k + 1,
+                configurations.len(),
+                c.scene_seed,
+                c.query,
+                c.target_name,
+                if o.success { "success" } else { "FAILURE" },
+                o.grasped.as_deref().unwrap_or("nothing"),
+                o.target_lift_m,
+                o.questions,
+                o.wall_s,
+                match (&o.end[..], &o.failure) {
+                    ("Grasped", None) => String::new(),
+                    (end, None) => format!(" [{end}]"),
+                    (end, Some(f)) => format!(" [{end}; {f}]"),
+                }
+            );
+            eprintln!("[eval]   {}", o.verdict);
+            if let Some(d) = &pictures {
+                eprintln!("[eval]   pictures in {}", d.display());
+            }
+            trials.push(json!({
+                "method": method, "configuration": k, "scene_seed": c.scene_seed,
+                "query": c.query, "target": c.target_name, "success": o.success,
+                "correct": o.correct, "grounding_correct": o.grounding_correct,
+                "questions": o.questions, "grasped": o.grasped, "end": o.end,
+                "target_lift_m": o.target_lift_m, "clean_exits": o.clean_exits,
+                "failure": o.failure, "wall_s": o.wall_s, "verdict": o.verdict,
+            }));
+            outcomes.push(o);
+        }
+        summaries.push(MethodSummary::of(method, &outcomes));
+    }
+    let clock = if args.realtime {
+        "realtime"
+    } else {
+        "lockstep"
+    };
+    if !args.all {
+        let mut json = summaries[0].to_json();
+        json["clock"] = json!(clock);
+        json["seed"] = json!(args.seed);
+        json["trial_outcomes"] = json!(trials);
+        return Ok((json, None));
+    }
+    let grounding = summaries
+        .first()
+        .map_or(0.0, |s| s.ratio(s.grounding_correct));
+    let mut table =
+        String::from("| method | success / trials | accuracy | questions |\n|---|---|---|---|\n");
+    table.push_str(&format!(
+        "| grounding only | - | {:.1} % | 0 |\n",
+        100.0 * grounding
+    ));
+    for s in &summaries {
+        table.push_str(&s.markdown_row());
+        table.push('\n');
+    }
+    let json = json!({
+        "methods": summaries.iter().map(MethodSummary::to_json).collect::<Vec<_>>(),
+        "grounding_only_accuracy": grounding,
+        "trials": configurations.len(),
+        "clock": clock,
+        "seed": args.seed,
+    });
+    Ok((json, Some(table)))
+}

@@ -1,0 +1,259 @@
+//! Watches a running system from outside, as a person beside the robot would: what the user
+//! asked for (the world's truth), what the robot saw (a camera frame and the first grounding),
+//! what it asked and believed after every answer (the dialogue's events), how the arm moved
+//! (the controller's joint angles), and where the objects ended up. From that: the verdict of
+//! the run, the evaluation's outcome, and the pictures ([`crate::run_pictures`]).
+
+use crate::hil::MIN_LIFT_M;
+use shm_types::ipc::{FrameSubscriber, Ipc, IpcError, Subscriber};
+use shm_types::{
+    COLORS, CameraFrameHeader, ControllerState, DialogueEvent, DialogueEventKind, GroundingResult,
+    MotionRequest, ObjectPoses, SceneTruth, TrueObject,
+};
+use std::time::{Duration, Instant};
+
+/// A grounded object is the world object nearest its centroid (x-y) within this, m.
+const MATCH_M: f64 = 0.08;
+
+/// After the dialogue's end, how long the world's poses are still read.
+const SETTLE_AFTER_END: Duration = Duration::from_millis(200);
+
+/// Everything seen of one dialogue.
+#[derive(Default)]
+pub struct Seen {
+    /// The world's truth when the run began (where the objects stood, the target, the query).
+    pub truth: Option<SceneTruth>,
+    /// The first grounding of the query with objects.
+    pub grounding: Option<Box<GroundingResult>>,
+    /// The camera frame last seen before the dialogue started: header and RGB-D payload.
+    pub frame: Option<(CameraFrameHeader, Vec<u8>)>,
+    /// The dialogue's events in order.
+    pub events: Vec<DialogueEvent>,
+    /// The controller's measured joint angles over robot time: (arm cycle, 1 ms each; q, rad).
+    pub joints: Vec<(u64, [f64; 7])>,
+    /// Every motion the planner requested.
+    pub motions: Vec<MotionRequest>,
+    /// Where the world's objects are at the end.
+    pub poses: Option<ObjectPoses>,
+}
+
+/// The subscriptions of a watch.
+pub struct RunWatch {
+    events: Subscriber<DialogueEvent>,
+    poses: Subscriber<ObjectPoses>,
+    truths: Subscriber<SceneTruth>,
+    groundings: Subscriber<GroundingResult>,
+    states: Subscriber<ControllerState>,
+    motions: Subscriber<MotionRequest>,
+    frames: FrameSubscriber,
+    /// What has been seen so far.
+    pub seen: Seen,
+    ended: Option<Instant>,
+}
+
+impl RunWatch {
+    /// Subscribes on `ipc` (frames of `frame_payload_len` bytes).
+    pub fn open(ipc: &Ipc, frame_payload_len: usize) -> Result<Self, IpcError> {
+        Ok(Self {
+            events: ipc.subscriber()?,
+            poses: ipc.subscriber()?,
+            truths: ipc.subscriber()?,
+            groundings: ipc.subscriber()?,
+            states: ipc.subscriber()?,
+            motions: ipc.subscriber()?,
+            frames: ipc.frame_subscriber(frame_payload_len)?,
+            seen: Seen::default(),
+            ended: None,
+        })
+    }
+
+    /// Reads what arrived; true once the dialogue has ended and the world had a moment to show
+    /// where things are.
+    pub fn poll(&mut self) -> Result<bool, IpcError> {
+        let s = &mut self.seen;
+        let started = s
+            .events
+            .iter()
+            .any(|e| e.kind() == Ok(DialogueEventKind::Started));
+        while let Some(frame) = self.frames.receive()? {
+            if !started {
+                s.frame = Some((*frame.header(), frame.payload().to_vec()));
+            }
+        }
+        if let Some(t) = self.truths.receive_latest()?
+            && s.truth.is_none()
+        {
+            s.truth = Some(t);
+        }
+        while let Some(g) = self.groundings.receive()? {
+            if s.grounding.is_none() && g.n_objects > 0 && g.query_id != 0 {
+                s.grounding = Some(Box::new(g));
+            }
+        }
+        while let Some(c) = self.states.receive()? {
+            s.joints.push((c.arm_seq, c.q_rad));
+        }
+        while let Some(m) = self.motions.receive()? {
+            s.motions.push(m);
+        }
+        if let Some(p) = self.poses.receive_latest()? {
+            s.poses = Some(p);
+        }
+        while let Some(e) = self.events.receive()? {
+            if e.kind().is_ok_and(DialogueEventKind::ends) && self.ended.is_none() {
+                self.ended = Some(Instant::now());
+            }
+            s.events.push(e);
+        }
+        Ok(self.ended.is_some_and(|t| t.elapsed() > SETTLE_AFTER_END))
+    }
+
+    /// Polls until the dialogue ends, `timeout` passes, or `keep_going` says stop.
+    pub fn follow(
+        &mut self,
+        ipc: &Ipc,
+        timeout: Duration,
+        keep_going: impl Fn() -> bool,
+    ) -> Result<(), IpcError> {
+        let deadline = Instant::now() + timeout;
+        while Instant::now() < deadline && keep_going() && ipc.wait(Duration::from_millis(2)) {
+            if self.poll()? {
+                break;
+            }
+        }
+        Ok(())
+    }
+}
+
+/// Watches a demo run on `ipc` until its dialogue ends or `stop` is set, then writes its
+/// pictures into `pictures` and returns the verdict line.
+pub fn watch_demo(
+    ipc: &Ipc,
+    config: &igrasp_config::Config,
+    stop: &std::sync::atomic::AtomicBool,
+    pictures: &std::path::Path,
+) -> Result<String, String> {
+    let payload_len = sim::frame_header(&config.camera).payload_len();
+    let mut watch = RunWatch::open(ipc, payload_len).map_err(|e| e.to_string())?;
+    watch
+        .follow(ipc, Duration::from_secs(365 * 86_400), || {
+            !stop.load(std::sync::atomic::Ordering::Relaxed)
+        })
+        .map_err(|e| e.to_string())?;
+    crate::run_pictures::write(pictures, &watch.seen, config).map_err(|e| e.to_string())?;
+    Ok(watch.seen.verdict())
+}
+
+impl Seen {
+    fn last(&self, kind: DialogueEventKind) -> Option<&DialogueEvent> {
+        self.events.iter().rev().find(|e| e.kind() == Ok(kind))
+    }
+
+    /// The event that ended the dialogue.
+    pub fn end(&self) -> Option<&DialogueEvent> {
+        self.events
+            .iter()
+            .find(|e| e.kind().is_ok_and(DialogueEventKind::ends))
+    }
+
+    /// Questions asked.
+    pub fn questions(&self) -> u32 {
+        self.events.iter().map(|e| e.questions).max().unwrap_or(0)
+    }
+
+    /// The world object (index into the truth's objects) nearest `p_in_base`.
+    fn world_object(&self, p_in_base: [f64; 3]) -> Option<usize> {
+        let t = self.truth.as_ref()?;
+        t.objects()
+            .iter()
+            .enumerate()
+            .map(|(k, o)| {
+                let q = o.position_in_base_m;
+                (k, (q[0] - p_in_base[0]).hypot(q[1] - p_in_base[1]))
+            })
+            .filter(|(_, d)| *d < MATCH_M)
+            .min_by(|a, b| a.1.total_cmp(&b.1))
+            .map(|(k, _)| k)
+    }
+
+    /// The world object the dialogue decided to grasp last.
+    pub fn decided(&self) -> Option<usize> {
+        let e = self.last(DialogueEventKind::Grasping)?;
+        self.world_object(*e.centroid_in_base_m.get(e.object()?)?)
+    }
+
+    /// The world object the initial belief's argmax stands for (grasping on grounding alone).
+    pub fn grounding_choice(&self) -> Option<usize> {
+        let e = self
+            .events
+            .iter()
+            .find(|e| e.kind() == Ok(DialogueEventKind::Started))?;
+        let i = planner_proc::model::argmax(e.belief()).0;
+        self.world_object(*e.centroid_in_base_m.get(i)?)
+    }
+
+    /// How far the target rose from where it stood, m.
+    pub fn target_lift_m(&self) -> Option<f64> {
+        let t = self.truth.as_ref()?;
+        let target = t.target_object()?;
+        let now = self
+            .poses
+            .as_ref()?
+            .objects()
+            .iter()
+            .find(|p| p.id == target.id)?;
+        Some(now.position_in_base_m[2] - target.position_in_base_m[2])
+    }
+
+    /// The target rose in the gripper.
+    pub fn succeeded(&self) -> bool {
+        self.end()
+            .is_some_and(|e| e.kind() == Ok(DialogueEventKind::Grasped))
+            && self.target_lift_m().is_some_and(|l| l >= MIN_LIFT_M)
+    }
+
+    /// The verdict line: what was asked for, what was grasped, whether it was the target.
+    pub fn verdict(&self) -> String {
+        let Some(t) = self.truth.as_ref() else {
+            return "verdict: the world's truth was never seen".into();
+        };
+        let asked = t.query.as_str();
+        let target = t.target_object().map_or("?".into(), describe);
+        let questions = self.questions();
+        let end = self.end();
+        let grasped = self
+            .decided()
+            .and_then(|k| t.objects().get(k))
+            .map(describe);
+        match end.and_then(|e| e.kind().ok()) {
+            Some(DialogueEventKind::Grasped) => {
+                let lift = self.target_lift_m().unwrap_or(0.0);
+                let what = grasped.unwrap_or_else(|| "an object it could not name".into());
+                if self.succeeded() {
+                    format!(
+                        "verdict: asked for \"{asked}\" (meaning the {target}): grasped the {what}, the target, which rose {lift:.2} m; {questions} question(s)"
+                    )
+                } else {
+                    format!(
+                        "verdict: asked for \"{asked}\" (meaning the {target}): grasped the {what}, NOT the target (which rose {lift:.2} m); {questions} question(s)"
+                    )
+                }
+            }
+            Some(kind) => format!(
+                "verdict: asked for \"{asked}\" (meaning the {target}): nothing grasped ({kind:?}: {}); {questions} question(s)",
+                end.map_or("", |e| e.text.as_str())
+            ),
+            None => format!(
+                "verdict: asked for \"{asked}\" (meaning the {target}): the dialogue did not end; {questions} question(s)"
+            ),
+        }
+    }
+}
+
+/// "green apple".
+fn describe(o: &TrueObject) -> String {
+    match COLORS.get(usize::from(o.colors[0])) {
+        Some(c) => format!("{c} {}", o.category.as_str()),
+        None => o.category.as_str().to_owned(),
+    }
+}

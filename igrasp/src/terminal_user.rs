@@ -1,0 +1,111 @@
+//! A person at the terminal is the user: they type what they want, read (and with `--speak`
+//! hear, through espeak-ng) the robot's questions, and type their answers in their own words.
+//! The planner parses them; nothing here interprets what is typed.
+
+use crossbeam_channel::{Receiver, unbounded};
+use shm_types::ipc::{Ipc, IpcError};
+use shm_types::{
+    DialogueAnswer, DialogueEvent, DialogueQuestion, Query, QuestionKind, Stage, Text,
+};
+use std::io::{BufRead, Write};
+use std::process::{Command, Stdio};
+use std::sync::atomic::{AtomicBool, Ordering};
+use std::time::Duration;
+
+/// Says `text` through espeak-ng without waiting for it; false if espeak-ng cannot be started.
+pub fn speak(text: &str) -> bool {
+    Command::new("espeak-ng")
+        .arg(text)
+        .stdin(Stdio::null())
+        .stdout(Stdio::null())
+        .stderr(Stdio::null())
+        .spawn()
+        .is_ok()
+}
+
+/// Whether espeak-ng is installed.
+pub fn espeak_available() -> bool {
+    Command::new("espeak-ng")
+        .arg("--version")
+        .stdout(Stdio::null())
+        .stderr(Stdio::null())
+        .status()
+        .is_ok_and(|s| s.success())
+}
+
+/// Lines typed at the terminal, read on their own thread so the dialogue never blocks on them.
+fn typed_lines() -> Receiver<String> {
+    let (tx, rx) = unbounded();
+    std::thread::spawn(move || {
+        for line in std::io::stdin().lock().lines().map_while(Result::ok) {
+            if tx.send(line).is_err() {
+                break;
+            }
+        }
+    });
+    rx
+}
+
+/// Runs the terminal user on `ipc` until `stop` is set or the dialogue ends; `speak_out` says
+/// the robot's words aloud too.
+pub fn run(ipc: &Ipc, stop: &AtomicBool, speak_out: bool) -> Result<(), IpcError> {
+    let queries = ipc.publisher::<Query>()?;
+    let answers = ipc.publisher::<DialogueAnswer>()?;
+    let mut questions = ipc.subscriber::<DialogueQuestion>()?;
+    let mut events = ipc.subscriber::<DialogueEvent>()?;
+    let lines = typed_lines();
+    let say = |text: &str| {
+        let _ = writeln!(std::io::stdout().lock(), "robot: {text}");
+        if speak_out {
+            speak(text);
+        }
+    };
+    say("what would you like?");
+    let mut pending: Option<DialogueQuestion> = None;
+    let mut asked_for_query = true;
+    while !stop.load(Ordering::Relaxed) && ipc.wait(Duration::from_millis(10)) {
+        if let Ok(line) = lines.try_recv() {
+            let line = line.trim();
+            if asked_for_query {
+                if line.is_empty() {
+                    continue;
+                }
+                let mut query = Query {
+                    query_id: 1,
+                    text: Text::new(line),
+                    ..Default::default()
+                };
+                query.trail.stamp(Stage::Captured);
+                queries.send(query)?;
+                asked_for_query = false;
+            } else if let Some(q) = pending.take() {
+                let mut answer = DialogueAnswer {
+                    query_id: q.query_id,
+                    question_id: q.question_id,
+                    trail: q.trail,
+                    text: Text::new(line),
+                    ..Default::default()
+                };
+                answer.trail.stamp(Stage::Asked);
+                answers.send(answer)?;
+            }
+        }
+        while let Some(q) = questions.receive()? {
+            say(q.text.as_str());
+            if q.kind() != Ok(QuestionKind::Inform) {
+                pending = Some(q);
+            }
+        }
+        while let Some(e) = events.receive()? {
+            if e.kind().is_ok_and(|k| k.ends()) {
+                let _ = writeln!(
+                    std::io::stdout().lock(),
+                    "(the dialogue is over: {:?})",
+                    e.kind()
+                );
+                return Ok(());
+            }
+        }
+    }
+    Ok(())
+}

@@ -1,0 +1,185 @@
+//! What the robot says and which motion goes with it: question texts, the values an attribute
+//! question offers, and the motion requests of the dialogue.
+
+use crate::belief::Belief;
+use crate::model::AttributeTable;
+use core::fmt::Write;
+use shm_types::{
+    COLORS, DialogueQuestion, FailureReason, LOCATIONS, LatencyTrail, MotionKind, MotionRequest,
+    NO_OBJECT, ObjectGrounding, Pose, QuestionKind, Text,
+};
+
+/// Most values an attribute question offers ("red, green or blue").
+pub const MAX_OFFERED: usize = 4;
+
+/// Share of the belief's mass the offered values must hold before no more are added.
+const OFFERED_MASS: f64 = 0.9;
+
+/// A candidate whose belief is below this does not put its value on offer.
+const OFFER_MIN_BELIEF: f64 = 0.01;
+
+/// The values an attribute question offers, likeliest first: the top values of the candidates
+/// (never a value no candidate has), by the belief mass that answers with them, until they hold
+/// [`OFFERED_MASS`] of it, at most [`MAX_OFFERED`]. Allocation-free.
+pub fn offered_values(table: &AttributeTable, belief: &Belief) -> ([u8; MAX_OFFERED], usize) {
+    let p = belief.probabilities();
+    // Mass of the belief answering each value a likely candidate has.
+    let mut mass = [0.0f64; crate::model::MAX_VALUES];
+    let mut held = [false; crate::model::MAX_VALUES];
+    for (x, &px) in p.iter().enumerate() {
+        if px >= OFFER_MIN_BELIEF {
+            held[table.top_value(x)] = true;
+        }
+    }
+    for (x, &px) in p.iter().enumerate() {
+        for v in 0..table.m {
+            mass[v] += px * table.row[x][v];
+        }
+    }
+    let total: f64 = (0..table.m).filter(|&v| held[v]).map(|v| mass[v]).sum();
+    let mut offered = [0u8; MAX_OFFERED];
+    let mut n = 0;
+    let mut covered = 0.0;
+    while n < MAX_OFFERED && (n == 0 || covered < OFFERED_MASS * total) {
+        let next = (0..table.m)
+            .filter(|&v| held[v] && !offered[..n].contains(&(v as u8)))
+            .max_by(|&a, &b| mass[a].total_cmp(&mass[b]).then(b.cmp(&a)));
+        let Some(v) = next else { break };
+        offered[n] = v as u8;
+        covered += mass[v];
+        n += 1;
+    }
+    (offered, n)
+}
+
+/// "what is the color of your target, red or green?"
+pub fn attribute_question(name: &str, words: &[&str]) -> Text {
+    let mut t = Text::default();
+    let _ = write!(t, "what is the {name} of your target");
+    match words {
+        [] => {}
+        [one] => {
+            let _ = write!(t, ", is it {one}");
+        }
+        [first, rest @ ..] => {
+            let _ = write!(t, ", {first}");
+            for (k, w) in rest.iter().enumerate() {
+                let sep = if k + 1 == rest.len() { " or" } else { "," };
+                let _ = write!(t, "{sep} {w}");
+            }
+        }
+    }
+    t.push_str("?");
+    t
+}
+
+/// Where a location cell is, as said: "at the top left", "in the middle", "on the left".
+pub fn location_phrase(cell: usize) -> &'static str {
+    const PHRASES: [&str; 9] = [
+        "at the top left",
+        "at the top",
+        "at the top right",
+        "on the left",
+        "in the middle",
+        "on the right",
+        "at the bottom left",
+        "at the bottom",
+        "at the bottom right",
+    ];
+    debug_assert_eq!(PHRASES.len(), LOCATIONS.len());
+    PHRASES.get(cell).copied().unwrap_or("there")
+}
+
+/// INGRESS's and REG's question: "is it the red one at the top left?"
+pub fn describe_question(colour: usize, cell: usize) -> Text {
+    let mut t = Text::default();
+    let _ = write!(
+        t,
+        "is it the {} one {}?",
+        COLORS.get(colour).copied().unwrap_or("other"),
+        location_phrase(cell)
+    );
+    t
+}
+
+/// Why a grasp failed, as said to the user.
+pub fn grasp_failure_words(reason: FailureReason, detail: &str) -> Text {
+    let why = match reason {
+        FailureReason::GraspMissed => "my fingers closed on nothing",
+        FailureReason::Unreachable | FailureReason::Workspace => "I cannot reach it",
+        FailureReason::Collision => "I would hit something on the way",
+        FailureReason::LimitViolation => "my joints cannot get there",
+        FailureReason::ControllerFault => "my arm stopped with a fault",
+        FailureReason::Preempted => "the motion was interrupted",
+        FailureReason::Rejected | FailureReason::None => "the motion was refused",
+    };
+    let mut t = Text::default();
+    let _ = write!(t, "I couldn't pick it up: {why}");
+    if !detail.is_empty() {
+        let _ = write!(t, " ({detail})");
+    }
+    t
+}
+
+/// A question of `kind` with `text`, pointing at nothing.
+pub fn question(
+    query_id: u64,
+    question_id: u64,
+    trail: LatencyTrail,
+    kind: QuestionKind,
+    text: Text,
+) -> DialogueQuestion {
+    DialogueQuestion {
+        query_id,
+        question_id,
+        trail,
+        pointed_object: NO_OBJECT,
+        kind: kind as u8,
+        text,
+        ..Default::default()
+    }
+}
+
+/// A request to point at `o`.
+pub fn point_at(request_id: u64, o: &ObjectGrounding, trail: LatencyTrail) -> MotionRequest {
+    MotionRequest {
+        request_id,
+        object_id: o.id,
+        target_in_base: Pose {
+            translation_m: o.centroid_in_base_m,
+            ..Pose::IDENTITY
+        },
+        speed_fraction: 0.3,
+        trail,
+        kind: MotionKind::PointAt as u8,
+        ..Default::default()
+    }
+}
+
+/// A request to grasp `o` with its planned grasp.
+pub fn grasp(request_id: u64, o: &ObjectGrounding, trail: LatencyTrail) -> MotionRequest {
+    MotionRequest {
+        request_id,
+        object_id: o.id,
+        target_in_base: o.grasp_in_base,
+        gripper_width_m: o.grasp_width_m,
+        // Ample for the catalog's objects (friction 0.8 holds 4.9 N a side), and the less
+        // an off-centre close pushes the hand.
+        grasp_force_n: 30.0,
+        speed_fraction: 0.3,
+        trail,
+        kind: MotionKind::Grasp as u8,
+        ..Default::default()
+    }
+}
+
+/// A request to go home.
+pub fn go_home(request_id: u64, trail: LatencyTrail) -> MotionRequest {
+    MotionRequest {
+        request_id,
+        speed_fraction: 0.3,
+        trail,
+        kind: MotionKind::GoHome as u8,
+        ..Default::default()
+    }
+}

@@ -1,0 +1,223 @@
+//! Faults of the dialogue with the whole system running as real processes: a user who never
+//! answers, perception dying mid-dialogue, and garbage on the answer stream. The robot must
+//! say what happened and end with the arm at home, or carry on past the garbage.
+
+use igrasp_config::Config;
+use igrasp_tests::harness::{Spawned, eventually, temp_file, unique_prefix, workspace_bin};
+use shm_types::ipc::{Ipc, Publisher, Subscriber};
+use shm_types::{
+    ControllerMode, ControllerState, DialogueAnswer, DialogueEvent, DialogueEventKind, Text,
+};
+use std::time::Duration;
+
+/// One test at a time: each runs six processes, two of them at 1 kHz, on two cores.
+static ONE_AT_A_TIME: std::sync::Mutex<()> = std::sync::Mutex::new(());
+
+/// Where the arm must end, rad.
+const HOME_TOLERANCE_RAD: f64 = 0.02;
+
+struct System {
+    processes: Vec<(&'static str, Spawned)>,
+    ipc: Ipc,
+    config: Config,
+    events: Subscriber<DialogueEvent>,
+    states: Subscriber<ControllerState>,
+    answers: Publisher<DialogueAnswer>,
+    seen: Vec<DialogueEvent>,
+}
+
+impl System {
+    /// The demo's six processes on the default scene, the user started with `user_args`.
+    fn start(tag: &str, user_args: &[&str]) -> Self {
+        let prefix = unique_prefix(tag);
+        let file = temp_file(
+            "dialogue_faults.toml",
+            "[controller]\narm_lost_timeout_ms = 100\n\
+             [planner]\nanswer_timeout_s = 1.5\nperception_timeout_s = 1.0\n",
+        );
+        let mut config = Config::load(&file).unwrap();
+        config.ipc.prefix = prefix.clone();
+        let ipc = Ipc::open("dialogue_faults_test", &config.ipc).unwrap();
+        let events = ipc.subscriber().unwrap();
+        let states = ipc.subscriber().unwrap();
+        let answers = ipc.publisher().unwrap();
+        let file = file.display().to_string();
+        let mut processes = Vec::new();
+        let mut user = vec!["user"];
+        user.extend_from_slice(user_args);
+        for (name, binary, args) in [
+            ("arm", "sim", vec!["arm", "--lockstep"]),
+            ("controller", "controller", vec![]),
+            ("camera", "sim", vec!["camera"]),
+            ("perception", "perception_proc", vec![]),
+            ("planner", "planner_proc", vec![]),
+            ("user", "sim", user),
+        ] {
+            let mut args = args;
+            args.extend(["--config", &file]);
+            let mut p = Spawned::start(&workspace_bin(binary), &args, &prefix);
+            p.wait_ready();
+            processes.push((name, p));
+        }
+        Self {
+            processes,
+            ipc,
+            config,
+            events,
+            states,
+            answers,
+            seen: Vec::new(),
+        }
+    }
+
+    fn process(&mut self, name: &str) -> &mut Spawned {
+        &mut self
+            .processes
+            .iter_mut()
+            .find(|(n, _)| *n == name)
+            .expect("a process of the system")
+            .1
+    }
+
+    /// Waits for the next dialogue event of `kind` (the ones before it are kept in `seen`).
+    fn event(&mut self, kind: DialogueEventKind) -> DialogueEvent {
+        let (events, seen) = (&mut self.events, &mut self.seen);
+        eventually(&self.ipc, &format!("a {kind:?} event"), || {
+            while let Some(e) = events.receive().unwrap() {
+                seen.push(e);
+                if e.kind() == Ok(kind) {
+                    return Some(e);
+                }
+            }
+            None
+        })
+    }
+
+    /// Waits until the controller holds the arm at the home pose.
+    fn arm_at_home(&mut self) -> ControllerState {
+        let home = self.config.robot.home_q_rad;
+        let states = &mut self.states;
+        eventually(&self.ipc, "the arm at home", || {
+            let s = states.receive_latest().unwrap()?;
+            let there = s
+                .q_rad
+                .iter()
+                .zip(&home)
+                .all(|(q, h)| (q - h).abs() < HOME_TOLERANCE_RAD);
+            (there && s.mode() == Ok(ControllerMode::Holding)).then_some(s)
+        })
+    }
+
+    /// Stops every process still running in reverse start order; each must exit 0.
+    fn stop(mut self) -> Vec<(&'static str, String)> {
+        let mut logs = Vec::new();
+        while let Some((name, mut p)) = self.processes.pop() {
+            p.signal(libc::SIGTERM);
+            let status = p.wait_exit(Duration::from_secs(20));
+            let log = p.log_text();
+            assert!(status.success(), "{name} exited with {status}:\n{log}");
+            logs.push((name, log));
+        }
+        logs
+    }
+
+    fn texts(&self) -> Vec<String> {
+        self.seen
+            .iter()
+            .map(|e| format!("{:?}: {}", e.kind(), e.text.as_str()))
+            .collect()
+    }
+}
+
+#[test]
+fn a_user_who_never_answers_is_asked_again_then_the_robot_gives_up_at_home() {
+    let _one = ONE_AT_A_TIME.lock().unwrap_or_else(|e| e.into_inner());
+    let mut system = System::start("mute", &["--mute"]);
+    let first = system.event(DialogueEventKind::Asked);
+    let again = system.event(DialogueEventKind::Asked);
+    assert!(
+        again.text.as_str().starts_with("Sorry, I didn't hear you.")
+            && again.text.as_str().ends_with(first.text.as_str()),
+        "{:?}",
+        system.texts()
+    );
+    let gave_up = system.event(DialogueEventKind::GaveUp);
+    assert!(
+        gave_up.text.as_str().contains("didn't hear an answer"),
+        "{}",
+        gave_up.text.as_str()
+    );
+    system.arm_at_home();
+    system.stop();
+}
+
+#[test]
+fn perception_dying_mid_dialogue_is_said_and_the_arm_goes_home() {
+    let _one = ONE_AT_A_TIME.lock().unwrap_or_else(|e| e.into_inner());
+    let mut system = System::start("blind", &["--answer-delay-s", "3"]);
+    system.event(DialogueEventKind::Asked);
+    let perception = system.process("perception");
+    perception.signal(libc::SIGKILL);
+    perception.wait_exit(Duration::from_secs(10));
+    system.processes.retain(|(n, _)| *n != "perception");
+    let gave_up = system.event(DialogueEventKind::GaveUp);
+    assert!(
+        gave_up.text.as_str().contains("perception stopped"),
+        "{:?}",
+        system.texts()
+    );
+    system.arm_at_home();
+    system.stop();
+}
+
+#[test]
+fn garbage_on_the_answer_stream_is_rejected_and_the_dialogue_goes_on_to_the_grasp() {
+    let _one = ONE_AT_A_TIME.lock().unwrap_or_else(|e| e.into_inner());
+    let mut system = System::start("garbage", &["--answer-delay-s", "0.5"]);
+    let asked = system.event(DialogueEventKind::Asked);
+    let mut bad_utf8 = DialogueAnswer {
+        query_id: asked.query_id,
+        question_id: u64::from(asked.questions),
+        text: Text::new("green"),
+        ..Default::default()
+    };
+    bad_utf8.text.bytes[1] = 0xff;
+    let unknown_kind = DialogueAnswer {
+        kind: 99,
+        text: Text::new("green"),
+        ..bad_utf8
+    };
+    let bad_length = DialogueAnswer {
+        text: Text {
+            len: 4000,
+            ..Text::new("green")
+        },
+        ..unknown_kind
+    };
+    for garbage in [bad_utf8, unknown_kind, bad_length] {
+        system.answers.send(garbage).unwrap();
+    }
+    // Words that mean nothing, for the question asked: asked again, then the user's answer.
+    let noise = DialogueAnswer {
+        kind: shm_types::AnswerKind::Unparsed as u8,
+        text: Text::new("%%% ### !!!"),
+        ..bad_utf8
+    };
+    system.answers.send(noise).unwrap();
+    let grasped = system.event(DialogueEventKind::Grasped);
+    assert!(grasped.object().is_some());
+    assert!(
+        system
+            .seen
+            .iter()
+            .any(|e| e.text.as_str().starts_with("Sorry, I didn't understand.")),
+        "{:?}",
+        system.texts()
+    );
+    let logs = system.stop();
+    let planner = &logs.iter().find(|(n, _)| *n == "planner").unwrap().1;
+    assert!(
+        planner.contains("3 rejected"),
+        "the planner counts the three invalid answers:\n{planner}"
+    );
+}

@@ -15,9 +15,10 @@ pub const METHODS: [&str; 5] = ["randask", "reg", "fetch", "ingress", "attr"];
 /// `igrasp eval`'s arguments.
 #[derive(Debug, Clone, clap::Args)]
 pub struct EvalArgs {
-    /// Configurations generated from --seed (ignored with --configurations).
-    #[arg(long, default_value_t = 10)]
-    pub configs: usize,
+    /// Configurations generated from --seed (default 10; with --all and neither this nor
+    /// --configurations, the versioned 70 of config/eval_configurations.toml).
+    #[arg(long, conflicts_with = "configurations")]
+    pub configs: Option<usize>,
     /// Seed of the generated configurations and of the users' answers.
     #[arg(long, default_value_t = 1)]
     pub seed: u64,
@@ -146,13 +147,107 @@ impl MethodSummary {
     }
 }
 
+/// `igrasp profile`'s arguments.
+#[derive(Debug, Clone, clap::Args)]
+pub struct ProfileArgs {
+    /// Episodes (generated configurations) to run.
+    #[arg(long, default_value_t = 5)]
+    pub episodes: usize,
+    /// Seed of the configurations.
+    #[arg(long, default_value_t = 1)]
+    pub seed: u64,
+    /// Write the raw trail here as CSV (episode,stage,latency_ns).
+    #[arg(long, value_name = "FILE")]
+    pub csv: Option<PathBuf>,
+    /// Run the fake arm in lockstep (faster; the loop jitter is then not the robot's).
+    #[arg(long)]
+    pub lockstep: bool,
+    /// The method under test.
+    #[arg(long, default_value = "attr", value_parser = clap::builder::PossibleValuesParser::new(METHODS))]
+    pub method: String,
+    /// TOML file overriding any subset of the defaults, for every process.
+    #[arg(long, value_name = "FILE")]
+    pub config: Option<PathBuf>,
+    /// Directory of the process binaries (default: the launcher's own).
+    #[arg(long, value_name = "DIR")]
+    pub bin_dir: Option<PathBuf>,
+    /// Print one JSON object on the last line (the only output format).
+    #[arg(long)]
+    pub json: bool,
+}
+
+/// Runs the profile: the markdown table and the JSON line.
+pub fn profile(args: &ProfileArgs, bin_dir: PathBuf) -> Result<(String, Value), EvalError> {
+    let eval = EvalArgs {
+        configs: Some(args.episodes),
+        seed: args.seed,
+        configurations: None,
+        write_configurations: None,
+        method: args.method.clone(),
+        all: false,
+        realtime: !args.lockstep,
+        trial_timeout_s: 240.0,
+        log_dir: None,
+        pictures: None,
+        config: args.config.clone(),
+        bin_dir: None,
+        json: true,
+    };
+    let mut samples = Vec::new();
+    let mut outcomes = Vec::new();
+    for (k, c) in configurations(&eval)?.iter().enumerate() {
+        let options = TrialOptions {
+            method: args.method.clone(),
+            bin_dir: bin_dir.clone(),
+            config_file: args.config.clone(),
+            lockstep: args.lockstep,
+            timeout: Duration::from_secs(240),
+            seed: args.seed,
+            log_dir: None,
+            pictures: None,
+            profile: true,
+        };
+        let o = run_trial(c, &options, &format!("pf{}_{k}_", std::process::id()))?;
+        eprintln!(
+            "[profile] episode {}/{}: \"{}\": {} ({} samples); {}{}",
+            k + 1,
+            args.episodes,
+            c.query,
+            if o.success { "success" } else { "FAILURE" },
+            o.trails.len(),
+            o.verdict,
+            o.failure
+                .as_ref()
+                .map_or(String::new(), |f| format!(" [{f}]"))
+        );
+        samples.extend(o.trails.iter().map(|s| (k, *s)));
+        outcomes.push(o);
+    }
+    if let Some(file) = &args.csv {
+        std::fs::write(file, crate::latency_profile::csv(&samples))
+            .map_err(|e| EvalError::Arguments(format!("{}: {e}", file.display())))?;
+    }
+    let (table, stages) = crate::latency_profile::summarise(&samples);
+    let json = json!({
+        "episodes": args.episodes,
+        "successes": outcomes.iter().filter(|o| o.success).count(),
+        "clock": if args.lockstep { "lockstep" } else { "realtime" },
+        "stages": stages,
+    });
+    Ok((table, json))
+}
+
 /// The configurations the arguments name.
 pub fn configurations(args: &EvalArgs) -> Result<Vec<EvalConfiguration>, EvalError> {
     let catalog = sim::Catalog::builtin().map_err(|e| EvalError::Arguments(e.to_string()))?;
     if let Some(file) = &args.configurations {
         return Ok(EvalConfigurations::load(file, &catalog)?.configuration);
     }
-    if args.configs == 0 {
+    if args.all && args.configs.is_none() {
+        return Ok(EvalConfigurations::versioned(&catalog)?.configuration);
+    }
+    let n = args.configs.unwrap_or(10);
+    if n == 0 {
         return Err(EvalError::Arguments("--configs must be at least 1".into()));
     }
     let config = igrasp_config::Config::load_for_process(args.config.as_deref())?;
@@ -162,7 +257,7 @@ pub fn configurations(args: &EvalArgs) -> Result<Vec<EvalConfiguration>, EvalErr
         &catalog,
         &camera,
         [header.width, header.height],
-        args.configs,
+        n,
         args.seed,
     ))
 }
@@ -208,6 +303,7 @@ pub fn run(args: &EvalArgs, bin_dir: PathBuf) -> Result<(Value, Option<String>),
                 seed: args.seed,
                 log_dir,
                 pictures: pictures.clone(),
+                profile: false,
             };
             let prefix = format!("ev{}_{k}_", std::process::id());
             let o = run_trial(c, &options, &prefix)?;
@@ -276,6 +372,7 @@ pub fn run(args: &EvalArgs, bin_dir: PathBuf) -> Result<(Value, Option<String>),
         "trials": configurations.len(),
         "clock": clock,
         "seed": args.seed,
+        "trial_outcomes": trials,
     });
     Ok((json, Some(table)))
 }

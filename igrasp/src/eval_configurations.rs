@@ -139,7 +139,19 @@ fn clear_of_neighbours(scene: &Scene, t: usize) -> bool {
     })
 }
 
+/// The versioned configurations, `config/eval_configurations.toml`, built in.
+pub const VERSIONED_TOML: &str = include_str!("../../config/eval_configurations.toml");
+
 impl EvalConfigurations {
+    /// The versioned 70 ([`VERSIONED_TOML`]).
+    pub fn versioned(catalog: &Catalog) -> Result<Self, ConfigurationsError> {
+        Self::parse(
+            "<built-in config/eval_configurations.toml>",
+            VERSIONED_TOML,
+            catalog,
+        )
+    }
+
     /// Reads and checks `file`: every target is an object of its scene.
     pub fn load(file: &Path, catalog: &Catalog) -> Result<Self, ConfigurationsError> {
         let name = file.display().to_string();
@@ -147,7 +159,13 @@ impl EvalConfigurations {
             file: name.clone(),
             source,
         })?;
-        let parsed: Self = toml::from_str(&text).map_err(|e| ConfigurationsError::Invalid {
+        Self::parse(&name, &text, catalog)
+    }
+
+    /// Parses and checks the text of a configurations file named `name`.
+    pub fn parse(name: &str, text: &str, catalog: &Catalog) -> Result<Self, ConfigurationsError> {
+        let name = name.to_owned();
+        let parsed: Self = toml::from_str(text).map_err(|e| ConfigurationsError::Invalid {
             file: name.clone(),
             message: e.to_string(),
         })?;

@@ -5,6 +5,7 @@
 //! the gripper.
 
 use crate::eval_configurations::EvalConfiguration;
+use crate::latency_profile::TrailCollector;
 use crate::profile::Profile;
 use crate::run_watch::RunWatch;
 use crate::supervisor::{self, LaunchError, ProcessExit, SupervisorConfig};
@@ -36,6 +37,8 @@ pub struct TrialOptions {
     pub log_dir: Option<PathBuf>,
     /// Folder for the trial's pictures (camera with boxes, beliefs, joints, verdict).
     pub pictures: Option<PathBuf>,
+    /// Collect every sample's latency trail ([`crate::latency_profile`]).
+    pub profile: bool,
 }
 
 /// How a trial ended.
@@ -63,6 +66,8 @@ pub struct TrialOutcome {
     pub failure: Option<String>,
     /// Wall-clock seconds.
     pub wall_s: f64,
+    /// The latency trail, when profiled.
+    pub trails: Vec<crate::latency_profile::TrailSample>,
 }
 
 /// Why a trial could not be run at all.
@@ -140,8 +145,17 @@ pub fn run_trial(
         let watched = Ipc::open("igrasp_eval", &config.ipc)
             .and_then(|ipc| {
                 let mut watch = RunWatch::open(&ipc, payload_len)?;
-                watch.follow(&ipc, options.timeout, || !died.load(Ordering::Relaxed))?;
-                Ok(watch.seen)
+                let mut trails = match options.profile {
+                    true => Some(TrailCollector::open(&ipc)?),
+                    false => None,
+                };
+                watch.follow(
+                    &ipc,
+                    options.timeout,
+                    || !died.load(Ordering::Relaxed),
+                    || trails.as_mut().map_or(Ok(()), TrailCollector::poll),
+                )?;
+                Ok((watch.seen, trails.map(|t| t.samples).unwrap_or_default()))
             })
             .map_err(TrialError::from);
         stop.store(true, Ordering::Relaxed);
@@ -157,7 +171,7 @@ pub fn run_trial(
         let _ = std::fs::remove_dir_all(&dir);
     }
     let report = report?;
-    let watched = watched?;
+    let (watched, trails) = watched?;
     let failure = report
         .failure
         .as_ref()
@@ -185,5 +199,6 @@ pub fn run_trial(
         clean_exits: report.success(),
         failure,
         wall_s: started.elapsed().as_secs_f64(),
+        trails,
     })
 }

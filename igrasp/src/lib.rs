@@ -13,6 +13,7 @@ pub mod eval_run;
 pub mod hil;
 pub mod hil_driver;
 pub mod latency_plot;
+pub mod latency_profile;
 pub mod model_report;
 pub mod perception_eval;
 pub mod profile;

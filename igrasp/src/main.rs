@@ -79,6 +79,10 @@ enum Command {
     /// an ambiguous query) each run through the whole system with the simulated user; success
     /// is the target lifted in the gripper. Progress on stderr, one JSON object last.
     Eval(igrasp::eval::EvalArgs),
+    /// Latency profile of the whole system over N episodes on the real-time clock: every
+    /// sample's trail (frame -> grounding -> decision -> motion start -> done, question ->
+    /// answer, the 1 kHz loop's jitter), p50 / p99 / max per stage, the raw trail as CSV.
+    Profile(igrasp::eval::ProfileArgs),
     /// Print the effective configuration as TOML.
     Config {
         /// TOML file overriding any subset of the defaults.
@@ -424,6 +428,23 @@ fn main() -> ExitCode {
             }
         }
         Command::Eval(args) => eval(&args),
+        Command::Profile(args) => {
+            let Some(bin_dir) = args.bin_dir.clone().or_else(supervisor::own_bin_dir) else {
+                eprintln!("[igrasp] cannot locate the process binaries; pass --bin-dir");
+                return ExitCode::FAILURE;
+            };
+            match igrasp::eval::profile(&args, bin_dir) {
+                Ok((table, json)) => {
+                    print!("{table}");
+                    println!("{json}");
+                    ExitCode::SUCCESS
+                }
+                Err(e) => {
+                    eprintln!("[igrasp] {e}");
+                    ExitCode::from(2)
+                }
+            }
+        }
         Command::Config { config } => {
             match igrasp_config::Config::load_for_process(config.as_deref()) {
                 Ok(c) => {

@@ -108,15 +108,18 @@ impl RunWatch {
         Ok(self.ended.is_some_and(|t| t.elapsed() > SETTLE_AFTER_END))
     }
 
-    /// Polls until the dialogue ends, `timeout` passes, or `keep_going` says stop.
+    /// Polls until the dialogue ends, `timeout` passes, or `keep_going` says stop; `also` runs
+    /// every turn (another collector on the same services).
     pub fn follow(
         &mut self,
         ipc: &Ipc,
         timeout: Duration,
         keep_going: impl Fn() -> bool,
+        mut also: impl FnMut() -> Result<(), IpcError>,
     ) -> Result<(), IpcError> {
         let deadline = Instant::now() + timeout;
-        while Instant::now() < deadline && keep_going() && ipc.wait(Duration::from_millis(2)) {
+        while Instant::now() < deadline && keep_going() && ipc.wait(Duration::from_millis(1)) {
+            also()?;
             if self.poll()? {
                 break;
             }
@@ -136,9 +139,12 @@ pub fn watch_demo(
     let payload_len = sim::frame_header(&config.camera).payload_len();
     let mut watch = RunWatch::open(ipc, payload_len).map_err(|e| e.to_string())?;
     watch
-        .follow(ipc, Duration::from_secs(365 * 86_400), || {
-            !stop.load(std::sync::atomic::Ordering::Relaxed)
-        })
+        .follow(
+            ipc,
+            Duration::from_secs(365 * 86_400),
+            || !stop.load(std::sync::atomic::Ordering::Relaxed),
+            || Ok(()),
+        )
         .map_err(|e| e.to_string())?;
     crate::run_pictures::write(pictures, &watch.seen, config).map_err(|e| e.to_string())?;
     Ok(watch.seen.verdict())
@@ -229,9 +235,14 @@ impl Seen {
             Some(DialogueEventKind::Grasped) => {
                 let lift = self.target_lift_m().unwrap_or(0.0);
                 let what = grasped.unwrap_or_else(|| "an object it could not name".into());
+                let right = self.decided() == Some(t.target as usize);
                 if self.succeeded() {
                     format!(
                         "verdict: asked for \"{asked}\" (meaning the {target}): grasped the {what}, the target, which rose {lift:.2} m; {questions} question(s)"
+                    )
+                } else if right {
+                    format!(
+                        "verdict: asked for \"{asked}\" (meaning the {target}): grasped at the {what}, the target, but it did not rise with the hand ({lift:.2} m); {questions} question(s)"
                     )
                 } else {
                     format!(

@@ -47,20 +47,26 @@ pub enum ParsedAnswer {
 const MAX_WORDS: usize = TEXT_CAPACITY / 2 + 1;
 
 /// An answer's words, lower-case ASCII, apostrophes dropped ("that's" -> "thats"), every other
-/// non-alphanumeric byte a separator.
+/// non-alphanumeric byte a separator; and their clauses, split at `,;.!?` and "but".
 struct Words {
     buffer: [u8; TEXT_CAPACITY],
     spans: [(u8, u8); MAX_WORDS],
+    clause: [u8; MAX_WORDS],
     n: usize,
 }
+
+/// Bytes that end a clause.
+const CLAUSE_ENDS: &[u8] = b",;.!?";
 
 impl Words {
     fn of(text: &str) -> Self {
         let mut w = Self {
             buffer: [b' '; TEXT_CAPACITY],
             spans: [(0, 0); MAX_WORDS],
+            clause: [0; MAX_WORDS],
             n: 0,
         };
+        // Clause ends are marked in the buffer as '|' (a separator the words never hold).
         let mut len = 0;
         for &b in text.as_bytes().iter().take(TEXT_CAPACITY) {
             match b {
@@ -69,28 +75,56 @@ impl Words {
                     w.buffer[len] = b.to_ascii_lowercase();
                     len += 1;
                 }
+                b if CLAUSE_ENDS.contains(&b) => {
+                    w.buffer[len] = b'|';
+                    len += 1;
+                }
                 _ => {
                     w.buffer[len] = b' ';
                     len += 1;
                 }
             }
         }
-        let mut start = None;
+        let (mut start, mut clause) = (None, 0u8);
         for i in 0..=len {
-            let letter = i < len && w.buffer[i] != b' ';
+            let letter = i < len && w.buffer[i] != b' ' && w.buffer[i] != b'|';
             match (start, letter) {
                 (None, true) => start = Some(i),
                 (Some(s), false) => {
                     if w.n < MAX_WORDS {
+                        if &w.buffer[s..i] == b"but" {
+                            clause = clause.saturating_add(1);
+                        }
                         w.spans[w.n] = (s as u8, (i - s) as u8);
+                        w.clause[w.n] = clause;
                         w.n += 1;
                     }
                     start = None;
                 }
                 _ => {}
             }
+            if i < len && w.buffer[i] == b'|' {
+                clause = clause.saturating_add(1);
+            }
         }
         w
+    }
+
+    /// Index of the first word of the first occurrence of `phrase`.
+    fn find(&self, phrase: &str) -> Option<usize> {
+        let len = phrase.split(' ').count();
+        (0..self.n.saturating_sub(len - 1)).find(|&k| {
+            phrase
+                .split(' ')
+                .enumerate()
+                .all(|(j, p)| self.get(k + j) == p)
+        })
+    }
+
+    /// Whether word `k` is negated: a negation earlier in its clause ("not red", "it isn't the
+    /// red one").
+    fn negated(&self, k: usize) -> bool {
+        (0..k).any(|j| self.clause[j] == self.clause[k] && VALUE_NEGATIONS.contains(&self.get(j)))
     }
 
     fn get(&self, k: usize) -> &str {
@@ -101,10 +135,6 @@ impl Words {
 
     fn iter(&self) -> impl Iterator<Item = &str> + '_ {
         (0..self.n).map(|k| self.get(k))
-    }
-
-    fn has(&self, word: &str) -> bool {
-        self.iter().any(|w| w == word)
     }
 
     /// Whether the words contain `phrase` (space-separated words) in a row.
@@ -262,23 +292,39 @@ const MIDDLE: &[&str] = &[
     "middle", "center", "centre", "central", "centered", "centred",
 ];
 
+/// Words that negate a value named after them in the same clause.
+const VALUE_NEGATIONS: &[&str] = &[
+    "not", "no", "isnt", "aint", "dont", "doesnt", "never", "neither", "nor", "wrong",
+];
+
 /// Reads `text` as the answer to a question of kind `expected`.
 pub fn parse_answer(text: &str, expected: Expected) -> ParsedAnswer {
     let words = Words::of(text);
     if words.n == 0 || words.has_any(DONT_KNOW) {
         return ParsedAnswer::Unintelligible;
     }
-    let colour = colour_of(&words);
-    let location = location_of(&words);
+    // Words from a relation on describe another object ("next to the orange"), not the target.
+    let relation = RELATIONS.iter().filter_map(|r| words.find(r)).min();
+    let own = |k: usize| relation.is_none_or(|r| k < r) && !words.negated(k);
+    let colour = colour_of(&words, &own);
+    let location = location_of(&words, expected, &own);
     match expected {
         Expected::YesNo => {
-            if let Some(yes_no) = yes_no_of(&words) {
+            if let Some(yes_no) = yes_no_of(&words, relation.is_some()) {
                 return yes_no;
             }
         }
         Expected::Colour | Expected::Location => {
             if colour.is_some() || location.is_some() {
                 return ParsedAnswer::Values { colour, location };
+            }
+            // Only values said not to be it ("not red", "not the left one"): ask again.
+            let any = |k: usize| relation.is_none_or(|r| k < r);
+            let negated_only = (0..words.n)
+                .any(|k| any(k) && words.negated(k) && nearest_colour(words.get(k)).is_some())
+                || location_of(&words, expected, &any).is_some();
+            if negated_only {
+                return ParsedAnswer::Unintelligible;
             }
         }
     }
@@ -297,46 +343,94 @@ pub fn parse_answer(text: &str, expected: Expected) -> ParsedAnswer {
     ParsedAnswer::Description
 }
 
-/// Yes or no, when the words say one: a negation anywhere says no ("not that one", "that's not
-/// it"); "right" alone or in "that's right" says yes, but "on the right" is a place.
-fn yes_no_of(words: &Words) -> Option<ParsedAnswer> {
-    if NEGATIONS.iter().any(|n| words.has(n)) {
-        return Some(ParsedAnswer::No);
-    }
+/// Yes or no, when the words say one: the first clause that says either decides ("yes, that
+/// one, not the other one" is yes; "no, the red one" is no), a negation in it saying no ("not
+/// that one", "that's not it"). "right" alone or in "that's right" says yes, "on the right" is
+/// a place. With a relation ("next to the other cup"), "other" and "another" name the landmark.
+fn yes_no_of(words: &Words, relation: bool) -> Option<ParsedAnswer> {
+    let negation = |w: &str| {
+        NEGATIONS.contains(&w) && !(relation && matches!(w, "other" | "another" | "else"))
+    };
     let right_alone = words.n == 1 && words.get(0) == "right";
-    if right_alone || words.has_any(AFFIRMATIONS) || words.has_phrase("you are right") {
+    if right_alone {
         return Some(ParsedAnswer::Yes);
+    }
+    let clauses = words.clause[..words.n]
+        .last()
+        .map_or(0, |c| usize::from(*c) + 1);
+    for c in 0..clauses {
+        let first = (0..words.n).find(|&k| usize::from(words.clause[k]) == c)?;
+        let last = (first..words.n)
+            .take_while(|&k| usize::from(words.clause[k]) == c)
+            .last()
+            .unwrap_or(first);
+        if (first..=last).any(|k| negation(words.get(k))) {
+            return Some(ParsedAnswer::No);
+        }
+        let affirmed = AFFIRMATIONS.iter().chain(&["you are right"]).any(|p| {
+            words
+                .find(p)
+                .is_some_and(|k| usize::from(words.clause[k]) == c)
+        });
+        if affirmed {
+            return Some(ParsedAnswer::Yes);
+        }
     }
     // A place with nothing else of a description ("the one on the left") is not a yes.
     None
 }
 
-/// The colour the words name, mapped to the nearest of the ten.
-fn colour_of(words: &Words) -> Option<u8> {
-    // "not red, green": the last colour named is the one meant.
-    words.iter().filter_map(nearest_colour).last()
+/// The colour the words name for the target (`own` words only), mapped to the nearest of the
+/// ten; "not red, green": the last one named is the one meant.
+fn colour_of(words: &Words, own: &dyn Fn(usize) -> bool) -> Option<u8> {
+    (0..words.n)
+        .filter(|&k| own(k))
+        .filter_map(|k| nearest_colour(words.get(k)))
+        .last()
 }
 
-/// The location cell the words name, or `None` if they name no side and no row.
-fn location_of(words: &Words) -> Option<u8> {
-    if words.has_any(RELATIONS) {
-        return None;
-    }
+/// Words that make a following "right" a side ("on the right", "top right").
+const SIDE_BEFORE: &[&str] = &[
+    "the", "to", "on", "at", "far", "top", "bottom", "upper", "lower", "middle", "front", "back",
+];
+
+/// The location cell the words name (`own` words only), or `None` if they name no side and no
+/// row.
+fn location_of(words: &Words, expected: Expected, own: &dyn Fn(usize) -> bool) -> Option<u8> {
+    // Whether `phrase` occurs among the target's own words.
+    let says = |phrase: &str| {
+        let len = phrase.split(' ').count();
+        (0..words.n.saturating_sub(len - 1)).any(|k| {
+            (k..k + len).all(own)
+                && phrase
+                    .split(' ')
+                    .enumerate()
+                    .all(|(j, p)| words.get(k + j) == p)
+        })
+    };
     let mut row = None;
     let mut column = None;
     // "far left" is the left edge, not the back.
-    let far_side = words.has_phrase("far left") || words.has_phrase("far right");
+    let far_side = says("far left") || says("far right");
     for (phrase, r) in VERTICAL {
-        if words.has_phrase(phrase) && !(far_side && *phrase == "far") {
+        if says(phrase) && !(far_side && *phrase == "far") {
             row = Some(*r);
         }
     }
     for (word, c) in HORIZONTAL {
-        if words.has(word) {
+        let side = (0..words.n).any(|k| {
+            own(k)
+                && words.get(k) == *word
+                && (*word != "right"
+                    || (k > 0 && SIDE_BEFORE.contains(&words.get(k - 1)))
+                    || (k + 1 < words.n && matches!(words.get(k + 1), "side" | "corner" | "hand"))
+                    || (words.n == 1 && expected == Expected::Location))
+        });
+        if side {
             column = Some(*c);
         }
     }
-    let middle = MIDDLE.iter().any(|m| words.has(m));
+    let middle = MIDDLE.iter().any(|m| says(m));
     if row.is_none() && column.is_none() && !middle {
         return None;
     }

@@ -36,6 +36,16 @@ const FAILED_GRASP_WEIGHT: f64 = 0.25;
 /// Re-grounded objects match the dialogue's within this distance of their centroids, m.
 const REGROUND_MATCH_M: f64 = 0.05;
 
+/// How long the arm may take to point before the robot gives up, s.
+const POINTING_TIMEOUT_S: f64 = 30.0;
+
+/// How long a re-grounding may take before the dialogue goes on without it, s.
+const REGROUND_TIMEOUT_S: f64 = 5.0;
+
+/// How long a grasp (open, approach, close, lift, carry home) may take before the robot gives
+/// up on it, s.
+const GRASP_TIMEOUT_S: f64 = 120.0;
+
 /// Most events one step emits.
 pub const MAX_STEP_EVENTS: usize = 4;
 
@@ -71,11 +81,12 @@ impl DialogueStep {
 enum Waiting {
     /// Nothing yet: the next turn is being planned.
     Deciding,
-    /// The arm points (request `request_id`) before `question` is asked.
+    /// The arm points (request `request_id`, sent at `since_ns`) before `question` is asked.
     Pointing {
         request_id: u64,
         question: DialogueQuestion,
         action: Action,
+        since_ns: u64,
     },
     /// An answer to `question`, asked at `asked_ns`; `reasked` once it was asked again.
     Answer {
@@ -84,10 +95,21 @@ enum Waiting {
         asked_ns: u64,
         reasked: bool,
     },
-    /// The grounding of the description the answer to `action` gave.
-    Regrounding { revision: u32, action: Action },
-    /// The grasp of `object` (request `request_id`).
-    Grasp { request_id: u64, object: usize },
+    /// The grounding of the description the answer to `action` gave (asked at `since_ns`).
+    Regrounding {
+        revision: u32,
+        action: Action,
+        since_ns: u64,
+    },
+    /// The grasp of `object` (request `request_id`, sent at `since_ns`).
+    Grasp {
+        request_id: u64,
+        object: usize,
+        since_ns: u64,
+    },
+    /// The dialogue has ended while the arm points (request `request_id`, waited for since
+    /// `since_ns`); once it points, it goes home.
+    Farewell { request_id: u64, since_ns: u64 },
 }
 
 struct Session {
@@ -162,8 +184,12 @@ impl Dialogue {
         {
             s.last_grounding_ns = now_ns;
             return match s.waiting {
-                Waiting::Regrounding { revision, action } if g.query_revision == revision => {
+                Waiting::Regrounding {
+                    revision, action, ..
+                } if g.query_revision == revision => {
                     fuse_regrounding(s, g);
+                    // The next decision is made from this grounding.
+                    s.trail = g.trail;
                     count_question(s, action);
                     let mut step = DialogueStep::default();
                     push_event(
@@ -271,18 +297,19 @@ impl Dialogue {
             }
             ParsedAnswer::Description => {
                 s.revision += 1;
+                // A fresh trail: the re-grounding is timed from this request, not the frame.
                 let mut query = Query {
                     query_id: s.query_id,
                     revision: s.revision,
                     text: a.text,
-                    trail: s.trail,
                     ..Default::default()
                 };
-                query.trail.stamp(Stage::Asked);
+                query.trail.stamp(Stage::Captured);
                 step.reground = Some(query);
                 s.waiting = Waiting::Regrounding {
                     revision: s.revision,
                     action,
+                    since_ns: now_ns,
                 };
                 push_event(
                     &mut step,
@@ -296,28 +323,16 @@ impl Dialogue {
             }
             ParsedAnswer::Unintelligible if !reasked => {
                 push_event(&mut step, s, DialogueEventKind::Heard, None, a.text, now_ns);
-                let mut again = question;
-                again.text = Text::new("Sorry, I didn't understand. ");
-                again.text.push_str(question.text.as_str());
-                s.waiting = Waiting::Answer {
-                    question,
-                    action,
-                    asked_ns: now_ns,
-                    reasked: true,
-                };
-                push_event(
-                    &mut step,
-                    s,
-                    DialogueEventKind::Asked,
-                    question_object(&again),
-                    again.text,
-                    now_ns,
-                );
-                step.question = Some(again);
+                ask_again(&mut step, s, "Sorry, I didn't understand. ", now_ns);
                 return step;
             }
             // Asked twice and still nothing: the turn is spent, the next one is planned.
             ParsedAnswer::Unintelligible => {}
+        }
+        // The next decision is made from this answer (the user stamps when it answered).
+        s.trail = a.trail;
+        if s.trail.at(Stage::Asked).is_none() {
+            s.trail.stamp(Stage::Asked);
         }
         count_question(s, action);
         // The belief after the answer, for the pictures of a run.
@@ -336,30 +351,41 @@ impl Dialogue {
             return DialogueStep::default();
         }
         let mut step = DialogueStep::default();
+        let reason = status.reason().unwrap_or(FailureReason::None);
         match s.waiting {
             Waiting::Pointing {
                 request_id,
                 question,
                 action,
+                ..
             } if request_id == status.request_id => {
-                s.waiting = Waiting::Answer {
-                    question,
-                    action,
-                    asked_ns: now_ns,
-                    reasked: false,
-                };
-                push_event(
-                    &mut step,
-                    s,
-                    DialogueEventKind::Asked,
-                    question_object(&question),
-                    question.text,
-                    now_ns,
-                );
-                step.question = Some(question);
+                if state == Ok(MotionState::Failed) {
+                    let words =
+                        speech::motion_failure_words("point at it", reason, status.detail.as_str());
+                    if reason == FailureReason::ControllerFault {
+                        return self.give_up(step, words, now_ns, false);
+                    }
+                    // Without the arm pointing, "this one" means nothing: describe it instead.
+                    if let Action::AskPoint(i) = action {
+                        let q = describe_question(s, i, question.question_id, question.trail);
+                        ask(&mut step, s, q, Action::Describe(i), now_ns);
+                        return step;
+                    }
+                }
+                ask(&mut step, s, question, action, now_ns);
                 step
             }
-            Waiting::Grasp { request_id, object } if request_id == status.request_id => {
+            Waiting::Farewell { request_id, .. } if request_id == status.request_id => {
+                if reason != FailureReason::ControllerFault {
+                    step.motion = Some(speech::go_home(self.next_request_id, s.trail));
+                    self.next_request_id += 1;
+                }
+                self.end();
+                step
+            }
+            Waiting::Grasp {
+                request_id, object, ..
+            } if request_id == status.request_id => {
                 if state == Ok(MotionState::Done) {
                     push_event(
                         &mut step,
@@ -373,7 +399,6 @@ impl Dialogue {
                     return step;
                 }
                 s.grasp_attempts += 1;
-                let reason = status.reason().unwrap_or(FailureReason::None);
                 let words = speech::grasp_failure_words(reason, status.detail.as_str());
                 push_event(
                     &mut step,
@@ -383,16 +408,29 @@ impl Dialogue {
                     words,
                     now_ns,
                 );
-                // A faulted arm waits for a person to recover it: no second try.
-                if reason == FailureReason::ControllerFault {
-                    let mut said = words;
-                    said.push_str(". I stop here until my arm is recovered.");
-                    return self.give_up(step, said, now_ns);
+                match reason {
+                    // A faulted arm waits for a person to recover it: no second try.
+                    FailureReason::ControllerFault => {
+                        let mut said = words;
+                        said.push_str(". I stop here until my arm is recovered.");
+                        return self.give_up(step, said, now_ns, false);
+                    }
+                    // Stopped by someone, or refused as it stands: the arm stays where it is.
+                    FailureReason::Preempted | FailureReason::Rejected | FailureReason::None => {
+                        let mut said = words;
+                        said.push_str(". I stop here.");
+                        return self.give_up(step, said, now_ns, false);
+                    }
+                    FailureReason::GraspMissed
+                    | FailureReason::Unreachable
+                    | FailureReason::Workspace
+                    | FailureReason::Collision
+                    | FailureReason::LimitViolation => {}
                 }
                 if s.grasp_attempts >= self.config.max_grasp_attempts {
                     let mut said = words;
                     said.push_str(". I have tried enough and stop here.");
-                    return self.give_up(step, said, now_ns);
+                    return self.give_up(step, said, now_ns, true);
                 }
                 let mut said = speech::question(
                     s.query_id,
@@ -416,6 +454,7 @@ impl Dialogue {
                 } else {
                     s.belief.reject(object);
                 }
+                self.policy.grasp_failed(object);
                 self.next_action(step, now_ns)
             }
             _ => step,
@@ -430,17 +469,44 @@ impl Dialogue {
         };
         let step = DialogueStep::default();
         let perception_ns = secs_to_ns(self.config.perception_timeout_s);
-        let grasping = matches!(s.waiting, Waiting::Grasp { .. });
-        if !grasping && now_ns.saturating_sub(s.last_grounding_ns) > perception_ns {
+        let seeing = !matches!(s.waiting, Waiting::Grasp { .. } | Waiting::Farewell { .. });
+        if seeing && now_ns.saturating_sub(s.last_grounding_ns) > perception_ns {
             let said =
                 Text::new("I can't see the table any more: my perception stopped. I'm going home.");
-            return self.give_up(step, said, now_ns);
+            return self.give_up(step, said, now_ns, true);
+        }
+        // Every other wait has a deadline too: a lost request or status never leaves the
+        // dialogue hanging.
+        let waited = |since: u64| now_ns.saturating_sub(since);
+        match s.waiting {
+            Waiting::Pointing { since_ns, .. }
+                if waited(since_ns) > secs_to_ns(POINTING_TIMEOUT_S) =>
+            {
+                let said = Text::new("My arm did not get there to point, so I stop here.");
+                return self.give_up(step, said, now_ns, true);
+            }
+            Waiting::Grasp { since_ns, .. } if waited(since_ns) > secs_to_ns(GRASP_TIMEOUT_S) => {
+                let said = Text::new("The grasp did not finish in time, so I stop here.");
+                return self.give_up(step, said, now_ns, false);
+            }
+            Waiting::Farewell { since_ns, .. }
+                if waited(since_ns) > secs_to_ns(POINTING_TIMEOUT_S) =>
+            {
+                // The pointing never reported back: leave the arm where it is.
+                self.end();
+                return step;
+            }
+            Waiting::Regrounding {
+                action, since_ns, ..
+            } if waited(since_ns) > secs_to_ns(REGROUND_TIMEOUT_S) => {
+                // Go on without the description's grounding: the turn is spent.
+                count_question(s, action);
+                return self.next_action(step, now_ns);
+            }
+            _ => {}
         }
         let Waiting::Answer {
-            question,
-            action,
-            asked_ns,
-            reasked,
+            asked_ns, reasked, ..
         } = s.waiting
         else {
             return step;
@@ -450,33 +516,23 @@ impl Dialogue {
         }
         if reasked {
             let said = Text::new("I didn't hear an answer, so I stop here and go home.");
-            return self.give_up(step, said, now_ns);
+            return self.give_up(step, said, now_ns, true);
         }
         let mut step = step;
-        let mut again = question;
-        again.text = Text::new("Sorry, I didn't hear you. ");
-        again.text.push_str(question.text.as_str());
-        s.waiting = Waiting::Answer {
-            question,
-            action,
-            asked_ns: now_ns,
-            reasked: true,
-        };
-        push_event(
-            &mut step,
-            s,
-            DialogueEventKind::Asked,
-            question_object(&again),
-            again.text,
-            now_ns,
-        );
-        step.question = Some(again);
+        ask_again(&mut step, s, "Sorry, I didn't hear you. ", now_ns);
         step
     }
 
-    /// Says `said`, goes home and ends the dialogue.
-    fn give_up(&mut self, mut step: DialogueStep, said: Text, now_ns: u64) -> DialogueStep {
-        let Some(s) = self.session.as_ref() else {
+    /// Says `said`, goes home when `home` (never after a fault or a stop: the arm stays where
+    /// it is then), and ends the dialogue.
+    fn give_up(
+        &mut self,
+        mut step: DialogueStep,
+        said: Text,
+        now_ns: u64,
+        home: bool,
+    ) -> DialogueStep {
+        let Some(s) = self.session.as_mut() else {
             return step;
         };
         push_event(&mut step, s, DialogueEventKind::GaveUp, None, said, now_ns);
@@ -487,8 +543,18 @@ impl Dialogue {
             QuestionKind::Inform,
             said,
         ));
-        step.motion = Some(speech::go_home(self.next_request_id, s.trail));
-        self.next_request_id += 1;
+        // The controller refuses a new motion while one runs: home follows the pointing.
+        if let (true, Waiting::Pointing { request_id, .. }) = (home, s.waiting) {
+            s.waiting = Waiting::Farewell {
+                request_id,
+                since_ns: now_ns,
+            };
+            return step;
+        }
+        if home {
+            step.motion = Some(speech::go_home(self.next_request_id, s.trail));
+            self.next_request_id += 1;
+        }
         self.end();
         step
     }
@@ -594,7 +660,11 @@ impl Dialogue {
                 step.motion = Some(speech::point_at(request_id, o, trail));
                 self.next_request_id += 1;
                 step.declined = Some((i, why));
-                self.end();
+                // Over, but the arm goes home once it has pointed (see `on_motion_status`).
+                s.waiting = Waiting::Farewell {
+                    request_id,
+                    since_ns: now_ns,
+                };
             }
             Action::Grasp(i) => {
                 step.motion = Some(speech::grasp(request_id, &s.grounding.objects[i], trail));
@@ -603,6 +673,7 @@ impl Dialogue {
                 s.waiting = Waiting::Grasp {
                     request_id,
                     object: i,
+                    since_ns: now_ns,
                 };
                 push_event(
                     &mut step,
@@ -631,49 +702,11 @@ impl Dialogue {
                 q.attribute = code.code();
                 q.n_offered = n as u8;
                 q.offered_values[..n].copy_from_slice(&offered[..n]);
-                s.waiting = Waiting::Answer {
-                    question: q,
-                    action,
-                    asked_ns: now_ns,
-                    reasked: false,
-                };
-                push_event(&mut step, s, DialogueEventKind::Asked, None, q.text, now_ns);
-                step.question = Some(q);
+                ask(&mut step, s, q, action, now_ns);
             }
             Action::Describe(i) => {
-                let top = |c: Attribute| {
-                    s.codes[..s.model.n_attributes]
-                        .iter()
-                        .position(|k| *k == c)
-                        .map_or(0, |k| s.model.attributes[k].top_value(i))
-                };
-                let (colour, cell) = (top(Attribute::Color), top(Attribute::Location));
-                let text = speech::describe_question(colour, cell);
-                let mut q = speech::question(
-                    s.query_id,
-                    question_id,
-                    trail,
-                    QuestionKind::AskDescribe,
-                    text,
-                );
-                q.pointed_object = i as u32;
-                q.n_offered = 2;
-                q.offered_values[..2].copy_from_slice(&[colour as u8, cell as u8]);
-                s.waiting = Waiting::Answer {
-                    question: q,
-                    action,
-                    asked_ns: now_ns,
-                    reasked: false,
-                };
-                push_event(
-                    &mut step,
-                    s,
-                    DialogueEventKind::Asked,
-                    Some(i),
-                    q.text,
-                    now_ns,
-                );
-                step.question = Some(q);
+                let q = describe_question(s, i, question_id, trail);
+                ask(&mut step, s, q, action, now_ns);
             }
             Action::AskPoint(i) => {
                 let o = &s.grounding.objects[i];
@@ -690,6 +723,7 @@ impl Dialogue {
                     request_id,
                     question: q,
                     action,
+                    since_ns: now_ns,
                 };
                 step.motion = Some(speech::point_at(request_id, o, trail));
                 self.next_request_id += 1;
@@ -697,6 +731,81 @@ impl Dialogue {
         }
         step
     }
+}
+
+/// Asks `q` (for `action`) now and waits for its answer.
+fn ask(step: &mut DialogueStep, s: &mut Session, q: DialogueQuestion, action: Action, now_ns: u64) {
+    s.waiting = Waiting::Answer {
+        question: q,
+        action,
+        asked_ns: now_ns,
+        reasked: false,
+    };
+    push_event(
+        step,
+        s,
+        DialogueEventKind::Asked,
+        question_object(&q),
+        q.text,
+        now_ns,
+    );
+    step.question = Some(q);
+}
+
+/// Asks the pending question once more, `why` before it, and notes that it was asked again.
+fn ask_again(step: &mut DialogueStep, s: &mut Session, why: &str, now_ns: u64) {
+    let Waiting::Answer {
+        question, action, ..
+    } = s.waiting
+    else {
+        return;
+    };
+    let mut again = question;
+    again.text = Text::new(why);
+    again.text.push_str(question.text.as_str());
+    s.waiting = Waiting::Answer {
+        question,
+        action,
+        asked_ns: now_ns,
+        reasked: true,
+    };
+    push_event(
+        step,
+        s,
+        DialogueEventKind::Asked,
+        question_object(&again),
+        again.text,
+        now_ns,
+    );
+    step.question = Some(again);
+}
+
+/// "Is it the red one at the top left?" about object `i`: its likeliest colour and cell.
+fn describe_question(
+    s: &Session,
+    i: usize,
+    question_id: u64,
+    trail: LatencyTrail,
+) -> DialogueQuestion {
+    let top = |c: Attribute| {
+        s.codes[..s.model.n_attributes]
+            .iter()
+            .position(|k| *k == c)
+            .map_or(0, |k| s.model.attributes[k].top_value(i))
+    };
+    let (colour, cell) = (top(Attribute::Color), top(Attribute::Location));
+    let text = speech::describe_question(colour, cell);
+    let mut q = speech::question(
+        s.query_id,
+        question_id,
+        trail,
+        QuestionKind::AskDescribe,
+        text,
+    );
+    q.pointed_object = i as u32;
+    q.n_offered = 2;
+    q.offered_values[..2].copy_from_slice(&[colour as u8, cell as u8]);
+    q
 }
 
 /// A coded attribute answer as parsed values.

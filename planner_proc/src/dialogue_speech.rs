@@ -104,6 +104,11 @@ pub fn describe_question(colour: usize, cell: usize) -> Text {
 
 /// Why a grasp failed, as said to the user.
 pub fn grasp_failure_words(reason: FailureReason, detail: &str) -> Text {
+    motion_failure_words("pick it up", reason, detail)
+}
+
+/// Why a motion failed, as said to the user: "I couldn't `what`: why (detail)".
+pub fn motion_failure_words(what: &str, reason: FailureReason, detail: &str) -> Text {
     let why = match reason {
         FailureReason::GraspMissed => "my fingers closed on nothing",
         FailureReason::Unreachable | FailureReason::Workspace => "I cannot reach it",
@@ -114,7 +119,7 @@ pub fn grasp_failure_words(reason: FailureReason, detail: &str) -> Text {
         FailureReason::Rejected | FailureReason::None => "the motion was refused",
     };
     let mut t = Text::default();
-    let _ = write!(t, "I couldn't pick it up: {why}");
+    let _ = write!(t, "I couldn't {what}: {why}");
     if !detail.is_empty() {
         let _ = write!(t, " ({detail})");
     }

@@ -86,7 +86,6 @@ fn run(args: &Args) -> Result<(), ProcessError> {
     p.ready();
 
     while p.ipc.wait(Duration::from_millis(2)) {
-        out.publish(dialogue.on_tick(monotonic_now_ns()))?;
         while let Some(query) = queries.receive()? {
             tracing::info!(
                 query_id = query.query_id,
@@ -125,6 +124,8 @@ fn run(args: &Args) -> Result<(), ProcessError> {
             tracing::info!(request = s.request_id, state = ?s.state(), detail = s.detail.as_str(), "motion status");
             out.publish(dialogue.on_motion_status(&s, monotonic_now_ns()))?;
         }
+        // The clock last: what already arrived is heard before a time-out fires.
+        out.publish(dialogue.on_tick(monotonic_now_ns()))?;
     }
     tracing::info!(groundings = %groundings.gate(), answers = %answers.gate(), "stopped");
     tracing::info!("latency {perceived}");

@@ -34,6 +34,9 @@ pub trait Policy {
         belief.update(model, action, answer);
     }
 
+    /// The grasp of object `i` failed (the dialogue has lowered or removed it in the belief).
+    fn grasp_failed(&mut self, _i: usize) {}
+
     /// Starts a new episode.
     fn reset(&mut self) {}
 }
@@ -171,6 +174,14 @@ impl Policy for Reg {
                     belief.reject(i);
                 }
             }
+        }
+    }
+
+    /// A confirmed object that could not be grasped is no longer the one to grasp.
+    fn grasp_failed(&mut self, i: usize) {
+        if self.confirmed == Some(i) {
+            self.confirmed = None;
+            self.rejected |= 1 << i;
         }
     }
 

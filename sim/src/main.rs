@@ -5,9 +5,9 @@ use core::time::Duration;
 use igrasp_config::ArmClock;
 use shm_types::process::{CommonArgs, Process, ProcessError, ReportArg, exit_with};
 use shm_types::{
-    COLORS, CameraFrameHeader, DialogueAnswer, DialogueQuestion, GroundingResult, ObjectPoses,
-    PinholeCamera, PlacedObject, Query, QuestionKind, SceneTruth, Stage, monotonic_now_ns,
-    vocabulary,
+    COLORS, CameraFrameHeader, DialogueAnswer, DialogueQuestion, GroundingResult, MotionKind,
+    MotionRequest, ObjectPoses, PinholeCamera, PlacedObject, Query, QuestionKind, SceneTruth,
+    Stage, monotonic_now_ns, vocabulary,
 };
 use sim::recorded::Recording;
 use sim::{FakeArm, Renderer, Scene, SensorNoise, SimulatedUser, TargetTruth};
@@ -286,6 +286,7 @@ fn run_user(common: &CommonArgs, options: &UserArgs) -> Result<(), ProcessError>
     let mut questions = p.ipc.subscriber::<DialogueQuestion>()?;
     let mut groundings = p.ipc.subscriber::<GroundingResult>()?;
     let mut truths = p.ipc.subscriber::<SceneTruth>()?;
+    let mut motions = p.ipc.subscriber::<MotionRequest>()?;
     let camera = PinholeCamera::of(&sim::frame_header(&p.config.camera));
     p.ready();
     // The user knows what it wants from the world's ground truth.
@@ -339,18 +340,31 @@ fn run_user(common: &CommonArgs, options: &UserArgs) -> Result<(), ProcessError>
         "said"
     );
     let mut latest: Option<GroundingResult> = None;
+    let mut pointed_at: Option<[f64; 3]> = None;
     // Answers being thought about: (due time, answer).
     let mut thinking: std::collections::VecDeque<(u64, DialogueAnswer)> = Default::default();
     while p.ipc.wait(Duration::from_millis(5)) {
         if let Some(g) = groundings.receive_latest()? {
             latest = Some(g);
         }
+        // Where the arm points, in the base frame: a person looks at the arm, not at indices.
+        while let Some(m) = motions.receive()? {
+            if m.kind == MotionKind::PointAt as u8 {
+                pointed_at = Some(m.target_in_base.translation_m);
+            }
+        }
         while let Some(question) = questions.receive()? {
             if question.kind() == Ok(QuestionKind::Inform) || options.mute {
                 tracing::info!(said = question.text.as_str(), "heard");
                 continue;
             }
-            let target_index = latest.as_ref().and_then(|g| nearest_object(g, centre));
+            let target_index = match (question.kind(), pointed_at) {
+                (Ok(QuestionKind::AskPoint), Some(p)) => {
+                    let at_target = (p[0] - centre[0]).hypot(p[1] - centre[1]) < POINTED_AT_M;
+                    at_target.then_some(question.pointed_object as usize)
+                }
+                _ => latest.as_ref().and_then(|g| nearest_object(g, centre)),
+            };
             let answer = user.answer(&question, target_index);
             tracing::info!(
                 question = question.text.as_str(),
@@ -363,7 +377,9 @@ fn run_user(common: &CommonArgs, options: &UserArgs) -> Result<(), ProcessError>
             .front()
             .is_some_and(|(due, _)| *due <= monotonic_now_ns())
         {
-            if let Some((_, answer)) = thinking.pop_front() {
+            if let Some((_, mut answer)) = thinking.pop_front() {
+                // When the user answered: the next decision is timed from here.
+                answer.trail.stamp(Stage::Asked);
                 answers.send(answer)?;
             }
         }
@@ -371,6 +387,9 @@ fn run_user(common: &CommonArgs, options: &UserArgs) -> Result<(), ProcessError>
     tracing::info!(questions = %questions.gate(), "stopped");
     Ok(())
 }
+
+/// A pointing motion aimed within this of the target's centre (x-y, m) points at the target.
+const POINTED_AT_M: f64 = 0.05;
 
 /// Index of the grounded object whose centroid is nearest `p_in_base`, within 0.1 m.
 fn nearest_object(g: &GroundingResult, p_in_base: [f64; 3]) -> Option<usize> {

@@ -6,7 +6,8 @@ use igrasp_config::Config;
 use igrasp_tests::harness::{Spawned, eventually, temp_file, unique_prefix, workspace_bin};
 use shm_types::ipc::{Ipc, Publisher, Subscriber};
 use shm_types::{
-    ControllerMode, ControllerState, DialogueAnswer, DialogueEvent, DialogueEventKind, Text,
+    ControllerMode, ControllerState, DialogueAnswer, DialogueEvent, DialogueEventKind, MotionKind,
+    MotionRequest, Text,
 };
 use std::time::Duration;
 
@@ -22,13 +23,15 @@ struct System {
     config: Config,
     events: Subscriber<DialogueEvent>,
     states: Subscriber<ControllerState>,
+    motions: Subscriber<MotionRequest>,
     answers: Publisher<DialogueAnswer>,
     seen: Vec<DialogueEvent>,
 }
 
 impl System {
-    /// The demo's six processes on the default scene, the user started with `user_args`.
-    fn start(tag: &str, user_args: &[&str]) -> Self {
+    /// The demo's six processes on the default scene, the planner started with `planner_args`,
+    /// the user with `user_args`.
+    fn start(tag: &str, planner_args: &[&str], user_args: &[&str]) -> Self {
         let prefix = unique_prefix(tag);
         let file = temp_file(
             "dialogue_faults.toml",
@@ -40,17 +43,19 @@ impl System {
         let ipc = Ipc::open("dialogue_faults_test", &config.ipc).unwrap();
         let events = ipc.subscriber().unwrap();
         let states = ipc.subscriber().unwrap();
+        let motions = ipc.subscriber().unwrap();
         let answers = ipc.publisher().unwrap();
         let file = file.display().to_string();
         let mut processes = Vec::new();
         let mut user = vec!["user"];
         user.extend_from_slice(user_args);
+        let planner = planner_args.to_vec();
         for (name, binary, args) in [
             ("arm", "sim", vec!["arm", "--lockstep"]),
             ("controller", "controller", vec![]),
             ("camera", "sim", vec!["camera"]),
             ("perception", "perception_proc", vec![]),
-            ("planner", "planner_proc", vec![]),
+            ("planner", "planner_proc", planner),
             ("user", "sim", user),
         ] {
             let mut args = args;
@@ -65,6 +70,7 @@ impl System {
             config,
             events,
             states,
+            motions,
             answers,
             seen: Vec::new(),
         }
@@ -90,6 +96,14 @@ impl System {
                 }
             }
             None
+        })
+    }
+
+    /// Waits for the planner's request of `kind`.
+    fn requested(&mut self, kind: MotionKind) -> MotionRequest {
+        let motions = &mut self.motions;
+        eventually(&self.ipc, &format!("a {kind:?} request"), || {
+            std::iter::from_fn(|| motions.receive().unwrap()).find(|m| m.kind == kind as u8)
         })
     }
 
@@ -132,7 +146,9 @@ impl System {
 #[test]
 fn a_user_who_never_answers_is_asked_again_then_the_robot_gives_up_at_home() {
     let _one = ONE_AT_A_TIME.lock().unwrap_or_else(|e| e.into_inner());
-    let mut system = System::start("mute", &["--mute"]);
+    // FETCH points first: the arm is away from home when the robot gives up.
+    let mut system = System::start("mute", &["--method", "fetch"], &["--mute"]);
+    system.requested(MotionKind::PointAt);
     let first = system.event(DialogueEventKind::Asked);
     let again = system.event(DialogueEventKind::Asked);
     assert!(
@@ -147,6 +163,7 @@ fn a_user_who_never_answers_is_asked_again_then_the_robot_gives_up_at_home() {
         "{}",
         gave_up.text.as_str()
     );
+    system.requested(MotionKind::GoHome);
     system.arm_at_home();
     system.stop();
 }
@@ -154,7 +171,8 @@ fn a_user_who_never_answers_is_asked_again_then_the_robot_gives_up_at_home() {
 #[test]
 fn perception_dying_mid_dialogue_is_said_and_the_arm_goes_home() {
     let _one = ONE_AT_A_TIME.lock().unwrap_or_else(|e| e.into_inner());
-    let mut system = System::start("blind", &["--answer-delay-s", "3"]);
+    let mut system = System::start("blind", &["--method", "fetch"], &["--answer-delay-s", "3"]);
+    system.requested(MotionKind::PointAt);
     system.event(DialogueEventKind::Asked);
     let perception = system.process("perception");
     perception.signal(libc::SIGKILL);
@@ -166,6 +184,7 @@ fn perception_dying_mid_dialogue_is_said_and_the_arm_goes_home() {
         "{:?}",
         system.texts()
     );
+    system.requested(MotionKind::GoHome);
     system.arm_at_home();
     system.stop();
 }
@@ -173,7 +192,7 @@ fn perception_dying_mid_dialogue_is_said_and_the_arm_goes_home() {
 #[test]
 fn garbage_on_the_answer_stream_is_rejected_and_the_dialogue_goes_on_to_the_grasp() {
     let _one = ONE_AT_A_TIME.lock().unwrap_or_else(|e| e.into_inner());
-    let mut system = System::start("garbage", &["--answer-delay-s", "0.5"]);
+    let mut system = System::start("garbage", &[], &["--answer-delay-s", "0.5"]);
     let asked = system.event(DialogueEventKind::Asked);
     let mut bad_utf8 = DialogueAnswer {
         query_id: asked.query_id,

@@ -35,6 +35,12 @@ pub const APPROACH_ACCELERATION_M_PER_S2: f64 = 0.5;
 /// closes far outside it.
 pub const GRASP_EPSILON_M: f64 = 0.015;
 
+/// The tolerance below the commanded width: [`GRASP_EPSILON_M`], but at most half the width, so
+/// fingers closed on nothing never pass for a grasp of a thin object.
+pub fn grasp_epsilon_inner_m(width_m: f64) -> f64 {
+    GRASP_EPSILON_M.min(0.5 * width_m)
+}
+
 /// What the gripper is told at the start of a [`Segment::Gripper`].
 #[derive(Debug, Clone, Copy, PartialEq)]
 pub enum GripperMove {
@@ -269,7 +275,7 @@ impl TaskPlanner<'_> {
             Segment::CheckGrasp {
                 q: q_grasp,
                 width_m,
-                epsilon_inner_m: GRASP_EPSILON_M,
+                epsilon_inner_m: grasp_epsilon_inner_m(width_m),
                 epsilon_outer_m: GRASP_EPSILON_M,
             },
             Segment::Line(lift),

@@ -336,7 +336,7 @@ impl Dispatcher {
                     command_id: self.next_gripper_id,
                     width_m,
                     force_n,
-                    epsilon_inner_m: GRASP_EPSILON_M,
+                    epsilon_inner_m: crate::motion::grasp_epsilon_inner_m(width_m),
                     epsilon_outer_m: GRASP_EPSILON_M,
                     action: action as u8,
                     ..Default::default()

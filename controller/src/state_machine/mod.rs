@@ -36,12 +36,18 @@ pub use external_torque::ExternalTorque;
 pub use running::{OPEN_TIMEOUT_S, SETTLE_TIMEOUT_S, SETTLE_TOLERANCE_RAD};
 
 /// While the fingers close on an object (and the grasp is checked) the external-torque
-/// thresholds are this many times the configured ones: the hand pushes the object and feels
-/// the reaction. A TCP a few millimetres off a can's axis turns part of the grasp force into a
-/// push on the hand (38 Nm were seen at joint 2 on the rapier arm with no other contact). The
-/// fake arm's own collision reflex likewise leaves fingers closing on an object out; outside
-/// this phase the configured thresholds stand. Still below the joints' 87 Nm.
+/// thresholds of the shoulder and elbow joints (1 to 4) are this many times the configured
+/// ones, at most [`GRASP_CONTACT_TORQUE_CAP`] of the joint's torque limit: the hand pushes the
+/// object and feels the reaction. A TCP a few millimetres off a can's axis turns part of the
+/// grasp force into a push on the hand (38 Nm were seen at joint 2 on the rapier arm with no
+/// other contact). The fake arm's own collision reflex likewise leaves fingers closing on an
+/// object out. The wrist joints (5 to 7, rated 12 Nm) keep their thresholds, and outside this
+/// phase every joint does.
 pub const GRASP_CONTACT_TORQUE_FACTOR: f64 = 2.5;
+/// See [`GRASP_CONTACT_TORQUE_FACTOR`]: a fraction of the joint's torque limit.
+pub const GRASP_CONTACT_TORQUE_CAP: f64 = 0.8;
+/// See [`GRASP_CONTACT_TORQUE_FACTOR`]: joints 1 to this one.
+pub const GRASP_CONTACT_JOINTS: usize = 4;
 
 use crate::JointImpedance;
 use crate::model::{ArmDynamics, DOF, ModelError, panda};
@@ -68,6 +74,9 @@ pub struct MachineLimits {
     pub following_error_rad: [f64; DOF],
     /// Largest external torque per joint, Nm.
     pub external_torque_nm: [f64; DOF],
+    /// Largest external torque per joint while the fingers close on an object, Nm: see
+    /// [`GRASP_CONTACT_TORQUE_FACTOR`].
+    pub closing_torque_nm: [f64; DOF],
     /// Largest tolerated run of lost states.
     pub max_gap: u64,
     /// Longest silence of the arm, ns.
@@ -83,6 +92,15 @@ impl MachineLimits {
         Self {
             following_error_rad: c.following_error_rad,
             external_torque_nm: c.external_torque_threshold_nm,
+            closing_torque_nm: core::array::from_fn(|i| {
+                let t = c.external_torque_threshold_nm[i];
+                if i < GRASP_CONTACT_JOINTS {
+                    let cap = GRASP_CONTACT_TORQUE_CAP * config.robot.tau_max_nm[i];
+                    (GRASP_CONTACT_TORQUE_FACTOR * t).min(cap).max(t)
+                } else {
+                    t
+                }
+            }),
             max_gap: u64::from(c.max_lost_commands),
             arm_lost_ns: u64::from(c.arm_lost_timeout_ms) * 1_000_000,
             stop: JointLimits::from_config(&config.robot, 1.0),
@@ -492,18 +510,19 @@ impl ControlStateMachine {
             let l = &self.limits;
             let closing =
                 matches!(&self.setpoint, Some(Setpoint::Plan(r)) if r.closing_on_object());
-            let scale = if closing {
-                GRASP_CONTACT_TORQUE_FACTOR
-            } else {
-                1.0
+            let threshold = |i: usize| {
+                if closing {
+                    l.closing_torque_nm[i]
+                } else {
+                    l.external_torque_nm[i]
+                }
             };
-            let (joint, ratio) =
-                largest((0..DOF).map(|i| tau_ext[i].abs() / (scale * l.external_torque_nm[i])));
+            let (joint, ratio) = largest((0..DOF).map(|i| tau_ext[i].abs() / threshold(i)));
             if ratio > 1.0 {
                 let mut f = FaultRecord::plain(FaultCode::ExternalTorque);
                 f.joint = joint as u8 + 1;
                 f.value = tau_ext[joint];
-                f.limit = scale * l.external_torque_nm[joint];
+                f.limit = threshold(joint);
                 self.raise(f, Some(state), events);
             }
         }

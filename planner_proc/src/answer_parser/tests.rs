@@ -103,7 +103,7 @@ const TABLE: &[(&str, Expected, Want)] = &[
     ("brown", C, Colour("brown")),
     ("chocolate brown", C, Colour("brown")),
     ("not red, green", C, Colour("green")),
-    ("the green one, not the red one", C, Colour("red")),
+    ("the green one, not the red one", C, Colour("green")),
     ("red one on the left", C, ColourPlace("red", "middle-left")),
     // Locations.
     ("left", L, Place("middle-left")),
@@ -131,6 +131,19 @@ const TABLE: &[(&str, Expected, Want)] = &[
     ("the one in the centre", L, Place("center")),
     ("the green one", L, Colour("green")),
     ("left, I think", L, Place("middle-left")),
+    // Negated values, landmarks' colours, "right" as a word.
+    ("not red", C, Again),
+    ("it isn't the red one", C, Again),
+    ("not the left one", L, Again),
+    ("the red one, not the green one", C, Colour("red")),
+    ("not the green one but the red one", C, Colour("red")),
+    ("right, it's green", C, Colour("green")),
+    ("right", L, Place("middle-right")),
+    ("to the right", L, Place("middle-right")),
+    ("yes, that one, not the other one", YN, Yes),
+    ("the one next to the other cup", YN, Describe),
+    ("the apple next to the orange", C, Describe),
+    ("the red apple next to the bowl", C, Colour("red")),
     // Fresh descriptions: ground again.
     ("the one next to the bowl", YN, Describe),
     ("the one next to the bowl", C, Describe),

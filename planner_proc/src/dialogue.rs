@@ -482,8 +482,9 @@ impl Dialogue {
             Waiting::Pointing { since_ns, .. }
                 if waited(since_ns) > secs_to_ns(POINTING_TIMEOUT_S) =>
             {
+                // The arm's state is unknown: it is left where it is.
                 let said = Text::new("My arm did not get there to point, so I stop here.");
-                return self.give_up(step, said, now_ns, true);
+                return self.give_up(step, said, now_ns, false);
             }
             Waiting::Grasp { since_ns, .. } if waited(since_ns) > secs_to_ns(GRASP_TIMEOUT_S) => {
                 let said = Text::new("The grasp did not finish in time, so I stop here.");

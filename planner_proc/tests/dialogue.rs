@@ -499,3 +499,138 @@ fn an_object_the_gripper_cannot_take_is_pointed_at_never_grasped() {
     // The episode is over: the same query does not start again.
     assert!(dialogue.on_grounding(&g, SECOND).is_empty());
 }
+
+/// One candidate only, so every method grasps at once; FETCH's first act on two is to point.
+fn pointing_dialogue() -> (Dialogue, DialogueStep, GroundingResult) {
+    let config = Config::defaults().unwrap();
+    let g = two_candidates();
+    let mut dialogue = Dialogue::with_method(&config.planner, Method::Fetch, 1).unwrap();
+    let step = dialogue.on_grounding(&g, 0);
+    assert_eq!(step.motion.unwrap().kind, MotionKind::PointAt as u8);
+    (dialogue, step, g)
+}
+
+fn failed(request_id: u64, reason: FailureReason) -> MotionStatus {
+    MotionStatus {
+        request_id,
+        state: MotionState::Failed as u8,
+        reason: reason as u8,
+        ..Default::default()
+    }
+}
+
+#[test]
+fn a_pointing_that_fails_is_asked_in_words_and_one_in_a_fault_ends_the_dialogue() {
+    let (mut dialogue, step, _) = pointing_dialogue();
+    let point = step.motion.unwrap();
+    let step = dialogue.on_motion_status(
+        &failed(point.request_id, FailureReason::Unreachable),
+        SECOND,
+    );
+    let q = step.question.expect("described instead");
+    assert_eq!(q.kind(), Ok(QuestionKind::AskDescribe));
+    assert!(
+        q.text.as_str().starts_with("is it the "),
+        "{}",
+        q.text.as_str()
+    );
+    let (mut dialogue, step, _) = pointing_dialogue();
+    let point = step.motion.unwrap();
+    let step = dialogue.on_motion_status(
+        &failed(point.request_id, FailureReason::ControllerFault),
+        SECOND,
+    );
+    assert_eq!(step.events[0].kind(), Ok(DialogueEventKind::GaveUp));
+    assert!(step.motion.is_none(), "no motion after a fault");
+    assert!(!dialogue.is_running());
+}
+
+#[test]
+fn every_wait_has_a_deadline() {
+    // Pointing that never reports back.
+    let (mut dialogue, _, g) = pointing_dialogue();
+    let mut now = 0;
+    while dialogue.is_running() && now < 40 * SECOND {
+        now += SECOND / 2;
+        dialogue.on_grounding(&g, now);
+        let step = dialogue.on_tick(now);
+        if let Some(e) = step.events.first() {
+            assert_eq!(e.kind(), Ok(DialogueEventKind::GaveUp));
+            assert!(
+                e.text.as_str().contains("did not get there"),
+                "{}",
+                e.text.as_str()
+            );
+        }
+    }
+    assert!(
+        !dialogue.is_running(),
+        "gave up after the pointing deadline"
+    );
+    assert!(now > 30 * SECOND);
+
+    // A re-grounding that never comes back: the dialogue goes on without it.
+    let config = Config::defaults().unwrap();
+    let mut dialogue = Dialogue::new(&config.planner).unwrap();
+    let q = dialogue.on_grounding(&g, 0).question.unwrap();
+    assert!(
+        dialogue
+            .on_answer(&said("the one next to the bowl", &q), 0)
+            .reground
+            .is_some()
+    );
+    let mut now = 0;
+    let mut went_on = false;
+    while now < 10 * SECOND && !went_on {
+        now += SECOND / 2;
+        dialogue.on_grounding(&g, now);
+        let step = dialogue.on_tick(now);
+        went_on = step.question.is_some() || step.motion.is_some();
+    }
+    assert!(
+        went_on && now > 5 * SECOND,
+        "went on after the re-grounding deadline"
+    );
+
+    // A grasp whose status never comes.
+    let mut dialogue = Dialogue::new(&config.planner).unwrap();
+    let q = dialogue.on_grounding(&g, 0).question.unwrap();
+    assert!(dialogue.on_answer(&said("green", &q), 0).grasping.is_some());
+    let step = dialogue.on_tick(121 * SECOND);
+    assert_eq!(step.events[0].kind(), Ok(DialogueEventKind::GaveUp));
+    assert!(step.motion.is_none(), "the arm is left where it is");
+}
+
+#[test]
+fn a_stopped_grasp_is_not_tried_again() {
+    let config = Config::defaults().unwrap();
+    let mut dialogue = Dialogue::new(&config.planner).unwrap();
+    let q = dialogue
+        .on_grounding(&two_candidates(), 0)
+        .question
+        .unwrap();
+    let grasp = dialogue.on_answer(&said("green", &q), 0).motion.unwrap();
+    let step =
+        dialogue.on_motion_status(&failed(grasp.request_id, FailureReason::Preempted), SECOND);
+    assert_eq!(
+        step.events.last().unwrap().kind(),
+        Ok(DialogueEventKind::GaveUp)
+    );
+    assert!(step.motion.is_none(), "nothing moves after a stop");
+    assert!(!dialogue.is_running());
+}
+
+#[test]
+fn a_declined_object_is_pointed_at_then_the_arm_goes_home() {
+    let config = Config::defaults().unwrap();
+    let mut g = two_candidates();
+    g.n_objects = 1;
+    g.objects[0].grasp_status = shm_types::GraspStatus::TooWide as u32;
+    let mut dialogue = Dialogue::new(&config.planner).unwrap();
+    let step = dialogue.on_grounding(&g, 0);
+    assert!(step.declined.is_some());
+    let point = step.motion.unwrap();
+    let step = dialogue.on_motion_status(&done(point.request_id), SECOND);
+    assert_eq!(step.motion.unwrap().kind, MotionKind::GoHome as u8);
+    assert!(!dialogue.is_running());
+}

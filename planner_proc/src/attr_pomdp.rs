@@ -8,9 +8,8 @@
 //! Memory: one belief array per tree level on the stack; nothing is allocated.
 
 use crate::belief::Belief;
-use crate::belief::MIN_NORMALISER;
 use crate::model::{Action, ObservationModel, Rewards, argmax};
-use crate::search::{Best, Beta, leaf_branch, mass_and_max, weigh_argmax};
+use crate::search::{Best, Beta, branch_value, mass_and_max, weigh_argmax};
 use igrasp_config::PlannerConfig;
 
 /// The Attr-POMDP planner.
@@ -172,30 +171,30 @@ impl AttrPomdp {
             let parent_leaf = self.rewards.grasp_value(node.max, node.mass);
             for w in answers {
                 let (z, top) = mass_and_max(node.beta, m.n, w);
-                q += leaf_branch(node.mass, parent_leaf, z, top, |top, z| {
-                    self.rewards.grasp_value(top, z)
-                });
+                q += branch_value(
+                    node.mass,
+                    z,
+                    || parent_leaf,
+                    || self.rewards.grasp_value(top, z),
+                );
             }
             return q;
         }
         let mut child = [0.0; shm_types::MAX_OBJECTS];
         for w in answers {
             let (mass, xb, max) = weigh_argmax(node.beta, m.n, w, &mut child);
-            if mass.is_nan() || mass <= 0.0 {
-                continue;
-            }
-            // The branch rule of `search::branch`: a refused update keeps the parent's belief.
-            q += if mass < MIN_NORMALISER * node.mass {
-                mass / node.mass * self.value(m, node, depth - 1, used)
-            } else {
-                let child = Node {
-                    beta: &child,
-                    mass,
-                    xb,
-                    max,
-                };
-                self.value(m, &child, depth - 1, used)
+            let child = Node {
+                beta: &child,
+                mass,
+                xb,
+                max,
             };
+            q += branch_value(
+                node.mass,
+                mass,
+                || self.value(m, node, depth - 1, used),
+                || self.value(m, &child, depth - 1, used),
+            );
         }
         q
     }

@@ -24,15 +24,34 @@ pub fn branch(
     parent_mass: f64,
     child: &Beta,
     child_mass: f64,
-    value: impl FnOnce(&Beta, f64) -> f64,
+    value: impl Fn(&Beta, f64) -> f64,
+) -> f64 {
+    branch_value(
+        parent_mass,
+        child_mass,
+        || value(parent, parent_mass),
+        || value(child, child_mass),
+    )
+}
+
+/// The branch rule itself, for searches that value their beliefs their own way:
+/// `child_value()` for an answer of mass `child_mass`, nothing for an impossible answer, and
+/// `child_mass / parent_mass * parent_value()` (the parent's belief kept) when the update is
+/// refused. Each closure runs only when its value is used.
+#[inline]
+pub fn branch_value(
+    parent_mass: f64,
+    child_mass: f64,
+    parent_value: impl FnOnce() -> f64,
+    child_value: impl FnOnce() -> f64,
 ) -> f64 {
     if child_mass.is_nan() || child_mass <= 0.0 {
         return 0.0;
     }
     if child_mass < MIN_NORMALISER * parent_mass {
-        return child_mass / parent_mass * value(parent, parent_mass);
+        return child_mass / parent_mass * parent_value();
     }
-    value(child, child_mass)
+    child_value()
 }
 
 /// `child[x] = w[x] * parent[x]` for x < n; returns the child's mass.
@@ -83,26 +102,6 @@ pub fn mass_and_max(parent: &Beta, n: usize, w: impl Fn(usize) -> f64) -> (f64, 
         }
     }
     (mass, max)
-}
-
-/// [`branch`] for a child at depth 0, whose value is `grasp(max, mass)`: from its mass and
-/// largest entry alone. `parent_leaf` is the parent's own depth-0 value, used when the update
-/// is refused.
-#[inline]
-pub fn leaf_branch(
-    parent_mass: f64,
-    parent_leaf: f64,
-    child_mass: f64,
-    child_max: f64,
-    grasp: impl FnOnce(f64, f64) -> f64,
-) -> f64 {
-    if child_mass.is_nan() || child_mass <= 0.0 {
-        return 0.0;
-    }
-    if child_mass < MIN_NORMALISER * parent_mass {
-        return child_mass / parent_mass * parent_leaf;
-    }
-    grasp(child_max, child_mass)
 }
 
 /// Keeps the first-preferred of equally good candidates: feed candidates in preference order.

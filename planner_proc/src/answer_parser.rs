@@ -112,12 +112,18 @@ impl Words {
 
     /// Index of the first word of the first occurrence of `phrase`.
     fn find(&self, phrase: &str) -> Option<usize> {
+        self.find_where(phrase, |_| true)
+    }
+
+    /// [`Self::find`] among the words `ok` admits only.
+    fn find_where(&self, phrase: &str, ok: impl Fn(usize) -> bool) -> Option<usize> {
         let len = phrase.split(' ').count();
         (0..self.n.saturating_sub(len - 1)).find(|&k| {
-            phrase
-                .split(' ')
-                .enumerate()
-                .all(|(j, p)| self.get(k + j) == p)
+            (k..k + len).all(&ok)
+                && phrase
+                    .split(' ')
+                    .enumerate()
+                    .all(|(j, p)| self.get(k + j) == p)
         })
     }
 
@@ -139,13 +145,7 @@ impl Words {
 
     /// Whether the words contain `phrase` (space-separated words) in a row.
     fn has_phrase(&self, phrase: &str) -> bool {
-        let len = phrase.split(' ').count();
-        (0..self.n.saturating_sub(len - 1)).any(|k| {
-            phrase
-                .split(' ')
-                .enumerate()
-                .all(|(j, p)| self.get(k + j) == p)
-        })
+        self.find(phrase).is_some()
     }
 
     fn has_any(&self, phrases: &[&str]) -> bool {
@@ -398,16 +398,7 @@ const SIDE_BEFORE: &[&str] = &[
 /// row.
 fn location_of(words: &Words, expected: Expected, own: &dyn Fn(usize) -> bool) -> Option<u8> {
     // Whether `phrase` occurs among the target's own words.
-    let says = |phrase: &str| {
-        let len = phrase.split(' ').count();
-        (0..words.n.saturating_sub(len - 1)).any(|k| {
-            (k..k + len).all(own)
-                && phrase
-                    .split(' ')
-                    .enumerate()
-                    .all(|(j, p)| words.get(k + j) == p)
-        })
-    };
+    let says = |phrase: &str| words.find_where(phrase, own).is_some();
     let mut row = None;
     let mut column = None;
     // "far left" is the left edge, not the back.

@@ -9,6 +9,9 @@ use serde_json::{Value, json};
 use std::path::PathBuf;
 use std::time::Duration;
 
+/// Default wall-clock limit of one trial, s.
+pub const TRIAL_TIMEOUT_S: f64 = 240.0;
+
 /// The methods of Table III, in its row order.
 pub const METHODS: [&str; 5] = ["randask", "reg", "fetch", "ingress", "attr"];
 
@@ -38,7 +41,7 @@ pub struct EvalArgs {
     #[arg(long)]
     pub realtime: bool,
     /// Wall-clock limit of one trial, s.
-    #[arg(long, default_value_t = 240.0)]
+    #[arg(long, default_value_t = TRIAL_TIMEOUT_S)]
     pub trial_timeout_s: f64,
     /// Keep every trial's process logs under this folder.
     #[arg(long, value_name = "DIR")]
@@ -124,7 +127,7 @@ impl MethodSummary {
             "successes": self.successes,
             "success_rate": self.ratio(self.successes),
             "accuracy": self.ratio(self.correct),
-            "mean_questions": if self.trials == 0 { 0.0 } else { self.questions as f64 / self.trials as f64 },
+            "mean_questions": self.mean_questions(),
             "grounding_only_accuracy": self.ratio(self.grounding_correct),
             "unclean_exits": self.unclean,
         })
@@ -138,12 +141,16 @@ impl MethodSummary {
             self.successes,
             self.trials,
             100.0 * self.ratio(self.correct),
-            if self.trials == 0 {
-                0.0
-            } else {
-                self.questions as f64 / self.trials as f64
-            }
+            self.mean_questions()
         )
+    }
+
+    fn mean_questions(&self) -> f64 {
+        if self.trials == 0 {
+            0.0
+        } else {
+            self.questions as f64 / self.trials as f64
+        }
     }
 }
 
@@ -178,30 +185,18 @@ pub struct ProfileArgs {
 
 /// Runs the profile: the markdown table and the JSON line.
 pub fn profile(args: &ProfileArgs, bin_dir: PathBuf) -> Result<(String, Value), EvalError> {
-    let eval = EvalArgs {
-        configs: Some(args.episodes),
-        seed: args.seed,
-        configurations: None,
-        write_configurations: None,
-        method: args.method.clone(),
-        all: false,
-        realtime: !args.lockstep,
-        trial_timeout_s: 240.0,
-        log_dir: None,
-        pictures: None,
-        config: args.config.clone(),
-        bin_dir: None,
-        json: true,
-    };
     let mut samples = Vec::new();
     let mut outcomes = Vec::new();
-    for (k, c) in configurations(&eval)?.iter().enumerate() {
+    for (k, c) in generated(args.config.as_deref(), args.episodes, args.seed)?
+        .iter()
+        .enumerate()
+    {
         let options = TrialOptions {
             method: args.method.clone(),
             bin_dir: bin_dir.clone(),
             config_file: args.config.clone(),
             lockstep: args.lockstep,
-            timeout: Duration::from_secs(240),
+            timeout: Duration::from_secs_f64(TRIAL_TIMEOUT_S),
             seed: args.seed,
             log_dir: None,
             pictures: None,
@@ -246,11 +241,26 @@ pub fn configurations(args: &EvalArgs) -> Result<Vec<EvalConfiguration>, EvalErr
     if args.all && args.configs.is_none() {
         return Ok(EvalConfigurations::versioned(&catalog)?.configuration);
     }
-    let n = args.configs.unwrap_or(10);
+    generated(
+        args.config.as_deref(),
+        args.configs.unwrap_or(10),
+        args.seed,
+    )
+}
+
+/// `n` configurations generated from `seed` for the camera of the configuration `config_file`.
+fn generated(
+    config_file: Option<&std::path::Path>,
+    n: usize,
+    seed: u64,
+) -> Result<Vec<EvalConfiguration>, EvalError> {
     if n == 0 {
-        return Err(EvalError::Arguments("--configs must be at least 1".into()));
+        return Err(EvalError::Arguments(
+            "--configs (or --episodes) must be at least 1".into(),
+        ));
     }
-    let config = igrasp_config::Config::load_for_process(args.config.as_deref())?;
+    let catalog = sim::Catalog::builtin().map_err(|e| EvalError::Arguments(e.to_string()))?;
+    let config = igrasp_config::Config::load_for_process(config_file)?;
     let header = sim::frame_header(&config.camera);
     let camera = shm_types::PinholeCamera::of(&header);
     Ok(generate(
@@ -258,7 +268,7 @@ pub fn configurations(args: &EvalArgs) -> Result<Vec<EvalConfiguration>, EvalErr
         &camera,
         [header.width, header.height],
         n,
-        args.seed,
+        seed,
     ))
 }
 

@@ -159,13 +159,7 @@ pub fn run_trial(
             })
             .map_err(TrialError::from);
         stop.store(true, Ordering::Relaxed);
-        let report = processes.join().unwrap_or_else(|_| {
-            Err(LaunchError::Spawn {
-                name: "supervisor",
-                source: std::io::Error::other("the supervisor thread panicked"),
-            })
-        });
-        (report, watched)
+        (supervisor::joined(processes), watched)
     });
     if options.log_dir.is_none() {
         let _ = std::fs::remove_dir_all(&dir);

@@ -347,13 +347,7 @@ pub fn run(options: &HilOptions) -> Result<HilReport, HilError> {
         if let Some(h) = hog {
             let _ = h.join();
         }
-        let report = processes.join().unwrap_or_else(|_| {
-            Err(LaunchError::Spawn {
-                name: "supervisor",
-                source: std::io::Error::other("the supervisor thread panicked"),
-            })
-        });
-        (report, driven)
+        (supervisor::joined(processes), driven)
     });
     let run_report = run_report?;
     let driven = driven?;

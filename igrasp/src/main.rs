@@ -185,6 +185,15 @@ fn arm(action: ArmCommand, config: Option<PathBuf>) -> ExitCode {
     }
 }
 
+/// Where the process binaries are: `--bin-dir`, else beside the launcher (said when neither).
+fn binaries(bin_dir: Option<PathBuf>) -> Option<PathBuf> {
+    let found = bin_dir.or_else(supervisor::own_bin_dir);
+    if found.is_none() {
+        eprintln!("[igrasp] cannot locate the process binaries; pass --bin-dir");
+    }
+    found
+}
+
 /// Prints the JSON line; exit 0 when `ok`.
 fn print_report(json: &serde_json::Value, ok: bool) -> ExitCode {
     println!("{json}");
@@ -213,8 +222,7 @@ fn eval(args: &igrasp::eval::EvalArgs) -> ExitCode {
             }
         };
     }
-    let Some(bin_dir) = args.bin_dir.clone().or_else(supervisor::own_bin_dir) else {
-        eprintln!("[igrasp] cannot locate the process binaries; pass --bin-dir");
+    let Some(bin_dir) = binaries(args.bin_dir.clone()) else {
         return ExitCode::FAILURE;
     };
     match igrasp::eval::run(args, bin_dir) {
@@ -271,8 +279,7 @@ fn main() -> ExitCode {
                     return ExitCode::FAILURE;
                 }
             }
-            let Some(bin_dir) = bin_dir.or_else(supervisor::own_bin_dir) else {
-                eprintln!("[igrasp] cannot locate the process binaries; pass --bin-dir");
+            let Some(bin_dir) = binaries(bin_dir) else {
                 return ExitCode::FAILURE;
             };
             let supervision = SupervisorConfig {
@@ -322,18 +329,13 @@ fn main() -> ExitCode {
                     }
                     stop.store(true, std::sync::atomic::Ordering::Relaxed);
                 }
-                let report = run.join();
+                let report = supervisor::joined(run);
                 // The run is over: the watcher writes what it saw.
                 stop.store(true, std::sync::atomic::Ordering::Relaxed);
                 if let Some(w) = watcher {
                     let _ = w.join();
                 }
-                report.unwrap_or_else(|_| {
-                    Err(igrasp::LaunchError::Spawn {
-                        name: "supervisor",
-                        source: std::io::Error::other("the supervisor thread panicked"),
-                    })
-                })
+                report
             });
             match outcome {
                 Ok(report) => {
@@ -400,8 +402,7 @@ fn main() -> ExitCode {
             }
         }
         Command::Hil(args) => {
-            let Some(bin_dir) = args.bin_dir.clone().or_else(supervisor::own_bin_dir) else {
-                eprintln!("[igrasp] cannot locate the process binaries; pass --bin-dir");
+            let Some(bin_dir) = binaries(args.bin_dir.clone()) else {
                 return ExitCode::FAILURE;
             };
             let options = match args.options(bin_dir) {
@@ -429,8 +430,7 @@ fn main() -> ExitCode {
         }
         Command::Eval(args) => eval(&args),
         Command::Profile(args) => {
-            let Some(bin_dir) = args.bin_dir.clone().or_else(supervisor::own_bin_dir) else {
-                eprintln!("[igrasp] cannot locate the process binaries; pass --bin-dir");
+            let Some(bin_dir) = binaries(args.bin_dir.clone()) else {
                 return ExitCode::FAILURE;
             };
             match igrasp::eval::profile(&args, bin_dir) {

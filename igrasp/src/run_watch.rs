@@ -77,7 +77,11 @@ impl RunWatch {
             .any(|e| e.kind() == Ok(DialogueEventKind::Started));
         while let Some(frame) = self.frames.receive()? {
             if !started {
-                s.frame = Some((*frame.header(), frame.payload().to_vec()));
+                // One buffer, refilled at the frame rate until the dialogue starts.
+                let (header, payload) = s.frame.get_or_insert_with(Default::default);
+                *header = *frame.header();
+                payload.clear();
+                payload.extend_from_slice(frame.payload());
             }
         }
         if let Some(t) = self.truths.receive_latest()?

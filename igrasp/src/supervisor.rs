@@ -356,6 +356,18 @@ fn stop_all(running: &mut [Running], events: &Receiver<Event>, config: &Supervis
     }
 }
 
+/// The report of a supervisor run on a scoped thread, a panic of that thread as a launch error.
+pub fn joined(
+    run: std::thread::ScopedJoinHandle<'_, Result<RunReport, LaunchError>>,
+) -> Result<RunReport, LaunchError> {
+    run.join().unwrap_or_else(|_| {
+        Err(LaunchError::Spawn {
+            name: "supervisor",
+            source: std::io::Error::other("the supervisor thread panicked"),
+        })
+    })
+}
+
 /// The directory holding the launcher's own executable (where cargo puts the sibling binaries).
 pub fn own_bin_dir() -> Option<PathBuf> {
     std::env::current_exe()

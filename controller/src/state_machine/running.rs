@@ -41,6 +41,9 @@ pub(crate) struct Running {
     missed: Option<Outcome>,
     /// The fingers are opening or closing for this motion (not holding, not done).
     fingers_moving: bool,
+    /// Per-joint settle tolerance at the end, rad: looser for a grasp, whose end carries the
+    /// object (decided once, from the plan).
+    settle_tolerance_rad: &'static [f64; DOF],
 }
 
 fn at_rest(q: [f64; DOF]) -> JointSample {
@@ -53,7 +56,17 @@ fn at_rest(q: [f64; DOF]) -> JointSample {
 
 impl Running {
     pub(crate) fn new(motion: Motion) -> Self {
+        let carrying = motion
+            .task
+            .segments()
+            .iter()
+            .any(|s| matches!(s, Segment::CheckGrasp { .. }));
         Self {
+            settle_tolerance_rad: if carrying {
+                &SETTLE_TOLERANCE_CARRYING_RAD
+            } else {
+                &SETTLE_TOLERANCE_RAD
+            },
             motion,
             segment: 0,
             t_s: 0.0,
@@ -147,17 +160,7 @@ impl Running {
     fn settle(&mut self, dt_s: f64, arm: &ArmState) -> (JointSample, Option<Outcome>) {
         let goal = self.motion.task.goal();
         self.settle_s += dt_s;
-        let carrying = self
-            .motion
-            .task
-            .segments()
-            .iter()
-            .any(|s| matches!(s, Segment::CheckGrasp { .. }));
-        let tolerance = if carrying {
-            &SETTLE_TOLERANCE_CARRYING_RAD
-        } else {
-            &SETTLE_TOLERANCE_RAD
-        };
+        let tolerance = self.settle_tolerance_rad;
         // The joint furthest outside its tolerance (as a fraction of it), and its error.
         let (joint, error_rad) =
             (0..DOF)

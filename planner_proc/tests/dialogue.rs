@@ -208,6 +208,17 @@ fn two_candidates() -> GroundingResult {
     g
 }
 
+/// An Attr-POMDP dialogue on `g` with the defaults, and its first question.
+fn asked(g: &GroundingResult) -> (Dialogue, DialogueQuestion) {
+    let config = Config::defaults().unwrap();
+    let mut dialogue = Dialogue::new(&config.planner).unwrap();
+    let q = dialogue
+        .on_grounding(g, 0)
+        .question
+        .expect("a first question");
+    (dialogue, q)
+}
+
 fn said(text: &str, q: &DialogueQuestion) -> DialogueAnswer {
     DialogueAnswer {
         query_id: q.query_id,
@@ -219,12 +230,7 @@ fn said(text: &str, q: &DialogueQuestion) -> DialogueAnswer {
 
 #[test]
 fn an_answer_that_says_nothing_is_asked_again_once() {
-    let config = Config::defaults().unwrap();
-    let mut dialogue = Dialogue::new(&config.planner).unwrap();
-    let q = dialogue
-        .on_grounding(&two_candidates(), 0)
-        .question
-        .unwrap();
+    let (mut dialogue, q) = asked(&two_candidates());
     assert_eq!(q.attribute, Attribute::Color as u8);
     let again = dialogue.on_answer(&said("hmm, what?", &q), SECOND);
     let q2 = again.question.expect("asked again");
@@ -249,9 +255,8 @@ fn an_answer_that_says_nothing_is_asked_again_once() {
 fn a_user_who_never_answers_is_asked_again_then_the_robot_goes_home() {
     let config = Config::defaults().unwrap();
     let timeout = (config.planner.answer_timeout_s * 1e9) as u64;
-    let mut dialogue = Dialogue::new(&config.planner).unwrap();
     let g = two_candidates();
-    let q = dialogue.on_grounding(&g, 0).question.unwrap();
+    let (mut dialogue, q) = asked(&g);
     // Perception stays alive throughout.
     let mut now = 0;
     let mut alive = |d: &mut Dialogue, until: u64| {
@@ -304,10 +309,8 @@ fn perception_going_quiet_mid_dialogue_sends_the_arm_home() {
 
 #[test]
 fn a_new_description_is_grounded_again_and_fused_into_the_belief() {
-    let config = Config::defaults().unwrap();
-    let mut dialogue = Dialogue::new(&config.planner).unwrap();
     let g = two_candidates();
-    let q = dialogue.on_grounding(&g, 0).question.unwrap();
+    let (mut dialogue, q) = asked(&g);
     let step = dialogue.on_answer(&said("the one next to the bowl", &q), SECOND);
     let query = step.reground.expect("grounded again");
     assert_eq!(
@@ -335,9 +338,8 @@ fn a_new_description_is_grounded_again_and_fused_into_the_belief() {
 #[test]
 fn a_failed_grasp_is_said_and_the_dialogue_goes_on_until_it_gives_up() {
     let config = Config::defaults().unwrap();
-    let mut dialogue = Dialogue::new(&config.planner).unwrap();
     let g = two_candidates();
-    let q = dialogue.on_grounding(&g, 0).question.unwrap();
+    let (mut dialogue, q) = asked(&g);
     let mut step = dialogue.on_answer(&said("green", &q), SECOND);
     let mut now = SECOND;
     for attempt in 1..=config.planner.max_grasp_attempts {
@@ -438,12 +440,7 @@ fn every_phrasing_of_the_simulated_user_parses_to_what_it_means() {
 
 #[test]
 fn offered_values_are_values_some_candidate_has() {
-    let config = Config::defaults().unwrap();
-    let mut dialogue = Dialogue::new(&config.planner).unwrap();
-    let q = dialogue
-        .on_grounding(&two_candidates(), 0)
-        .question
-        .unwrap();
+    let (_, q) = asked(&two_candidates());
     let mut offered = q.offered().to_vec();
     offered.sort_unstable();
     assert_eq!(offered, vec![2, 4], "{}", q.text.as_str());
@@ -570,9 +567,7 @@ fn every_wait_has_a_deadline() {
     assert!(now > 30 * SECOND);
 
     // A re-grounding that never comes back: the dialogue goes on without it.
-    let config = Config::defaults().unwrap();
-    let mut dialogue = Dialogue::new(&config.planner).unwrap();
-    let q = dialogue.on_grounding(&g, 0).question.unwrap();
+    let (mut dialogue, q) = asked(&g);
     assert!(
         dialogue
             .on_answer(&said("the one next to the bowl", &q), 0)
@@ -593,8 +588,7 @@ fn every_wait_has_a_deadline() {
     );
 
     // A grasp whose status never comes.
-    let mut dialogue = Dialogue::new(&config.planner).unwrap();
-    let q = dialogue.on_grounding(&g, 0).question.unwrap();
+    let (mut dialogue, q) = asked(&g);
     assert!(dialogue.on_answer(&said("green", &q), 0).grasping.is_some());
     let step = dialogue.on_tick(121 * SECOND);
     assert_eq!(step.events[0].kind(), Ok(DialogueEventKind::GaveUp));
@@ -603,12 +597,7 @@ fn every_wait_has_a_deadline() {
 
 #[test]
 fn a_stopped_grasp_is_not_tried_again() {
-    let config = Config::defaults().unwrap();
-    let mut dialogue = Dialogue::new(&config.planner).unwrap();
-    let q = dialogue
-        .on_grounding(&two_candidates(), 0)
-        .question
-        .unwrap();
+    let (mut dialogue, q) = asked(&two_candidates());
     let grasp = dialogue.on_answer(&said("green", &q), 0).motion.unwrap();
     let step =
         dialogue.on_motion_status(&failed(grasp.request_id, FailureReason::Preempted), SECOND);

@@ -2,7 +2,7 @@
 
 use super::*;
 use crate::model::READY_Q;
-use crate::motion::{CartesianLimits, JointLimits, TaskPlanner, pointing_down};
+use crate::motion::{CartesianLimits, GRIPPER_TIME_S, JointLimits, TaskPlanner, pointing_down};
 use proptest::prelude::*;
 use shm_types::{GripperAction, Rejection, error_flags};
 
@@ -442,23 +442,43 @@ fn a_torque_the_motion_does_not_explain_is_a_collision() {
 }
 
 fn grasp_motion(request_id: u64) -> Motion {
+    grasp_motion_of(request_id, 0.05)
+}
+
+/// A grasp of an object `width_m` wide.
+fn grasp_motion_of(request_id: u64, width_m: f64) -> Motion {
     let chain = panda().unwrap();
     let grasp = pointing_down(nalgebra::Vector3::new(0.5, 0.1, 0.03));
     Motion {
         request_id,
-        task: planner(&chain).grasp(&READY_Q, &grasp, 0.05, 60.0).unwrap(),
+        task: planner(&chain)
+            .grasp(&READY_Q, &grasp, width_m, 60.0)
+            .unwrap(),
         trail: Default::default(),
     }
 }
 
-/// Runs a grasp with a gripper that opens at once and closes to `closes_to` (grasped or not).
+/// Runs a grasp of a 0.05 m object with a gripper that opens at once and closes to `closes_to`
+/// (grasped or not).
 fn grasp_with(closes_to: f64, grasped: bool) -> Vec<Event> {
+    grasp_of_with(0.05, closes_to, grasped)
+}
+
+/// [`grasp_with`] for an object `width_m` wide.
+fn grasp_of_with(width_m: f64, closes_to: f64, grasped: bool) -> Vec<Event> {
     let (mut m, mut arm) = holding_at_ready();
     let mut all = Vec::new();
-    drive_grasp(&mut m, &mut arm, 11, (closes_to, grasped), |_, events| {
-        all.extend_from_slice(events);
-        events.iter().any(|e| matches!(e, Event::Finished { .. }))
-    });
+    drive_grasp(
+        &mut m,
+        &mut arm,
+        11,
+        width_m,
+        (closes_to, grasped),
+        |_, events| {
+            all.extend_from_slice(events);
+            events.iter().any(|e| matches!(e, Event::Finished { .. }))
+        },
+    );
     all
 }
 
@@ -468,11 +488,12 @@ fn drive_grasp(
     m: &mut ControlStateMachine,
     arm: &mut IdealArm,
     request_id: u64,
+    width_m: f64,
     closes: (f64, bool),
     mut done: impl FnMut(&ControlStateMachine, &[Event]) -> bool,
 ) {
     arm.state.gripper_width_m = 0.0;
-    m.apply(Command::Start(grasp_motion(request_id)));
+    m.apply(Command::Start(grasp_motion_of(request_id, width_m)));
     let mut state = arm.state;
     for _ in 0..30_000 {
         let (command, events) = m.process(&state);
@@ -536,6 +557,106 @@ fn a_grasp_that_closes_on_nothing_retreats_and_is_reported_missed() {
             ..
         }
     )));
+}
+
+/// Runs a grasp whose fingers close on the object (0.049 m, grasped) while `push_nm` more than
+/// the motion explains is measured on joint `joint` (0-based) for the first 300 cycles of the
+/// closing; returns every event until the motion finishes or faults.
+fn grasp_pushed_while_closing(joint: usize, push_nm: f64) -> Vec<Event> {
+    let (mut m, mut arm) = holding_at_ready();
+    arm.state.gripper_width_m = 0.0;
+    m.apply(Command::Start(grasp_motion(13)));
+    let mut state = arm.state;
+    let mut closing_for: Option<u32> = None;
+    let mut all = Vec::new();
+    for _ in 0..30_000 {
+        let (command, events) = m.process(&state);
+        for e in &events {
+            if let Event::Gripper {
+                action, width_m, ..
+            } = e
+            {
+                (arm.state.gripper_width_m, arm.state.grasped) = match action {
+                    GripperAction::Grasp => {
+                        closing_for = Some(0);
+                        (0.049, 1)
+                    }
+                    _ => (*width_m, 0),
+                };
+            }
+        }
+        let over = events
+            .iter()
+            .any(|e| matches!(e, Event::Finished { .. } | Event::Faulted { .. }));
+        all.extend_from_slice(&events);
+        if over {
+            return all;
+        }
+        state = arm.follow(&m, command.as_ref());
+        if let Some(k) = closing_for.as_mut() {
+            *k += 1;
+            if *k <= 300 {
+                state.tau_measured[joint] += push_nm;
+            }
+        }
+    }
+    panic!("the grasp did not end in 30 s");
+}
+
+#[test]
+fn while_the_fingers_close_the_shoulder_bears_the_squeeze_but_not_a_collision() {
+    const { assert!(GRIPPER_TIME_S > 0.3, "the push stays inside the closing") };
+    // 30 Nm at joint 2: a collision at any other time (20 Nm), the reaction of an off-centre
+    // squeeze while the fingers close (2.5 x 20 = 50 Nm).
+    let squeezed = grasp_pushed_while_closing(1, 30.0);
+    assert!(faults(&squeezed).is_empty(), "{:?}", faults(&squeezed));
+    assert!(squeezed.iter().any(|e| matches!(
+        e,
+        Event::Finished {
+            outcome: Outcome::Done,
+            ..
+        }
+    )));
+    // 60 Nm at joint 2 is beyond even the closing threshold.
+    let hit = grasp_pushed_while_closing(1, 60.0);
+    assert_eq!(faults(&hit), [FaultCode::ExternalTorque]);
+    // The wrist keeps its own threshold (14 Nm at joint 6) while the fingers close.
+    let wrist = grasp_pushed_while_closing(5, 20.0);
+    assert_eq!(faults(&wrist), [FaultCode::ExternalTorque]);
+}
+
+#[test]
+fn closing_thresholds_are_raised_on_joints_1_to_4_only_and_capped_by_the_torque_limits() {
+    let c = config();
+    let l = MachineLimits::from_config(&c);
+    let base = c.controller.external_torque_threshold_nm;
+    for i in 0..DOF {
+        let expected = if i < GRASP_CONTACT_JOINTS {
+            (GRASP_CONTACT_TORQUE_FACTOR * base[i])
+                .min(GRASP_CONTACT_TORQUE_CAP * c.robot.tau_max_nm[i])
+        } else {
+            base[i]
+        };
+        assert_eq!(l.closing_torque_nm[i], expected, "joint {}", i + 1);
+        if i < GRASP_CONTACT_JOINTS {
+            assert!(l.closing_torque_nm[i] < c.robot.tau_max_nm[i]);
+        }
+    }
+    assert_eq!(l.closing_torque_nm[1], 50.0);
+}
+
+#[test]
+fn fingers_closed_on_nothing_are_no_grasp_of_a_thin_object() {
+    // A 12 mm object: the 15 mm tolerance below it would take a closed hand for a grasp.
+    let events = grasp_of_with(0.012, 0.0, true);
+    assert!(
+        events
+            .iter()
+            .any(|e| matches!(e, Event::GraspMissed { .. })),
+        "{events:?}"
+    );
+    let held = grasp_of_with(0.012, 0.010, true);
+    assert!(!held.iter().any(|e| matches!(e, Event::GraspMissed { .. })));
 }
 
 #[test]
@@ -717,7 +838,7 @@ fn stopping_while_the_hand_holds_an_object_leaves_the_gripper_alone() {
     let (mut m, mut arm) = holding_at_ready();
     let mut checked = false;
     // Until the grasp was checked (the fingers hold the object) and the arm lifts.
-    drive_grasp(&mut m, &mut arm, 21, (0.049, true), |m, _| {
+    drive_grasp(&mut m, &mut arm, 21, 0.05, (0.049, true), |m, _| {
         checked |= m.desired().dq.iter().all(|v| *v == 0.0) && m.running().is_some();
         checked && m.desired().dq.iter().any(|v| v.abs() > 0.01) && arm_holds(m)
     });

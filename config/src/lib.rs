@@ -7,10 +7,12 @@
 
 mod check;
 mod error;
+mod fci;
 pub mod hardware;
 mod sections;
 
 pub use error::ConfigError;
+pub use fci::{ControllerBackend, FciConfig};
 pub use sections::{
     ArmClock, ArmEngineKind, AttributeConfig, CameraConfig, Config, ControllerConfig, IpcConfig,
     MAX_ATTRIBUTE_VALUES, MAX_PLANNER_ATTRIBUTES, N_JOINTS, PerceptionConfig, PlannerConfig,

@@ -144,6 +144,10 @@ pub struct ControllerConfig {
     pub cpu: i32,
     /// Lock all pages in memory.
     pub lock_memory: bool,
+    /// The arm driven: the fake arm over iceoryx2, or a Panda over FCI.
+    pub backend: crate::ControllerBackend,
+    /// How a Panda is reached and set up over FCI (used with `backend = "fci"`).
+    pub fci: crate::FciConfig,
 }
 
 impl ControllerConfig {
@@ -207,7 +211,8 @@ impl ControllerConfig {
             self.max_joint_sweep_rad,
             0.0,
             std::f64::consts::TAU,
-        )
+        )?;
+        self.fci.check(c)
     }
 }
 

@@ -11,11 +11,13 @@
 //! loop only samples finished plans.
 
 pub mod collision;
+pub mod fci;
 mod joint_impedance;
 pub mod model;
 pub mod motion;
 pub mod planning;
 pub mod realtime;
+pub mod realtime_audit;
 pub mod runtime;
 pub mod state_machine;
 

@@ -4,22 +4,25 @@
 
 use clap::Parser;
 use controller::collision::Obstacle;
+use controller::fci::{HandShared, RobotRequests, run_fci_control_thread};
 use controller::model::{ArmChain, panda};
 use controller::planning::{PlanFailure, Planning};
 use controller::runtime::{
-    Dispatcher, IoEnds, Output, Queues, controller_state, log_event, run_control_thread,
+    ArmSide, Dispatcher, IoEnds, Output, Queues, controller_state, log_event, run_control_thread,
 };
 use controller::{Command, ControlStateMachine};
 use core::sync::atomic::{AtomicBool, Ordering};
 use core::time::Duration;
+use igrasp_config::ControllerBackend;
 use shm_types::ipc::{Ipc, Publisher, Subscriber};
 use shm_types::process::{CommonArgs, Process, ProcessError, ReportArg, exit_with};
 use shm_types::{
-    ArmRecovery, ControllerState, FailureReason, GripperCommand, GroundingResult, MotionRequest,
-    MotionState, MotionStatus, StopRequest, monotonic_now_ns,
+    ControllerState, FailureReason, GroundingResult, MotionRequest, MotionState, MotionStatus,
+    StopRequest, monotonic_now_ns,
 };
 use std::collections::VecDeque;
 use std::process::ExitCode;
+use std::sync::Arc;
 
 /// The 1 kHz Panda joint-impedance controller.
 #[derive(Parser)]
@@ -29,6 +32,33 @@ struct Args {
     common: CommonArgs,
     #[command(flatten)]
     report: ReportArg,
+    /// The arm to drive, instead of `[controller] backend`.
+    #[arg(long, value_parser = ["shm", "fci"])]
+    backend: Option<String>,
+    /// The robot's address (host or host:port), instead of `[controller.fci] robot_address`.
+    #[arg(long, value_name = "ADDRESS")]
+    robot: Option<String>,
+    /// The hand's address, instead of `[controller.fci] gripper_address`.
+    #[arg(long, value_name = "ADDRESS")]
+    gripper: Option<String>,
+}
+
+impl Args {
+    /// The command line's choices over the configuration's.
+    fn override_config(&self, config: &mut igrasp_config::Config) {
+        let c = &mut config.controller;
+        match self.backend.as_deref() {
+            Some("fci") => c.backend = ControllerBackend::Fci,
+            Some(_) => c.backend = ControllerBackend::Shm,
+            None => {}
+        }
+        if let Some(a) = &self.robot {
+            c.fci.robot_address.clone_from(a);
+        }
+        if let Some(a) = &self.gripper {
+            c.fci.gripper_address.clone_from(a);
+        }
+    }
 }
 
 /// How often the controller state is published when nothing changes, ns.
@@ -47,8 +77,15 @@ fn other(e: impl std::fmt::Display) -> ProcessError {
 }
 
 fn run(args: &Args) -> Result<(), ProcessError> {
-    let p = Process::start("controller", &args.common)?;
-    let mut side = IoSide::open(&p.ipc)?;
+    let mut p = Process::start("controller", &args.common)?;
+    args.override_config(&mut p.config);
+    if p.config.controller.backend == ControllerBackend::Fci {
+        controller::fci::audit_realtime(&p.config).map_err(other)?;
+    }
+    let hand = Arc::new(HandShared::default());
+    let requests = RobotRequests::default();
+    let arm = ArmSide::open(&p.config, &p.ipc, &hand, &requests)?;
+    let mut side = IoSide::open(&p.ipc, arm)?;
     let planning = Planning::spawn(&p.config).map_err(other)?;
     let machine = ControlStateMachine::new(&p.config).map_err(other)?;
     let mut queues = Queues::new();
@@ -59,7 +96,15 @@ fn run(args: &Args) -> Result<(), ProcessError> {
         let control = std::thread::Builder::new()
             .name("control".into())
             .spawn_scoped(scope, || {
-                let report = run_control_thread(&p.config, machine, rt_ends, &running);
+                let report = match p.config.controller.backend {
+                    ControllerBackend::Shm => {
+                        run_control_thread(&p.config, machine, rt_ends, &running).map_err(other)
+                    }
+                    ControllerBackend::Fci => run_fci_control_thread(
+                        &p.config, machine, rt_ends, &running, &hand, &requests,
+                    )
+                    .map_err(other),
+                };
                 running.store(false, Ordering::Relaxed);
                 report
             })
@@ -79,8 +124,7 @@ fn run(args: &Args) -> Result<(), ProcessError> {
         running.store(false, Ordering::Relaxed);
         let report = control
             .join()
-            .map_err(|_| other("the control thread panicked"))?
-            .map_err(other)?;
+            .map_err(|_| other("the control thread panicked"))??;
         tracing::info!(
             cycles = report.counters.cycles,
             rejected = report.rejected,
@@ -106,14 +150,13 @@ fn run(args: &Args) -> Result<(), ProcessError> {
 }
 
 /// The non-real-time side: services, dispatcher, and what it remembers between polls.
-struct IoSide {
+struct IoSide<'a> {
     requests: Subscriber<MotionRequest>,
     stops: Subscriber<StopRequest>,
     groundings: Subscriber<GroundingResult>,
     statuses: Publisher<MotionStatus>,
     state_out: Publisher<ControllerState>,
-    gripper: Publisher<GripperCommand>,
-    recovery: Publisher<ArmRecovery>,
+    arm: ArmSide<'a>,
     chain: ArmChain,
     dispatcher: Dispatcher,
     backlog: VecDeque<Command>,
@@ -123,16 +166,15 @@ struct IoSide {
     planning_lost: bool,
 }
 
-impl IoSide {
-    fn open(ipc: &Ipc) -> Result<Self, ProcessError> {
+impl<'a> IoSide<'a> {
+    fn open(ipc: &Ipc, arm: ArmSide<'a>) -> Result<Self, ProcessError> {
         Ok(Self {
             requests: ipc.subscriber()?,
             stops: ipc.subscriber()?,
             groundings: ipc.subscriber()?,
             statuses: ipc.publisher()?,
             state_out: ipc.publisher()?,
-            gripper: ipc.publisher()?,
-            recovery: ipc.publisher()?,
+            arm,
             chain: panda().map_err(other)?,
             dispatcher: Dispatcher::new(),
             backlog: VecDeque::new(),
@@ -238,9 +280,9 @@ impl IoSide {
                         detail = s.detail.as_str(),
                         "motion status"
                     );
-                    report(self.statuses.send(s), "motion status");
+                    report(self.statuses.send(s).map(drop), "motion status");
                 }
-                Output::Gripper(g) => report(self.gripper.send(g), "gripper command"),
+                Output::Gripper(g) => report(self.arm.gripper(g), "gripper command"),
                 Output::Plan {
                     request,
                     from_q,
@@ -260,7 +302,7 @@ impl IoSide {
                 Output::Control(c) => self.backlog.push_back(c),
                 Output::RecoverArm(r) => {
                     tracing::info!("asking the arm to recover");
-                    report(self.recovery.send(r), "arm recovery");
+                    report(self.arm.recover(r), "arm recovery");
                 }
                 Output::PublishState => publish_state = true,
             }
@@ -277,7 +319,9 @@ impl IoSide {
             && (publish_state || now.saturating_sub(self.last_state_ns) > STATE_PERIOD_NS)
         {
             report(
-                self.state_out.send(controller_state(s, &self.chain)),
+                self.state_out
+                    .send(controller_state(s, &self.chain))
+                    .map(drop),
                 "controller state",
             );
             self.last_state_ns = now;
@@ -321,7 +365,7 @@ impl IoSide {
 }
 
 /// Logs a failed send (the process goes on: the arm must stay controlled).
-fn report(result: Result<usize, shm_types::ipc::IpcError>, what: &str) {
+fn report<E: std::fmt::Display>(result: Result<(), E>, what: &str) {
     if let Err(e) = result {
         tracing::error!("cannot publish the {what}: {e}");
     }

@@ -4,6 +4,7 @@
 //! latency), what the controller measured (compute per cycle), the worst pointing error and
 //! whether each grasped object rose with the hand.
 
+use crate::arm_backend::ArmBackend;
 use crate::hil_driver::{DriveError, Driver};
 use crate::profile::Profile;
 use crate::supervisor::{self, LaunchError, SupervisorConfig};
@@ -49,6 +50,10 @@ pub struct HilArgs {
     /// Step the arm as soon as the controller answers (faster than real time).
     #[arg(long)]
     pub lockstep: bool,
+    /// The controller's backend: the fake arm over iceoryx2, or the same world behind the
+    /// Franka Control Interface on loopback.
+    #[arg(long, value_enum, default_value_t = ArmBackend::Shm)]
+    pub backend: ArmBackend,
     /// Keep a core busy with a spinning thread for the whole run.
     #[arg(long)]
     pub cpu_hog: bool,
@@ -88,6 +93,7 @@ impl HilArgs {
             seed: self.seed,
             scene: self.scene.clone(),
             lockstep: self.lockstep,
+            backend: self.backend,
             cpu_hog: self.cpu_hog,
             arm_cpu: self.arm_cpu,
             arm_realtime_priority: self.arm_realtime_priority,
@@ -113,6 +119,8 @@ pub struct HilOptions {
     pub scene: Option<PathBuf>,
     /// Step the arm as soon as the controller answers.
     pub lockstep: bool,
+    /// The controller's backend.
+    pub backend: ArmBackend,
     /// Keep a core busy with a spinning thread for the whole run.
     pub cpu_hog: bool,
     /// Pin the fake arm to this CPU.
@@ -311,14 +319,15 @@ pub fn run(options: &HilOptions) -> Result<HilReport, HilError> {
     if let Some(p) = options.arm_realtime_priority {
         arm_args.extend(["--realtime-priority".into(), p.to_string()]);
     }
+    let backend = options
+        .backend
+        .args()
+        .map_err(|e| HilError::Report(format!("no free loopback port: {e}")))?;
+    arm_args.extend(backend.arm);
+    let mut controller_args = vec!["--report".into(), controller_report.display().to_string()];
+    controller_args.extend(backend.controller);
     let supervision = SupervisorConfig {
-        extra_args: vec![
-            ("arm", arm_args),
-            (
-                "controller",
-                vec!["--report".into(), controller_report.display().to_string()],
-            ),
-        ],
+        extra_args: vec![("arm", arm_args), ("controller", controller_args)],
         env: vec![(IPC_PREFIX_ENV, config.ipc.prefix.clone())],
         ..SupervisorConfig::new(options.bin_dir.clone(), options.config_file.clone())
     };
@@ -333,7 +342,11 @@ pub fn run(options: &HilOptions) -> Result<HilReport, HilError> {
             })
         });
         let processes = scope.spawn(|| {
-            let r = supervisor::run(Profile::Hil.processes(), &supervision, &stop);
+            let r = supervisor::run(
+                Profile::Hil.processes_on(options.backend),
+                &supervision,
+                &stop,
+            );
             died.store(true, Ordering::Relaxed);
             r
         });
@@ -385,6 +398,8 @@ pub fn run(options: &HilOptions) -> Result<HilReport, HilError> {
         "overruns": arm["overruns"],
         "engine": arm["engine"],
         "clock": arm["clock"],
+        "backend": options.backend.name(),
+        "fci": arm["fci"],
         "cpu_hog": options.cpu_hog,
         "controller_realtime": controller["realtime"],
         "wall_s": started.elapsed().as_secs_f64(),

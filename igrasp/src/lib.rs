@@ -5,6 +5,7 @@
 //! Ctrl-C, and when one dies stops the rest and exits non-zero naming it ([`supervisor`]);
 //! `igrasp arm ...` checks and moves the arm through a running controller ([`arm_cli`]).
 
+pub mod arm_backend;
 pub mod arm_cli;
 pub mod episode_play;
 pub mod eval;

@@ -43,6 +43,10 @@ enum Command {
         /// default demo_runs/<unix time>/, named at the end of the run.
         #[arg(long, value_name = "DIR")]
         pictures: Option<PathBuf>,
+        /// The controller's backend: the fake arm over iceoryx2, or the same world behind the
+        /// Franka Control Interface on loopback.
+        #[arg(long, value_enum, default_value_t = igrasp::arm_backend::ArmBackend::Shm)]
+        backend: igrasp::arm_backend::ArmBackend,
     },
     /// Kinematics and dynamics of an arm URDF at one configuration.
     Model {
@@ -255,6 +259,7 @@ fn main() -> ExitCode {
             user,
             speak,
             pictures,
+            backend,
         } => {
             let loaded = match igrasp_config::Config::load_for_process(config.as_deref()) {
                 Ok(c) => c,
@@ -282,12 +287,26 @@ fn main() -> ExitCode {
             let Some(bin_dir) = binaries(bin_dir) else {
                 return ExitCode::FAILURE;
             };
+            let backend_args = match backend.args() {
+                Ok(a) => a,
+                Err(e) => {
+                    eprintln!(
+                        "[igrasp] --backend {}: no free loopback port: {e}",
+                        backend.name()
+                    );
+                    return ExitCode::FAILURE;
+                }
+            };
             let supervision = SupervisorConfig {
                 duration: duration.map(Duration::from_secs_f64),
+                extra_args: vec![
+                    ("arm", backend_args.arm),
+                    ("controller", backend_args.controller),
+                ],
                 ..SupervisorConfig::new(bin_dir, config)
             };
             let processes: Vec<_> = profile
-                .processes()
+                .processes_on(backend)
                 .iter()
                 .copied()
                 .filter(|p| user == User::Sim || p.name != "user")

@@ -1,5 +1,7 @@
 //! Profiles: which processes a run starts, in start order.
 
+use crate::arm_backend::ArmBackend;
+
 /// One process of a profile.
 #[derive(Debug, Clone, Copy, PartialEq, Eq)]
 pub struct ProcessSpec {
@@ -31,6 +33,8 @@ const fn spec(
 }
 
 const ARM: ProcessSpec = spec("arm", "sim", &["arm"], 0);
+/// The arm behind FCI: the same name, so a run's arm arguments reach it.
+const FCI_ROBOT: ProcessSpec = spec("arm", "sim", &["fci-robot"], 0);
 const CONTROLLER: ProcessSpec = spec("controller", "controller", &[], 0);
 const CAMERA: ProcessSpec = spec("camera", "sim", &["camera"], 10);
 const PERCEPTION: ProcessSpec = spec("perception", "perception_proc", &[], 10);
@@ -51,6 +55,21 @@ impl Profile {
     /// The processes, in start order (producers of a stream before its consumers, but for the
     /// hardware-in-the-loop profile); they stop in the reverse order.
     pub fn processes(self) -> &'static [ProcessSpec] {
+        self.processes_on(ArmBackend::Shm)
+    }
+
+    /// The processes, with the arm of `backend`.
+    pub fn processes_on(self, backend: ArmBackend) -> &'static [ProcessSpec] {
+        match (self, backend) {
+            (Profile::Demo, ArmBackend::Fci) => {
+                &[FCI_ROBOT, CONTROLLER, CAMERA, PERCEPTION, PLANNER, USER]
+            }
+            (Profile::Hil, ArmBackend::Fci) => &[CONTROLLER, FCI_ROBOT],
+            (profile, ArmBackend::Shm) => profile.shm_processes(),
+        }
+    }
+
+    fn shm_processes(self) -> &'static [ProcessSpec] {
         match self {
             Profile::Demo => &[ARM, CONTROLLER, CAMERA, PERCEPTION, PLANNER, USER],
             // The controller first: it then stops after the arm, so the arm's counts end with

@@ -25,23 +25,41 @@ pub mod error_flags {
     pub const COMMUNICATION_CONSTRAINTS: u32 = 1 << 4;
     /// External force beyond the reflex threshold.
     pub const COLLISION: u32 = 1 << 5;
+    /// A joint torque beyond the robot's own collision threshold.
+    pub const JOINT_REFLEX: u32 = 1 << 6;
+    /// Any other error a real robot reports (its name is in the controller's log).
+    pub const OTHER_ROBOT_ERROR: u32 = 1 << 7;
+    /// The robot is not available to external control: its user stop is pressed, it is being
+    /// guided by hand, or it is in another mode.
+    pub const USER_STOPPED: u32 = 1 << 8;
+    /// The robot ended external control without being asked (preempted, refused, aborted),
+    /// or could not be set up; latched by the controller until a recovery is asked for.
+    pub const MOTION_ABORTED: u32 = 1 << 9;
     /// Every defined bit.
-    pub const ALL: u32 = (1 << 6) - 1;
+    pub const ALL: u32 = (1 << 10) - 1;
 
-    /// libfranka's name of each bit.
-    pub const NAMES: [(u32, &str); 6] = [
+    /// libfranka's name of each bit (`franka::Errors`), with a gloss where the name alone does
+    /// not say what happened.
+    pub const NAMES: [(u32, &str); 10] = [
         (JOINT_POSITION_LIMIT, "joint_position_limits_violation"),
         (JOINT_VELOCITY_LIMIT, "joint_velocity_violation"),
-        (TORQUE_LIMIT, "tau_j_range_violation"),
-        (
-            TORQUE_RATE_LIMIT,
-            "joint_motion_generator_torque_rate_limits_violation",
-        ),
+        (TORQUE_LIMIT, "tau_J_range_violation"),
+        (TORQUE_RATE_LIMIT, "controller_torque_discontinuity"),
         (
             COMMUNICATION_CONSTRAINTS,
             "communication_constraints_violation",
         ),
         (COLLISION, "cartesian_reflex (collision)"),
+        (JOINT_REFLEX, "joint_reflex (collision)"),
+        (OTHER_ROBOT_ERROR, "another robot error"),
+        (
+            USER_STOPPED,
+            "user_stopped (user stop, hand guiding or another mode)",
+        ),
+        (
+            MOTION_ABORTED,
+            "motion_aborted (the robot ended external control)",
+        ),
     ];
 
     /// The names of the bits set in the flags, comma-separated, as `Display` (allocation-free).

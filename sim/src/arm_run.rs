@@ -22,9 +22,9 @@ use shm_types::{
 /// Time between polls for the answer, ns.
 pub const POLL_NS: u64 = 10_000;
 /// Object poses are published every this many cycles (50 Hz).
-const POSES_EVERY: u64 = 20;
+pub(crate) const POSES_EVERY: u64 = 20;
 /// Checking for SIGINT/SIGTERM costs a system call: every this many cycles.
-const SIGNAL_EVERY: u64 = 10;
+pub(crate) const SIGNAL_EVERY: u64 = 10;
 
 /// The services the arm serves.
 struct ArmPorts {
@@ -50,6 +50,18 @@ pub struct ArmRun {
     pub clock: ArmClock,
 }
 
+impl ArmRun {
+    /// A run on `clock`, timing answers under `what`.
+    pub(crate) fn new(what: &'static str, clock: ArmClock) -> Self {
+        Self {
+            latency: LatencyReport::new(what),
+            sent: [(u64::MAX, 0); LATE_WINDOW],
+            overruns: 0,
+            clock,
+        }
+    }
+}
+
 /// Runs `arm` until SIGINT/SIGTERM.
 pub fn run(
     p: &Process,
@@ -64,12 +76,7 @@ pub fn run(
         recovery: p.ipc.subscriber()?,
     };
     set_timer_slack_ns(1_000);
-    let mut run = ArmRun {
-        latency: LatencyReport::new("state->command at the arm"),
-        sent: [(u64::MAX, 0); LATE_WINDOW],
-        overruns: 0,
-        clock,
-    };
+    let mut run = ArmRun::new("state->command at the arm", clock);
     let mut pacer = Pacer::new(CONTROL_PERIOD_NS);
     let mut poses = Vec::with_capacity(MAX_OBJECTS);
     let mut state = arm.state();
@@ -84,13 +91,15 @@ pub fn run(
         run.published(state.seq, state.published_ns);
         if state.error_flags != flags {
             flags = state.error_flags;
-            let names = shm_types::error_flags::Names(flags);
-            match arm.collision() {
-                Some(contacts) => tracing::warn!(flags = %names, contacts, "reflex"),
-                None => tracing::warn!(flags = %names, "reflex"),
-            }
+            log_reflex(&arm, flags);
         }
-        let command = await_answer(&mut ports.commands, &state, &mut pacer, &mut run)?;
+        let command = await_answer(
+            || ports.commands.receive(),
+            |c| c.state_seq,
+            state.seq,
+            &mut pacer,
+            &mut run,
+        )?;
         if ports.recovery.receive_latest()?.is_some() {
             tracing::info!("recovering from {:#x}", arm.flags());
             arm.recover();
@@ -108,21 +117,23 @@ pub fn run(
     Ok((arm, run))
 }
 
-/// Waits for the command answering `state` until the cycle's deadline (real-time clock) or
-/// until it arrives (lockstep, never beyond the deadline); returns the newest command seen.
-fn await_answer(
-    commands: &mut Subscriber<TorqueCommand>,
-    state: &ArmState,
+/// Waits for the command answering state `seq` until the cycle's deadline (real-time clock)
+/// or until it arrives (lockstep, never beyond the deadline); returns the newest command seen.
+/// `receive` yields the commands that have arrived, `seq_of` the state each answers.
+pub(crate) fn await_answer<C, E>(
+    mut receive: impl FnMut() -> Result<Option<C>, E>,
+    seq_of: impl Fn(&C) -> u64,
+    seq: u64,
     pacer: &mut Pacer,
     run: &mut ArmRun,
-) -> Result<Option<TorqueCommand>, ProcessError> {
-    let mut newest: Option<TorqueCommand> = None;
+) -> Result<Option<C>, E> {
+    let mut newest: Option<C> = None;
     let mut answered = false;
     loop {
-        while let Some(c) = commands.receive()? {
-            answered |= c.state_seq == state.seq;
+        while let Some(c) = receive()? {
+            answered |= seq_of(&c) == seq;
             // Late answers count too: the tail is what a real-time PC is judged by.
-            run.record_answer(c.state_seq, monotonic_now_ns());
+            run.record_answer(seq_of(&c), monotonic_now_ns());
             newest = Some(c);
         }
         let now = monotonic_now_ns();
@@ -138,7 +149,16 @@ fn await_answer(
     }
 }
 
-fn publish_poses(
+/// Logs the arm's latched reflexes `flags` (and the contacts of a collision).
+pub(crate) fn log_reflex(arm: &FakeArm, flags: u32) {
+    let names = shm_types::error_flags::Names(flags);
+    match arm.collision() {
+        Some(contacts) => tracing::warn!(flags = %names, contacts, "reflex"),
+        None => tracing::warn!(flags = %names, "reflex"),
+    }
+}
+
+pub(crate) fn publish_poses(
     out: &Publisher<ObjectPoses>,
     arm: &FakeArm,
     poses: &mut Vec<ObjectPose>,
@@ -166,7 +186,7 @@ fn publish_poses(
 }
 
 impl ArmRun {
-    fn published(&mut self, seq: u64, at_ns: u64) {
+    pub(crate) fn published(&mut self, seq: u64, at_ns: u64) {
         self.sent[seq as usize % LATE_WINDOW] = (seq, at_ns);
     }
 

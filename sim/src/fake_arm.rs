@@ -188,6 +188,13 @@ impl FakeArm {
         }
     }
 
+    /// The controller ended its motion: the brakes hold the arm until the next command.
+    pub fn release(&mut self) {
+        if self.mode == ArmMode::Controlled {
+            self.mode = ArmMode::Idle;
+        }
+    }
+
     /// The state to publish now (before any command for it has arrived).
     pub fn state(&self) -> ArmState {
         let ok = self.received.iter().filter(|r| **r).count();

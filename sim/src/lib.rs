@@ -17,12 +17,13 @@
 //! The `sim` binary runs each as a process: `sim arm` ([`arm_run`]: the robot's 1 kHz clock, real
 //! time or lockstep, the object poses on `igrasp/sim/poses`), `sim camera` (frames of the objects
 //! where they are, and the ground truth on `igrasp/sim/truth`), `sim user` (reads its target from
-//! the truth).
+//! the truth), `sim fci-robot` ([`fci`]: the same world behind the Franka Control Interface).
 
 pub mod arm_engine;
 pub mod arm_run;
 pub mod catalog;
 mod fake_arm;
+pub mod fci;
 mod file_error;
 pub mod hand;
 pub mod model_arm;

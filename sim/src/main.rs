@@ -33,6 +33,17 @@ enum Role {
         #[command(flatten)]
         options: ArmArgs,
     },
+    /// The same fake Panda behind the Franka Control Interface (protocol version 5) and the
+    /// Franka Hand's protocol (version 3), on loopback: what the controller's `fci` backend
+    /// drives.
+    FciRobot {
+        #[command(flatten)]
+        scene: SceneArgs,
+        #[command(flatten)]
+        options: ArmArgs,
+        #[command(flatten)]
+        fci: FciArgs,
+    },
     /// The RGB-D camera: publishes frames of the scene (or of a recording) at the configured
     /// rate, and the scene's ground truth on its own service.
     Camera {
@@ -61,6 +72,26 @@ struct UserArgs {
     /// Say the query, then never answer (a person who walked away).
     #[arg(long)]
     mute: bool,
+}
+
+/// Where the fake FCI robot listens, and the disorder it puts into its state stream.
+#[derive(clap::Args)]
+struct FciArgs {
+    /// Loopback address to serve on (a fake robot is never put on a lab's network).
+    #[arg(long, default_value = "127.0.0.1")]
+    bind: std::net::IpAddr,
+    /// TCP port of the command service (the robot's is 1337; 0 picks a free one).
+    #[arg(long, default_value_t = 1337)]
+    robot_port: u16,
+    /// TCP port of the hand's service (the hand's is 1338; 0 picks a free one).
+    #[arg(long, default_value_t = 1338)]
+    gripper_port: u16,
+    /// Send every N-th state twice.
+    #[arg(long, value_name = "N", default_value_t = 0)]
+    duplicate_every: u64,
+    /// Hold every N-th state back and send it after the next one.
+    #[arg(long, value_name = "N", default_value_t = 0)]
+    reorder_every: u64,
 }
 
 /// How the fake arm runs.
@@ -119,6 +150,13 @@ fn main() -> ExitCode {
         Role::Arm { scene, options } => scene
             .load()
             .and_then(|s| run_arm(&args.common, &s, options)),
+        Role::FciRobot {
+            scene,
+            options,
+            fci,
+        } => scene
+            .load()
+            .and_then(|s| run_fci_robot(&args.common, &s, options, fci)),
         Role::Camera {
             recording: Some(dir),
             ..
@@ -133,7 +171,64 @@ fn main() -> ExitCode {
 }
 
 fn run_arm(common: &CommonArgs, scene: &Scene, options: &ArmArgs) -> Result<(), ProcessError> {
-    let mut p = Process::start("sim_arm", common)?;
+    let (p, arm) = start_arm("sim_arm", common, scene, options)?;
+    let (arm, run) = sim::arm_run::run(&p, arm, p.config.sim.arm_clock)?;
+    tracing::info!("latency {}", run.latency);
+    options.report.write(&run.report(&arm))
+}
+
+fn run_fci_robot(
+    common: &CommonArgs,
+    scene: &Scene,
+    options: &ArmArgs,
+    fci: &FciArgs,
+) -> Result<(), ProcessError> {
+    if !fci.bind.is_loopback() {
+        return Err(ProcessError::Other(format!(
+            "--bind {}: a fake robot serves on loopback only",
+            fci.bind
+        )));
+    }
+    let (p, arm) = start_arm("sim_fci_robot", common, scene, options)?;
+    let bind = |port: u16, what: &str| {
+        let e =
+            |e: std::io::Error| ProcessError::Other(format!("{what} on {}:{port}: {e}", fci.bind));
+        let tcp = std::net::TcpListener::bind((fci.bind, port)).map_err(e)?;
+        let udp = std::net::UdpSocket::bind((fci.bind, 0)).map_err(e)?;
+        Ok::<_, ProcessError>((tcp, udp))
+    };
+    let (robot_tcp, robot_udp) = bind(fci.robot_port, "the command service")?;
+    let (gripper_tcp, gripper_udp) = bind(fci.gripper_port, "the hand's service")?;
+    tracing::info!(
+        robot = %robot_tcp.local_addr().map_err(other)?,
+        gripper = %gripper_tcp.local_addr().map_err(other)?,
+        "serving FCI v5 and the Franka Hand v3"
+    );
+    let robot = sim::fci::RobotService::new(robot_tcp, robot_udp).map_err(other)?;
+    let gripper =
+        sim::fci::gripper_service::GripperService::new(gripper_tcp, gripper_udp).map_err(other)?;
+    let faults = sim::fci::StateFaults {
+        duplicate_every: fci.duplicate_every,
+        reorder_every: fci.reorder_every,
+    };
+    let clock = p.config.sim.arm_clock;
+    let (arm, run) = sim::fci::run(&p, arm, clock, robot, gripper, faults)?;
+    tracing::info!("latency {}", run.arm.latency);
+    options.report.write(&run.report(&arm))
+}
+
+fn other(e: impl std::fmt::Display) -> ProcessError {
+    ProcessError::Other(e.to_string())
+}
+
+/// The process and its arm, with `options`' clock, CPU and priority applied.
+fn start_arm(
+    name: &'static str,
+    common: &CommonArgs,
+    scene: &Scene,
+    options: &ArmArgs,
+) -> Result<(Process, FakeArm), ProcessError> {
+    let mut p = Process::start(name, common)?;
     if options.lockstep {
         p.config.sim.arm_clock = ArmClock::Lockstep;
     }
@@ -153,9 +248,7 @@ fn run_arm(common: &CommonArgs, scene: &Scene, options: &ArmArgs) -> Result<(), 
     let arm =
         FakeArm::new(&p.config, &urdf, scene).map_err(|e| ProcessError::Other(e.to_string()))?;
     tracing::info!(engine = arm.engine().name(), clock = ?p.config.sim.arm_clock, "arm");
-    let (arm, run) = sim::arm_run::run(&p, arm, p.config.sim.arm_clock)?;
-    tracing::info!("latency {}", run.latency);
-    options.report.write(&run.report(&arm))
+    Ok((p, arm))
 }
 
 /// Noisy frames rendered ahead and cycled: each frame's noise differs, none costs a render.

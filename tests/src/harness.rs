@@ -17,6 +17,38 @@ pub const READY: &str = ": ready process=";
 /// Generous bound on process start-up in a debug build on a loaded 2-core machine.
 pub const START_TIMEOUT: Duration = Duration::from_secs(30);
 
+/// Robot cycles from the state that the last applied command answered to the first state that
+/// shows a communication reflex: what a robot counts before braking for lost commands (21 on a
+/// Panda: more than 20 in a row). `states` are consecutive arm states around the reflex,
+/// `commands` what the arm received; the command applied last is the one whose torques the
+/// state before the reflex still carries (a lost command reuses them).
+pub fn cycles_to_communication_reflex(
+    states: &[shm_types::ArmState],
+    commands: &[shm_types::TorqueCommand],
+) -> u64 {
+    let k = states
+        .iter()
+        .position(|s| s.error_flags & shm_types::error_flags::COMMUNICATION_CONSTRAINTS != 0)
+        .filter(|&k| k > 0)
+        .expect("a braked state after an unbraked one");
+    let (before, braked) = (&states[k - 1], &states[k]);
+    assert_eq!(before.seq + 1, braked.seq, "consecutive states");
+    let last = commands
+        .iter()
+        .rev()
+        .find(|c| c.tau == before.tau_commanded)
+        .expect("the last applied command was seen");
+    braked.seq - last.state_seq
+}
+
+/// A loopback TCP port nothing listens on now (for a fake FCI robot's services).
+pub fn free_port() -> u16 {
+    std::net::TcpListener::bind("127.0.0.1:0")
+        .and_then(|l| l.local_addr())
+        .expect("a free loopback port")
+        .port()
+}
+
 /// An iceoryx2 prefix unique within this test binary. Deliberately the same names on every run
 /// (no pid): a run killed half-way leaves resources that the next run's dead-node clean-up
 /// removes, instead of one more set of shared-memory files per run.

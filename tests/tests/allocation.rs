@@ -279,3 +279,79 @@ fn receiving_and_rejecting_allocate_nothing() {
     assert_eq!(receive_allocations, 0);
     assert_eq!(rx.gate().rejected(), 1010);
 }
+
+#[test]
+fn over_fci_the_callback_and_franka_rs_loop_allocate_nothing_through_a_motion() {
+    use franka::MAX_CUTOFF_FREQUENCY;
+    let config = Config::defaults().unwrap();
+    let [robot_port, gripper_port] = [0, 1].map(|_| igrasp_tests::harness::free_port().to_string());
+    let mut robot = igrasp_tests::harness::Spawned::start(
+        &igrasp_tests::harness::workspace_bin("sim"),
+        &[
+            "fci-robot",
+            "--robot-port",
+            &robot_port,
+            "--gripper-port",
+            &gripper_port,
+        ],
+        &unique_prefix("alloc_fci"),
+    );
+    robot.wait_ready();
+    let mut fci = config.controller.fci.clone();
+    fci.robot_address = format!("127.0.0.1:{robot_port}");
+    let client = controller::fci::connect(&fci).unwrap();
+    controller::realtime_audit::set_ordinary_scheduler().unwrap();
+    let mut queues = Queues::new();
+    let (rt, mut io) = queues.split();
+    let machine = ControlStateMachine::new(&config).unwrap();
+    let mut step = controller::fci::CallbackStep::new(machine, rt, &config.controller.fci).unwrap();
+    let mut point = Some(
+        MotionPlanner::new(&config)
+            .unwrap()
+            .plan(&point_request(3), &config.robot.home_q_rad, &[])
+            .unwrap(),
+    );
+    const FROM: u64 = 300;
+    let (mut k, mut at_from, mut counted) = (0u64, (0, 0), None);
+    let mut seen = Vec::with_capacity(256);
+    client
+        .control_torques(
+            |state, _| {
+                // Counted from one callback's entry to a later one's: everything this thread
+                // did in between, franka-rs's loop (UDP send and receive) and the step.
+                k += 1;
+                if k == FROM {
+                    at_from = (allocations(), frees());
+                }
+                if k == FROM + CYCLES {
+                    counted = Some((allocations() - at_from.0, frees() - at_from.1));
+                }
+                if k == 200
+                    && let Some(m) = point.take()
+                {
+                    let _ = io.commands.enqueue(Command::Start(m));
+                }
+                // The controller's own callback body; "running" until the window has passed,
+                // then the thread ending (the motion finishes once the arm is at rest).
+                let running = k < FROM + CYCLES;
+                let t = step.torques(state, controller::fci::HandReading::default(), running);
+                while let Some(e) = io.events.dequeue() {
+                    if seen.len() < seen.capacity() {
+                        seen.push(e);
+                    }
+                }
+                while io.snapshots.dequeue().is_some() {}
+                t
+            },
+            true,
+            MAX_CUTOFF_FREQUENCY,
+        )
+        .unwrap();
+    assert_eq!(counted, Some((0, 0)), "allocated or freed in the loop");
+    assert!(
+        seen.iter()
+            .any(|e| matches!(e, Event::Finished { request_id: 3, .. })),
+        "the motion ran inside the window: {seen:?}"
+    );
+    assert!(step.thread().counters().cycles >= FROM + CYCLES);
+}

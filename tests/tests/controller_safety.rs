@@ -5,7 +5,9 @@
 
 use controller::motion::{JointLimits, StopProfile};
 use igrasp_config::Config;
-use igrasp_tests::harness::{Spawned, shared_machine_config, unique_prefix, workspace_bin};
+use igrasp_tests::harness::{
+    Spawned, free_port, shared_machine_config, unique_prefix, workspace_bin,
+};
 use shm_types::ipc::{Ipc, Publisher, Subscriber};
 use shm_types::{
     ArmState, ControllerMode, ControllerState, FailureReason, FaultCode, MotionKind, MotionRequest,
@@ -30,23 +32,40 @@ struct Rig {
 
 impl Rig {
     fn start(tag: &str, with_arm: bool) -> Self {
+        Self::start_on(tag, with_arm.then_some(&["arm"][..]), &[])
+    }
+
+    /// The controller's `fci` backend against `sim fci-robot` on free loopback ports.
+    fn start_over_fci(tag: &str) -> Self {
+        let (robot, gripper) = (free_port().to_string(), free_port().to_string());
+        let arm = [
+            "fci-robot",
+            "--robot-port",
+            &robot,
+            "--gripper-port",
+            &gripper,
+        ];
+        let robot = format!("127.0.0.1:{robot}");
+        let gripper = format!("127.0.0.1:{gripper}");
+        let controller = ["--backend", "fci", "--robot", &robot, "--gripper", &gripper];
+        Self::start_on(tag, Some(&arm), &controller)
+    }
+
+    /// The fake arm started with `arm` (if any), and the controller with `controller`.
+    fn start_on(tag: &str, arm: Option<&[&str]>, controller: &[&str]) -> Self {
         let prefix = unique_prefix(tag);
         let config = shared_machine_config();
         let config = config.to_str().unwrap().to_owned();
-        let arm = with_arm.then(|| {
-            let mut a = Spawned::start(
-                &workspace_bin("sim"),
-                &["arm", "--config", &config],
-                &prefix,
-            );
+        let arm = arm.map(|args| {
+            let mut args = args.to_vec();
+            args.extend(["--config", &config]);
+            let mut a = Spawned::start(&workspace_bin("sim"), &args, &prefix);
             a.wait_ready();
             a
         });
-        let mut controller = Spawned::start(
-            &workspace_bin("controller"),
-            &["--config", &config],
-            &prefix,
-        );
+        let mut args = vec!["--config", &config];
+        args.extend_from_slice(controller);
+        let mut controller = Spawned::start(&workspace_bin("controller"), &args, &prefix);
         controller.wait_ready();
         let mut c = Config::defaults().unwrap();
         c.ipc.prefix = prefix;
@@ -169,7 +188,15 @@ fn holding(s: &ControllerState) -> bool {
 
 #[test]
 fn stop_mid_motion_brings_the_arm_to_rest_as_predicted_and_nothing_starts_after() {
-    let mut rig = Rig::start("stop", true);
+    stop_mid_motion(Rig::start("stop", true));
+}
+
+#[test]
+fn over_fci_stop_mid_motion_brings_the_arm_to_rest_as_predicted_and_nothing_starts_after() {
+    stop_mid_motion(Rig::start_over_fci("stop_fci"));
+}
+
+fn stop_mid_motion(mut rig: Rig) {
     rig.until_state("holding", holding);
     rig.send(1, MotionKind::PointAt, [0.5, 0.3, 0.05]);
     rig.running(1);
@@ -379,7 +406,15 @@ fn a_state_with_a_huge_velocity_and_a_state_gap_are_faults_and_no_command_is_eve
 
 #[test]
 fn a_grasp_on_an_empty_spot_is_reported_missed() {
-    let mut rig = Rig::start("empty", true);
+    grasp_on_an_empty_spot(Rig::start("empty", true));
+}
+
+#[test]
+fn over_fci_a_grasp_on_an_empty_spot_is_reported_missed() {
+    grasp_on_an_empty_spot(Rig::start_over_fci("empty_fci"));
+}
+
+fn grasp_on_an_empty_spot(mut rig: Rig) {
     rig.until_state("holding", holding);
     rig.send(1, MotionKind::Grasp, [0.5, 0.0, 0.035]);
     let status = rig.final_status(1);

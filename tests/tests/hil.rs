@@ -1,6 +1,8 @@
 //! The hardware-in-the-loop suite through `igrasp hil`: the real controller process against the
 //! fake arm process on rapier3d physics, with the arm in lockstep (the same code and physics as
 //! the real-time clock, faster). Every assertion is on what the arm and the world measured.
+//! One suite, two backends: over iceoryx2 (`sim arm`) and over the Franka Control Interface
+//! (`sim fci-robot`, the controller's `fci` backend).
 
 use igrasp_tests::harness::run_json;
 use serde_json::Value;
@@ -30,6 +32,37 @@ fn fixture(name: &str) -> String {
 
 #[test]
 fn twenty_pointing_poses_are_held_within_5_mm() {
+    pointing("shm");
+}
+
+#[test]
+fn over_fci_twenty_pointing_poses_are_held_within_5_mm() {
+    pointing("fci");
+}
+
+/// Over FCI, what the fake robot's command service counted: one client of the right version,
+/// its set-up taken, every motion a Move of its own, nothing refused. Null over shm.
+fn assert_fci_session(r: &Value, backend: &str) {
+    let fci = &r["fci"];
+    if backend == "shm" {
+        assert!(fci.is_null(), "{r}");
+        return;
+    }
+    assert_eq!(fci["connects"], 1, "{r}");
+    assert_eq!(fci["refused_versions"], 0, "{r}");
+    assert_eq!(fci["refused_messages"], 0, "{r}");
+    assert!(fci["motions"].as_u64().unwrap() >= 1, "{r}");
+    assert_eq!(fci["reflex_aborts"], 0, "{r}");
+    // The controller's set-up from [controller.fci] reached the robot.
+    let defaults = igrasp_config::Config::defaults().unwrap().controller.fci;
+    assert_eq!(
+        fci["reflex_torque_nm"],
+        serde_json::json!(defaults.reflex_torque_nm),
+        "{r}"
+    );
+}
+
+fn pointing(backend: &str) {
     let (code, r, log) = hil(&[
         "--points",
         "20",
@@ -38,8 +71,12 @@ fn twenty_pointing_poses_are_held_within_5_mm() {
         "--seed",
         "3",
         "--lockstep",
+        "--backend",
+        backend,
     ]);
+    assert_eq!(r["backend"], backend, "{r}");
     assert_eq!(code, Some(0), "{r}\n{log}");
+    assert_fci_session(&r, backend);
     assert_eq!(r["points"], 20, "{r}");
     assert_eq!(r["point_failures"].as_array().unwrap().len(), 0, "{r}");
     let error = r["point_error_mm_max"].as_f64().unwrap();
@@ -57,6 +94,15 @@ fn twenty_pointing_poses_are_held_within_5_mm() {
 
 #[test]
 fn five_objects_of_different_widths_rise_with_the_hand() {
+    grasping("shm");
+}
+
+#[test]
+fn over_fci_five_objects_of_different_widths_rise_with_the_hand() {
+    grasping("fci");
+}
+
+fn grasping(backend: &str) {
     let scene = fixture("hil_grasps.toml");
     let (code, r, log) = hil(&[
         "--points",
@@ -66,8 +112,12 @@ fn five_objects_of_different_widths_rise_with_the_hand() {
         "--scene",
         &scene,
         "--lockstep",
+        "--backend",
+        backend,
     ]);
+    assert_eq!(r["backend"], backend, "{r}");
     assert_eq!(code, Some(0), "{r}\n{log}");
+    assert_fci_session(&r, backend);
     let grasps = r["grasps"].as_array().unwrap();
     assert_eq!(grasps.len(), 5, "{r}");
     let mut widths: Vec<f64> = grasps

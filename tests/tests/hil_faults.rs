@@ -1,10 +1,14 @@
 //! Faults of the hardware-in-the-loop setup, with real processes: the controller or the fake arm
 //! killed with SIGKILL mid-motion, each restarted, and the hand pushed into a table the
-//! controller does not know about. Times are the robot's (arm cycles) or the controller's own
+//! controller does not know about. One suite, two backends: the fake arm over iceoryx2, and the
+//! same world behind the Franka Control Interface (`sim fci-robot`) driven by the controller's
+//! `fci` backend, whose world the fake robot publishes over iceoryx2 as the fake arm does. Times are the robot's (arm cycles) or the controller's own
 //! measurement of the silence it reacted to, never the test's wall clock.
 
 use igrasp_config::Config;
-use igrasp_tests::harness::{Spawned, eventually, temp_file, unique_prefix, workspace_bin};
+use igrasp_tests::harness::{
+    Spawned, eventually, free_port, temp_file, unique_prefix, workspace_bin,
+};
 use shm_types::ipc::{Ipc, Publisher, Subscriber};
 use shm_types::{
     ArmState, ControllerMode, ControllerState, FaultCode, MotionKind, MotionRequest, MotionState,
@@ -20,7 +24,28 @@ const ARM_LOST_MS: u64 = 30;
 /// One test at a time: each runs two processes at 1 kHz, and the machine has two cores.
 static ONE_AT_A_TIME: std::sync::Mutex<()> = std::sync::Mutex::new(());
 
+/// Which arm the controller drives.
+#[derive(Debug, Clone, Copy, PartialEq, Eq)]
+enum Backend {
+    Shm,
+    Fci,
+}
+
+/// How long a vanished arm may go unnoticed by the controller's own measure, ms: its time-out
+/// over shared memory; over FCI franka-rs's UDP read waits 1 s for a state (fixed in the
+/// crate), so the arm is lost after that (the robot itself brakes after 20 ms either way).
+fn lost_within_ms(backend: Backend) -> f64 {
+    match backend {
+        Backend::Shm => 50.0,
+        Backend::Fci => 1050.0,
+    }
+}
+
 struct Bench {
+    backend: Backend,
+    /// The fake robot's TCP ports (command service, hand), fixed for the bench so a restarted
+    /// robot is found where the controller looks.
+    ports: (String, String),
     prefix: String,
     config: String,
     arm: Option<Spawned>,
@@ -35,12 +60,12 @@ struct Bench {
 }
 
 impl Bench {
-    fn new(tag: &str) -> (Self, std::sync::MutexGuard<'static, ()>) {
+    fn new(tag: &str, backend: Backend) -> (Self, std::sync::MutexGuard<'static, ()>) {
         let guard = ONE_AT_A_TIME.lock().unwrap_or_else(|e| e.into_inner());
-        (Self::open(tag), guard)
+        (Self::open(tag, backend), guard)
     }
 
-    fn open(tag: &str) -> Self {
+    fn open(tag: &str, backend: Backend) -> Self {
         let prefix = unique_prefix(tag);
         // Deep buffers on the 1 kHz services, so the test's own subscribers miss no state or
         // command while it looks elsewhere.
@@ -56,6 +81,8 @@ impl Bench {
         c.ipc.prefix = prefix.clone();
         let ipc = Ipc::open("hil_faults_test", &c.ipc).unwrap();
         Self {
+            backend,
+            ports: (free_port().to_string(), free_port().to_string()),
             prefix,
             config: config.display().to_string(),
             arm: None,
@@ -71,7 +98,18 @@ impl Bench {
     }
 
     fn start_arm(&mut self, extra: &[&str]) {
-        let mut args = vec!["arm", "--config", &self.config];
+        let (robot, gripper) = (&self.ports.0, &self.ports.1);
+        let mut args = match self.backend {
+            Backend::Shm => vec!["arm"],
+            Backend::Fci => vec![
+                "fci-robot",
+                "--robot-port",
+                robot,
+                "--gripper-port",
+                gripper,
+            ],
+        };
+        args.extend_from_slice(&["--config", &self.config]);
         args.extend_from_slice(extra);
         let mut a = Spawned::start(&workspace_bin("sim"), &args, &self.prefix);
         a.wait_ready();
@@ -79,11 +117,13 @@ impl Bench {
     }
 
     fn start_controller(&mut self) {
-        let mut c = Spawned::start(
-            &workspace_bin("controller"),
-            &["--config", &self.config],
-            &self.prefix,
-        );
+        let robot = format!("127.0.0.1:{}", self.ports.0);
+        let gripper = format!("127.0.0.1:{}", self.ports.1);
+        let mut args = vec!["--config", &self.config];
+        if self.backend == Backend::Fci {
+            args.extend_from_slice(&["--backend", "fci", "--robot", &robot, "--gripper", &gripper]);
+        }
+        let mut c = Spawned::start(&workspace_bin("controller"), &args, &self.prefix);
         c.wait_ready();
         self.controller = Some(c);
     }
@@ -166,7 +206,16 @@ fn moving(s: &ControllerState) -> bool {
 
 #[test]
 fn a_killed_controller_leaves_the_arm_braked_within_21_ms_and_a_new_one_recovers_it() {
-    let (mut b, _one) = Bench::new("kill_ctl");
+    killed_controller(Backend::Shm);
+}
+
+#[test]
+fn over_fci_a_killed_controller_leaves_the_arm_braked_within_21_ms_and_a_new_one_recovers_it() {
+    killed_controller(Backend::Fci);
+}
+
+fn killed_controller(backend: Backend) {
+    let (mut b, _one) = Bench::new("kill_ctl", backend);
     b.mid_motion();
     // Watch the arm and the commands from before the kill on, draining every millisecond.
     let (mut states, mut commands) = (Vec::new(), Vec::new());
@@ -187,19 +236,7 @@ fn a_killed_controller_leaves_the_arm_braked_within_21_ms_and_a_new_one_recovers
             .any(|s| s.error_flags & error_flags::COMMUNICATION_CONSTRAINTS != 0)
             .then_some(())
     });
-    let k = states
-        .iter()
-        .position(|s| s.error_flags != 0)
-        .filter(|&k| k > 0)
-        .expect("a braked state after an unbraked one");
-    let (before, braked) = (&states[k - 1], &states[k]);
-    assert_eq!(before.seq + 1, braked.seq, "consecutive states");
-    let last = commands
-        .iter()
-        .rev()
-        .find(|c| c.tau == before.tau_commanded)
-        .expect("the last applied command was seen");
-    let after = braked.seq - last.state_seq;
+    let after = igrasp_tests::harness::cycles_to_communication_reflex(&states, &commands);
     assert!(
         (21..=22).contains(&after),
         "braked {after} cycles after the last command"
@@ -223,31 +260,91 @@ fn a_killed_controller_leaves_the_arm_braked_within_21_ms_and_a_new_one_recovers
 
 #[test]
 fn a_killed_arm_is_reported_lost_within_50_ms_and_a_new_one_runs_after_recovery() {
-    let (mut b, _one) = Bench::new("kill_arm");
+    killed_arm(Backend::Shm);
+}
+
+#[test]
+fn over_fci_a_killed_robot_is_reported_lost_within_1_s_and_a_new_one_runs_after_recovery() {
+    killed_arm(Backend::Fci);
+}
+
+fn killed_arm(backend: Backend) {
+    let (mut b, _one) = Bench::new("kill_arm", backend);
     b.mid_motion();
     Bench::kill(&mut b.arm);
     let lost = b.until("arm lost", |s| s.fault() == Ok(FaultCode::ArmLost));
     // The controller's own measure of the silence it reacted to, ms.
     assert!(
-        lost.fault_value <= 50.0,
+        lost.fault_value <= lost_within_ms(backend),
         "lost after {} ms: {}",
         lost.fault_value,
         lost.detail.as_str()
     );
-    // It stops commanding: nothing published after the fault.
-    std::thread::sleep(Duration::from_millis(100));
-    let late: Vec<TorqueCommand> = std::iter::from_fn(|| b.commands.receive().unwrap())
-        .filter(|c| c.published_ns > lost.stamp_ns)
-        .collect();
-    assert!(late.is_empty(), "{} commands after the fault", late.len());
+    // It stops commanding: nothing published after the fault. (Over FCI the commands reach the
+    // robot by UDP and only the robot, now dead, republishes them: nothing to watch there.)
+    if backend == Backend::Shm {
+        std::thread::sleep(Duration::from_millis(100));
+        let late: Vec<TorqueCommand> = std::iter::from_fn(|| b.commands.receive().unwrap())
+            .filter(|c| c.published_ns > lost.stamp_ns)
+            .collect();
+        assert!(late.is_empty(), "{} commands after the fault", late.len());
+    }
     b.start_arm(&[]);
     b.recover_and_point();
     Bench::log_has_no_stale_resource(&mut b.arm);
 }
 
 #[test]
+fn over_fci_a_frozen_robot_is_lost_after_the_clients_1_s_and_runs_again_when_it_thaws() {
+    let (mut b, _one) = Bench::new("freeze", Backend::Fci);
+    b.mid_motion();
+    // SIGSTOP: the connection stays open and nothing answers, as with a pulled cable.
+    b.arm.as_ref().unwrap().signal(libc::SIGSTOP);
+    let lost = b.until("arm lost", |s| s.fault() == Ok(FaultCode::ArmLost));
+    // franka-rs's UDP read waits 1 s for a state; the controller's own measure of the silence.
+    assert!(
+        (900.0..=lost_within_ms(Backend::Fci)).contains(&lost.fault_value),
+        "lost after {} ms: {}",
+        lost.fault_value,
+        lost.detail.as_str()
+    );
+    std::thread::sleep(Duration::from_millis(300));
+    b.arm.as_ref().unwrap().signal(libc::SIGCONT);
+    // The thawed robot lost its client mid-motion and braked with its communication reflex;
+    // the controller reconnects, and a recovery brings the system back.
+    b.recover_and_point();
+}
+
+#[test]
+fn over_fci_the_user_stop_mid_motion_latches_a_fault_that_outlives_its_release() {
+    let (mut b, _one) = Bench::new("user_stop", Backend::Fci);
+    b.mid_motion();
+    // SIGUSR1 presses the fake robot's user stop.
+    b.arm.as_ref().unwrap().signal(libc::SIGUSR1);
+    let s = b.until("the fault", |s| s.mode() == Ok(ControllerMode::Fault));
+    assert_eq!(s.fault(), Ok(FaultCode::ArmReflex), "{}", s.detail.as_str());
+    let stopped = error_flags::USER_STOPPED | error_flags::MOTION_ABORTED;
+    assert_ne!(s.arm_error_flags & stopped, 0, "{}", s.detail.as_str());
+    // Released: the robot is idle again, and the controller still holds its fault.
+    b.arm.as_ref().unwrap().signal(libc::SIGUSR1);
+    std::thread::sleep(Duration::from_millis(500));
+    let s = b.until("a state after the release", |_| true);
+    assert_eq!(s.mode(), Ok(ControllerMode::Fault), "{}", s.detail.as_str());
+    b.recover_and_point();
+}
+
+#[test]
 fn the_hand_pushed_into_an_unknown_table_trips_the_collision_reflex() {
-    let (mut b, _one) = Bench::new("table");
+    pushed_into_the_table(Backend::Shm);
+}
+
+#[test]
+fn over_fci_the_hand_pushed_into_an_unknown_table_trips_the_collision_reflex() {
+    pushed_into_the_table(Backend::Fci);
+}
+
+fn pushed_into_the_table(backend: Backend) {
+    let (mut b, _one) = Bench::new("table", backend);
     let scene = Path::new(env!("CARGO_MANIFEST_DIR")).join("fixtures/raised_table.toml");
     b.start_arm(&["--scene", scene.to_str().unwrap()]);
     b.start_controller();

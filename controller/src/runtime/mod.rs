@@ -3,11 +3,13 @@
 //! thread that may block, log and allocate. They meet only in preallocated lock-free queues
 //! ([`Queues`]).
 
+mod arm_side;
 mod control_thread;
 mod dispatcher;
 mod report;
 mod shm_link;
 
+pub use arm_side::ArmSide;
 pub use control_thread::{
     ArmLink, COMMAND_QUEUE, ControlCounters, ControlThread, EVENT_QUEUE, IoEnds, Queues,
     RETIRED_QUEUE, RtEnds, SNAPSHOT_EVERY, SNAPSHOT_QUEUE,

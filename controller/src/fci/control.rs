@@ -1,0 +1,416 @@
+//! The control thread over FCI. The robot is the clock: franka-rs's torque callback hands over
+//! each state, and [`CallbackStep::torques`] answers it with the very same
+//! [`ControlThread::poll`] the shared-memory backend runs; requests, events and snapshots cross
+//! to the other thread only through its preallocated queues. Between motions (before the first
+//! one, while the robot is in a reflex or stopped by its user) states are read without
+//! commanding, so the state machine sees what the robot reports, latches the fault and waits for
+//! `Recover`, which becomes the robot's automatic error recovery.
+//!
+//! Whatever ends external control without the controller asking (a reflex, a preemption, a
+//! refused motion, a set-up the robot refused) is a fault of the state machine's, latched until
+//! `Recover`: torque control never starts again on its own.
+//!
+//! Connecting, setting the robot up, recovering and logging happen here too, but only between
+//! motions, never inside the 1 kHz callback.
+
+use super::callback_link::CallbackLink;
+use super::gripper::HandShared;
+use super::robot_errors::RobotErrorNames;
+use super::setup::{connect, set_up};
+use super::state_bridge::{HandReading, arm_state_of};
+use crate::model::{ArmDynamics, ModelError, Payload, panda};
+use crate::realtime::{self, RealtimeError};
+use crate::realtime_audit::{RealtimeAudit, set_ordinary_scheduler};
+use crate::runtime::{ControlReport, ControlThread, RtEnds};
+use crate::state_machine::{ControlStateMachine, MachineLimits, REST_VELOCITY_RAD_PER_S};
+use core::sync::atomic::{AtomicBool, Ordering};
+use franka::{FrankaError, FrankaResult, MAX_CUTOFF_FREQUENCY, Robot, RobotMode, Torques};
+use igrasp_config::{Config, ControllerConfig, FciConfig};
+use shm_types::{error_flags, monotonic_now_ns};
+use std::time::{Duration, Instant};
+
+/// Cycles in a row the state machine may leave unanswered while it controls (each answered with
+/// the robot's last torques, as a lost command is) before the arm is handed to the robot.
+pub const MAX_UNCOMMANDED_CYCLES: u32 = 20;
+/// Cycles an ending thread keeps commanding an arm that is not yet at rest, at most.
+pub const EXIT_GRACE_CYCLES: u32 = 2000;
+
+/// Why the FCI control thread could not run.
+#[derive(Debug, thiserror::Error)]
+pub enum FciError {
+    /// A configured real-time setting was refused.
+    #[error(transparent)]
+    Realtime(#[from] RealtimeError),
+    /// `strict_realtime` is set and the machine lacks what it requires.
+    #[error("[controller.fci] strict_realtime: {0}")]
+    NotRealtime(String),
+    /// The robot's reflex would stop what the controller allows.
+    #[error(
+        "[controller.fci] reflex_torque_nm[{joint}] = {reflex} Nm is not above the controller's \
+         {allowed} Nm while the fingers close: the robot's reflex would stop grasps the \
+         controller allows"
+    )]
+    ReflexBelowGrasp {
+        /// The joint's index (0-based, as in the file).
+        joint: usize,
+        /// The configured reflex threshold, Nm.
+        reflex: f64,
+        /// What the controller tolerates while the fingers close, Nm.
+        allowed: f64,
+    },
+    /// The Panda model did not load.
+    #[error("arm model: {0}")]
+    Model(#[from] ModelError),
+}
+
+/// Requests from the other thread that only the thread owning the robot connection may carry
+/// out.
+#[derive(Debug, Default)]
+pub struct RobotRequests {
+    /// Run the robot's automatic error recovery at the next chance.
+    pub recover: AtomicBool,
+}
+
+/// Checks, before anything starts, what an FCI deployment must satisfy: the real-time audit
+/// (a warning, or a refusal under `strict_realtime`) and reflex thresholds above what the
+/// controller tolerates while the fingers close.
+pub fn audit_realtime(config: &Config) -> Result<(), FciError> {
+    let limits = MachineLimits::from_config(config);
+    let reflex = config.controller.fci.reflex_torque_nm;
+    for (joint, (&reflex, &allowed)) in reflex.iter().zip(&limits.closing_torque_nm).enumerate() {
+        if reflex <= allowed {
+            return Err(FciError::ReflexBelowGrasp {
+                joint,
+                reflex,
+                allowed,
+            });
+        }
+    }
+    let missing = RealtimeAudit::of(&config.controller).shortfalls();
+    if missing.is_empty() {
+        return Ok(());
+    }
+    if config.controller.fci.strict_realtime {
+        return Err(FciError::NotRealtime(missing.join("; ")));
+    }
+    for m in missing {
+        tracing::warn!("not real-time: {m}");
+    }
+    Ok(())
+}
+
+/// Runs the FCI control thread until `running` is cleared, reconnecting to a robot that is
+/// lost. Call it on the thread that controls, after [`audit_realtime`].
+pub fn run_fci_control_thread(
+    config: &Config,
+    machine: ControlStateMachine,
+    ends: RtEnds<'_>,
+    running: &AtomicBool,
+    hand: &HandShared,
+    requests: &RobotRequests,
+) -> Result<ControlReport, FciError> {
+    let applied = realtime::apply(&config.controller)?;
+    let mut loop_ = FciLoop {
+        step: CallbackStep::new(machine, ends, &config.controller.fci)?,
+        hand,
+        requests,
+        running,
+        set_up_pending: true,
+    };
+    let period = Duration::from_millis(u64::from(config.controller.fci.reconnect_period_ms));
+    let mut outage_logged = false;
+    while running.load(Ordering::Relaxed) {
+        let robot = match connect(&config.controller.fci) {
+            Ok(robot) => robot,
+            Err(e) => {
+                if !outage_logged {
+                    tracing::warn!(address = %config.controller.fci.robot_address, "cannot reach the robot: {e}; retrying");
+                    outage_logged = true;
+                }
+                loop_.silence_for(period);
+                continue;
+            }
+        };
+        outage_logged = false;
+        restore_scheduler(&config.controller)?;
+        tracing::info!(address = %config.controller.fci.robot_address, "connected to the robot (FCI v5)");
+        // A robot in a reflex refuses the setters: they are tried again before each start.
+        loop_.set_up_pending = true;
+        match loop_.drive(&robot, &config.controller) {
+            Ok(()) => break,
+            Err(e) => tracing::warn!("lost the robot: {e}"),
+        }
+        // Declared lost before trying again: a robot that accepts a connection and never
+        // answers holds the connect (franka-rs waits for the reply without a deadline).
+        loop_.silence_for(period);
+    }
+    let (rejected, _) = crate::runtime::ArmLink::rejected(&loop_.step.link);
+    let (counters, reaction, compute) = loop_.step.thread.finish();
+    Ok(ControlReport {
+        counters,
+        rejected,
+        skipped: 0,
+        reaction,
+        compute,
+        realtime: applied,
+    })
+}
+
+/// franka-rs raises the connecting thread to SCHED_FIFO 99 whatever it is told; the
+/// configured priority (or none) is put back.
+fn restore_scheduler(config: &ControllerConfig) -> Result<(), FciError> {
+    let result = if config.realtime_priority > 0 {
+        realtime::set_fifo_priority(config.realtime_priority)
+    } else {
+        set_ordinary_scheduler()
+    };
+    result.map_err(|source| {
+        FciError::Realtime(RealtimeError {
+            setting: "realtime_priority",
+            what: "restore the scheduling after connecting".into(),
+            source,
+        })
+    })
+}
+
+/// What franka-rs's callback runs each cycle: the robot's state as an arm state, one
+/// [`ControlThread::poll`], and the torques to send. Allocation-free.
+pub struct CallbackStep<'q> {
+    thread: ControlThread<'q>,
+    link: CallbackLink,
+    model: ArmDynamics,
+    /// The robot ended external control unasked: every state carries
+    /// [`error_flags::MOTION_ABORTED`] until a recovery is asked for.
+    aborted: bool,
+    /// Cycles in a row the state machine left unanswered.
+    uncommanded: u32,
+    /// Cycles since the thread was asked to end.
+    ending: u32,
+}
+
+impl<'q> CallbackStep<'q> {
+    /// A step running `machine`, with the Panda model (and `fci`'s load) for the gravity in the
+    /// robot's measured torques.
+    pub fn new(
+        machine: ControlStateMachine,
+        ends: RtEnds<'q>,
+        fci: &FciConfig,
+    ) -> Result<Self, ModelError> {
+        let mut model = ArmDynamics::new(panda()?);
+        if fci.load_mass_kg > 0.0 {
+            // Flange to TCP: 0.1034 m along z, turned -45 degrees about it.
+            let c = fci.load_com_in_flange_m;
+            let in_tcp = nalgebra::Rotation3::from_axis_angle(
+                &nalgebra::Vector3::z_axis(),
+                core::f64::consts::FRAC_PI_4,
+            ) * nalgebra::Vector3::new(c[0], c[1], c[2] - 0.1034);
+            model.set_payload(Some(Payload {
+                mass: fci.load_mass_kg,
+                com_in_tcp: in_tcp,
+            }));
+        }
+        Ok(Self {
+            thread: ControlThread::new(machine, ends),
+            link: CallbackLink::default(),
+            model,
+            aborted: false,
+            uncommanded: 0,
+            ending: 0,
+        })
+    }
+
+    /// One poll with the robot's state (None: no state, the silence counts), the hand as last
+    /// read; the torques the state machine commands, if it commands.
+    pub fn step(
+        &mut self,
+        state: Option<&franka::RobotState>,
+        hand: HandReading,
+    ) -> Option<[f64; 7]> {
+        let now = monotonic_now_ns();
+        if let Some(s) = state {
+            let mut arm = arm_state_of(s, hand, &self.model, now);
+            if self.aborted {
+                arm.error_flags |= error_flags::MOTION_ABORTED;
+            }
+            self.link.offer(arm);
+        }
+        let Ok(_) = self.thread.poll(&mut self.link, now);
+        self.link.take_command().map(|c| c.tau)
+    }
+
+    /// The torque callback's answer to `state`: the state machine's torques, the robot's last
+    /// ones for a cycle it leaves unanswered (as a lost command), and the motion finished when
+    /// it has left [`MAX_UNCOMMANDED_CYCLES`] unanswered or the thread ends (at rest, or after
+    /// [`EXIT_GRACE_CYCLES`]).
+    pub fn torques(
+        &mut self,
+        state: &franka::RobotState,
+        hand: HandReading,
+        running: bool,
+    ) -> Torques {
+        let torques = match self.step(Some(state), hand) {
+            Some(tau) => {
+                self.uncommanded = 0;
+                Torques::new(tau)
+            }
+            None => {
+                self.uncommanded += 1;
+                Torques::new(state.tau_J_d)
+            }
+        };
+        if !running {
+            self.ending += 1;
+        }
+        let at_rest = state.dq.iter().all(|v| v.abs() < REST_VELOCITY_RAD_PER_S);
+        let hand_over = self.uncommanded > MAX_UNCOMMANDED_CYCLES
+            || (!running && (at_rest || self.ending > EXIT_GRACE_CYCLES));
+        if hand_over {
+            franka::motion_finished(torques)
+        } else {
+            torques
+        }
+    }
+
+    /// The robot ended external control unasked: latched until [`CallbackStep::recovering`].
+    pub fn robot_aborted(&mut self) {
+        self.aborted = true;
+    }
+
+    /// A recovery was asked for: the latched abort is cleared (the state machine recovers once
+    /// the robot's states are clean).
+    pub fn recovering(&mut self) {
+        self.aborted = false;
+    }
+
+    /// A new motion starts: nothing left unanswered yet.
+    fn starting(&mut self) {
+        self.uncommanded = 0;
+    }
+
+    /// The control thread (for its state machine and counters).
+    pub fn thread(&self) -> &ControlThread<'q> {
+        &self.thread
+    }
+}
+
+/// The control thread and what it reads beside the robot.
+struct FciLoop<'a, 'q> {
+    step: CallbackStep<'q>,
+    hand: &'a HandShared,
+    requests: &'a RobotRequests,
+    running: &'a AtomicBool,
+    /// The robot has not taken the configured set-up since it was connected.
+    set_up_pending: bool,
+}
+
+impl FciLoop<'_, '_> {
+    /// No robot for `period`: the state machine is polled without states (so it declares the
+    /// arm lost after its time-out and hears requests).
+    fn silence_for(&mut self, period: Duration) {
+        let until = Instant::now() + period;
+        while self.running.load(Ordering::Relaxed) && Instant::now() < until {
+            self.step.step(None, self.hand.reading());
+            std::thread::sleep(Duration::from_millis(1));
+        }
+    }
+
+    /// Reads and controls `robot` until the thread is to end (Ok) or the robot is lost.
+    fn drive(&mut self, robot: &Robot, config: &ControllerConfig) -> FrankaResult<()> {
+        loop {
+            if !self.read_until_commanded(robot, config)? {
+                return Ok(());
+            }
+            self.step.starting();
+            let (step, hand, requests, running) =
+                (&mut self.step, self.hand, self.requests, self.running);
+            let result = robot.control_torques(
+                |state, _period| {
+                    // The robot is under control: there is nothing of its own to recover, and
+                    // a request made now must not clear a later reflex unseen.
+                    if requests.recover.load(Ordering::Relaxed) {
+                        requests.recover.store(false, Ordering::Relaxed);
+                    }
+                    step.torques(state, hand.reading(), running.load(Ordering::Relaxed))
+                },
+                true,
+                MAX_CUTOFF_FREQUENCY,
+            );
+            match result {
+                Ok(()) => {}
+                Err(FrankaError::Control(e)) => {
+                    let names = RobotErrorNames(&e.last_motion_errors.0);
+                    tracing::warn!(errors = %names, move_status = ?e.move_status, "the robot ended the motion: {}", e.message);
+                    self.step.robot_aborted();
+                }
+                Err(FrankaError::Command(e)) => {
+                    tracing::warn!("the robot refused torque control: {e}");
+                    self.step.robot_aborted();
+                }
+                Err(e) => return Err(e),
+            }
+        }
+    }
+
+    /// Reads states until the state machine commands the arm and the robot is idle, set up and
+    /// ready for a motion (true), or the thread is to end (false). Carries out a requested
+    /// recovery.
+    fn read_until_commanded(
+        &mut self,
+        robot: &Robot,
+        config: &ControllerConfig,
+    ) -> FrankaResult<bool> {
+        while self.running.load(Ordering::Relaxed) {
+            let state = robot.read_once()?;
+            let commanded = self.step.step(Some(&state), self.hand.reading()).is_some();
+            // After the state machine has seen this state (a reflex is latched before it is
+            // recovered from).
+            self.recover_if_asked(robot, state.robot_mode)?;
+            if commanded && state.robot_mode == RobotMode::Idle && self.set_up(robot, config)? {
+                return Ok(true);
+            }
+        }
+        Ok(false)
+    }
+
+    /// Sets the robot up if it has not been since it was connected; a refusal is latched as
+    /// an abort (the state machine faults and waits for `Recover`, after which it is tried
+    /// again).
+    fn set_up(&mut self, robot: &Robot, config: &ControllerConfig) -> FrankaResult<bool> {
+        if !self.set_up_pending {
+            return Ok(true);
+        }
+        match set_up(robot, config) {
+            Ok(()) => {
+                self.set_up_pending = false;
+                Ok(true)
+            }
+            Err(FrankaError::Command(e)) => {
+                tracing::error!("the robot refused its set-up: {e}");
+                self.step.robot_aborted();
+                Ok(false)
+            }
+            Err(e) => Err(e),
+        }
+    }
+
+    /// A requested recovery: the latched abort is cleared, and a robot in a reflex runs its
+    /// automatic error recovery.
+    fn recover_if_asked(&mut self, robot: &Robot, mode: RobotMode) -> FrankaResult<()> {
+        if !self.requests.recover.swap(false, Ordering::AcqRel) {
+            return Ok(());
+        }
+        self.step.recovering();
+        if mode != RobotMode::Reflex {
+            return Ok(());
+        }
+        tracing::info!("automatic error recovery");
+        match robot.automatic_error_recovery() {
+            Ok(()) => Ok(()),
+            Err(FrankaError::Command(e)) => {
+                tracing::warn!("the robot refused to recover: {e}");
+                Ok(())
+            }
+            Err(e) => Err(e),
+        }
+    }
+}

@@ -1,0 +1,261 @@
+//! The Franka Hand over its own protocol. Its commands block until the fingers stop, so they
+//! run on a thread of their own; a second thread reads the hand's state stream into an atomic
+//! the 1 kHz callback reads without a lock, and carries out Stop (which must not wait behind a
+//! grasp, and drops what was queued behind it). A lost hand is reconnected, homed only the first
+//! time (homing opens the fingers: it would drop what they hold), and reads as holding nothing
+//! until it reports again.
+
+use super::state_bridge::HandReading;
+use core::sync::atomic::{AtomicBool, AtomicU64, Ordering};
+use crossbeam_channel::{Receiver, RecvTimeoutError, Sender};
+use franka::{FrankaResult, Gripper};
+use shm_types::{GripperAction, GripperCommand};
+use std::sync::Arc;
+use std::thread::JoinHandle;
+use std::time::Duration;
+
+/// The hand's last reported state, shared with the control thread: the width (as f32 bits)
+/// and the grasp bit in one word, so a reading never mixes two reports.
+#[derive(Debug, Default)]
+pub struct HandShared {
+    word: AtomicU64,
+    /// The last grasp command was answered unsuccessful (reset by the next command).
+    grasp_failed: AtomicBool,
+}
+
+/// The grasp bit of [`HandShared`]'s word.
+const GRASPED_BIT: u64 = 1 << 32;
+
+impl HandShared {
+    /// The last reading (lock-free, allocation-free): holding an object needs the hand's
+    /// state to say so and the grasp's own answer not to have said otherwise.
+    pub fn reading(&self) -> HandReading {
+        let word = self.word.load(Ordering::Relaxed);
+        HandReading {
+            width_m: f64::from(f32::from_bits(word as u32)),
+            grasped: word & GRASPED_BIT != 0 && !self.grasp_failed.load(Ordering::Relaxed),
+        }
+    }
+
+    fn store(&self, width_m: f64, grasped: bool) {
+        // Clamped into the hand's range: the arm state's validation must not refuse it.
+        let width = width_m.clamp(0.0, 0.1) as f32;
+        let bit = if grasped { GRASPED_BIT } else { 0 };
+        self.word
+            .store(u64::from(width.to_bits()) | bit, Ordering::Relaxed);
+    }
+
+    /// The hand is not heard: its width stays the last known, and it holds nothing as far as
+    /// a grasp check can tell.
+    fn lost(&self) {
+        let width = self.reading().width_m;
+        self.store(width, false);
+    }
+}
+
+/// Commands queued for the hand beyond this are refused (never expected: one grasp at a time).
+const COMMAND_QUEUE: usize = 16;
+
+/// The hand's client: queue commands with [`FciGripper::send`].
+pub struct FciGripper {
+    commands: Sender<GripperCommand>,
+    stops: Sender<()>,
+    /// Detached on drop: a hand that never answers would otherwise hold the exit (franka-rs's
+    /// commands wait for their reply without a deadline).
+    _thread: Option<JoinHandle<()>>,
+    running: Arc<AtomicBool>,
+}
+
+impl FciGripper {
+    /// Starts the hand's threads for the service at `address` (`host` or `host:port`),
+    /// publishing its state into `shared`.
+    pub fn spawn(address: String, shared: Arc<HandShared>, reconnect: Duration) -> Self {
+        let (commands, command_rx) = crossbeam_channel::bounded(COMMAND_QUEUE);
+        let (stops, stop_rx) = crossbeam_channel::bounded(COMMAND_QUEUE);
+        let running = Arc::new(AtomicBool::new(true));
+        let run = Arc::clone(&running);
+        let thread = std::thread::Builder::new()
+            .name("gripper".into())
+            .spawn(move || serve(&address, &shared, &command_rx, &stop_rx, &run, reconnect))
+            .ok();
+        Self {
+            commands,
+            stops,
+            _thread: thread,
+            running,
+        }
+    }
+
+    /// Queues `command` (a Stop overtakes whatever runs). False when the queue is full.
+    pub fn send(&self, command: GripperCommand) -> bool {
+        if command.action() == Ok(GripperAction::Stop) {
+            self.stops.try_send(()).is_ok()
+        } else {
+            self.commands.try_send(command).is_ok()
+        }
+    }
+}
+
+impl Drop for FciGripper {
+    fn drop(&mut self) {
+        self.running.store(false, Ordering::Relaxed);
+    }
+}
+
+/// Connects, homes, and runs commands until `running` is cleared; a lost hand is reconnected.
+fn serve(
+    address: &str,
+    shared: &HandShared,
+    commands: &Receiver<GripperCommand>,
+    stops: &Receiver<()>,
+    running: &AtomicBool,
+    reconnect: Duration,
+) {
+    let mut outage_logged = false;
+    let mut homed = false;
+    while running.load(Ordering::Relaxed) {
+        let gripper = match Gripper::new(address) {
+            Ok(g) => g,
+            Err(e) => {
+                if !outage_logged {
+                    tracing::warn!(address, "cannot reach the gripper: {e}; retrying");
+                    outage_logged = true;
+                }
+                std::thread::sleep(reconnect);
+                continue;
+            }
+        };
+        outage_logged = false;
+        tracing::info!(address, "connected to the gripper");
+        let connected = AtomicBool::new(true);
+        let session = std::thread::scope(|scope| {
+            scope.spawn(|| read_states(&gripper, shared, commands, stops, running, &connected));
+            let result = run_commands(&gripper, shared, commands, running, &connected, &mut homed);
+            connected.store(false, Ordering::Relaxed);
+            result
+        });
+        shared.lost();
+        match session {
+            Err(e) => tracing::warn!("lost the gripper: {e}"),
+            Ok(()) if running.load(Ordering::Relaxed) => {
+                tracing::warn!("lost the gripper's state stream")
+            }
+            Ok(()) => return,
+        }
+        std::thread::sleep(reconnect);
+    }
+}
+
+/// Homes the hand the first time, then carries out queued commands in order.
+fn run_commands(
+    gripper: &Gripper,
+    shared: &HandShared,
+    commands: &Receiver<GripperCommand>,
+    running: &AtomicBool,
+    connected: &AtomicBool,
+    homed: &mut bool,
+) -> FrankaResult<()> {
+    if !*homed {
+        report("homing", gripper.homing())?;
+        *homed = true;
+    }
+    while running.load(Ordering::Relaxed) && connected.load(Ordering::Relaxed) {
+        let c = match commands.recv_timeout(Duration::from_millis(20)) {
+            Ok(c) => c,
+            Err(RecvTimeoutError::Timeout) => continue,
+            Err(RecvTimeoutError::Disconnected) => return Ok(()),
+        };
+        shared.grasp_failed.store(false, Ordering::Relaxed);
+        let result = match c.action() {
+            Ok(GripperAction::Move) => gripper.move_gripper(c.width_m, c.speed_m_per_s),
+            Ok(GripperAction::Grasp) => gripper.grasp(
+                c.width_m,
+                c.speed_m_per_s,
+                c.force_n,
+                c.epsilon_inner_m,
+                c.epsilon_outer_m,
+            ),
+            Ok(GripperAction::Homing) => gripper.homing(),
+            Ok(GripperAction::Stop) => gripper.stop(),
+            Err(_) => continue,
+        };
+        if c.action() == Ok(GripperAction::Grasp) && matches!(result, Ok(false)) {
+            shared.grasp_failed.store(true, Ordering::Relaxed);
+        }
+        report(action_name(&c), result)?;
+    }
+    Ok(())
+}
+
+/// A command's result: an unsuccessful one (a grasp that found nothing) is logged, a refused
+/// one too; only a lost connection ends the session.
+fn report(what: &str, result: FrankaResult<bool>) -> FrankaResult<()> {
+    match result {
+        Ok(true) => tracing::info!("gripper {what}: done"),
+        Ok(false) => tracing::info!("gripper {what}: unsuccessful"),
+        Err(franka::FrankaError::Command(e)) => tracing::warn!("gripper {what}: {e}"),
+        Err(e) => return Err(e),
+    }
+    Ok(())
+}
+
+fn action_name(c: &GripperCommand) -> &'static str {
+    match c.action() {
+        Ok(GripperAction::Move) => "move",
+        Ok(GripperAction::Grasp) => "grasp",
+        Ok(GripperAction::Homing) => "homing",
+        Ok(GripperAction::Stop) => "stop",
+        Err(_) => "?",
+    }
+}
+
+/// Reads the hand's state stream into `shared`, and stops the fingers when asked (dropping
+/// the commands queued before the stop).
+fn read_states(
+    gripper: &Gripper,
+    shared: &HandShared,
+    commands: &Receiver<GripperCommand>,
+    stops: &Receiver<()>,
+    running: &AtomicBool,
+    connected: &AtomicBool,
+) {
+    while running.load(Ordering::Relaxed) && connected.load(Ordering::Relaxed) {
+        if stops.try_recv().is_ok() {
+            let dropped = commands.try_iter().count();
+            if dropped > 0 {
+                tracing::info!(dropped, "gripper stop: queued commands dropped");
+            }
+            if report("stop", gripper.stop()).is_err() {
+                break;
+            }
+        }
+        match gripper.read_once() {
+            Ok(s) => shared.store(s.width, s.is_grasped),
+            Err(e) => {
+                tracing::warn!("gripper state: {e}");
+                break;
+            }
+        }
+    }
+    connected.store(false, Ordering::Relaxed);
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn an_unsuccessful_grasp_answer_overrules_a_state_that_says_grasped_and_a_lost_hand_holds_nothing()
+     {
+        let shared = HandShared::default();
+        shared.store(0.031, true);
+        let r = shared.reading();
+        assert!(r.grasped && (r.width_m - 0.031).abs() < 1e-6, "{r:?}");
+        shared.grasp_failed.store(true, Ordering::Relaxed);
+        assert!(!shared.reading().grasped);
+        shared.grasp_failed.store(false, Ordering::Relaxed);
+        shared.lost();
+        let r = shared.reading();
+        assert!(!r.grasped && (r.width_m - 0.031).abs() < 1e-6);
+    }
+}

@@ -1,0 +1,190 @@
+//! The fake robot as a process: the robot's 1 kHz clock, the two services served between
+//! cycles, and the world published over iceoryx2 as the shared-memory fake arm publishes it
+//! (arm states, the torques received and the object poses: what the camera and the tests
+//! watch). SIGUSR1 presses the user stop, and the next one releases it.
+
+use super::gripper_service::GripperService;
+use super::robot_service::{RobotService, RobotSettings, ServiceCounters};
+use super::wire_state::{STATE_BYTES, encode_state};
+use crate::arm_run::{ArmRun, POSES_EVERY, SIGNAL_EVERY, await_answer, log_reflex, publish_poses};
+use crate::fake_arm::FakeArm;
+use controller::model::{ArmDynamics, ModelError, panda};
+use core::convert::Infallible;
+use core::time::Duration;
+use igrasp_config::ArmClock;
+use igrasp_config::hardware::CONTROL_PERIOD_NS;
+use shm_types::ipc::Publisher;
+use shm_types::pacer::{Pacer, set_timer_slack_ns};
+use shm_types::process::{Process, ProcessError};
+use shm_types::{ArmState, GripperCommand, ObjectPoses, TorqueCommand, monotonic_now_ns};
+use zerocopy::IntoBytes;
+
+/// Disorder put into the state stream, to test how a client copes (0: none).
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Default)]
+pub struct StateFaults {
+    /// Every this many cycles a state is sent twice.
+    pub duplicate_every: u64,
+    /// Every this many cycles a state is held back and sent after the next one.
+    pub reorder_every: u64,
+}
+
+/// What a run measured.
+pub struct FciRobotRun {
+    /// The arm's clock and latencies, as the shared-memory arm measures them.
+    pub arm: ArmRun,
+    /// What the command service counted.
+    pub service: ServiceCounters,
+    /// What the client set.
+    pub settings: RobotSettings,
+}
+
+impl FciRobotRun {
+    /// The run's report as one JSON object: the shared-memory arm's, plus the service's.
+    pub fn report(&self, arm: &FakeArm) -> serde_json::Value {
+        let mut report = self.arm.report(arm);
+        let s = &self.service;
+        report["fci"] = serde_json::json!({
+            "connects": s.connects,
+            "refused_versions": s.refused_versions,
+            "refused_messages": s.refused_messages,
+            "motions": s.motions,
+            "reflex_aborts": s.reflex_aborts,
+            "reflex_torque_nm": self.settings.reflex_torque_nm,
+            "reflex_wrench": self.settings.reflex_wrench,
+            "joint_stiffness_nm_per_rad": self.settings.joint_stiffness_nm_per_rad,
+            "load_mass_kg": self.settings.load_mass_kg,
+        });
+        report
+    }
+}
+
+fn other(e: impl std::fmt::Display) -> ProcessError {
+    ProcessError::Other(e.to_string())
+}
+
+/// Runs `arm` behind `robot` and `gripper` until SIGINT/SIGTERM.
+pub fn run(
+    p: &Process,
+    mut arm: FakeArm,
+    clock: ArmClock,
+    mut robot: RobotService,
+    mut gripper: GripperService,
+    faults: StateFaults,
+) -> Result<(FakeArm, FciRobotRun), ProcessError> {
+    let states: Publisher<ArmState> = p.ipc.publisher()?;
+    let torques: Publisher<TorqueCommand> = p.ipc.publisher()?;
+    let poses_out: Publisher<ObjectPoses> = p.ipc.publisher()?;
+    let model = ArmDynamics::new(panda().map_err(|e: ModelError| other(e))?);
+    set_timer_slack_ns(1_000);
+    let mut run = ArmRun::new("state->command at the robot", clock);
+    let mut pacer = Pacer::new(CONTROL_PERIOD_NS);
+    let mut poses = Vec::new();
+    let mut hand_commands: Vec<GripperCommand> = Vec::with_capacity(4);
+    let mut held: Option<[u8; STATE_BYTES]> = None;
+    let mut state = arm.state();
+    let mut flags = 0;
+    let user_stop = std::sync::Arc::new(core::sync::atomic::AtomicBool::new(false));
+    signal_hook::flag::register(
+        signal_hook::consts::SIGUSR1,
+        std::sync::Arc::clone(&user_stop),
+    )
+    .map_err(other)?;
+    p.ready();
+    for cycle in 0u64.. {
+        if cycle.is_multiple_of(POSES_EVERY) {
+            publish_poses(&poses_out, &arm, &mut poses, state.seq)?;
+        }
+        if user_stop.swap(false, core::sync::atomic::Ordering::Relaxed) {
+            let press = !robot.user_stopped();
+            if robot.set_user_stop(press) {
+                arm.release();
+            }
+        }
+        let actions = robot.serve();
+        if actions.recover {
+            arm.recover();
+        }
+        if actions.release {
+            arm.release();
+        }
+        if actions.recover || actions.release {
+            // The state about to go out shows the recovery already.
+            state = arm.state();
+        }
+        gripper.serve(arm.hand(), &mut hand_commands);
+        for g in hand_commands.drain(..) {
+            arm.command_gripper(&g);
+        }
+        state.published_ns = monotonic_now_ns();
+        states.send(state)?;
+        let frames = model.chain().forward(&state.q);
+        let wire = encode_state(&state, robot.modes(), robot.reflex_flags(), &model, &frames);
+        let bytes: &[u8; STATE_BYTES] = wire.as_bytes().try_into().map_err(other)?;
+        send_with_faults(&mut robot, bytes, cycle, faults, &mut held);
+        run.published(state.seq, state.published_ns);
+        gripper.send_state(cycle, state.gripper_width_m, state.grasped == 1);
+        let answer = await_answer(
+            || Ok::<_, Infallible>(robot.receive()),
+            |c| c.message_id.saturating_sub(1),
+            state.seq,
+            &mut pacer,
+            &mut run,
+        );
+        let Ok(answer) = answer;
+        let command = answer
+            .filter(|_| robot.torque_control())
+            .map(|c| TorqueCommand {
+                state_seq: c.message_id.saturating_sub(1),
+                published_ns: 0,
+                tau: c.tau_j_d,
+            });
+        if let Some(c) = &command {
+            torques.send(*c)?;
+        }
+        state = arm.step(command.as_ref());
+        if answer.is_some_and(|c| c.motion_finished) && robot.torque_control() {
+            robot.finish_motion();
+            arm.release();
+        }
+        if state.error_flags != flags {
+            flags = state.error_flags;
+            if flags != 0 {
+                robot.on_reflex(flags);
+                log_reflex(&arm, flags);
+            }
+        }
+        if cycle.is_multiple_of(SIGNAL_EVERY) && !p.ipc.wait(Duration::ZERO) {
+            break;
+        }
+    }
+    run.overruns = pacer.overruns();
+    tracing::info!(cycles = state.seq, overruns = run.overruns, "stopped");
+    let run = FciRobotRun {
+        arm: run,
+        service: robot.counters(),
+        settings: robot.settings(),
+    };
+    Ok((arm, run))
+}
+
+/// Sends `state`, duplicated or held back for one cycle as `faults` asks.
+fn send_with_faults(
+    robot: &mut RobotService,
+    state: &[u8; STATE_BYTES],
+    cycle: u64,
+    faults: StateFaults,
+    held: &mut Option<[u8; STATE_BYTES]>,
+) {
+    let every = |n: u64| n > 0 && cycle > 0 && cycle.is_multiple_of(n);
+    if every(faults.reorder_every) && held.is_none() {
+        *held = Some(*state);
+        return;
+    }
+    robot.send_state(state);
+    if let Some(older) = held.take() {
+        robot.send_state(&older);
+    }
+    if every(faults.duplicate_every) {
+        robot.send_state(state);
+    }
+}

@@ -1,0 +1,297 @@
+//! The fake robot behind the Franka Control Interface (`sim fci-robot`), driven by a real FCI
+//! v5 client (franka-rs, what the controller's `fci` backend uses) and by raw bytes: the
+//! version check, the reflex a silent client trips after 20 lost cycles, states sent out of
+//! order or twice, and requests of the wrong size. Counts are the robot's (cycles, message
+//! ids), never the test's wall clock.
+
+use franka::{
+    FciVersion, FrankaError, MAX_CUTOFF_FREQUENCY, RealtimeConfig, Robot, RobotMode, RobotOptions,
+    Torques, VersionPolicy,
+};
+use igrasp_tests::harness::{Spawned, free_port, unique_prefix, workspace_bin};
+use std::io::{Read, Write};
+use std::net::TcpStream;
+use std::time::Duration;
+
+/// One robot at a time: each runs a 1 kHz clock, and the machine has two cores.
+static ONE_AT_A_TIME: std::sync::Mutex<()> = std::sync::Mutex::new(());
+
+struct FakeRobot {
+    process: Spawned,
+    address: String,
+    _one: std::sync::MutexGuard<'static, ()>,
+}
+
+impl FakeRobot {
+    fn start(tag: &str, extra: &[&str]) -> Self {
+        Self::start_with_prefix(&unique_prefix(tag), extra)
+    }
+
+    fn start_with_prefix(prefix: &str, extra: &[&str]) -> Self {
+        let one = ONE_AT_A_TIME.lock().unwrap_or_else(|e| e.into_inner());
+        let (robot, gripper) = (free_port().to_string(), free_port().to_string());
+        let mut args = vec![
+            "fci-robot",
+            "--robot-port",
+            &robot,
+            "--gripper-port",
+            &gripper,
+            "--scene-seed",
+            "1",
+        ];
+        args.extend_from_slice(extra);
+        let mut process = Spawned::start(&workspace_bin("sim"), &args, prefix);
+        process.wait_ready();
+        Self {
+            process,
+            address: format!("127.0.0.1:{robot}"),
+            _one: one,
+        }
+    }
+
+    /// The controller's own connect (version 5 only, no per-cycle log).
+    fn client(&self) -> Robot {
+        connect(&self.address)
+    }
+}
+
+/// Connects as the controller does, to `address`.
+pub fn connect(address: &str) -> Robot {
+    let mut fci = igrasp_config::Config::defaults().unwrap().controller.fci;
+    fci.robot_address = address.to_owned();
+    let robot = controller::fci::connect(&fci).expect("connect");
+    // The test thread must not stay at the SCHED_FIFO 99 the connect raised it to.
+    controller::realtime_audit::set_ordinary_scheduler().unwrap();
+    robot
+}
+
+/// Sends one robot request `{u32 command, u32 id, u32 size}` + payload; returns the reply's
+/// payload.
+fn request(stream: &mut TcpStream, command: u32, id: u32, payload: &[u8]) -> Vec<u8> {
+    let mut bytes = Vec::new();
+    bytes.extend_from_slice(&command.to_le_bytes());
+    bytes.extend_from_slice(&id.to_le_bytes());
+    bytes.extend_from_slice(&(12 + payload.len() as u32).to_le_bytes());
+    bytes.extend_from_slice(payload);
+    stream.write_all(&bytes).unwrap();
+    let mut header = [0u8; 12];
+    stream.read_exact(&mut header).unwrap();
+    assert_eq!(u32::from_le_bytes(header[4..8].try_into().unwrap()), id);
+    let size = u32::from_le_bytes(header[8..12].try_into().unwrap()) as usize;
+    let mut reply = vec![0u8; size - 12];
+    stream.read_exact(&mut reply).unwrap();
+    reply
+}
+
+#[test]
+fn a_client_of_another_version_is_refused_with_the_robots_version() {
+    let robot = FakeRobot::start("fci_version", &[]);
+    // franka-rs asking for v10 (an FR3) hears that this robot speaks 5.
+    let options = RobotOptions::new(RealtimeConfig::Ignore)
+        .with_version(VersionPolicy::Exact(FciVersion::V10));
+    match Robot::with_options(&robot.address, options) {
+        Err(FrankaError::IncompatibleVersion { server_version, .. }) => {
+            assert_eq!(server_version, 5)
+        }
+        other => panic!("{:?}", other.map(|_| ())),
+    }
+    controller::realtime_audit::set_ordinary_scheduler().unwrap();
+    // Raw bytes: Connect {version 4, udp port 9} -> {IncompatibleLibraryVersion = 1, 5}.
+    let mut s = TcpStream::connect(&robot.address).unwrap();
+    let reply = request(&mut s, 0, 0, &[4, 0, 9, 0]);
+    assert_eq!(reply, [1, 5, 0]);
+    // A Connect of the wrong size is refused: the connection is dropped, by name in the log.
+    let mut s = TcpStream::connect(&robot.address).unwrap();
+    let mut bad = Vec::new();
+    for v in [0u32, 1, 15] {
+        bad.extend_from_slice(&v.to_le_bytes());
+    }
+    bad.extend_from_slice(&[5, 0, 9]);
+    s.write_all(&bad).unwrap();
+    s.set_read_timeout(Some(Duration::from_secs(10))).unwrap();
+    let mut rest = [0u8; 1];
+    assert_eq!(s.read(&mut rest).unwrap(), 0, "closed without a reply");
+    let mut p = robot.process;
+    let log = p.wait_for("wrong size", Duration::from_secs(10));
+    assert!(log.contains("expected=4"), "{log}");
+    // The right version connects, and the robot streams its state.
+    let robot = FakeRobot {
+        process: p,
+        ..robot
+    };
+    let state = robot.client().read_once().unwrap();
+    assert_eq!(state.robot_mode, RobotMode::Idle);
+}
+
+#[test]
+fn a_client_that_stops_answering_trips_the_communication_reflex_after_20_lost_cycles() {
+    // The robot's world over iceoryx2, as the tests of `sim arm` watch it: its states and the
+    // torques it received, in deep buffers so none is missed.
+    let prefix = unique_prefix("fci_silent");
+    let config = igrasp_tests::harness::temp_file(
+        "fci_silent.toml",
+        "[ipc.qos.arm_state]\nbuffer = 1024\n[ipc.qos.torque_command]\nbuffer = 1024\n",
+    );
+    let mut c = igrasp_config::Config::load(&config).unwrap();
+    c.ipc.prefix = prefix.clone();
+    let ipc = shm_types::ipc::Ipc::open("fci_silent_test", &c.ipc).unwrap();
+    let mut states = ipc.subscriber::<shm_types::ArmState>().unwrap();
+    let mut received = ipc.subscriber::<shm_types::TorqueCommand>().unwrap();
+    let robot = FakeRobot::start_with_prefix(&prefix, &["--config", config.to_str().unwrap()]);
+    let client = robot.client();
+    let mut cycles = 0u32;
+    let result = client.control_torques(
+        |_state, _| {
+            cycles += 1;
+            if cycles == 200 {
+                // 60 robot cycles without an answer.
+                std::thread::sleep(Duration::from_millis(60));
+            }
+            // A torque of its own each cycle (well within the rate limit), so the robot's
+            // record tells which command it applied last.
+            let mut tau = [0.0; 7];
+            tau[6] = 1e-4 * f64::from(cycles % 100);
+            Torques::new(tau)
+        },
+        false,
+        MAX_CUTOFF_FREQUENCY,
+    );
+    let Err(FrankaError::Control(e)) = result else {
+        panic!("{:?}", result)
+    };
+    assert_eq!(e.move_status, Some(franka::MoveStatus::ReflexAborted));
+    assert_eq!(
+        e.last_motion_errors.names(),
+        ["communication_constraints_violation"]
+    );
+    assert!(cycles >= 200, "{cycles}");
+    // Counted in the robot's cycles: the reflex comes 21 cycles after the state the last applied
+    // command answered (the state showing it one cycle later), as on a Panda.
+    let states: Vec<_> = std::iter::from_fn(|| states.receive().unwrap()).collect();
+    let received: Vec<_> = std::iter::from_fn(|| received.receive().unwrap()).collect();
+    let after = igrasp_tests::harness::cycles_to_communication_reflex(&states, &received);
+    assert!(
+        (21..=22).contains(&after),
+        "braked {after} cycles after the last command"
+    );
+    // The robot stays in its reflex until recovered, and then takes a motion again.
+    let state = client.read_once().unwrap();
+    assert_eq!(state.robot_mode, RobotMode::Reflex);
+    assert!(
+        state
+            .current_errors
+            .get("communication_constraints_violation")
+    );
+    client.automatic_error_recovery().unwrap();
+    // A state sent before the reply may still be queued: the next ones show the recovery.
+    let state = (0..5)
+        .map(|_| client.read_once().unwrap())
+        .find(|s| s.robot_mode == RobotMode::Idle)
+        .expect("idle after the recovery");
+    assert!(!state.current_errors.any());
+    let mut n = 0;
+    client
+        .control_torques(
+            |s, _| {
+                n += 1;
+                let t = Torques::new(s.tau_J_d);
+                if n == 100 {
+                    franka::motion_finished(t)
+                } else {
+                    t
+                }
+            },
+            false,
+            MAX_CUTOFF_FREQUENCY,
+        )
+        .unwrap();
+}
+
+#[test]
+fn states_sent_twice_or_out_of_order_reach_the_callback_once_and_in_order() {
+    let robot = FakeRobot::start(
+        "fci_disorder",
+        &["--duplicate-every", "7", "--reorder-every", "11"],
+    );
+    let client = robot.client();
+    let mut times = Vec::with_capacity(2000);
+    client
+        .control_torques(
+            |s, _| {
+                times.push(s.time.as_millis());
+                let t = Torques::new(s.tau_J_d);
+                if times.len() == 1500 {
+                    franka::motion_finished(t)
+                } else {
+                    t
+                }
+            },
+            false,
+            MAX_CUTOFF_FREQUENCY,
+        )
+        .unwrap();
+    assert!(
+        times.windows(2).all(|w| w[1] > w[0]),
+        "the callback saw a state twice or an older one after a newer"
+    );
+    // A held-back state arrives after its successor and is dropped: some ids are skipped,
+    // never more than one at a time here.
+    let skipped: u64 = times.windows(2).map(|w| w[1] - w[0] - 1).sum();
+    assert!(skipped > 0, "no reordered state was dropped");
+    assert!(times.windows(2).all(|w| w[1] - w[0] <= 3), "{times:?}");
+}
+
+#[test]
+fn a_strict_real_time_controller_refuses_to_start_on_an_ordinary_machine_and_says_what_to_change() {
+    // realtime_priority = 0: the control thread is never SCHED_FIFO, so the audit always finds
+    // that missing, whatever the kernel.
+    let config = igrasp_tests::harness::temp_file(
+        "strict.toml",
+        "[controller]\nbackend = \"fci\"\n[controller.fci]\nstrict_realtime = true\nrobot_address = \"127.0.0.1:1\"\n",
+    );
+    let mut c = Spawned::start(
+        &workspace_bin("controller"),
+        &["--config", config.to_str().unwrap()],
+        &unique_prefix("strict"),
+    );
+    let status = c.wait_exit(Duration::from_secs(20));
+    let log = c.log_text();
+    assert_ne!(status.code(), Some(0), "{log}");
+    assert!(log.contains("strict_realtime"), "{log}");
+    assert!(log.contains("realtime_priority"), "{log}");
+    assert!(!log.contains("panicked"), "{log}");
+}
+
+#[test]
+fn a_bad_robot_address_in_the_configuration_is_refused_by_key() {
+    let config = igrasp_tests::harness::temp_file(
+        "bad_address.toml",
+        "[controller.fci]\nrobot_address = \"panda:0\"\n",
+    );
+    igrasp_tests::harness::fails_on_config(
+        &workspace_bin("controller"),
+        &[],
+        &config,
+        &["controller.fci.robot_address", "panda:0"],
+    );
+}
+
+#[test]
+fn a_robot_reflex_below_what_the_controller_allows_a_closing_hand_is_refused() {
+    // Joint 2's 40 Nm is below the 50 Nm the controller tolerates while the fingers close.
+    let config = igrasp_tests::harness::temp_file(
+        "low_reflex.toml",
+        "[controller]\nbackend = \"fci\"\n[controller.fci]\nrobot_address = \"127.0.0.1:1\"\n\
+         reflex_torque_nm = [60.0, 40.0, 55.0, 55.0, 32.0, 28.0, 24.0]\n",
+    );
+    let mut c = Spawned::start(
+        &workspace_bin("controller"),
+        &["--config", config.to_str().unwrap()],
+        &unique_prefix("low_reflex"),
+    );
+    let status = c.wait_exit(Duration::from_secs(20));
+    let log = c.log_text();
+    assert_ne!(status.code(), Some(0), "{log}");
+    assert!(log.contains("reflex_torque_nm[1] = 40 Nm"), "{log}");
+    assert!(log.contains("50 Nm while the fingers close"), "{log}");
+}

@@ -4,7 +4,7 @@
 
 use clap::Parser;
 use controller::collision::Obstacle;
-use controller::fci::{HandShared, RobotRequests, run_fci_control_thread};
+use controller::fci::{HandShared, run_fci_control_thread};
 use controller::model::{ArmChain, panda};
 use controller::planning::{PlanFailure, Planning};
 use controller::runtime::{
@@ -83,8 +83,7 @@ fn run(args: &Args) -> Result<(), ProcessError> {
         controller::fci::audit_realtime(&p.config).map_err(other)?;
     }
     let hand = Arc::new(HandShared::default());
-    let requests = RobotRequests::default();
-    let arm = ArmSide::open(&p.config, &p.ipc, &hand, &requests)?;
+    let arm = ArmSide::open(&p.config, &p.ipc, &hand)?;
     let mut side = IoSide::open(&p.ipc, arm)?;
     let planning = Planning::spawn(&p.config).map_err(other)?;
     let machine = ControlStateMachine::new(&p.config).map_err(other)?;
@@ -100,10 +99,10 @@ fn run(args: &Args) -> Result<(), ProcessError> {
                     ControllerBackend::Shm => {
                         run_control_thread(&p.config, machine, rt_ends, &running).map_err(other)
                     }
-                    ControllerBackend::Fci => run_fci_control_thread(
-                        &p.config, machine, rt_ends, &running, &hand, &requests,
-                    )
-                    .map_err(other),
+                    ControllerBackend::Fci => {
+                        run_fci_control_thread(&p.config, machine, rt_ends, &running, &hand)
+                            .map_err(other)
+                    }
                 };
                 running.store(false, Ordering::Relaxed);
                 report
@@ -150,13 +149,13 @@ fn run(args: &Args) -> Result<(), ProcessError> {
 }
 
 /// The non-real-time side: services, dispatcher, and what it remembers between polls.
-struct IoSide<'a> {
+struct IoSide {
     requests: Subscriber<MotionRequest>,
     stops: Subscriber<StopRequest>,
     groundings: Subscriber<GroundingResult>,
     statuses: Publisher<MotionStatus>,
     state_out: Publisher<ControllerState>,
-    arm: ArmSide<'a>,
+    arm: ArmSide,
     chain: ArmChain,
     dispatcher: Dispatcher,
     backlog: VecDeque<Command>,
@@ -166,8 +165,8 @@ struct IoSide<'a> {
     planning_lost: bool,
 }
 
-impl<'a> IoSide<'a> {
-    fn open(ipc: &Ipc, arm: ArmSide<'a>) -> Result<Self, ProcessError> {
+impl IoSide {
+    fn open(ipc: &Ipc, arm: ArmSide) -> Result<Self, ProcessError> {
         Ok(Self {
             requests: ipc.subscriber()?,
             stops: ipc.subscriber()?,

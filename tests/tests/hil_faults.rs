@@ -325,11 +325,15 @@ fn over_fci_the_user_stop_mid_motion_latches_a_fault_that_outlives_its_release()
     assert_eq!(s.fault(), Ok(FaultCode::ArmReflex), "{}", s.detail.as_str());
     let stopped = error_flags::USER_STOPPED | error_flags::MOTION_ABORTED;
     assert_ne!(s.arm_error_flags & stopped, 0, "{}", s.detail.as_str());
-    // Released: the robot is idle again, and the controller still holds its fault.
+    // A recovery asked for while the stop is still pressed cannot be carried out, and is
+    // spent: it must not resume the arm by itself once the stop is released.
+    b.send(MotionKind::Recover, [0.0; 3]);
+    std::thread::sleep(Duration::from_millis(300));
     b.arm.as_ref().unwrap().signal(libc::SIGUSR1);
     std::thread::sleep(Duration::from_millis(500));
     let s = b.until("a state after the release", |_| true);
     assert_eq!(s.mode(), Ok(ControllerMode::Fault), "{}", s.detail.as_str());
+    // A new recovery after the release brings the system back.
     b.recover_and_point();
 }
 

@@ -4,7 +4,8 @@
 //! to the other thread only through its preallocated queues. Between motions (before the first
 //! one, while the robot is in a reflex or stopped by its user) states are read without
 //! commanding, so the state machine sees what the robot reports, latches the fault and waits for
-//! `Recover`, which becomes the robot's automatic error recovery.
+//! `Recover`, which becomes the robot's automatic error recovery, carried out on this thread at
+//! the moment the state machine asks for it.
 //!
 //! Whatever ends external control without the controller asking (a reflex, a preemption, a
 //! refused motion, a set-up the robot refused) is a fault of the state machine's, latched until
@@ -22,7 +23,9 @@ use crate::model::{ArmDynamics, ModelError, Payload, panda};
 use crate::realtime::{self, RealtimeError};
 use crate::realtime_audit::{RealtimeAudit, set_ordinary_scheduler};
 use crate::runtime::{ControlReport, ControlThread, RtEnds};
-use crate::state_machine::{ControlStateMachine, MachineLimits, REST_VELOCITY_RAD_PER_S};
+use crate::state_machine::{
+    ControlStateMachine, MachineLimits, REST_CYCLES, REST_VELOCITY_RAD_PER_S,
+};
 use core::sync::atomic::{AtomicBool, Ordering};
 use franka::{FrankaError, FrankaResult, MAX_CUTOFF_FREQUENCY, Robot, RobotMode, Torques};
 use igrasp_config::{Config, ControllerConfig, FciConfig};
@@ -63,14 +66,6 @@ pub enum FciError {
     Model(#[from] ModelError),
 }
 
-/// Requests from the other thread that only the thread owning the robot connection may carry
-/// out.
-#[derive(Debug, Default)]
-pub struct RobotRequests {
-    /// Run the robot's automatic error recovery at the next chance.
-    pub recover: AtomicBool,
-}
-
 /// Checks, before anything starts, what an FCI deployment must satisfy: the real-time audit
 /// (a warning, or a refusal under `strict_realtime`) and reflex thresholds above what the
 /// controller tolerates while the fingers close.
@@ -107,13 +102,11 @@ pub fn run_fci_control_thread(
     ends: RtEnds<'_>,
     running: &AtomicBool,
     hand: &HandShared,
-    requests: &RobotRequests,
 ) -> Result<ControlReport, FciError> {
     let applied = realtime::apply(&config.controller)?;
     let mut loop_ = FciLoop {
         step: CallbackStep::new(machine, ends, &config.controller.fci)?,
         hand,
-        requests,
         running,
         set_up_pending: true,
     };
@@ -186,6 +179,8 @@ pub struct CallbackStep<'q> {
     uncommanded: u32,
     /// Cycles since the thread was asked to end.
     ending: u32,
+    /// Cycles in a row the arm has been at rest.
+    at_rest: u32,
 }
 
 impl<'q> CallbackStep<'q> {
@@ -216,21 +211,28 @@ impl<'q> CallbackStep<'q> {
             aborted: false,
             uncommanded: 0,
             ending: 0,
+            at_rest: 0,
         })
     }
 
     /// One poll with the robot's state (None: no state, the silence counts), the hand as last
-    /// read; the torques the state machine commands, if it commands.
+    /// read, `in_control` when the state came to the torque callback; the torques the state
+    /// machine commands, if it commands. Outside the callback a robot that moves is moved by
+    /// someone else: not available to this controller.
     pub fn step(
         &mut self,
         state: Option<&franka::RobotState>,
         hand: HandReading,
+        in_control: bool,
     ) -> Option<[f64; 7]> {
         let now = monotonic_now_ns();
         if let Some(s) = state {
             let mut arm = arm_state_of(s, hand, &self.model, now);
             if self.aborted {
                 arm.error_flags |= error_flags::MOTION_ABORTED;
+            }
+            if !in_control && s.robot_mode == RobotMode::Move {
+                arm.error_flags |= error_flags::USER_STOPPED;
             }
             self.link.offer(arm);
         }
@@ -240,15 +242,19 @@ impl<'q> CallbackStep<'q> {
 
     /// The torque callback's answer to `state`: the state machine's torques, the robot's last
     /// ones for a cycle it leaves unanswered (as a lost command), and the motion finished when
-    /// it has left [`MAX_UNCOMMANDED_CYCLES`] unanswered or the thread ends (at rest, or after
-    /// [`EXIT_GRACE_CYCLES`]).
+    /// it has left [`MAX_UNCOMMANDED_CYCLES`] unanswered or the thread ends (at rest for
+    /// [`REST_CYCLES`], or after [`EXIT_GRACE_CYCLES`]). A recovery asked for while the robot
+    /// is under control has nothing of the robot's to recover: the state machine recovers by
+    /// itself.
     pub fn torques(
         &mut self,
         state: &franka::RobotState,
         hand: HandReading,
         running: bool,
     ) -> Torques {
-        let torques = match self.step(Some(state), hand) {
+        let command = self.step(Some(state), hand, true);
+        let _ = self.thread.take_recovery_request();
+        let torques = match command {
             Some(tau) => {
                 self.uncommanded = 0;
                 Torques::new(tau)
@@ -261,9 +267,13 @@ impl<'q> CallbackStep<'q> {
         if !running {
             self.ending += 1;
         }
-        let at_rest = state.dq.iter().all(|v| v.abs() < REST_VELOCITY_RAD_PER_S);
+        if state.dq.iter().all(|v| v.abs() < REST_VELOCITY_RAD_PER_S) {
+            self.at_rest += 1;
+        } else {
+            self.at_rest = 0;
+        }
         let hand_over = self.uncommanded > MAX_UNCOMMANDED_CYCLES
-            || (!running && (at_rest || self.ending > EXIT_GRACE_CYCLES));
+            || (!running && (self.at_rest >= REST_CYCLES || self.ending > EXIT_GRACE_CYCLES));
         if hand_over {
             franka::motion_finished(torques)
         } else {
@@ -271,14 +281,14 @@ impl<'q> CallbackStep<'q> {
         }
     }
 
-    /// The robot ended external control unasked: latched until [`CallbackStep::recovering`].
+    /// The robot ended external control unasked: latched until [`CallbackStep::recovered`].
     pub fn robot_aborted(&mut self) {
         self.aborted = true;
     }
 
-    /// A recovery was asked for: the latched abort is cleared (the state machine recovers once
-    /// the robot's states are clean).
-    pub fn recovering(&mut self) {
+    /// The robot was recovered (or was ready) when a recovery was asked for: the latched
+    /// abort is cleared, and the state machine recovers once the robot's states are clean.
+    pub fn recovered(&mut self) {
         self.aborted = false;
     }
 
@@ -297,7 +307,6 @@ impl<'q> CallbackStep<'q> {
 struct FciLoop<'a, 'q> {
     step: CallbackStep<'q>,
     hand: &'a HandShared,
-    requests: &'a RobotRequests,
     running: &'a AtomicBool,
     /// The robot has not taken the configured set-up since it was connected.
     set_up_pending: bool,
@@ -309,7 +318,7 @@ impl FciLoop<'_, '_> {
     fn silence_for(&mut self, period: Duration) {
         let until = Instant::now() + period;
         while self.running.load(Ordering::Relaxed) && Instant::now() < until {
-            self.step.step(None, self.hand.reading());
+            self.step.step(None, self.hand.reading(), false);
             std::thread::sleep(Duration::from_millis(1));
         }
     }
@@ -321,15 +330,9 @@ impl FciLoop<'_, '_> {
                 return Ok(());
             }
             self.step.starting();
-            let (step, hand, requests, running) =
-                (&mut self.step, self.hand, self.requests, self.running);
+            let (step, hand, running) = (&mut self.step, self.hand, self.running);
             let result = robot.control_torques(
                 |state, _period| {
-                    // The robot is under control: there is nothing of its own to recover, and
-                    // a request made now must not clear a later reflex unseen.
-                    if requests.recover.load(Ordering::Relaxed) {
-                        requests.recover.store(false, Ordering::Relaxed);
-                    }
                     step.torques(state, hand.reading(), running.load(Ordering::Relaxed))
                 },
                 true,
@@ -361,7 +364,10 @@ impl FciLoop<'_, '_> {
     ) -> FrankaResult<bool> {
         while self.running.load(Ordering::Relaxed) {
             let state = robot.read_once()?;
-            let commanded = self.step.step(Some(&state), self.hand.reading()).is_some();
+            let commanded = self
+                .step
+                .step(Some(&state), self.hand.reading(), false)
+                .is_some();
             // After the state machine has seen this state (a reflex is latched before it is
             // recovered from).
             self.recover_if_asked(robot, state.robot_mode)?;
@@ -379,7 +385,11 @@ impl FciLoop<'_, '_> {
         if !self.set_up_pending {
             return Ok(true);
         }
-        match set_up(robot, config) {
+        let result = set_up(robot, config);
+        // The states the set-up kept this thread from reading are no loss: the robot held the
+        // arm.
+        self.step.thread.rebase();
+        match result {
             Ok(()) => {
                 self.set_up_pending = false;
                 Ok(true)
@@ -393,24 +403,33 @@ impl FciLoop<'_, '_> {
         }
     }
 
-    /// A requested recovery: the latched abort is cleared, and a robot in a reflex runs its
-    /// automatic error recovery.
+    /// A recovery the state machine asked for, against the robot's `mode` now: a robot in a
+    /// reflex runs its automatic error recovery; an idle one is ready. Only then is a latched
+    /// abort cleared: a robot whose user stop is pressed (or that is guided, or in another
+    /// mode) cannot be recovered from here, and the request is spent (a later release needs a
+    /// new `Recover`).
     fn recover_if_asked(&mut self, robot: &Robot, mode: RobotMode) -> FrankaResult<()> {
-        if !self.requests.recover.swap(false, Ordering::AcqRel) {
+        if !self.step.thread.take_recovery_request() {
             return Ok(());
         }
-        self.step.recovering();
-        if mode != RobotMode::Reflex {
-            return Ok(());
-        }
-        tracing::info!("automatic error recovery");
-        match robot.automatic_error_recovery() {
-            Ok(()) => Ok(()),
-            Err(FrankaError::Command(e)) => {
-                tracing::warn!("the robot refused to recover: {e}");
-                Ok(())
+        match mode {
+            RobotMode::Idle => self.step.recovered(),
+            RobotMode::Reflex => {
+                tracing::info!("automatic error recovery");
+                let result = robot.automatic_error_recovery();
+                self.step.thread.rebase();
+                match result {
+                    Ok(()) => self.step.recovered(),
+                    Err(FrankaError::Command(e)) => {
+                        tracing::warn!("the robot refused to recover: {e}")
+                    }
+                    Err(e) => return Err(e),
+                }
             }
-            Err(e) => Err(e),
+            other => {
+                tracing::warn!(mode = ?other, "the robot cannot be recovered from here: release its user stop (or end guiding), then recover again")
+            }
         }
+        Ok(())
     }
 }

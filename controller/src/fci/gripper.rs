@@ -135,6 +135,12 @@ fn serve(
             result
         });
         shared.lost();
+        // What was asked of a hand that is gone is not carried out when it is back, maybe
+        // minutes later, next to someone.
+        let dropped = commands.try_iter().count() + stops.try_iter().count();
+        if dropped > 0 {
+            tracing::warn!(dropped, "gripper lost: queued commands dropped");
+        }
         match session {
             Err(e) => tracing::warn!("lost the gripper: {e}"),
             Ok(()) if running.load(Ordering::Relaxed) => {

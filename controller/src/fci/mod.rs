@@ -31,7 +31,7 @@ mod setup;
 mod state_bridge;
 
 pub use callback_link::CallbackLink;
-pub use control::{CallbackStep, FciError, RobotRequests, audit_realtime, run_fci_control_thread};
+pub use control::{CallbackStep, FciError, audit_realtime, run_fci_control_thread};
 pub use gripper::{FciGripper, HandShared};
 pub use setup::{connect, set_up};
 pub use state_bridge::{HandReading, arm_state_of};

@@ -16,14 +16,14 @@ pub struct HandReading {
     pub grasped: bool,
 }
 
-/// The [`error_flags`] of a robot's mode: a robot that is neither idle, moving, in a reflex
-/// (whose errors say why) nor recovering from one is not available to external control.
-pub fn mode_flags(mode: RobotMode) -> u32 {
+/// The [`error_flags`] of a robot's mode with `errors` its current errors' flags: a robot that
+/// is neither idle, moving, in a reflex nor recovering from one is not available to external
+/// control; a reflex whose errors are empty is still a reflex.
+pub fn mode_flags(mode: RobotMode, errors: u32) -> u32 {
     match mode {
-        RobotMode::Idle
-        | RobotMode::Move
-        | RobotMode::Reflex
-        | RobotMode::AutomaticErrorRecovery => 0,
+        RobotMode::Idle | RobotMode::Move | RobotMode::AutomaticErrorRecovery => 0,
+        RobotMode::Reflex if errors == 0 => error_flags::OTHER_ROBOT_ERROR,
+        RobotMode::Reflex => 0,
         RobotMode::UserStopped | RobotMode::Guiding | RobotMode::Other => error_flags::USER_STOPPED,
     }
 }
@@ -42,6 +42,7 @@ pub fn arm_state_of(
 ) -> ArmState {
     let seq = robot.time.as_millis();
     let gravity = model.gravity(&robot.q);
+    let errors = flags_of(&robot.current_errors.0);
     ArmState {
         seq,
         robot_time_ns: seq.saturating_mul(CONTROL_PERIOD_NS),
@@ -52,7 +53,7 @@ pub fn arm_state_of(
         tau_commanded: robot.tau_J_d,
         gripper_width_m: hand.width_m,
         control_command_success_rate: robot.control_command_success_rate,
-        error_flags: flags_of(&robot.current_errors.0) | mode_flags(robot.robot_mode),
+        error_flags: errors | mode_flags(robot.robot_mode, errors),
         grasped: u8::from(hand.grasped),
         reserved: [0; 3],
     }
@@ -105,7 +106,13 @@ mod tests {
             RobotMode::Move,
             RobotMode::AutomaticErrorRecovery,
         ] {
-            assert_eq!(mode_flags(ok), 0);
+            assert_eq!(mode_flags(ok, 0), 0);
         }
+        // A reflex with no error named is a reflex all the same.
+        assert_eq!(
+            mode_flags(RobotMode::Reflex, 0),
+            error_flags::OTHER_ROBOT_ERROR
+        );
+        assert_eq!(mode_flags(RobotMode::Reflex, error_flags::COLLISION), 0);
     }
 }

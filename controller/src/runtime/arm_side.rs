@@ -2,8 +2,7 @@
 //! requests go to the fake arm's services (shm backend) or to the threads that own the robot's
 //! and the hand's connections (fci backend).
 
-use crate::fci::{FciGripper, HandShared, RobotRequests};
-use core::sync::atomic::Ordering;
+use crate::fci::{FciGripper, HandShared};
 use igrasp_config::{Config, ControllerBackend};
 use shm_types::ipc::{Ipc, IpcError, Publisher};
 use shm_types::{ArmRecovery, GripperCommand};
@@ -11,7 +10,7 @@ use std::sync::Arc;
 use std::time::Duration;
 
 /// The arm's non-torque inputs.
-pub enum ArmSide<'a> {
+pub enum ArmSide {
     /// The fake arm process's services.
     Shm {
         /// Gripper commands.
@@ -19,23 +18,17 @@ pub enum ArmSide<'a> {
         /// Recovery requests.
         recovery: Publisher<ArmRecovery>,
     },
-    /// A robot over FCI.
+    /// A robot over FCI (whose recovery the control thread, which owns the connection, runs
+    /// itself at the moment the state machine asks for it).
     Fci {
         /// The hand's client.
         gripper: FciGripper,
-        /// Requests to the control thread, which owns the robot's connection.
-        requests: &'a RobotRequests,
     },
 }
 
-impl<'a> ArmSide<'a> {
+impl ArmSide {
     /// The side for `config`'s backend; an fci hand reports its state into `hand`.
-    pub fn open(
-        config: &Config,
-        ipc: &Ipc,
-        hand: &Arc<HandShared>,
-        requests: &'a RobotRequests,
-    ) -> Result<Self, IpcError> {
+    pub fn open(config: &Config, ipc: &Ipc, hand: &Arc<HandShared>) -> Result<Self, IpcError> {
         Ok(match config.controller.backend {
             ControllerBackend::Shm => ArmSide::Shm {
                 gripper: ipc.publisher()?,
@@ -49,7 +42,6 @@ impl<'a> ArmSide<'a> {
                         Arc::clone(hand),
                         Duration::from_millis(u64::from(fci.reconnect_period_ms)),
                     ),
-                    requests,
                 }
             }
         })
@@ -74,10 +66,7 @@ impl<'a> ArmSide<'a> {
             ArmSide::Shm { recovery, .. } => {
                 recovery.send(request).map(drop).map_err(|e| e.to_string())
             }
-            ArmSide::Fci { requests, .. } => {
-                requests.recover.store(true, Ordering::Release);
-                Ok(())
-            }
+            ArmSide::Fci { .. } => Ok(()),
         }
     }
 }

@@ -140,6 +140,9 @@ pub struct ControlThread<'q> {
     reaction: LatencyReport,
     /// Time from receipt of a state to the command, ns.
     compute: LatencyReport,
+    /// The state machine asked the arm to recover (`Event::RecoverArm`) since the last
+    /// [`ControlThread::take_recovery_request`].
+    recovery_requested: bool,
 }
 
 impl<'q> ControlThread<'q> {
@@ -155,6 +158,7 @@ impl<'q> ControlThread<'q> {
             counters: ControlCounters::default(),
             reaction: LatencyReport::new("state->command"),
             compute: LatencyReport::new("compute"),
+            recovery_requested: false,
         }
     }
 
@@ -163,6 +167,7 @@ impl<'q> ControlThread<'q> {
     pub fn poll<L: ArmLink>(&mut self, link: &mut L, now_ns: u64) -> Result<bool, L::Error> {
         while let Some(command) = self.ends.commands.dequeue() {
             let events = self.machine.apply(command);
+            self.recovery_requested |= events.iter().any(|e| matches!(e, Event::RecoverArm { .. }));
             self.emit(&events);
         }
         let state = link.latest()?;
@@ -248,6 +253,18 @@ impl<'q> ControlThread<'q> {
                 }
             }
         }
+    }
+
+    /// Whether the state machine asked the arm to recover since the last call: the very moment
+    /// it did, on this thread (a backend that owns the robot's connection carries it out here,
+    /// with no other thread in between to delay it past a later fault).
+    pub fn take_recovery_request(&mut self) -> bool {
+        core::mem::take(&mut self.recovery_requested)
+    }
+
+    /// See [`ControlStateMachine::rebase`].
+    pub fn rebase(&mut self) {
+        self.machine.rebase();
     }
 
     /// The state machine (for tests and the final report).

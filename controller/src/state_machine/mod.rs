@@ -286,6 +286,13 @@ impl ControlStateMachine {
         let _ = self.retired.push(motion);
     }
 
+    /// The next state starts a new baseline: states went unread for a while with the arm in
+    /// the robot's own hands (between motions over FCI, during a blocking set-up or recovery),
+    /// so the gap is no loss. Never to be called while this machine commands the arm.
+    pub fn rebase(&mut self) {
+        self.continuity.reset();
+    }
+
     /// Handles a request. Allocation-free (a refused or cancelled motion is kept for
     /// [`ControlStateMachine::take_retired`]).
     pub fn apply(&mut self, command: Command) -> Events {

@@ -255,7 +255,11 @@ impl RobotService {
                 self.reply(&request, &[0]);
             }
             command::AUTOMATIC_ERROR_RECOVERY => {
-                let status = if self.motion.is_some() { 1 } else { 0 };
+                let status = if self.motion.is_some() || self.user_stopped {
+                    1
+                } else {
+                    0
+                };
                 if status == 0 && self.reflex {
                     self.reflex = false;
                     actions.recover = true;

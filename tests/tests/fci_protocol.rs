@@ -208,7 +208,7 @@ fn a_client_that_stops_answering_trips_the_communication_reflex_after_20_lost_cy
 }
 
 #[test]
-fn states_sent_twice_or_out_of_order_reach_the_callback_once_and_in_order() {
+fn states_sent_twice_or_out_of_order_reach_the_callback_once_and_in_order_and_the_arm_is_held() {
     let robot = FakeRobot::start(
         "fci_disorder",
         &["--duplicate-every", "7", "--reorder-every", "11"],
@@ -239,6 +239,32 @@ fn states_sent_twice_or_out_of_order_reach_the_callback_once_and_in_order() {
     let skipped: u64 = times.windows(2).map(|w| w[1] - w[0] - 1).sum();
     assert!(skipped > 0, "no reordered state was dropped");
     assert!(times.windows(2).all(|w| w[1] - w[0] <= 3), "{times:?}");
+
+    // The controller's own callback over the same disorder holds the arm without a fault: a
+    // dropped state is a counted gap of one, never a StateGap or an invalid state.
+    let config = igrasp_config::Config::defaults().unwrap();
+    let mut queues = controller::runtime::Queues::new();
+    let (rt, mut io) = queues.split();
+    let machine = controller::ControlStateMachine::new(&config).unwrap();
+    let mut step = controller::fci::CallbackStep::new(machine, rt, &config.controller.fci).unwrap();
+    let mut n = 0;
+    client
+        .control_torques(
+            |s, _| {
+                n += 1;
+                let t = step.torques(s, controller::fci::HandReading::default(), n < 1500);
+                while io.events.dequeue().is_some() {}
+                while io.snapshots.dequeue().is_some() {}
+                t
+            },
+            true,
+            MAX_CUTOFF_FREQUENCY,
+        )
+        .unwrap();
+    let machine = step.thread().machine();
+    assert_eq!(machine.fault(), None, "{:?}", machine.fault());
+    assert_eq!(machine.faults_raised(), 0);
+    assert!(step.thread().counters().cycles >= 1500);
 }
 
 #[test]

@@ -241,9 +241,10 @@ impl<'q> CallbackStep<'q> {
     }
 
     /// The torque callback's answer to `state`: the state machine's torques, the robot's last
-    /// ones for a cycle it leaves unanswered (as a lost command), and the motion finished when
-    /// it has left [`MAX_UNCOMMANDED_CYCLES`] unanswered or the thread ends (at rest for
-    /// [`REST_CYCLES`], or after [`EXIT_GRACE_CYCLES`]). A recovery asked for while the robot
+    /// ones for a cycle it leaves unanswered (as a lost command), and the motion finished (the
+    /// robot takes the arm) when it has nothing left to command, has left
+    /// [`MAX_UNCOMMANDED_CYCLES`] unanswered, or the thread ends (at rest for [`REST_CYCLES`],
+    /// or after [`EXIT_GRACE_CYCLES`]). A recovery asked for while the robot
     /// is under control has nothing of the robot's to recover: the state machine recovers by
     /// itself.
     pub fn torques(
@@ -272,7 +273,9 @@ impl<'q> CallbackStep<'q> {
         } else {
             self.at_rest = 0;
         }
-        let hand_over = self.uncommanded > MAX_UNCOMMANDED_CYCLES
+        let abandoned = command.is_none() && !self.thread.machine().has_setpoint();
+        let hand_over = abandoned
+            || self.uncommanded > MAX_UNCOMMANDED_CYCLES
             || (!running && (self.at_rest >= REST_CYCLES || self.ending > EXIT_GRACE_CYCLES));
         if hand_over {
             franka::motion_finished(torques)

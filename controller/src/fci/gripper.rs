@@ -21,6 +21,9 @@ pub struct HandShared {
     word: AtomicU64,
     /// The last grasp command was answered unsuccessful (reset by the next command).
     grasp_failed: AtomicBool,
+    /// Stops asked for so far; each queued command carries the count at its sending, and one
+    /// sent before a later stop is dropped, never started after it.
+    stops: AtomicU64,
 }
 
 /// The grasp bit of [`HandShared`]'s word.
@@ -58,7 +61,8 @@ const COMMAND_QUEUE: usize = 16;
 
 /// The hand's client: queue commands with [`FciGripper::send`].
 pub struct FciGripper {
-    commands: Sender<GripperCommand>,
+    commands: Sender<(GripperCommand, u64)>,
+    shared: Arc<HandShared>,
     stops: Sender<()>,
     /// Detached on drop: a hand that never answers would otherwise hold the exit (franka-rs's
     /// commands wait for their reply without a deadline).
@@ -74,12 +78,14 @@ impl FciGripper {
         let (stops, stop_rx) = crossbeam_channel::bounded(COMMAND_QUEUE);
         let running = Arc::new(AtomicBool::new(true));
         let run = Arc::clone(&running);
+        let hand = Arc::clone(&shared);
         let thread = std::thread::Builder::new()
             .name("gripper".into())
-            .spawn(move || serve(&address, &shared, &command_rx, &stop_rx, &run, reconnect))
+            .spawn(move || serve(&address, &hand, &command_rx, &stop_rx, &run, reconnect))
             .ok();
         Self {
             commands,
+            shared,
             stops,
             _thread: thread,
             running,
@@ -89,9 +95,11 @@ impl FciGripper {
     /// Queues `command` (a Stop overtakes whatever runs). False when the queue is full.
     pub fn send(&self, command: GripperCommand) -> bool {
         if command.action() == Ok(GripperAction::Stop) {
+            self.shared.stops.fetch_add(1, Ordering::AcqRel);
             self.stops.try_send(()).is_ok()
         } else {
-            self.commands.try_send(command).is_ok()
+            let stops = self.shared.stops.load(Ordering::Acquire);
+            self.commands.try_send((command, stops)).is_ok()
         }
     }
 }
@@ -106,7 +114,7 @@ impl Drop for FciGripper {
 fn serve(
     address: &str,
     shared: &HandShared,
-    commands: &Receiver<GripperCommand>,
+    commands: &Receiver<(GripperCommand, u64)>,
     stops: &Receiver<()>,
     running: &AtomicBool,
     reconnect: Duration,
@@ -156,7 +164,7 @@ fn serve(
 fn run_commands(
     gripper: &Gripper,
     shared: &HandShared,
-    commands: &Receiver<GripperCommand>,
+    commands: &Receiver<(GripperCommand, u64)>,
     running: &AtomicBool,
     connected: &AtomicBool,
     homed: &mut bool,
@@ -166,11 +174,15 @@ fn run_commands(
         *homed = true;
     }
     while running.load(Ordering::Relaxed) && connected.load(Ordering::Relaxed) {
-        let c = match commands.recv_timeout(Duration::from_millis(20)) {
-            Ok(c) => c,
+        let (c, stops_when_sent) = match commands.recv_timeout(Duration::from_millis(20)) {
+            Ok(queued) => queued,
             Err(RecvTimeoutError::Timeout) => continue,
             Err(RecvTimeoutError::Disconnected) => return Ok(()),
         };
+        if stops_when_sent != shared.stops.load(Ordering::Acquire) {
+            tracing::info!("gripper stop: a command sent before it dropped");
+            continue;
+        }
         shared.grasp_failed.store(false, Ordering::Relaxed);
         let result = match c.action() {
             Ok(GripperAction::Move) => gripper.move_gripper(c.width_m, c.speed_m_per_s),
@@ -220,7 +232,7 @@ fn action_name(c: &GripperCommand) -> &'static str {
 fn read_states(
     gripper: &Gripper,
     shared: &HandShared,
-    commands: &Receiver<GripperCommand>,
+    commands: &Receiver<(GripperCommand, u64)>,
     stops: &Receiver<()>,
     running: &AtomicBool,
     connected: &AtomicBool,

@@ -226,6 +226,12 @@ impl ControlStateMachine {
         self.fault
     }
 
+    /// Whether the machine has something to command (a hold, a plan or a stop): false before
+    /// the first state and once a fault has left the arm to its brakes.
+    pub fn has_setpoint(&self) -> bool {
+        self.setpoint.is_some()
+    }
+
     /// Faults raised since start.
     pub fn faults_raised(&self) -> u64 {
         self.faults_raised

@@ -92,6 +92,9 @@ struct FciArgs {
     /// Hold every N-th state back and send it after the next one.
     #[arg(long, value_name = "N", default_value_t = 0)]
     reorder_every: u64,
+    /// Send the state of this cycle with a NaN joint velocity.
+    #[arg(long, value_name = "CYCLE", default_value_t = 0)]
+    corrupt_state_at: u64,
 }
 
 /// How the fake arm runs.
@@ -210,6 +213,7 @@ fn run_fci_robot(
     let faults = sim::fci::StateFaults {
         duplicate_every: fci.duplicate_every,
         reorder_every: fci.reorder_every,
+        corrupt_at: fci.corrupt_state_at,
     };
     let clock = p.config.sim.arm_clock;
     let (arm, run) = sim::fci::run(&p, arm, clock, robot, gripper, faults)?;

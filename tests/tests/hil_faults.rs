@@ -338,6 +338,31 @@ fn over_fci_the_user_stop_mid_motion_latches_a_fault_that_outlives_its_release()
 }
 
 #[test]
+fn over_fci_a_state_with_a_nan_velocity_is_refused_and_the_held_arm_stays_where_it_is() {
+    let (mut b, _one) = Bench::new("nan_state", Backend::Fci);
+    // The robot's 4000th state (4 s after it started, the controller holding by then) carries
+    // a NaN joint velocity on the wire.
+    b.start_arm(&["--corrupt-state-at", "4000"]);
+    b.start_controller();
+    let held = b.until("holding", holding);
+    let s = b.until("the fault", |s| s.mode() == Ok(ControllerMode::Fault));
+    let detail = s.detail.as_str().to_owned();
+    assert_eq!(s.fault(), Ok(FaultCode::InvalidState), "{detail}");
+    assert!(detail.contains("arm.dq"), "{detail}");
+    assert!(s.rejected_states >= 1, "{s:?}");
+    // Refused before it reached the control law: the arm stays where it was held.
+    let faulted_ns = s.stamp_ns;
+    let s = b.until("0.25 s into the fault", |s| {
+        s.stamp_ns > faulted_ns + 250_000_000
+    });
+    for i in 0..7 {
+        let moved = (s.q_rad[i] - held.q_rad[i]).abs();
+        assert!(moved < 1e-3, "joint {} moved {moved} rad", i + 1);
+    }
+    b.recover_and_point();
+}
+
+#[test]
 fn the_hand_pushed_into_an_unknown_table_trips_the_collision_reflex() {
     pushed_into_the_table(Backend::Shm);
 }

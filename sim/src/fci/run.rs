@@ -26,7 +26,12 @@ pub struct StateFaults {
     pub duplicate_every: u64,
     /// Every this many cycles a state is held back and sent after the next one.
     pub reorder_every: u64,
+    /// The state of this cycle goes out with a non-finite joint velocity (0: none).
+    pub corrupt_at: u64,
 }
+
+/// Byte offset of `dq[0]` in a v5 `RobotState`.
+const DQ_OFFSET: usize = 1296;
 
 /// What a run measured.
 pub struct FciRobotRun {
@@ -176,6 +181,12 @@ fn send_with_faults(
     held: &mut Option<[u8; STATE_BYTES]>,
 ) {
     let every = |n: u64| n > 0 && cycle > 0 && cycle.is_multiple_of(n);
+    if faults.corrupt_at > 0 && cycle == faults.corrupt_at {
+        let mut corrupt = *state;
+        corrupt[DQ_OFFSET..DQ_OFFSET + 8].copy_from_slice(&f64::NAN.to_le_bytes());
+        tracing::warn!(cycle, "a state sent with a NaN joint velocity");
+        return robot.send_state(&corrupt);
+    }
     if every(faults.reorder_every) && held.is_none() {
         *held = Some(*state);
         return;

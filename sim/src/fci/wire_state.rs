@@ -173,6 +173,11 @@ mod tests {
         // The pose is the controller's forward kinematics, column-major.
         assert!((s.O_T_EE[12] - frames.tcp.translation.x).abs() < 1e-12);
         assert!((s.O_T_EE[14] - frames.tcp.translation.z).abs() < 1e-12);
+        // Where the fake robot's corruption hook writes.
+        assert_eq!(
+            f64::from_le_bytes(bytes[1296..1304].try_into().unwrap()),
+            arm.dq[0]
+        );
     }
 
     #[test]

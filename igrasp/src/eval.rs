@@ -3,6 +3,7 @@
 //! the world's truth), accuracy (the decided object was the target), mean questions, and the
 //! grounding-only accuracy (grasping the argmax of the initial belief).
 
+use crate::arm_backend::ArmBackend;
 use crate::eval_configurations::{EvalConfiguration, EvalConfigurations, generate};
 use crate::eval_run::{TrialOptions, TrialOutcome, run_trial};
 use serde_json::{Value, json};
@@ -40,6 +41,10 @@ pub struct EvalArgs {
     /// Run the fake arm on the real-time clock instead of lockstep.
     #[arg(long)]
     pub realtime: bool,
+    /// The controller's backend: the fake arm over iceoryx2, or the same world behind the
+    /// Franka Control Interface on loopback.
+    #[arg(long, value_enum, default_value_t = ArmBackend::Shm)]
+    pub backend: ArmBackend,
     /// Wall-clock limit of one trial, s.
     #[arg(long, default_value_t = TRIAL_TIMEOUT_S)]
     pub trial_timeout_s: f64,
@@ -196,6 +201,7 @@ pub fn profile(args: &ProfileArgs, bin_dir: PathBuf) -> Result<(String, Value), 
             bin_dir: bin_dir.clone(),
             config_file: args.config.clone(),
             lockstep: args.lockstep,
+            backend: ArmBackend::Shm,
             timeout: Duration::from_secs_f64(TRIAL_TIMEOUT_S),
             seed: args.seed,
             log_dir: None,
@@ -309,6 +315,7 @@ pub fn run(args: &EvalArgs, bin_dir: PathBuf) -> Result<(Value, Option<String>),
                 bin_dir: bin_dir.clone(),
                 config_file: args.config.clone(),
                 lockstep: !args.realtime,
+                backend: args.backend,
                 timeout: Duration::from_secs_f64(args.trial_timeout_s),
                 seed: args.seed,
                 log_dir,
@@ -359,6 +366,7 @@ pub fn run(args: &EvalArgs, bin_dir: PathBuf) -> Result<(Value, Option<String>),
     if !args.all {
         let mut json = summaries[0].to_json();
         json["clock"] = json!(clock);
+        json["backend"] = json!(args.backend.name());
         json["seed"] = json!(args.seed);
         json["trial_outcomes"] = json!(trials);
         return Ok((json, None));
@@ -381,6 +389,7 @@ pub fn run(args: &EvalArgs, bin_dir: PathBuf) -> Result<(Value, Option<String>),
         "grounding_only_accuracy": grounding,
         "trials": configurations.len(),
         "clock": clock,
+        "backend": args.backend.name(),
         "seed": args.seed,
         "trial_outcomes": trials,
     });

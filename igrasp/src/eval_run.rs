@@ -4,6 +4,7 @@
 //! world's object poses. Success is judged from the world's ground truth: the target rose in
 //! the gripper.
 
+use crate::arm_backend::ArmBackend;
 use crate::eval_configurations::EvalConfiguration;
 use crate::latency_profile::TrailCollector;
 use crate::profile::Profile;
@@ -29,6 +30,8 @@ pub struct TrialOptions {
     pub config_file: Option<PathBuf>,
     /// Step the fake arm as soon as the controller answers (else on the real-time clock).
     pub lockstep: bool,
+    /// The controller's backend.
+    pub backend: ArmBackend,
     /// Wall-clock limit of one trial.
     pub timeout: Duration,
     /// Seed of the user's and the camera's randomness.
@@ -85,6 +88,9 @@ pub enum TrialError {
     /// IPC.
     #[error(transparent)]
     Ipc(#[from] shm_types::ipc::IpcError),
+    /// No free loopback port for a fake FCI robot.
+    #[error("no free loopback port for the fake robot: {0}")]
+    Port(std::io::Error),
 }
 
 /// Runs `configuration` once; `prefix` isolates its services from any other run.
@@ -123,11 +129,14 @@ pub fn run_trial(
     if options.lockstep {
         scene_args.push("--lockstep".into());
     }
+    let backend = options.backend.args().map_err(TrialError::Port)?;
+    scene_args.extend(backend.arm);
     let supervision = SupervisorConfig {
         extra_args: vec![
             ("arm", scene_args),
             ("camera", camera_args),
             ("planner", vec!["--method".into(), options.method.clone()]),
+            ("controller", backend.controller),
         ],
         env: vec![(IPC_PREFIX_ENV, prefix.to_owned())],
         log_dir: Some(options.log_dir.clone().unwrap_or_else(|| dir.clone())),
@@ -137,7 +146,11 @@ pub fn run_trial(
     let started = Instant::now();
     let (report, watched) = std::thread::scope(|scope| {
         let processes = scope.spawn(|| {
-            let r = supervisor::run(Profile::Demo.processes(), &supervision, &stop);
+            let r = supervisor::run(
+                Profile::Demo.processes_on(options.backend),
+                &supervision,
+                &stop,
+            );
             died.store(true, Ordering::Relaxed);
             r
         });

@@ -35,8 +35,12 @@ fn the_versioned_configurations_are_what_the_generator_makes() {
     assert!(file.configuration.iter().all(|c| c.kind != "unambiguous"));
 }
 
+/// One whole-system run at a time: each is six processes, and the machine has two cores.
+static ONE_AT_A_TIME: std::sync::Mutex<()> = std::sync::Mutex::new(());
+
 #[test]
 fn five_configurations_through_the_whole_system_lift_their_targets() {
+    let _one = ONE_AT_A_TIME.lock().unwrap_or_else(|e| e.into_inner());
     let config = shared_machine_config();
     let (code, json, log) = run_json(
         "igrasp",
@@ -69,6 +73,38 @@ fn five_configurations_through_the_whole_system_lift_their_targets() {
     assert_eq!(json["successes"], 5);
     // Progress lines, one per configuration, as the run goes.
     assert_eq!(log.matches("[eval] attr ").count(), 5, "{log}");
+}
+
+#[test]
+fn over_fci_two_configurations_through_the_whole_system_lift_their_targets() {
+    let _one = ONE_AT_A_TIME.lock().unwrap_or_else(|e| e.into_inner());
+    let config = shared_machine_config();
+    let (code, json, log) = run_json(
+        "igrasp",
+        &[
+            "eval",
+            "--configs",
+            "2",
+            "--seed",
+            "1",
+            "--backend",
+            "fci",
+            "--config",
+            config.to_str().unwrap(),
+            "--json",
+        ],
+        Duration::from_secs(600),
+    );
+    assert_eq!(code, Some(0), "{log}");
+    assert_eq!(
+        (&json["trials"], &json["backend"]),
+        (&2.into(), &"fci".into()),
+        "{json}"
+    );
+    for t in json["trial_outcomes"].as_array().unwrap() {
+        assert_eq!(t["success"], true, "{t}\n{log}");
+        assert_eq!(t["clean_exits"], true, "{t}");
+    }
 }
 
 #[test]

@@ -56,7 +56,7 @@ impl FakeRobot {
 }
 
 /// Connects as the controller does, to `address`.
-pub fn connect(address: &str) -> Robot {
+fn connect(address: &str) -> Robot {
     let mut fci = igrasp_config::Config::defaults().unwrap().controller.fci;
     fci.robot_address = address.to_owned();
     let robot = controller::fci::connect(&fci).expect("connect");

@@ -1,7 +1,7 @@
 //! The Franka Hand over its own protocol. Its commands block until the fingers stop, so they
 //! run on a thread of their own; a second thread reads the hand's state stream into an atomic
 //! the 1 kHz callback reads without a lock, and carries out Stop (which must not wait behind a
-//! grasp, and drops what was queued behind it). A lost hand is reconnected, homed only the first
+//! grasp; a command sent before it is never started after it). A lost hand is reconnected, homed only the first
 //! time (homing opens the fingers: it would drop what they hold), and reads as holding nothing
 //! until it reports again.
 
@@ -137,7 +137,7 @@ fn serve(
         tracing::info!(address, "connected to the gripper");
         let connected = AtomicBool::new(true);
         let session = std::thread::scope(|scope| {
-            scope.spawn(|| read_states(&gripper, shared, commands, stops, running, &connected));
+            scope.spawn(|| read_states(&gripper, shared, stops, running, &connected));
             let result = run_commands(&gripper, shared, commands, running, &connected, &mut homed);
             connected.store(false, Ordering::Relaxed);
             result
@@ -227,25 +227,18 @@ fn action_name(c: &GripperCommand) -> &'static str {
     }
 }
 
-/// Reads the hand's state stream into `shared`, and stops the fingers when asked (dropping
-/// the commands queued before the stop).
+/// Reads the hand's state stream into `shared`, and stops the fingers when asked (the
+/// commands sent before the stop are dropped by `run_commands`, by their stop count).
 fn read_states(
     gripper: &Gripper,
     shared: &HandShared,
-    commands: &Receiver<(GripperCommand, u64)>,
     stops: &Receiver<()>,
     running: &AtomicBool,
     connected: &AtomicBool,
 ) {
     while running.load(Ordering::Relaxed) && connected.load(Ordering::Relaxed) {
-        if stops.try_recv().is_ok() {
-            let dropped = commands.try_iter().count();
-            if dropped > 0 {
-                tracing::info!(dropped, "gripper stop: queued commands dropped");
-            }
-            if report("stop", gripper.stop()).is_err() {
-                break;
-            }
+        if stops.try_recv().is_ok() && report("stop", gripper.stop()).is_err() {
+            break;
         }
         match gripper.read_once() {
             Ok(s) => shared.store(s.width, s.is_grasped),

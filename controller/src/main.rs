@@ -143,6 +143,7 @@ fn run(args: &Args) -> Result<(), ProcessError> {
             "realtime": format!("{:?}", report.realtime),
             "state_to_command": report.reaction.summary_json(),
             "compute": report.compute.summary_json(),
+            "loads_identified": side.dispatcher.loads_identified(),
         }))?;
         outcome
     })

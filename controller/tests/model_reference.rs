@@ -103,6 +103,28 @@ fn a_payload_adds_its_weight() {
 }
 
 #[test]
+fn payload_gravity_is_what_the_payload_adds_to_the_gravity_torques() {
+    let mut d = ArmDynamics::new(panda().unwrap());
+    let payload = Payload {
+        mass: 0.37,
+        com_in_tcp: Vector3::new(0.01, -0.02, 0.03),
+    };
+    for q in [READY_Q, [0.4, -0.2, 0.3, -1.9, 0.2, 2.1, 0.1]] {
+        let alone = d.payload_gravity(&q, &payload);
+        let before = d.gravity(&q);
+        d.set_payload(Some(payload));
+        let after = d.gravity(&q);
+        d.set_payload(None);
+        for i in 0..7 {
+            assert!(
+                (after[i] - before[i] - alone[i]).abs() < 1e-9,
+                "{i}: {alone:?}"
+            );
+        }
+    }
+}
+
+#[test]
 fn unsupported_urdfs_are_named() {
     let e = ArmChain::from_urdf_str(PANDA_URDF, "panda_link5").unwrap_err();
     assert!(matches!(e, ModelError::JointCount { found: 5, .. }), "{e}");

@@ -86,8 +86,8 @@ fn grasp_approaches_in_a_straight_line_closes_lifts_and_goes_home() {
     );
     let task = p.grasp(&home, &grasp, 0.05, 60.0).unwrap();
     let segments = task.segments();
-    // Open, to the pre-grasp, wait for the fingers, approach, close, check, lift, home.
-    assert_eq!(segments.len(), 8);
+    // Open, to the pre-grasp, wait for the fingers, approach, close, check, lift, weigh, home.
+    assert_eq!(segments.len(), 9);
     assert!(matches!(
         segments[0],
         Segment::Gripper {
@@ -130,6 +130,11 @@ fn grasp_approaches_in_a_straight_line_closes_lifts_and_goes_home() {
             .norm()
             < 1e-4
     );
+    assert!(matches!(
+        segments[7],
+        Segment::IdentifyLoad { q, settle_s, window_s }
+            if q == lift.goal() && settle_s > 0.0 && window_s > 0.0
+    ));
     let end = task.sample(task.duration_s() + 0.1);
     assert!(
         end.done

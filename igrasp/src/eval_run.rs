@@ -19,6 +19,24 @@ use std::time::{Duration, Instant};
 /// The controller's arm-lost time-out in lockstep trials, ms (the most configuration allows).
 pub const LOCKSTEP_ARM_LOST_TIMEOUT_MS: u32 = 100;
 
+/// Writes `config` to `file` for a run's processes. With a `lockstep` arm, whose time stands
+/// still while the machine deschedules it (or while a physics step with many contacts takes
+/// long): a pause of the simulation, not a robot gone silent, so the controller's watchdog gets
+/// its configurable maximum.
+pub fn write_run_config(
+    config: &mut Config,
+    lockstep: bool,
+    file: &std::path::Path,
+) -> std::io::Result<()> {
+    if lockstep {
+        config.controller.arm_lost_timeout_ms = LOCKSTEP_ARM_LOST_TIMEOUT_MS;
+    }
+    if let Some(dir) = file.parent() {
+        std::fs::create_dir_all(dir)?;
+    }
+    std::fs::write(file, config.to_toml())
+}
+
 /// How a trial runs.
 #[derive(Debug, Clone)]
 pub struct TrialOptions {
@@ -103,15 +121,9 @@ pub fn run_trial(
     config.ipc.prefix = prefix.to_owned();
     // Each trial's user and camera noise get their own seed; every process reads this file.
     config.sim.seed = options.seed.wrapping_add(configuration.scene_seed);
-    if options.lockstep {
-        // The lockstep arm's time stands still while the machine deschedules it: a pause of
-        // the simulation, not a robot gone silent. The watchdog gets its configurable maximum.
-        config.controller.arm_lost_timeout_ms = LOCKSTEP_ARM_LOST_TIMEOUT_MS;
-    }
     let dir = std::env::temp_dir().join(format!("igrasp_eval_{prefix}"));
     let config_file = dir.join("config.toml");
-    std::fs::create_dir_all(&dir)
-        .and_then(|()| std::fs::write(&config_file, config.to_toml()))
+    write_run_config(&mut config, options.lockstep, &config_file)
         .map_err(|e| TrialError::Scene(format!("{}: {e}", config_file.display())))?;
     let catalog = sim::Catalog::builtin().map_err(|e| TrialError::Scene(e.to_string()))?;
     let scene = configuration

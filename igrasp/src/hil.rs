@@ -284,9 +284,39 @@ fn drive(
         out.grasps.push(json!({
             "object": name, "id": g.id, "width_m": g.width_m,
             "status": o.why(), "grasped": o.done(), "lifted_m": lift, "ok": ok,
+            "request_id": o.status.request_id,
+            "held_error_rad": held_error_rad(&o.after),
         }));
     }
     Ok(out)
+}
+
+/// The largest joint error from the setpoint, rad, in `state`: after a grasp, the sag under
+/// the object (none once the arm compensates its weight).
+fn held_error_rad(state: &shm_types::ControllerState) -> f64 {
+    (0..7)
+        .map(|i| (state.q_rad[i] - state.q_desired_rad[i]).abs())
+        .fold(0.0, f64::max)
+}
+
+/// Adds to each grasp the object's mass in the world (`mass_kg`, from the arm's report) and the
+/// load the controller identified in the hand after the lift (`identified_kg`; null when none).
+fn weigh_grasps(grasps: &mut [Value], arm: &Value, controller: &Value) {
+    let empty = Vec::new();
+    let masses = arm["object_masses_kg"].as_array().unwrap_or(&empty);
+    let loads = controller["loads_identified"].as_array().unwrap_or(&empty);
+    for g in grasps {
+        let mass = masses
+            .iter()
+            .find(|m| m[0] == g["id"])
+            .map(|m| m[1].clone());
+        let identified = loads
+            .iter()
+            .find(|l| l["request_id"] == g["request_id"])
+            .map(|l| l["mass_kg"].clone());
+        g["mass_kg"] = mass.unwrap_or(Value::Null);
+        g["identified_kg"] = identified.unwrap_or(Value::Null);
+    }
 }
 
 fn read_report(path: &Path) -> Result<Value, HilError> {
@@ -302,8 +332,9 @@ pub fn run(options: &HilOptions) -> Result<HilReport, HilError> {
     let scene = load_scene(options)?;
     let mut rng = ChaCha8Rng::seed_from_u64(options.seed);
     let dir = std::env::temp_dir().join(format!("igrasp_hil_{}", std::process::id()));
-    std::fs::create_dir_all(&dir)
-        .map_err(|e| HilError::Report(format!("{}: {e}", dir.display())))?;
+    let config_file = dir.join("config.toml");
+    crate::eval_run::write_run_config(&mut config, options.lockstep, &config_file)
+        .map_err(|e| HilError::Report(format!("{}: {e}", config_file.display())))?;
     let (arm_report, controller_report) = (dir.join("arm.json"), dir.join("controller.json"));
     let mut arm_args = vec!["--report".to_string(), arm_report.display().to_string()];
     match &options.scene {
@@ -329,7 +360,7 @@ pub fn run(options: &HilOptions) -> Result<HilReport, HilError> {
     let supervision = SupervisorConfig {
         extra_args: vec![("arm", arm_args), ("controller", controller_args)],
         env: vec![(IPC_PREFIX_ENV, config.ipc.prefix.clone())],
-        ..SupervisorConfig::new(options.bin_dir.clone(), options.config_file.clone())
+        ..SupervisorConfig::new(options.bin_dir.clone(), Some(config_file.clone()))
     };
     let (stop, died) = (AtomicBool::new(false), AtomicBool::new(false));
     let started = Instant::now();
@@ -374,6 +405,8 @@ pub fn run(options: &HilOptions) -> Result<HilReport, HilError> {
             .unwrap_or(f64::NAN)
     };
     let reflexes = arm["reflexes"].as_u64().unwrap_or(u64::MAX);
+    let mut grasps = driven.grasps;
+    weigh_grasps(&mut grasps, &arm, &controller);
     let json = json!({
         "cycles": arm["cycles"],
         "lost_commands": arm["lost_commands"],
@@ -392,7 +425,7 @@ pub fn run(options: &HilOptions) -> Result<HilReport, HilError> {
         "point_failures": driven.point_failures.iter().take(5).collect::<Vec<_>>(),
         "point_failure_count": driven.point_failures.len(),
         "grasp_ok": driven.grasp_ok,
-        "grasps": driven.grasps,
+        "grasps": grasps,
         "reflexes": reflexes,
         "arm_flags": arm["flags"],
         "overruns": arm["overruns"],

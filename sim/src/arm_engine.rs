@@ -97,6 +97,15 @@ impl ArmEngine {
         }
     }
 
+    /// The scene objects' masses, ground-truth id and kg (none in the model engine, whose
+    /// objects are obstacles without mass).
+    pub fn object_masses_kg(&self) -> Vec<(u32, f64)> {
+        match self {
+            ArmEngine::Rapier(a) => a.object_masses_kg().collect(),
+            ArmEngine::Model(_) => Vec::new(),
+        }
+    }
+
     /// The scene objects' poses (none in the model engine, whose objects never move).
     pub fn object_poses(&self, out: &mut Vec<ObjectPose>) {
         out.clear();

@@ -215,6 +215,7 @@ impl ArmRun {
             "reflexes": c.reflexes,
             "flags": arm.flags(),
             "overruns": self.overruns,
+            "object_masses_kg": arm.engine().object_masses_kg(),
             "latency": self.latency.summary_json(),
             "latency_histogram_10us": self.latency.buckets(10_000)
                 .into_iter()

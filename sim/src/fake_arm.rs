@@ -64,8 +64,10 @@ pub enum FakeArmError {
 pub struct FakeArm {
     engine: ArmEngine,
     hand: FrankaHand,
-    /// Torques applied, Nm.
+    /// Torques the controller commands, Nm.
     tau: [f64; N_JOINTS],
+    /// Torques the robot adds for its configured load, Nm (see [`FakeArm::carry`]).
+    carried: [f64; N_JOINTS],
     /// Link-side torques over the last cycle (applied minus friction), Nm.
     tau_link: [f64; N_JOINTS],
     seq: u64,
@@ -128,6 +130,7 @@ impl FakeArm {
             engine,
             hand: FrankaHand::new(width),
             tau: [0.0; N_JOINTS],
+            carried: [0.0; N_JOINTS],
             tau_link: [0.0; N_JOINTS],
             seq: 0,
             mode: ArmMode::Idle,
@@ -188,6 +191,12 @@ impl FakeArm {
         }
     }
 
+    /// Torques (Nm) the robot adds to the controller's while it controls: the gravity of the
+    /// load it was told of (what a Panda does after `set_load`). Zero by default.
+    pub fn carry(&mut self, tau_nm: [f64; N_JOINTS]) {
+        self.carried = tau_nm;
+    }
+
     /// The controller ended its motion: the brakes hold the arm until the next command.
     pub fn release(&mut self) {
         if self.mode == ArmMode::Controlled {
@@ -231,8 +240,9 @@ impl FakeArm {
         self.hand.step(&mut self.engine, dt_s);
         if self.mode == ArmMode::Controlled {
             let f = friction::torques(&self.engine.dq());
-            self.tau_link = core::array::from_fn(|i| self.tau[i] - f[i]);
-            if !self.engine.step(&self.tau, dt_s) {
+            let applied: [f64; N_JOINTS] = core::array::from_fn(|i| self.tau[i] + self.carried[i]);
+            self.tau_link = core::array::from_fn(|i| applied[i] - f[i]);
+            if !self.engine.step(&applied, dt_s) {
                 self.brake(error_flags::JOINT_VELOCITY_LIMIT);
             }
             self.check_reflexes();

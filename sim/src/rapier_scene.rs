@@ -158,6 +158,13 @@ impl RapierArm {
         self.world.bodies.get(h).map(|b| f64::from(b.mass()))
     }
 
+    /// The scene objects' masses, in the scene's order: ground-truth id and kg.
+    pub fn object_masses_kg(&self) -> impl Iterator<Item = (u32, f64)> + '_ {
+        self.objects
+            .iter()
+            .filter_map(|&(id, h)| Some((id, self.body_mass_kg(h)?)))
+    }
+
     /// The scene objects' current poses, in the scene's order.
     pub fn object_poses(&self) -> impl Iterator<Item = ObjectPose> + '_ {
         self.objects.iter().filter_map(|&(id, h)| {

@@ -131,6 +131,39 @@ fn grasping(backend: &str) {
         assert_eq!(g["grasped"], true, "{g}");
         let lift = g["lifted_m"].as_f64().unwrap();
         assert!(lift >= 0.10, "{g}");
+        // The controller weighed it in the hand (the world knows its mass; the controller
+        // does not).
+        let (mass, identified) = (
+            g["mass_kg"].as_f64().unwrap(),
+            g["identified_kg"].as_f64().unwrap(),
+        );
+        assert!((identified - mass).abs() <= 0.1 * mass, "{g}");
+    }
+    if backend == "fci" {
+        // Each load reached the robot, and each opening of the hand took it back: the set-up's
+        // configured load, then every object's load and its release in turn.
+        let configured = igrasp_config::Config::defaults()
+            .unwrap()
+            .controller
+            .fci
+            .load_mass_kg;
+        let mut expected = vec![configured];
+        for (k, g) in grasps.iter().enumerate() {
+            if k > 0 {
+                expected.push(configured);
+            }
+            expected.push(configured + g["identified_kg"].as_f64().unwrap());
+        }
+        let loads: Vec<f64> = r["fci"]["loads_kg"]
+            .as_array()
+            .unwrap()
+            .iter()
+            .map(|v| v.as_f64().unwrap())
+            .collect();
+        assert_eq!(loads.len(), expected.len(), "{r}");
+        for (got, want) in loads.iter().zip(&expected) {
+            assert!((got - want).abs() < 1e-9, "{loads:?} against {expected:?}");
+        }
     }
     assert_eq!(r["grasp_ok"], true);
     assert_eq!(r["reflexes"], 0, "{r}");

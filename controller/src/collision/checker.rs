@@ -293,7 +293,8 @@ impl CollisionChecker {
             }
             Segment::Gripper { q, .. }
             | Segment::AwaitOpen { q, .. }
-            | Segment::CheckGrasp { q, .. } => self.check(q, obstacles),
+            | Segment::CheckGrasp { q, .. }
+            | Segment::IdentifyLoad { q, .. } => self.check(q, obstacles),
         }
     }
 

@@ -17,7 +17,7 @@
 use super::callback_link::CallbackLink;
 use super::gripper::HandShared;
 use super::robot_errors::RobotErrorNames;
-use super::setup::{connect, set_up};
+use super::setup::{connect, flange_to_tcp, send_load, set_up};
 use super::state_bridge::{HandReading, arm_state_of};
 use crate::model::{ArmDynamics, ModelError, Payload, panda};
 use crate::realtime::{self, RealtimeError};
@@ -193,17 +193,14 @@ impl<'q> CallbackStep<'q> {
     ) -> Result<Self, ModelError> {
         let mut model = ArmDynamics::new(panda()?);
         if fci.load_mass_kg > 0.0 {
-            // Flange to TCP: 0.1034 m along z, turned -45 degrees about it.
-            let c = fci.load_com_in_flange_m;
-            let in_tcp = nalgebra::Rotation3::from_axis_angle(
-                &nalgebra::Vector3::z_axis(),
-                core::f64::consts::FRAC_PI_4,
-            ) * nalgebra::Vector3::new(c[0], c[1], c[2] - 0.1034);
             model.set_payload(Some(Payload {
                 mass: fci.load_mass_kg,
-                com_in_tcp: in_tcp,
+                com_in_tcp: flange_to_tcp(fci.load_com_in_flange_m),
             }));
         }
+        // The robot compensates the load in the hand once it is told of it.
+        let mut machine = machine;
+        machine.set_arm_takes_loads(true);
         Ok(Self {
             thread: ControlThread::new(machine, ends),
             link: CallbackLink::default(),
@@ -274,7 +271,10 @@ impl<'q> CallbackStep<'q> {
             self.at_rest = 0;
         }
         let abandoned = command.is_none() && !self.thread.machine().has_setpoint();
+        // The robot takes a new load only between motions.
+        let new_load = self.thread.machine().load().pending().is_some();
         let hand_over = abandoned
+            || new_load
             || self.uncommanded > MAX_UNCOMMANDED_CYCLES
             || (!running && (self.at_rest >= REST_CYCLES || self.ending > EXIT_GRACE_CYCLES));
         if hand_over {
@@ -357,9 +357,9 @@ impl FciLoop<'_, '_> {
         }
     }
 
-    /// Reads states until the state machine commands the arm and the robot is idle, set up and
-    /// ready for a motion (true), or the thread is to end (false). Carries out a requested
-    /// recovery.
+    /// Reads states until the state machine commands the arm and the robot is idle, set up,
+    /// told of the load in the hand and ready for a motion (true), or the thread is to end
+    /// (false). Carries out a requested recovery.
     fn read_until_commanded(
         &mut self,
         robot: &Robot,
@@ -381,20 +381,32 @@ impl FciLoop<'_, '_> {
         Ok(false)
     }
 
-    /// Sets the robot up if it has not been since it was connected; a refusal is latched as
-    /// an abort (the state machine faults and waits for `Recover`, after which it is tried
-    /// again).
+    /// Sets the robot up if it has not been since it was connected, or tells it of a new load
+    /// in the hand; a refusal is latched as an abort (the state machine faults and waits for
+    /// `Recover`, after which it is tried again).
     fn set_up(&mut self, robot: &Robot, config: &ControllerConfig) -> FrankaResult<bool> {
-        if !self.set_up_pending {
+        let load = *self.step.thread.machine().load();
+        let held = load.held();
+        let result = if self.set_up_pending {
+            set_up(robot, config, held.as_ref())
+        } else if load.pending().is_some() {
+            tracing::info!(
+                mass_kg = held.map_or(0.0, |p| p.mass),
+                "telling the robot the load in the hand"
+            );
+            send_load(robot, &config.fci, held.as_ref())
+        } else {
             return Ok(true);
-        }
-        let result = set_up(robot, config);
+        };
         // The states the set-up kept this thread from reading are no loss: the robot held the
         // arm.
         self.step.thread.rebase();
         match result {
             Ok(()) => {
                 self.set_up_pending = false;
+                if let Some(change) = load.pending() {
+                    self.step.thread.load_taken(change.generation);
+                }
                 Ok(true)
             }
             Err(FrankaError::Command(e)) => {

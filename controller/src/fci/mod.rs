@@ -33,5 +33,7 @@ mod state_bridge;
 pub use callback_link::CallbackLink;
 pub use control::{CallbackStep, FciError, audit_realtime, run_fci_control_thread};
 pub use gripper::{FciGripper, HandShared};
-pub use setup::{connect, set_up};
+pub use setup::{
+    RobotLoad, TCP_IN_FLANGE_M, connect, flange_to_tcp, send_load, set_up, tcp_to_flange,
+};
 pub use state_bridge::{HandReading, arm_state_of};

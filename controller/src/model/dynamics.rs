@@ -125,6 +125,21 @@ impl ArmDynamics {
         self.rnea(q, &[0.0; DOF], &[0.0; DOF], true)
     }
 
+    /// The torques (Nm) that hold `payload` against gravity at `q` (rad), as if it were a point
+    /// mass at its centre of mass: `J_com^T (-m g)`. What [`ArmDynamics::set_payload`] adds to
+    /// [`ArmDynamics::gravity`], at a fraction of a Newton-Euler pass. Allocation-free.
+    pub fn payload_gravity(&self, q: &[f64; DOF], payload: &Payload) -> [f64; DOF] {
+        let frames = self.chain.forward(q);
+        let com = frames.tcp * nalgebra::Point3::from(payload.com_in_tcp);
+        let weight = -self.gravity * payload.mass;
+        core::array::from_fn(|i| {
+            let link = &frames.links[i];
+            let axis = link.rotation * self.chain.joints[i].axis.into_inner();
+            axis.cross(&(com.coords - link.translation.vector))
+                .dot(&weight)
+        })
+    }
+
     /// Coriolis and centrifugal torques c(q, dq), Nm.
     pub fn coriolis(&self, q: &[f64; DOF], dq: &[f64; DOF]) -> [f64; DOF] {
         self.rnea(q, dq, &[0.0; DOF], false)

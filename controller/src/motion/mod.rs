@@ -14,6 +14,7 @@ pub use cartesian_path::{CartesianLimits, CartesianPath};
 pub use joint_trajectory::{JointLimits, JointSample, JointTrajectory, PlanError};
 pub use stop_profile::StopProfile;
 pub use task::{
-    GRASP_EPSILON_M, GRIPPER_TIME_S, GripperMove, LIFT_M, OPEN_CLEARANCE_M, POINT_HEIGHT_M,
-    PRE_GRASP_M, Segment, Task, TaskPlanner, TaskSample, grasp_epsilon_inner_m, pointing_down,
+    GRASP_EPSILON_M, GRIPPER_TIME_S, GripperMove, LIFT_M, LOAD_SETTLE_S, LOAD_WINDOW_S,
+    OPEN_CLEARANCE_M, POINT_HEIGHT_M, PRE_GRASP_M, Segment, Task, TaskPlanner, TaskSample,
+    grasp_epsilon_inner_m, pointing_down,
 };

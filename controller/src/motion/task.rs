@@ -3,8 +3,8 @@
 //! `point_at(centre)`: TCP 0.15 m above the object centre, pointing down, held.
 //! `grasp(pose, width)`: open the gripper, joint move to the pre-grasp 0.10 m back along the
 //! approach axis (the TCP z axis), wait there until the fingers are open, straight-line approach,
-//! close the gripper, check the grasp, straight-line lift 0.15 m, joint move to the drop (home)
-//! pose. The controller's state machine steps through the segments; only the timed ones move
+//! close the gripper, check the grasp, straight-line lift 0.15 m, hold still while the object's
+//! weight is identified, joint move to the drop (home) pose. The controller's state machine steps through the segments; only the timed ones move
 //! the arm, and every boundary between segments is a rest point.
 
 use super::cartesian_path::{CartesianLimits, CartesianPath};
@@ -34,6 +34,11 @@ pub const APPROACH_ACCELERATION_M_PER_S2: f64 = 0.5;
 /// to a centimetre wide (an apple of 59.3 mm was seen as 67.3 mm), and an empty grasp still
 /// closes far outside it.
 pub const GRASP_EPSILON_M: f64 = 0.015;
+/// How long the arm holds still after the lift before the torques count towards the object's
+/// weight, s: the lift's deceleration and the object's swing die out.
+pub const LOAD_SETTLE_S: f64 = 0.25;
+/// How long the holding torques are averaged, s.
+pub const LOAD_WINDOW_S: f64 = 0.25;
 
 /// The tolerance below the commanded width: [`GRASP_EPSILON_M`], but at most half the width, so
 /// fingers closed on nothing never pass for a grasp of a thin object.
@@ -91,6 +96,16 @@ pub enum Segment {
         /// Tolerance above, m.
         epsilon_outer_m: f64,
     },
+    /// Hold still for `settle_s`, then average the joint torques for `window_s`: the load in
+    /// the hand is the point mass at the TCP they hold (skipped after a missed grasp).
+    IdentifyLoad {
+        /// Hold configuration, rad.
+        q: [f64; DOF],
+        /// Time before the torques count, s.
+        settle_s: f64,
+        /// Time they are averaged over, s.
+        window_s: f64,
+    },
 }
 
 impl Segment {
@@ -100,6 +115,9 @@ impl Segment {
             Segment::Joint(j) => j.duration_s(),
             Segment::Line(l) => l.duration_s(),
             Segment::Gripper { duration_s, .. } => *duration_s,
+            Segment::IdentifyLoad {
+                settle_s, window_s, ..
+            } => settle_s + window_s,
             Segment::AwaitOpen { .. } | Segment::CheckGrasp { .. } => 0.0,
         }
     }
@@ -111,7 +129,8 @@ impl Segment {
             Segment::Line(l) => l.sample(t),
             Segment::Gripper { q, .. }
             | Segment::AwaitOpen { q, .. }
-            | Segment::CheckGrasp { q, .. } => JointSample {
+            | Segment::CheckGrasp { q, .. }
+            | Segment::IdentifyLoad { q, .. } => JointSample {
                 q: *q,
                 dq: [0.0; DOF],
                 ddq: [0.0; DOF],
@@ -131,7 +150,8 @@ impl Segment {
             Segment::Line(l) => l.goal(),
             Segment::Gripper { q, .. }
             | Segment::AwaitOpen { q, .. }
-            | Segment::CheckGrasp { q, .. } => *q,
+            | Segment::CheckGrasp { q, .. }
+            | Segment::IdentifyLoad { q, .. } => *q,
         }
     }
 }
@@ -253,7 +273,8 @@ impl TaskPlanner<'_> {
             self.dt_s,
             &self.ik,
         )?;
-        let drop = JointTrajectory::plan(&lift.goal(), &self.home, &self.joints)?;
+        let q_lifted = lift.goal();
+        let drop = JointTrajectory::plan(&q_lifted, &self.home, &self.joints)?;
         Ok(Task::new(vec![
             // Opens while the arm moves to the pre-grasp; the approach waits for it.
             Segment::Gripper {
@@ -279,6 +300,11 @@ impl TaskPlanner<'_> {
                 epsilon_outer_m: GRASP_EPSILON_M,
             },
             Segment::Line(lift),
+            Segment::IdentifyLoad {
+                q: q_lifted,
+                settle_s: LOAD_SETTLE_S,
+                window_s: LOAD_WINDOW_S,
+            },
             Segment::Joint(drop),
         ]))
     }

@@ -267,6 +267,11 @@ impl<'q> ControlThread<'q> {
         self.machine.rebase();
     }
 
+    /// See [`ControlStateMachine::load_taken`].
+    pub fn load_taken(&mut self, generation: u64) {
+        self.machine.load_taken(generation);
+    }
+
     /// The state machine (for tests and the final report).
     pub fn machine(&self) -> &ControlStateMachine {
         &self.machine

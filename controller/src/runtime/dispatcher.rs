@@ -11,7 +11,9 @@
 use crate::model::DOF;
 use crate::motion::GRASP_EPSILON_M;
 use crate::planning::PlanFailure;
-use crate::state_machine::{Command, Event, FaultRecord, Motion, Outcome, Refusal, Snapshot};
+use crate::state_machine::{
+    Command, Event, FaultRecord, LOAD_TAKE_TIMEOUT_S, Motion, Outcome, Refusal, Snapshot,
+};
 use shm_types::{
     ArmRecovery, ControllerMode, FailureReason, GripperCommand, LatencyTrail, MotionKind,
     MotionRequest, MotionState, MotionStatus, Stage, StopRequest, Text, monotonic_now_ns,
@@ -72,6 +74,21 @@ pub struct Dispatcher {
     epoch: u64,
     next_gripper_id: u64,
     next_recovery_id: u64,
+    /// Every load identified in the hand since start, for the report.
+    loads: Vec<IdentifiedLoad>,
+}
+
+/// A load identified in the hand after a grasp's lift.
+#[derive(Debug, Clone, Copy, PartialEq, serde::Serialize)]
+pub struct IdentifiedLoad {
+    /// The grasp's request.
+    pub request_id: u64,
+    /// Mass, kg.
+    pub mass_kg: f64,
+    /// The largest joint torque a point mass at the TCP does not explain, Nm.
+    pub residual_nm: f64,
+    /// Whether it was held as the load (false: noise, or beyond the rated payload).
+    pub held: bool,
 }
 
 fn status(
@@ -127,6 +144,13 @@ pub fn describe(outcome: &Outcome) -> (MotionState, FailureReason, String) {
             FailureReason::ControllerFault,
             format!("the gripper did not open: {width_m:.4} m, the approach needs {needed_m:.4} m"),
         ),
+        Outcome::LoadNotTaken { mass_kg } => (
+            MotionState::Failed,
+            FailureReason::ControllerFault,
+            format!(
+                "the arm did not take the load in the hand ({mass_kg:.3} kg) within {LOAD_TAKE_TIMEOUT_S} s"
+            ),
+        ),
     }
 }
 
@@ -134,6 +158,11 @@ impl Dispatcher {
     /// A dispatcher that knows nothing yet.
     pub fn new() -> Self {
         Self::default()
+    }
+
+    /// Every load identified in the hand since start.
+    pub fn loads_identified(&self) -> &[IdentifiedLoad] {
+        &self.loads
     }
 
     /// The configuration held at rest, if known.
@@ -496,6 +525,19 @@ impl Dispatcher {
                 }
             }
             Event::ModeChanged { .. } => out.push(Output::PublishState),
+            // Telling the arm of a load is the control thread's; here it is only recorded.
+            Event::LoadIdentified {
+                request_id,
+                mass_kg,
+                residual_nm,
+                held,
+            } => self.loads.push(IdentifiedLoad {
+                request_id,
+                mass_kg,
+                residual_nm,
+                held,
+            }),
+            Event::LoadReleased { .. } => {}
         }
         out
     }

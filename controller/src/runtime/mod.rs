@@ -14,6 +14,6 @@ pub use control_thread::{
     ArmLink, COMMAND_QUEUE, ControlCounters, ControlThread, EVENT_QUEUE, IoEnds, Queues,
     RETIRED_QUEUE, RtEnds, SNAPSHOT_EVERY, SNAPSHOT_QUEUE,
 };
-pub use dispatcher::{Dispatcher, Output, TRAIL_CAPACITY, describe};
+pub use dispatcher::{Dispatcher, IdentifiedLoad, Output, TRAIL_CAPACITY, describe};
 pub use report::{controller_state, log_event};
 pub use shm_link::{ControlReport, ControlThreadError, ShmArm, run_control_thread};

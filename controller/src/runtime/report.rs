@@ -47,6 +47,22 @@ pub fn log_event(event: &Event) {
             expected_m,
         } => tracing::warn!(request = request_id, width_m, expected_m, "grasp missed"),
         Event::Recovered { request_id, .. } => tracing::info!(request = request_id, "recovered"),
+        Event::LoadIdentified {
+            request_id,
+            mass_kg,
+            residual_nm,
+            held,
+        } => tracing::info!(
+            request = request_id,
+            mass_kg,
+            residual_nm,
+            held,
+            "load in the hand identified"
+        ),
+        Event::LoadReleased {
+            request_id,
+            mass_kg,
+        } => tracing::info!(request = request_id, mass_kg, "load released"),
         other => tracing::debug!(event = ?other, "control"),
     }
 }

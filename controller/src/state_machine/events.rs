@@ -143,6 +143,12 @@ pub enum Outcome {
         /// Distance needed, m.
         needed_m: f64,
     },
+    /// The arm did not take the new load in the hand in time (over FCI: `set_load` went
+    /// unanswered); the arm holds where the plan stopped.
+    LoadNotTaken {
+        /// The load's mass, kg (0: the load dropped).
+        mass_kg: f64,
+    },
 }
 
 /// Why a command was not taken.
@@ -192,6 +198,25 @@ pub enum Event {
         width_m: f64,
         /// Object width asked for, m.
         expected_m: f64,
+    },
+    /// The load in the hand was identified after the lift.
+    LoadIdentified {
+        /// The request.
+        request_id: u64,
+        /// Its mass, kg.
+        mass_kg: f64,
+        /// The largest joint torque a point mass at the TCP does not explain, Nm.
+        residual_nm: f64,
+        /// Whether it is held as a load from now on (false: lighter than noise, or beyond the
+        /// rated payload).
+        held: bool,
+    },
+    /// The fingers opened: the load they held is dropped.
+    LoadReleased {
+        /// The request.
+        request_id: u64,
+        /// Its mass, kg.
+        mass_kg: f64,
     },
     /// A motion ended; the controller holds `at`.
     Finished {

@@ -4,8 +4,10 @@
 //! Convention (documented on [`shm_types::ArmState::tau_measured`]): the torque a state reports
 //! is the link-side joint torque, gravity excluded, over the cycle that ended at that state. So
 //! the motion of the step from the previous state `k` to this one needs
-//! `M(q_k) (dq_{k+1} - dq_k) / dt + c(q_k, dq_k)`, and anything beyond that came from outside.
+//! `M(q_k) (dq_{k+1} - dq_k) / dt + c(q_k, dq_k)`, plus the torques that hold the load in the
+//! hand (once identified, see [`super::HeldLoad`]), and anything beyond that came from outside.
 
+use super::HeldLoad;
 use crate::model::{ArmDynamics, DOF};
 use shm_types::ArmState;
 
@@ -26,12 +28,13 @@ impl ExternalTorque {
         Self::default()
     }
 
-    /// Updates with `state`, `dt_ns` of robot time after the previous one. Returns the filtered
-    /// estimate (Nm), or `None` when there is no one-cycle step to difference (first state, or a
-    /// gap). Allocation-free.
+    /// Updates with `state`, `dt_ns` of robot time after the previous one, the hand holding
+    /// `load`. Returns the filtered estimate (Nm), or `None` when there is no one-cycle step to
+    /// difference (first state, or a gap). Allocation-free.
     pub fn update(
         &mut self,
         model: &ArmDynamics,
+        load: &HeldLoad,
         state: &ArmState,
         dt_ns: u64,
         period_ns: u64,
@@ -43,7 +46,9 @@ impl ExternalTorque {
         }
         let dt = dt_ns as f64 * 1e-9;
         let ddq: [f64; DOF] = core::array::from_fn(|i| (state.dq[i] - dq[i]) / dt);
-        let expected = model.rnea(&q, &dq, &ddq, false);
+        let motion = model.rnea(&q, &dq, &ddq, false);
+        let holding = load.gravity(model, &q);
+        let expected: [f64; DOF] = core::array::from_fn(|i| motion[i] + holding[i]);
         let wc_dt = std::f64::consts::TAU * CUTOFF_HZ * dt;
         let alpha = wc_dt / (1.0 + wc_dt);
         for i in 0..DOF {
@@ -51,6 +56,11 @@ impl ExternalTorque {
             self.filtered[i] += alpha * (raw - self.filtered[i]);
         }
         Some(self.filtered)
+    }
+
+    /// The last filtered estimate, Nm (zero before the first).
+    pub fn latest(&self) -> [f64; DOF] {
+        self.filtered
     }
 
     /// Forgets the history (the arm was not controlled, or the stream restarted).

@@ -27,12 +27,16 @@ mod continuity;
 mod events;
 mod external_torque;
 mod faults;
+mod held_load;
 mod running;
 mod stopping;
 
 pub use continuity::{Continuity, StateContinuity};
 pub use events::{Command, Event, Events, FaultRecord, Motion, Outcome, Refusal, Snapshot};
 pub use external_torque::ExternalTorque;
+pub use held_load::{
+    HeldLoad, LOAD_TAKE_TIMEOUT_S, LoadChange, LoadEstimate, MAX_LOAD_KG, MIN_LOAD_KG, identify,
+};
 pub use running::{OPEN_TIMEOUT_S, SETTLE_TIMEOUT_S, SETTLE_TOLERANCE_RAD};
 
 /// While the fingers close on an object (and the grasp is checked) the external-torque
@@ -147,6 +151,7 @@ pub struct ControlStateMachine {
     observed_dt_ns: Option<u64>,
     desired: JointSample,
     retired: heapless::Vec<Motion, 4>,
+    load: HeldLoad,
 }
 
 fn rest(q: [f64; DOF]) -> JointSample {
@@ -213,7 +218,31 @@ impl ControlStateMachine {
             observed_dt_ns: None,
             desired: rest([0.0; DOF]),
             retired: heapless::Vec::new(),
+            load: HeldLoad::new(false),
         }
+    }
+
+    /// Tells the machine that the arm compensates loads itself and must be told of each new
+    /// one (a Panda over FCI): a plan then waits at the next rest point after a change until
+    /// [`ControlStateMachine::load_taken`]. Set before the first motion.
+    pub fn set_arm_takes_loads(&mut self, takes: bool) {
+        self.load = HeldLoad::new(takes);
+    }
+
+    /// What the hand holds, and whether the arm has been told.
+    pub fn load(&self) -> &HeldLoad {
+        &self.load
+    }
+
+    /// The external torque estimated last, Nm per joint: what the arm measures beyond the
+    /// motion and the load in the hand.
+    pub fn external_torque_nm(&self) -> [f64; DOF] {
+        self.observer.latest()
+    }
+
+    /// The arm has taken the load change counted `generation`.
+    pub fn load_taken(&mut self, generation: u64) {
+        self.load.taken(generation);
     }
 
     /// The mode.
@@ -513,9 +542,9 @@ impl ControlStateMachine {
         let Some(dt_ns) = self.observed_dt_ns.take() else {
             return;
         };
-        let external = self
-            .observer
-            .update(&self.model, state, dt_ns, CONTROL_PERIOD_NS);
+        let external =
+            self.observer
+                .update(&self.model, &self.load, state, dt_ns, CONTROL_PERIOD_NS);
         if self.fault.is_some() || self.setpoint.is_none() {
             return;
         }
@@ -546,7 +575,11 @@ impl ControlStateMachine {
         let sample = match self.setpoint.as_mut()? {
             Setpoint::Hold(q) => rest(*q),
             Setpoint::Plan(r) => {
-                let (sample, outcome) = r.advance(dt_s, state, events);
+                let cx = running::Context {
+                    model: &self.model,
+                    load: &mut self.load,
+                };
+                let (sample, outcome) = r.advance(dt_s, state, cx, events);
                 if let Some(outcome) = outcome {
                     let request_id = r.request_id();
                     let at = sample.q;

@@ -1,8 +1,10 @@
 //! Executing one motion: stepping through its segments at the arm's pace, firing each
-//! segment's gripper action once, waiting where a segment waits, and deciding how it ended.
+//! segment's gripper action once, waiting where a segment waits (for the fingers, or for the
+//! arm to take a new load), and deciding how it ended.
 
 use super::events::{Event, Events, Motion, Outcome};
-use crate::model::DOF;
+use super::held_load::{HeldLoad, LOAD_TAKE_TIMEOUT_S, LoadIdentification};
+use crate::model::{ArmDynamics, DOF};
 use crate::motion::{GripperMove, JointSample, Segment};
 use shm_types::{ArmState, GripperAction};
 
@@ -44,6 +46,18 @@ pub(crate) struct Running {
     /// Per-joint settle tolerance at the end, rad: looser for a grasp, whose end carries the
     /// object (decided once, from the plan).
     settle_tolerance_rad: &'static [f64; DOF],
+    /// The holding torques of an [`Segment::IdentifyLoad`].
+    identification: LoadIdentification,
+    /// How long the plan has waited for the arm to take a new load, s.
+    load_wait_s: f64,
+}
+
+/// What a running motion reads and changes beside the arm's state.
+pub(crate) struct Context<'a> {
+    /// The arm's model (to identify a load).
+    pub(crate) model: &'a ArmDynamics,
+    /// What the hand holds.
+    pub(crate) load: &'a mut HeldLoad,
 }
 
 fn at_rest(q: [f64; DOF]) -> JointSample {
@@ -75,6 +89,8 @@ impl Running {
             settle_s: 0.0,
             missed: None,
             fingers_moving: false,
+            identification: LoadIdentification::default(),
+            load_wait_s: 0.0,
         }
     }
 
@@ -109,6 +125,7 @@ impl Running {
         &mut self,
         dt_s: f64,
         arm: &ArmState,
+        mut cx: Context<'_>,
         events: &mut Events,
     ) -> (JointSample, Option<Outcome>) {
         let mut remaining = dt_s;
@@ -117,13 +134,24 @@ impl Running {
                 return self.settle(remaining, arm);
             };
             if !self.entered {
+                // Every segment starts at rest: where an arm that compensates loads is told
+                // of a new one before it moves on.
+                if let Some(change) = cx.load.pending() {
+                    self.load_wait_s += remaining;
+                    let outcome =
+                        (self.load_wait_s > LOAD_TAKE_TIMEOUT_S).then_some(Outcome::LoadNotTaken {
+                            mass_kg: change.load.map_or(0.0, |p| p.mass),
+                        });
+                    return (at_rest(segment.start()), outcome);
+                }
+                self.load_wait_s = 0.0;
                 self.entered = true;
                 match segment {
                     Segment::Gripper { .. } => self.fingers_moving = true,
                     Segment::CheckGrasp { .. } => self.fingers_moving = false,
                     _ => {}
                 }
-                if let Some(missed) = enter(segment, self.motion.request_id, arm, events) {
+                if let Some(missed) = enter(segment, self.motion.request_id, arm, cx.load, events) {
                     self.missed = Some(missed);
                 }
             }
@@ -144,16 +172,43 @@ impl Running {
                 }
             } else {
                 let d = segment.duration_s();
+                if let Segment::IdentifyLoad { settle_s, .. } = segment
+                    && self.t_s + remaining >= *settle_s
+                {
+                    self.identification.add(&arm.tau_measured);
+                }
                 if self.t_s + remaining < d {
                     self.t_s += remaining;
                     return (segment.sample(self.t_s), None);
                 }
                 remaining -= d - self.t_s;
+                if let Segment::IdentifyLoad { q, .. } = *segment {
+                    self.weigh(&q, &mut cx, events);
+                }
             }
             self.segment += 1;
             self.t_s = 0.0;
             self.entered = false;
         }
+    }
+
+    /// The end of an [`Segment::IdentifyLoad`] at `q`: the load the averaged torques hold is
+    /// held from now on (nothing after a missed grasp: the fingers were opened).
+    fn weigh(&mut self, q: &[f64; DOF], cx: &mut Context<'_>, events: &mut Events) {
+        if self.missed.is_some() {
+            return;
+        }
+        let Some(estimate) = self.identification.estimate(cx.model, q) else {
+            return;
+        };
+        let load = estimate.load();
+        let _ = events.push(Event::LoadIdentified {
+            request_id: self.motion.request_id,
+            mass_kg: estimate.mass_kg,
+            residual_nm: estimate.residual_nm,
+            held: load.is_some(),
+        });
+        cx.load.set(load);
     }
 
     /// After the last segment: hold the goal until the arm has settled there, or time out.
@@ -193,13 +248,17 @@ fn enter(
     segment: &Segment,
     request_id: u64,
     arm: &ArmState,
+    load: &mut HeldLoad,
     events: &mut Events,
 ) -> Option<Outcome> {
     let open = shm_types::motion::MAX_GRIPPER_WIDTH_M;
     match segment {
         Segment::Gripper { command, .. } => {
             let (action, width_m, force_n) = match *command {
-                GripperMove::Open => (GripperAction::Move, open, 0.0),
+                GripperMove::Open => {
+                    release(load, request_id, events);
+                    (GripperAction::Move, open, 0.0)
+                }
                 GripperMove::Grasp { width_m, force_n } => (GripperAction::Grasp, width_m, force_n),
             };
             let _ = events.push(Event::Gripper {
@@ -227,6 +286,7 @@ fn enter(
                 expected_m: *width_m,
             });
             // Let go of whatever the fingers hold, then retreat as planned.
+            release(load, request_id, events);
             let _ = events.push(Event::Gripper {
                 request_id,
                 action: GripperAction::Move,
@@ -239,6 +299,20 @@ fn enter(
                 grasped,
             })
         }
-        Segment::Joint(_) | Segment::Line(_) | Segment::AwaitOpen { .. } => None,
+        Segment::Joint(_)
+        | Segment::Line(_)
+        | Segment::AwaitOpen { .. }
+        | Segment::IdentifyLoad { .. } => None,
+    }
+}
+
+/// The fingers open: whatever they held is no load any more.
+fn release(load: &mut HeldLoad, request_id: u64, events: &mut Events) {
+    if let Some(held) = load.held() {
+        load.set(None);
+        let _ = events.push(Event::LoadReleased {
+            request_id,
+            mass_kg: held.mass,
+        });
     }
 }

@@ -17,6 +17,9 @@ fn config() -> Config {
 struct IdealArm {
     state: ArmState,
     model: ArmDynamics,
+    /// Mass of an object between the fingers, kg: its weight is felt while they grasp it.
+    object_kg: f64,
+    holding: bool,
 }
 
 impl IdealArm {
@@ -30,6 +33,8 @@ impl IdealArm {
                 ..Default::default()
             },
             model: ArmDynamics::new(panda().unwrap()),
+            object_kg: 0.0,
+            holding: false,
         }
     }
 
@@ -39,6 +44,16 @@ impl IdealArm {
         let dt = DT_NS as f64 * 1e-9;
         let ddq: [f64; DOF] = core::array::from_fn(|i| (d.dq[i] - self.state.dq[i]) / dt);
         self.state.tau_measured = self.model.rnea(&self.state.q, &self.state.dq, &ddq, false);
+        if self.holding {
+            let object = crate::model::Payload {
+                mass: self.object_kg,
+                com_in_tcp: nalgebra::Vector3::zeros(),
+            };
+            let weight = self.model.payload_gravity(&self.state.q, &object);
+            for (t, w) in self.state.tau_measured.iter_mut().zip(weight) {
+                *t += w;
+            }
+        }
         self.state.q = d.q;
         self.state.dq = d.dq;
         if let Some(c) = command {
@@ -490,7 +505,7 @@ fn drive_grasp(
     request_id: u64,
     width_m: f64,
     closes: (f64, bool),
-    mut done: impl FnMut(&ControlStateMachine, &[Event]) -> bool,
+    mut done: impl FnMut(&mut ControlStateMachine, &[Event]) -> bool,
 ) {
     arm.state.gripper_width_m = 0.0;
     m.apply(Command::Start(grasp_motion_of(request_id, width_m)));
@@ -506,6 +521,7 @@ fn drive_grasp(
                     GripperAction::Grasp => (closes.0, u8::from(closes.1)),
                     _ => (*width_m, 0),
                 };
+                arm.holding = arm.state.grasped == 1;
             }
         }
         state = arm.follow(m, command.as_ref());
@@ -942,4 +958,179 @@ fn a_plan_from_elsewhere_than_the_rest_of_a_stop_is_refused_not_queued() {
     );
     let events = run(&mut m, &mut arm, 2000);
     assert!(!events.contains(&Event::Started { request_id: 2 }));
+}
+
+/// Drives a grasp of a `kg` object until `done`, returning every event.
+fn grasp_of_mass(
+    m: &mut ControlStateMachine,
+    arm: &mut IdealArm,
+    kg: f64,
+    mut done: impl FnMut(&mut ControlStateMachine, &[Event]) -> bool,
+) -> Vec<Event> {
+    arm.object_kg = kg;
+    let mut all = Vec::new();
+    drive_grasp(m, arm, 21, 0.05, (0.049, true), |m, events| {
+        all.extend_from_slice(events);
+        done(m, events)
+    });
+    all
+}
+
+fn largest_abs(v: &[f64; DOF]) -> f64 {
+    v.iter().fold(0.0, |a, t| a.max(t.abs()))
+}
+
+fn finished(events: &[Event]) -> Option<Outcome> {
+    events.iter().find_map(|e| match e {
+        Event::Finished { outcome, .. } => Some(*outcome),
+        _ => None,
+    })
+}
+
+#[test]
+fn a_lifted_object_is_weighed_and_its_weight_is_no_external_torque_from_then_on() {
+    let (mut m, mut arm) = holding_at_ready();
+    let (mut before, mut after, mut since) = (0.0_f64, 0.0_f64, None::<u32>);
+    let events = grasp_of_mass(&mut m, &mut arm, 1.2, |m, events| {
+        if events
+            .iter()
+            .any(|e| matches!(e, Event::LoadIdentified { .. }))
+        {
+            since = Some(0);
+        }
+        let external = largest_abs(&m.external_torque_nm());
+        match since.as_mut() {
+            None => before = before.max(external),
+            // Past the estimate's low-pass.
+            Some(n) if *n > 100 => after = after.max(external),
+            Some(n) => *n += 1,
+        }
+        finished(events).is_some()
+    });
+    let identified: Vec<_> = events
+        .iter()
+        .filter_map(|e| match e {
+            Event::LoadIdentified {
+                request_id: 21,
+                mass_kg,
+                residual_nm,
+                held: true,
+            } => Some((*mass_kg, *residual_nm)),
+            _ => None,
+        })
+        .collect();
+    assert_eq!(identified.len(), 1, "{events:?}");
+    let (mass, residual) = identified[0];
+    assert!(
+        (mass - 1.2).abs() < 1e-6 && residual < 1e-6,
+        "{mass} kg, {residual} Nm"
+    );
+    assert!((m.load().held().unwrap().mass - mass).abs() < 1e-12);
+    assert_eq!(
+        m.load().pending(),
+        None,
+        "an arm not told of loads takes them at once"
+    );
+    assert!(before > 3.0, "the unidentified weight reads {before} Nm");
+    assert!(after < 0.05, "the identified weight still reads {after} Nm");
+    assert_eq!(finished(&events), Some(Outcome::Done));
+    assert_eq!(faults(&events), []);
+}
+
+#[test]
+fn an_arm_that_takes_loads_is_told_at_a_rest_point_and_the_plan_waits_for_it() {
+    let (mut m, mut arm) = holding_at_ready();
+    m.set_arm_takes_loads(true);
+    let (mut waited, mut held_at, mut moved) = (0, None, false);
+    let events = grasp_of_mass(&mut m, &mut arm, 0.4, |m, events| {
+        if let Some(change) = m.load().pending() {
+            let d = m.desired();
+            moved |= *held_at.get_or_insert(d.q) != d.q || d.dq.iter().any(|v| *v != 0.0);
+            waited += 1;
+            if waited == 500 {
+                assert!((change.load.unwrap().mass - 0.4).abs() < 1e-6);
+                m.load_taken(change.generation);
+            }
+        }
+        finished(events).is_some()
+    });
+    assert_eq!(waited, 500);
+    assert!(!moved, "the plan moved before the arm took the load");
+    assert_eq!(finished(&events), Some(Outcome::Done));
+    assert_eq!(m.load().pending(), None);
+}
+
+#[test]
+fn a_load_the_arm_never_takes_ends_the_motion_where_it_waits() {
+    let (mut m, mut arm) = holding_at_ready();
+    m.set_arm_takes_loads(true);
+    let events = grasp_of_mass(&mut m, &mut arm, 0.4, |_, events| {
+        finished(events).is_some()
+    });
+    match finished(&events) {
+        Some(Outcome::LoadNotTaken { mass_kg }) => assert!((mass_kg - 0.4).abs() < 1e-6),
+        other => panic!("{other:?}"),
+    }
+    assert_eq!(m.mode(), ControllerMode::Holding);
+}
+
+#[test]
+fn opening_the_fingers_drops_the_load_and_the_next_move_waits_until_the_arm_knows() {
+    let (mut m, mut arm) = holding_at_ready();
+    m.set_arm_takes_loads(true);
+    grasp_of_mass(&mut m, &mut arm, 0.4, |m, events| {
+        if let Some(change) = m.load().pending() {
+            m.load_taken(change.generation);
+        }
+        finished(events).is_some()
+    });
+    assert!(m.load().held().is_some());
+    let from = m.desired().q;
+    let mut to = from;
+    to[0] += 0.2;
+    let mut motion = move_to(22, &from, &to);
+    let mut segments = vec![crate::motion::Segment::Gripper {
+        q: from,
+        command: crate::motion::GripperMove::Open,
+        duration_s: 0.0,
+    }];
+    segments.extend_from_slice(motion.task.segments());
+    motion.task = crate::motion::Task::new(segments);
+    m.apply(Command::Start(motion));
+    assert_eq!(m.running(), Some(22));
+    let mut state = arm.state;
+    let (mut all, mut waited) = (Vec::new(), 0);
+    for _ in 0..10_000 {
+        let (command, events) = m.process(&state);
+        all.extend_from_slice(&events);
+        if let Some(change) = m.load().pending() {
+            assert_eq!(change.load, None);
+            assert_eq!(m.desired().q, from, "moved before the arm knew");
+            waited += 1;
+            if waited == 50 {
+                m.load_taken(change.generation);
+            }
+        }
+        state = arm.follow(&m, command.as_ref());
+        if finished(&events).is_some() {
+            break;
+        }
+    }
+    let released: Vec<_> = all
+        .iter()
+        .filter_map(|e| match e {
+            Event::LoadReleased {
+                request_id: 22,
+                mass_kg,
+            } => Some(*mass_kg),
+            _ => None,
+        })
+        .collect();
+    assert!(
+        released.len() == 1 && (released[0] - 0.4).abs() < 1e-6,
+        "{all:?}"
+    );
+    assert_eq!(waited, 50);
+    assert_eq!(m.load().held(), None);
+    assert_eq!(finished(&all), Some(Outcome::Done));
 }

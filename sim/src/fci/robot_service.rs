@@ -72,6 +72,8 @@ pub struct RobotSettings {
     pub joint_stiffness_nm_per_rad: [f64; 7],
     /// The load's mass, kg.
     pub load_mass_kg: f64,
+    /// The load's centre of mass in the flange frame, m.
+    pub load_com_in_flange_m: [f64; 3],
 }
 
 /// What the service counted.
@@ -111,6 +113,7 @@ pub struct RobotService {
     /// Flags of the last reflex (the state's `reflex_reason`).
     reflex_flags: u32,
     settings: RobotSettings,
+    loads_kg: Vec<f64>,
     counters: ServiceCounters,
     datagram: [u8; 512],
 }
@@ -129,6 +132,7 @@ impl RobotService {
             user_stopped: false,
             reflex_flags: 0,
             settings: RobotSettings::default(),
+            loads_kg: Vec::new(),
             counters: ServiceCounters::default(),
             datagram: [0; 512],
         })
@@ -163,6 +167,11 @@ impl RobotService {
     /// What the client set.
     pub fn settings(&self) -> RobotSettings {
         self.settings
+    }
+
+    /// Every load mass set since start, in order, kg.
+    pub fn loads_kg(&self) -> &[f64] {
+        &self.loads_kg
     }
 
     /// What the service counted.
@@ -294,7 +303,11 @@ impl RobotService {
                     command::SET_JOINT_IMPEDANCE => {
                         f64s(0, &mut self.settings.joint_stiffness_nm_per_rad)
                     }
-                    command::SET_LOAD => self.settings.load_mass_kg = f64_at(0),
+                    command::SET_LOAD => {
+                        self.settings.load_mass_kg = f64_at(0);
+                        f64s(8, &mut self.settings.load_com_in_flange_m);
+                        self.loads_kg.push(self.settings.load_mass_kg);
+                    }
                     _ => {}
                 }
                 self.reply(&request, &[0]);

@@ -2,13 +2,18 @@
 //! cycles, and the world published over iceoryx2 as the shared-memory fake arm publishes it
 //! (arm states, the torques received and the object poses: what the camera and the tests
 //! watch). SIGUSR1 presses the user stop, and the next one releases it.
+//!
+//! As a Panda does, the robot adds to the client's torques the gravity of the load it was told
+//! of (`set_load`); the world's own arm and hand weigh nothing (the robot compensates them),
+//! while an object in the hand keeps its weight: told of it, the robot carries it.
 
 use super::gripper_service::GripperService;
 use super::robot_service::{RobotService, RobotSettings, ServiceCounters};
 use super::wire_state::{STATE_BYTES, encode_state};
 use crate::arm_run::{ArmRun, POSES_EVERY, SIGNAL_EVERY, await_answer, log_reflex, publish_poses};
 use crate::fake_arm::FakeArm;
-use controller::model::{ArmDynamics, ModelError, panda};
+use controller::fci::flange_to_tcp;
+use controller::model::{ArmDynamics, DOF, ModelError, Payload, panda};
 use core::convert::Infallible;
 use core::time::Duration;
 use igrasp_config::ArmClock;
@@ -41,6 +46,8 @@ pub struct FciRobotRun {
     pub service: ServiceCounters,
     /// What the client set.
     pub settings: RobotSettings,
+    /// Every load mass the client set, in order, kg.
+    pub loads_kg: Vec<f64>,
 }
 
 impl FciRobotRun {
@@ -58,6 +65,7 @@ impl FciRobotRun {
             "reflex_wrench": self.settings.reflex_wrench,
             "joint_stiffness_nm_per_rad": self.settings.joint_stiffness_nm_per_rad,
             "load_mass_kg": self.settings.load_mass_kg,
+            "loads_kg": self.loads_kg,
         });
         report
     }
@@ -146,6 +154,7 @@ pub fn run(
         if let Some(c) = &command {
             torques.send(*c)?;
         }
+        arm.carry(load_gravity(&model, &robot.settings(), &state.q));
         state = arm.step(command.as_ref());
         if answer.is_some_and(|c| c.motion_finished) && robot.torque_control() {
             robot.finish_motion();
@@ -168,8 +177,21 @@ pub fn run(
         arm: run,
         service: robot.counters(),
         settings: robot.settings(),
+        loads_kg: robot.loads_kg().to_vec(),
     };
     Ok((arm, run))
+}
+
+/// The torques (Nm) with which the robot holds the load it was told of, at `q` (rad).
+fn load_gravity(model: &ArmDynamics, settings: &RobotSettings, q: &[f64; DOF]) -> [f64; DOF] {
+    if settings.load_mass_kg <= 0.0 {
+        return [0.0; DOF];
+    }
+    let load = Payload {
+        mass: settings.load_mass_kg,
+        com_in_tcp: flange_to_tcp(settings.load_com_in_flange_m),
+    };
+    model.payload_gravity(q, &load)
 }
 
 /// Sends `state`, duplicated or held back for one cycle as `faults` asks.

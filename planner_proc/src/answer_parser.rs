@@ -28,6 +28,14 @@ pub enum ParsedAnswer {
     Yes,
     /// No ("nope", "not that one", "wrong").
     No,
+    /// No, and what the target is instead ("no, it's the red one", "no, the one on the left"):
+    /// indices into [`shm_types::COLORS`] and [`shm_types::LOCATIONS`]; at least one is set.
+    NoWithValues {
+        /// Colour index.
+        colour: Option<u8>,
+        /// Location cell index.
+        location: Option<u8>,
+    },
     /// Attribute values heard: index into [`shm_types::COLORS`] and [`shm_types::LOCATIONS`]; at
     /// least one is set.
     Values {
@@ -128,9 +136,17 @@ impl Words {
     }
 
     /// Whether word `k` is negated: a negation earlier in its clause ("not red", "it isn't the
-    /// red one").
+    /// red one"). A "no" that opens the clause answers the question, unless the value follows
+    /// it at once: "no it's the red one" names red, "no red" does not.
     fn negated(&self, k: usize) -> bool {
-        (0..k).any(|j| self.clause[j] == self.clause[k] && VALUE_NEGATIONS.contains(&self.get(j)))
+        (0..k).any(|j| {
+            let interjection = self.get(j) == "no"
+                && (j == 0 || self.clause[j - 1] != self.clause[j])
+                && j + 1 < k;
+            self.clause[j] == self.clause[k]
+                && VALUE_NEGATIONS.contains(&self.get(j))
+                && !interjection
+        })
     }
 
     fn get(&self, k: usize) -> &str {
@@ -311,6 +327,11 @@ pub fn parse_answer(text: &str, expected: Expected) -> ParsedAnswer {
     match expected {
         Expected::YesNo => {
             if let Some(yes_no) = yes_no_of(&words, relation.is_some()) {
+                // A value said alongside a no is what the target is instead (a negated one,
+                // "no, not the red one", is not among the target's own words).
+                if yes_no == ParsedAnswer::No && (colour.is_some() || location.is_some()) {
+                    return ParsedAnswer::NoWithValues { colour, location };
+                }
                 return yes_no;
             }
         }

@@ -274,26 +274,13 @@ impl Dialogue {
                 };
                 self.policy.observe(&s.model, &mut s.belief, action, answer);
             }
+            ParsedAnswer::NoWithValues { colour, location } => {
+                self.policy
+                    .observe(&s.model, &mut s.belief, action, Answer::No);
+                hear_values(self.policy.as_mut(), s, action, colour, location);
+            }
             ParsedAnswer::Values { colour, location } => {
-                for (code, value) in [(Attribute::Color, colour), (Attribute::Location, location)] {
-                    let (Some(v), Some(k)) = (value, s.codes.iter().position(|c| *c == code))
-                    else {
-                        continue;
-                    };
-                    let asked = Action::AskAttribute(k);
-                    // The asked attribute goes through the policy; a value volunteered for
-                    // another attribute is evidence all the same.
-                    if asked == action {
-                        self.policy.observe(
-                            &s.model,
-                            &mut s.belief,
-                            asked,
-                            Answer::Value(v.into()),
-                        );
-                    } else if k < s.model.n_attributes {
-                        s.belief.update(&s.model, asked, Answer::Value(v.into()));
-                    }
-                }
+                hear_values(self.policy.as_mut(), s, action, colour, location)
             }
             ParsedAnswer::Description => {
                 s.revision += 1;
@@ -779,6 +766,29 @@ fn ask_again(step: &mut DialogueStep, s: &mut Session, why: &str, now_ns: u64) {
         now_ns,
     );
     step.question = Some(again);
+}
+
+/// Attribute values heard in the answer to `action`: the asked attribute goes through the
+/// policy; a value volunteered for another attribute (or alongside a no) is evidence all the
+/// same.
+fn hear_values(
+    policy: &mut dyn Policy,
+    s: &mut Session,
+    action: Action,
+    colour: Option<u8>,
+    location: Option<u8>,
+) {
+    for (code, value) in [(Attribute::Color, colour), (Attribute::Location, location)] {
+        let (Some(v), Some(k)) = (value, s.codes.iter().position(|c| *c == code)) else {
+            continue;
+        };
+        let asked = Action::AskAttribute(k);
+        if asked == action {
+            policy.observe(&s.model, &mut s.belief, asked, Answer::Value(v.into()));
+        } else if k < s.model.n_attributes {
+            s.belief.update(&s.model, asked, Answer::Value(v.into()));
+        }
+    }
 }
 
 /// "Is it the red one at the top left?" about object `i`: its likeliest colour and cell.

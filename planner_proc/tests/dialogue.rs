@@ -623,3 +623,56 @@ fn a_declined_object_is_pointed_at_then_the_arm_goes_home() {
     assert_eq!(step.motion.unwrap().kind, MotionKind::GoHome as u8);
     assert!(!dialogue.is_running());
 }
+
+/// Red, green and blue candidates in a row, equally likely.
+fn three_colours() -> GroundingResult {
+    let mut g = two_candidates();
+    let mut blue = g.objects[1];
+    blue.id = 12;
+    blue.centre_px = [320.0, 240.0];
+    blue.centroid_in_base_m = [0.5, 0.0, 0.04];
+    blue.color_prob = [0.0; shm_types::N_COLORS];
+    blue.color_prob[shm_types::COLORS.iter().position(|c| *c == "blue").unwrap()] = 1.0;
+    g.push(blue);
+    g
+}
+
+/// FETCH points at one of [`three_colours`] and hears `reply`: the belief after it, and the
+/// object pointed at.
+fn pointed_and_told(reply: &str) -> (Vec<f64>, usize) {
+    let config = Config::defaults().unwrap();
+    let g = three_colours();
+    let mut dialogue = Dialogue::with_method(&config.planner, Method::Fetch, 1).unwrap();
+    let point = dialogue.on_grounding(&g, 0).motion.expect("points first");
+    let pointed = (0..3)
+        .find(|&i| g.objects[i].id == point.object_id)
+        .expect("at a candidate");
+    let q = dialogue
+        .on_motion_status(&done(point.request_id), SECOND)
+        .question
+        .expect("do you mean this one?");
+    dialogue.on_answer(&said(reply, &q), 2 * SECOND);
+    let b = dialogue.belief().expect("still running");
+    ((0..3).map(|i| b.as_array()[i]).collect(), pointed)
+}
+
+#[test]
+fn a_no_that_names_a_colour_is_a_no_and_the_colour_too() {
+    let colours = ["red", "green", "blue"];
+    let (plain, pointed) = pointed_and_told("no");
+    // One of the two left is named, the other is not.
+    let (named, other) = match pointed {
+        0 => (1, 2),
+        1 => (2, 0),
+        _ => (0, 1),
+    };
+    assert!((plain[named] - plain[other]).abs() < 1e-9, "{plain:?}");
+    let reply = format!("no, it's the {} one", colours[named]);
+    let (told, pointed_again) = pointed_and_told(&reply);
+    assert_eq!(
+        pointed_again, pointed,
+        "the same seed points at the same one"
+    );
+    assert!(told[pointed] < 0.05, "{told:?}");
+    assert!(told[named] > 10.0 * told[other], "{reply}: {told:?}");
+}

@@ -6,6 +6,8 @@ use proptest::prelude::*;
 enum Want {
     Yes,
     No,
+    NoColour(&'static str),
+    NoPlace(&'static str),
     Colour(&'static str),
     Place(&'static str),
     ColourPlace(&'static str, &'static str),
@@ -71,7 +73,15 @@ const TABLE: &[(&str, Expected, Want)] = &[
     ("no, not that", YN, No),
     ("that's not right", YN, No),
     ("I don't want that one", YN, No),
-    ("no it's the red one", YN, No),
+    ("no it's the red one", YN, NoColour("red")),
+    ("no, the red one", YN, NoColour("red")),
+    ("nope, it's the greenish one", YN, NoColour("green")),
+    ("no, the one on the left", YN, NoPlace("middle-left")),
+    ("no, the one at the top right", YN, NoPlace("top-right")),
+    ("not that one, the blue one", YN, NoColour("blue")),
+    ("no, not the red one", YN, No),
+    ("no red", C, Again),
+    ("no, the red one next to the bowl", YN, NoColour("red")),
     // Colours.
     ("red", C, Colour("red")),
     ("it's red", C, Colour("red")),
@@ -185,6 +195,15 @@ fn want_of(answer: ParsedAnswer) -> Want {
     match answer {
         ParsedAnswer::Yes => Yes,
         ParsedAnswer::No => No,
+        ParsedAnswer::NoWithValues {
+            colour: Some(c),
+            location: None,
+        } => NoColour(colour(c)),
+        ParsedAnswer::NoWithValues {
+            colour: None,
+            location: Some(l),
+        } => NoPlace(place(l)),
+        ParsedAnswer::NoWithValues { .. } => panic!("a no with both or neither value"),
         ParsedAnswer::Values {
             colour: Some(c),
             location: None,

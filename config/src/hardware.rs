@@ -44,6 +44,11 @@ pub const CONTROL_PERIOD_NS: u64 = 1_000_000;
 /// `communication_constraints_violation`.
 pub const MAX_LOST_COMMANDS: u32 = 20;
 
+/// The Franka Hand's mass with its two fingers, kg (REFERENCE.md section 4: 0.73 kg and
+/// 0.015 kg a finger): the end effector the controller's model has, and the one Desk must be
+/// set to.
+pub const FRANKA_HAND_MASS_KG: f64 = 0.73 + 2.0 * 0.015;
+
 /// Widest opening of the Franka Hand (finger distance), m.
 pub const GRIPPER_MAX_WIDTH_M: f64 = 0.08;
 

@@ -1,4 +1,5 @@
-//! Joint-space impedance: `tau = K (q_d - q) - D (dq - dq_d) + c(q, dq)`, low-passed,
+//! Joint-space impedance: `tau = K (q_d - q) - D (dq - dq_d) + tau_ff` (`tau_ff` the Coriolis
+//! and centrifugal torques c(q, dq), and a load carried for the arm), low-passed,
 //! rate-limited and saturated: the law of libfranka's joint-impedance example (REFERENCE.md
 //! section 5), with the damping on the velocity error so that a moving setpoint is not braked.
 //!
@@ -64,7 +65,8 @@ impl JointImpedance {
     ///
     /// `q_d`: desired joint positions, rad; `q`: measured positions, rad; `dq`: velocity error,
     /// measured minus desired (rad/s; the measured velocity when holding still), so a moving
-    /// setpoint is tracked rather than braked; `coriolis`: Coriolis and centrifugal torques at (q, dq), Nm; `last_commanded`:
+    /// setpoint is tracked rather than braked; `feedforward`: Coriolis and centrifugal torques at
+    /// (q, dq), and the torques that carry a load the arm does not carry itself, Nm; `last_commanded`:
     /// what the arm reports it applied last cycle (the rate limit is taken against it, as on the
     /// real robot, so a lost command cannot make the next one jump); `dt_ns`: robot time since
     /// the previous state, ns.
@@ -73,7 +75,7 @@ impl JointImpedance {
         q_d: &[f64; N_JOINTS],
         q: &[f64; N_JOINTS],
         dq: &[f64; N_JOINTS],
-        coriolis: &[f64; N_JOINTS],
+        feedforward: &[f64; N_JOINTS],
         last_commanded: &[f64; N_JOINTS],
         dt_ns: u64,
     ) -> Result<[f64; N_JOINTS], NonFiniteTorque> {
@@ -81,7 +83,8 @@ impl JointImpedance {
         let max_step = self.max_step_nm(dt_ns);
         let mut tau = [0.0; N_JOINTS];
         for i in 0..N_JOINTS {
-            let raw = self.stiffness[i] * (q_d[i] - q[i]) - self.damping[i] * dq[i] + coriolis[i];
+            let raw =
+                self.stiffness[i] * (q_d[i] - q[i]) - self.damping[i] * dq[i] + feedforward[i];
             // An infinity would be clamped into a plausible torque: refuse it before the clamps.
             if !raw.is_finite() {
                 return Err(NonFiniteTorque { joint: i + 1 });

@@ -4,7 +4,7 @@
 use controller::model::{DOF, IkConfig, panda};
 use controller::motion::{
     CartesianLimits, GripperMove, JointLimits, LIFT_M, POINT_HEIGHT_M, PRE_GRASP_M, Segment, Task,
-    TaskPlanner, pointing_down,
+    TaskPlanner, WeighedHand, pointing_down,
 };
 use igrasp_config::Config;
 use nalgebra::{Isometry3, UnitQuaternion, Vector3};
@@ -86,8 +86,9 @@ fn grasp_approaches_in_a_straight_line_closes_lifts_and_goes_home() {
     );
     let task = p.grasp(&home, &grasp, 0.05, 60.0).unwrap();
     let segments = task.segments();
-    // Open, to the pre-grasp, wait for the fingers, approach, close, check, lift, weigh, home.
-    assert_eq!(segments.len(), 9);
+    // Open, to the pre-grasp, wait for the fingers, weigh the empty hand, approach, close, check,
+    // lift, weigh the object, home.
+    assert_eq!(segments.len(), 10);
     assert!(matches!(
         segments[0],
         Segment::Gripper {
@@ -100,7 +101,11 @@ fn grasp_approaches_in_a_straight_line_closes_lifts_and_goes_home() {
     );
     let fk = |q: &[f64; DOF]| chain.forward(q).tcp;
     // Pre-grasp: 0.10 m back along the approach (TCP z) axis.
-    let Segment::Line(approach) = &segments[3] else {
+    assert!(matches!(
+        segments[3],
+        Segment::Weigh { q, hand: WeighedHand::Empty, .. } if q == segments[2].goal()
+    ));
+    let Segment::Line(approach) = &segments[4] else {
         panic!("approach is a line")
     };
     let start = fk(&approach.sample(0.0).q);
@@ -118,11 +123,11 @@ fn grasp_approaches_in_a_straight_line_closes_lifts_and_goes_home() {
     let at_grasp = fk(&approach.goal());
     assert!((at_grasp.translation.vector - grasp.translation.vector).norm() < 1e-4);
     assert!(matches!(
-        segments[4],
+        segments[5],
         Segment::Gripper { command: GripperMove::Grasp { width_m, .. }, .. } if width_m == 0.05
     ));
-    assert!(matches!(segments[5], Segment::CheckGrasp { width_m, .. } if width_m == 0.05));
-    let Segment::Line(lift) = &segments[6] else {
+    assert!(matches!(segments[6], Segment::CheckGrasp { width_m, .. } if width_m == 0.05));
+    let Segment::Line(lift) = &segments[7] else {
         panic!("lift is a line")
     };
     assert!(
@@ -131,8 +136,8 @@ fn grasp_approaches_in_a_straight_line_closes_lifts_and_goes_home() {
             < 1e-4
     );
     assert!(matches!(
-        segments[7],
-        Segment::IdentifyLoad { q, settle_s, window_s }
+        segments[8],
+        Segment::Weigh { q, settle_s, window_s, hand: WeighedHand::Holding }
             if q == lift.goal() && settle_s > 0.0 && window_s > 0.0
     ));
     let end = task.sample(task.duration_s() + 0.1);

@@ -291,12 +291,10 @@ fn drive(
     Ok(out)
 }
 
-/// The largest joint error from the setpoint, rad, in `state`: after a grasp, the sag under
-/// the object (none once the arm compensates its weight).
-fn held_error_rad(state: &shm_types::ControllerState) -> f64 {
-    (0..7)
-        .map(|i| (state.q_rad[i] - state.q_desired_rad[i]).abs())
-        .fold(0.0, f64::max)
+/// Each joint's error from the setpoint, rad, in `state`: after a grasp, the sag under the
+/// object (none once its weight is carried).
+fn held_error_rad(state: &shm_types::ControllerState) -> [f64; 7] {
+    core::array::from_fn(|i| state.q_rad[i] - state.q_desired_rad[i])
 }
 
 /// Adds to each grasp the object's mass in the world (`mass_kg`, from the arm's report) and the

@@ -88,6 +88,12 @@ pub fn run(ipc: &Ipc, stop: &AtomicBool, speak_out: bool) -> Result<(), IpcError
                 };
                 answer.trail.stamp(Stage::Asked);
                 answers.send(answer)?;
+            } else if !line.is_empty() {
+                // Typed while the robot looks or moves: said so, not kept for a later question.
+                let _ = writeln!(
+                    std::io::stdout().lock(),
+                    "(the robot is not asking anything just now; answer its next question)"
+                );
             }
         }
         while let Some(q) = questions.receive()? {

@@ -11,6 +11,9 @@ use igrasp_config::hardware::PANDA;
 /// Joints of the Panda arm.
 pub const N_JOINTS: usize = 7;
 
+/// [`ArmState::grasped`] of a hand that is not heard.
+pub const GRASP_UNHEARD: u8 = 2;
+
 /// Bits of [`ArmState::error_flags`].
 pub mod error_flags {
     /// A joint reached its position limit.
@@ -110,7 +113,8 @@ pub struct ArmState {
     pub control_command_success_rate: f64,
     /// [`error_flags`] bits; 0 when healthy.
     pub error_flags: u32,
-    /// 1 while the gripper holds an object, else 0.
+    /// 1 while the gripper holds an object, 0 when it does not, [`GRASP_UNHEARD`] when the hand
+    /// is not heard (nothing can be said either way).
     pub grasped: u8,
     /// Zero; keeps the layout free of implicit padding.
     pub reserved: [u8; 3],
@@ -179,7 +183,7 @@ impl Validate for ArmState {
                 value: self.error_flags,
             });
         }
-        if self.grasped > 1 {
+        if self.grasped > GRASP_UNHEARD {
             return Err(Rejection::UnknownCode {
                 field: "arm.grasped",
                 value: u32::from(self.grasped),
@@ -323,7 +327,9 @@ mod tests {
             })
         ));
         s.error_flags = error_flags::COLLISION;
-        s.grasped = 2;
+        s.grasped = GRASP_UNHEARD;
+        assert_eq!(s.validate(), Ok(()));
+        s.grasped = 3;
         assert!(matches!(
             s.validate(),
             Err(Rejection::UnknownCode {

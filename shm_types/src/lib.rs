@@ -34,7 +34,9 @@ pub mod validate;
 pub mod vocabulary;
 pub mod wire_code;
 
-pub use arm::{ArmState, GripperAction, GripperCommand, N_JOINTS, TorqueCommand, error_flags};
+pub use arm::{
+    ArmState, GRASP_UNHEARD, GripperAction, GripperCommand, N_JOINTS, TorqueCommand, error_flags,
+};
 pub use camera::{CameraFrameHeader, FrameView, Intrinsics, PinholeCamera, frame_payload_len};
 pub use controller::{ArmRecovery, ControllerMode, ControllerState, FaultCode, StopRequest};
 pub use dialogue::{AnswerKind, DialogueAnswer, DialogueQuestion, NO_OBJECT, Query, QuestionKind};

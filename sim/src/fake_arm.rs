@@ -492,6 +492,29 @@ mod tests {
     }
 
     #[test]
+    fn a_carried_load_adds_to_the_motion_but_not_to_the_commanded_torque() {
+        let mut a = FakeArm::model(&Config::defaults().unwrap(), vec![]).unwrap();
+        let model = ArmDynamics::new(panda().unwrap());
+        let tau = [0.8, -0.5, 0.3, 0.9, 0.2, -0.4, 0.1];
+        let carried = [0.0, 1.5, 0.0, -0.7, 0.0, 0.2, 0.0];
+        a.carry(carried);
+        let s0 = a.step(None);
+        let s1 = a.step(Some(&answer(&s0, tau)));
+        let s2 = a.step(Some(&answer(&s1, tau)));
+        // The arm moves under both; the robot reports what the client asked for as desired.
+        let ddq: [f64; N_JOINTS] = core::array::from_fn(|i| (s2.dq[i] - s1.dq[i]) / 1e-3);
+        let expected = model.rnea(&s1.q, &s1.dq, &ddq, false);
+        for i in 0..N_JOINTS {
+            assert!((s2.tau_measured[i] - expected[i]).abs() < 1e-6, "joint {i}");
+            assert!(
+                (expected[i] - tau[i] - carried[i]).abs() < 0.05,
+                "joint {i}: {expected:?}"
+            );
+        }
+        assert_eq!(s2.tau_commanded, tau);
+    }
+
+    #[test]
     fn the_link_torque_is_what_the_motion_needs_in_the_model_engine() {
         let mut a = FakeArm::model(&Config::defaults().unwrap(), vec![]).unwrap();
         let model = ArmDynamics::new(panda().unwrap());

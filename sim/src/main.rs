@@ -95,6 +95,16 @@ struct FciArgs {
     /// Send the state of this cycle with a NaN joint velocity.
     #[arg(long, value_name = "CYCLE", default_value_t = 0)]
     corrupt_state_at: u64,
+    /// Report this end-effector mass (kg), as a robot whose Desk is set to another end
+    /// effector than the Franka Hand.
+    #[arg(long, value_name = "KG")]
+    end_effector_kg: Option<f64>,
+    /// Refuse every set_load after the first (the set-up's), as a robot that is not idle.
+    #[arg(long)]
+    refuse_loads: bool,
+    /// Report every load set after the set-up's 0.1 kg heavier than it was set.
+    #[arg(long)]
+    misreport_loads: bool,
 }
 
 /// How the fake arm runs.
@@ -214,7 +224,11 @@ fn run_fci_robot(
         duplicate_every: fci.duplicate_every,
         reorder_every: fci.reorder_every,
         corrupt_at: fci.corrupt_state_at,
+        end_effector_kg: fci.end_effector_kg,
+        misreport_loads: fci.misreport_loads,
     };
+    let mut robot = robot;
+    robot.refuse_loads_after_first(fci.refuse_loads);
     let clock = p.config.sim.arm_clock;
     let (arm, run) = sim::fci::run(&p, arm, clock, robot, gripper, faults)?;
     tracing::info!("latency {}", run.arm.latency);

@@ -395,3 +395,86 @@ fn pushed_into_the_table(backend: Backend) {
         other => panic!("{other:?}: {detail}"),
     }
 }
+
+#[test]
+fn over_fci_a_robot_whose_end_effector_is_not_the_hand_is_refused_by_name() {
+    let (mut b, _one) = Bench::new("end_effector", Backend::Fci);
+    b.start_arm(&["--end-effector-kg", "1.6"]);
+    let robot = format!("127.0.0.1:{}", b.ports.0);
+    let gripper = format!("127.0.0.1:{}", b.ports.1);
+    let args = [
+        "--config",
+        &b.config,
+        "--backend",
+        "fci",
+        "--robot",
+        &robot,
+        "--gripper",
+        &gripper,
+    ];
+    let mut c = Spawned::start(&workspace_bin("controller"), &args, &b.prefix);
+    let code = c.wait_exit(Duration::from_secs(20)).code();
+    let log = c.log_text();
+    assert_ne!(code, Some(0), "{log}");
+    assert!(log.contains("end effector weighs 1.6 kg"), "{log}");
+    assert!(log.contains("Franka Hand"), "{log}");
+}
+
+/// A grasp over FCI of the first graspable object of `hil_grasps.toml`, against a fake robot
+/// started with `robot_flag`: the grasp weighs the object, the robot does not take its load,
+/// and the grasp ends `Failed` with the fault latched and the object still in the hand. The
+/// controller's log.
+fn grasp_whose_load_the_robot_does_not_take(tag: &str, robot_flag: &str) -> String {
+    let (mut b, _one) = Bench::new(tag, Backend::Fci);
+    let file = Path::new(env!("CARGO_MANIFEST_DIR")).join("fixtures/hil_grasps.toml");
+    b.start_arm(&["--scene", file.to_str().unwrap(), robot_flag]);
+    b.start_controller();
+    b.until("holding", holding);
+    let scene = sim::Scene::from_file_or_seed(Some(&file), None).unwrap();
+    let table = f64::from(scene.table.top_z_m);
+    let grasp = scene
+        .objects
+        .iter()
+        .find_map(|o| sim::truth_grasp::truth_grasp(o, table, 0.01))
+        .expect("a graspable object");
+    b.next_id += 1;
+    let id = b.next_id;
+    b.requests
+        .send(MotionRequest {
+            request_id: id,
+            object_id: u64::from(grasp.id),
+            target_in_base: grasp.tcp_in_base,
+            gripper_width_m: grasp.width_m,
+            grasp_force_n: 40.0,
+            speed_fraction: 0.5,
+            kind: MotionKind::Grasp as u8,
+            ..Default::default()
+        })
+        .unwrap();
+    let s = b.final_status(id);
+    let detail = s.detail.as_str().to_owned();
+    assert_eq!(s.state(), Ok(MotionState::Failed), "{detail}");
+    assert!(detail.contains("motion_aborted"), "{detail}");
+    let s = b.until("the fault", |s| s.mode() == Ok(ControllerMode::Fault));
+    assert_ne!(s.arm_error_flags & error_flags::MOTION_ABORTED, 0, "{s:?}");
+    // Weighed and lifted, stopped on the way: the hand still holds the object, the robot the arm.
+    assert_eq!(s.grasped, 1, "{s:?}");
+    let log = b.controller.as_mut().unwrap().log_text();
+    assert!(log.contains("load in the hand identified"), "{log}");
+    log
+}
+
+#[test]
+fn over_fci_a_load_the_robot_refuses_is_a_latched_fault_with_the_object_held() {
+    let log = grasp_whose_load_the_robot_does_not_take("refused_load", "--refuse-loads");
+    assert!(log.contains("refused its set-up or a load"), "{log}");
+}
+
+#[test]
+fn over_fci_a_load_the_robot_reports_otherwise_is_a_latched_fault_with_the_object_held() {
+    let log = grasp_whose_load_the_robot_does_not_take("misreported_load", "--misreport-loads");
+    assert!(
+        log.contains("does not report the load it was sent"),
+        "{log}"
+    );
+}

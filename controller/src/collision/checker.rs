@@ -294,7 +294,7 @@ impl CollisionChecker {
             Segment::Gripper { q, .. }
             | Segment::AwaitOpen { q, .. }
             | Segment::CheckGrasp { q, .. }
-            | Segment::IdentifyLoad { q, .. } => self.check(q, obstacles),
+            | Segment::Weigh { q, .. } => self.check(q, obstacles),
         }
     }
 

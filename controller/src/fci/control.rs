@@ -17,7 +17,7 @@
 use super::callback_link::CallbackLink;
 use super::gripper::HandShared;
 use super::robot_errors::RobotErrorNames;
-use super::setup::{connect, flange_to_tcp, send_load, set_up};
+use super::setup::{RobotLoad, connect, flange_to_tcp, send_load, set_up};
 use super::state_bridge::{HandReading, arm_state_of};
 use crate::model::{ArmDynamics, ModelError, Payload, panda};
 use crate::realtime::{self, RealtimeError};
@@ -28,6 +28,7 @@ use crate::state_machine::{
 };
 use core::sync::atomic::{AtomicBool, Ordering};
 use franka::{FrankaError, FrankaResult, MAX_CUTOFF_FREQUENCY, Robot, RobotMode, Torques};
+use igrasp_config::hardware::FRANKA_HAND_MASS_KG;
 use igrasp_config::{Config, ControllerConfig, FciConfig};
 use shm_types::{error_flags, monotonic_now_ns};
 use std::time::{Duration, Instant};
@@ -37,6 +38,13 @@ use std::time::{Duration, Instant};
 pub const MAX_UNCOMMANDED_CYCLES: u32 = 20;
 /// Cycles an ending thread keeps commanding an arm that is not yet at rest, at most.
 pub const EXIT_GRACE_CYCLES: u32 = 2000;
+/// How far the end effector the robot reports (Desk's setting) may be from the Franka Hand the
+/// controller's model has, kg.
+pub const END_EFFECTOR_TOLERANCE_KG: f64 = 0.05;
+/// How far the load the robot reports after `set_load` may be from the one sent, kg.
+pub const LOAD_ECHO_TOLERANCE_KG: f64 = 1e-3;
+/// States read after a `set_load` for the robot to report the load sent.
+pub const LOAD_ECHO_STATES: u32 = 50;
 
 /// Why the FCI control thread could not run.
 #[derive(Debug, thiserror::Error)]
@@ -61,9 +69,34 @@ pub enum FciError {
         /// What the controller tolerates while the fingers close, Nm.
         allowed: f64,
     },
+    /// Desk's end effector is not the Franka Hand the model has: the robot would compensate
+    /// another weight than the one the controller takes out of its torques.
+    #[error(
+        "the robot's end effector weighs {reported_kg} kg (Desk's setting), the controller's \
+         model has the Franka Hand of {expected_kg} kg: set the end effector in Desk to the \
+         Franka Hand"
+    )]
+    EndEffector {
+        /// What the robot reports (`m_ee`), kg.
+        reported_kg: f64,
+        /// The Franka Hand's mass, kg.
+        expected_kg: f64,
+    },
     /// The Panda model did not load.
     #[error("arm model: {0}")]
     Model(#[from] ModelError),
+}
+
+/// Refuses a robot whose end effector (Desk's setting, `state.m_ee`) is not the Franka Hand.
+pub fn check_end_effector(state: &franka::RobotState) -> Result<(), FciError> {
+    let expected_kg = FRANKA_HAND_MASS_KG;
+    if (state.m_ee - expected_kg).abs() <= END_EFFECTOR_TOLERANCE_KG {
+        return Ok(());
+    }
+    Err(FciError::EndEffector {
+        reported_kg: state.m_ee,
+        expected_kg,
+    })
 }
 
 /// Checks, before anything starts, what an FCI deployment must satisfy: the real-time audit
@@ -126,6 +159,14 @@ pub fn run_fci_control_thread(
         };
         outage_logged = false;
         restore_scheduler(&config.controller)?;
+        match robot.read_once() {
+            Ok(first) => check_end_effector(&first)?,
+            Err(e) => {
+                tracing::warn!("no state from the robot: {e}; retrying");
+                loop_.silence_for(period);
+                continue;
+            }
+        }
         tracing::info!(address = %config.controller.fci.robot_address, "connected to the robot (FCI v5)");
         // A robot in a reflex refuses the setters: they are tried again before each start.
         loop_.set_up_pending = true;
@@ -271,8 +312,9 @@ impl<'q> CallbackStep<'q> {
             self.at_rest = 0;
         }
         let abandoned = command.is_none() && !self.thread.machine().has_setpoint();
-        // The robot takes a new load only between motions.
-        let new_load = self.thread.machine().load().pending().is_some();
+        // The robot takes a new load only between motions: told at rest.
+        let new_load =
+            self.thread.machine().load_change_at_rest().is_some() && self.at_rest >= REST_CYCLES;
         let hand_over = abandoned
             || new_load
             || self.uncommanded > MAX_UNCOMMANDED_CYCLES
@@ -295,9 +337,11 @@ impl<'q> CallbackStep<'q> {
         self.aborted = false;
     }
 
-    /// A new motion starts: nothing left unanswered yet.
+    /// A new motion starts: nothing left unanswered yet, and the arm's rest counted anew (a
+    /// change still pending is not handed over on the first cycle).
     fn starting(&mut self) {
         self.uncommanded = 0;
+        self.at_rest = 0;
     }
 
     /// The control thread (for its state machine and counters).
@@ -387,9 +431,11 @@ impl FciLoop<'_, '_> {
     fn set_up(&mut self, robot: &Robot, config: &ControllerConfig) -> FrankaResult<bool> {
         let load = *self.step.thread.machine().load();
         let held = load.held();
+        // Only with the plan at rest: a load that changed mid-motion waits for its end.
+        let change = self.step.thread.machine().load_change_at_rest();
         let result = if self.set_up_pending {
             set_up(robot, config, held.as_ref())
-        } else if load.pending().is_some() {
+        } else if change.is_some() {
             tracing::info!(
                 mass_kg = held.map_or(0.0, |p| p.mass),
                 "telling the robot the load in the hand"
@@ -403,19 +449,43 @@ impl FciLoop<'_, '_> {
         self.step.thread.rebase();
         match result {
             Ok(()) => {
+                let sent = RobotLoad::of(&config.fci, held.as_ref());
+                if !self.robot_reports(robot, &sent)? {
+                    tracing::error!(sent = ?sent, "the robot does not report the load it was sent");
+                    self.step.robot_aborted();
+                    return Ok(false);
+                }
                 self.set_up_pending = false;
+                // The set-up sent the load held now, pending or not.
                 if let Some(change) = load.pending() {
-                    self.step.thread.load_taken(change.generation);
+                    self.step.thread.load_taken(change);
                 }
                 Ok(true)
             }
             Err(FrankaError::Command(e)) => {
-                tracing::error!("the robot refused its set-up: {e}");
+                tracing::error!("the robot refused its set-up or a load: {e}");
                 self.step.robot_aborted();
                 Ok(false)
             }
             Err(e) => Err(e),
         }
+    }
+
+    /// Whether the robot reports carrying `sent` (mass and centre of mass) within
+    /// [`LOAD_ECHO_TOLERANCE_KG`] and 1 mm, in one of its next [`LOAD_ECHO_STATES`] states
+    /// (each also stepped through the state machine).
+    fn robot_reports(&mut self, robot: &Robot, sent: &RobotLoad) -> FrankaResult<bool> {
+        for _ in 0..LOAD_ECHO_STATES {
+            let state = robot.read_once()?;
+            self.step.step(Some(&state), self.hand.reading(), false);
+            let com_off = (0..3)
+                .map(|i| (state.F_x_Cload[i] - sent.com_in_flange_m[i]).abs())
+                .fold(0.0, f64::max);
+            if (state.m_load - sent.mass_kg).abs() <= LOAD_ECHO_TOLERANCE_KG && com_off <= 1e-3 {
+                return Ok(true);
+            }
+        }
+        Ok(false)
     }
 
     /// A recovery the state machine asked for, against the robot's `mode` now: a robot in a

@@ -14,9 +14,10 @@ use std::sync::Arc;
 use std::thread::JoinHandle;
 use std::time::Duration;
 
-/// The hand's last reported state, shared with the control thread: the width (as f32 bits)
-/// and the grasp bit in one word, so a reading never mixes two reports.
-#[derive(Debug, Default)]
+/// The hand's last reported state, shared with the control thread: the width (as f32 bits),
+/// the grasp bit and whether the hand is heard in one word, so a reading never mixes two
+/// reports. Not heard until its first state.
+#[derive(Debug)]
 pub struct HandShared {
     word: AtomicU64,
     /// The last grasp command was answered unsuccessful (reset by the next command).
@@ -28,6 +29,18 @@ pub struct HandShared {
 
 /// The grasp bit of [`HandShared`]'s word.
 const GRASPED_BIT: u64 = 1 << 32;
+/// The bit of [`HandShared`]'s word set while the hand is not heard.
+const UNHEARD_BIT: u64 = 1 << 33;
+
+impl Default for HandShared {
+    fn default() -> Self {
+        Self {
+            word: AtomicU64::new(UNHEARD_BIT),
+            grasp_failed: AtomicBool::new(false),
+            stops: AtomicU64::new(0),
+        }
+    }
+}
 
 impl HandShared {
     /// The last reading (lock-free, allocation-free): holding an object needs the hand's
@@ -37,6 +50,7 @@ impl HandShared {
         HandReading {
             width_m: f64::from(f32::from_bits(word as u32)),
             grasped: word & GRASPED_BIT != 0 && !self.grasp_failed.load(Ordering::Relaxed),
+            heard: word & UNHEARD_BIT == 0,
         }
     }
 
@@ -48,11 +62,12 @@ impl HandShared {
             .store(u64::from(width.to_bits()) | bit, Ordering::Relaxed);
     }
 
-    /// The hand is not heard: its width stays the last known, and it holds nothing as far as
-    /// a grasp check can tell.
+    /// The hand is not heard: its width stays the last known, and whether it holds anything
+    /// is unknown (no grasp check passes; a load held is not dropped).
     fn lost(&self) {
         let width = self.reading().width_m;
         self.store(width, false);
+        self.word.fetch_or(UNHEARD_BIT, Ordering::Relaxed);
     }
 }
 
@@ -256,10 +271,12 @@ mod tests {
     use super::*;
 
     #[test]
-    fn an_unsuccessful_grasp_answer_overrules_a_state_that_says_grasped_and_a_lost_hand_holds_nothing()
-     {
+    fn an_unsuccessful_grasp_answer_overrules_a_state_that_says_grasped_and_a_lost_hand_is_unheard()
+    {
         let shared = HandShared::default();
+        assert!(!shared.reading().heard, "not heard before its first state");
         shared.store(0.031, true);
+        assert!(shared.reading().heard);
         let r = shared.reading();
         assert!(r.grasped && (r.width_m - 0.031).abs() < 1e-6, "{r:?}");
         shared.grasp_failed.store(true, Ordering::Relaxed);
@@ -267,6 +284,8 @@ mod tests {
         shared.grasp_failed.store(false, Ordering::Relaxed);
         shared.lost();
         let r = shared.reading();
-        assert!(!r.grasped && (r.width_m - 0.031).abs() < 1e-6);
+        assert!(!r.grasped && !r.heard && (r.width_m - 0.031).abs() < 1e-6);
+        shared.store(0.031, true);
+        assert!(shared.reading().heard, "heard again with its next state");
     }
 }

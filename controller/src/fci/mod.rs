@@ -31,7 +31,10 @@ mod setup;
 mod state_bridge;
 
 pub use callback_link::CallbackLink;
-pub use control::{CallbackStep, FciError, audit_realtime, run_fci_control_thread};
+pub use control::{
+    CallbackStep, END_EFFECTOR_TOLERANCE_KG, FciError, LOAD_ECHO_TOLERANCE_KG, audit_realtime,
+    check_end_effector, run_fci_control_thread,
+};
 pub use gripper::{FciGripper, HandShared};
 pub use setup::{
     RobotLoad, TCP_IN_FLANGE_M, connect, flange_to_tcp, send_load, set_up, tcp_to_flange,

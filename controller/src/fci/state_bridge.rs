@@ -8,12 +8,25 @@ use igrasp_config::hardware::CONTROL_PERIOD_NS;
 use shm_types::{ArmState, error_flags};
 
 /// What the Franka Hand last reported, folded into every arm state.
-#[derive(Debug, Clone, Copy, PartialEq, Default)]
+#[derive(Debug, Clone, Copy, PartialEq)]
 pub struct HandReading {
     /// Finger distance, m.
     pub width_m: f64,
     /// Whether the hand holds an object by the grasp rule.
     pub grasped: bool,
+    /// Whether the hand is heard at all (false: `grasped` says nothing).
+    pub heard: bool,
+}
+
+impl Default for HandReading {
+    /// A hand not heard yet.
+    fn default() -> Self {
+        Self {
+            width_m: 0.0,
+            grasped: false,
+            heard: false,
+        }
+    }
 }
 
 /// The [`error_flags`] of a robot's mode with `errors` its current errors' flags: a robot that
@@ -54,7 +67,11 @@ pub fn arm_state_of(
         gripper_width_m: hand.width_m,
         control_command_success_rate: robot.control_command_success_rate,
         error_flags: errors | mode_flags(robot.robot_mode, errors),
-        grasped: u8::from(hand.grasped),
+        grasped: if hand.heard {
+            u8::from(hand.grasped)
+        } else {
+            shm_types::GRASP_UNHEARD
+        },
         reserved: [0; 3],
     }
 }
@@ -83,7 +100,10 @@ mod tests {
         let hand = HandReading {
             width_m: 0.04,
             grasped: true,
+            heard: true,
         };
+        let unheard = arm_state_of(&robot, HandReading::default(), &model, 99);
+        assert_eq!(unheard.grasped, shm_types::GRASP_UNHEARD);
         let s = arm_state_of(&robot, hand, &model, 99);
         assert_eq!(
             (s.seq, s.robot_time_ns, s.published_ns),

@@ -16,5 +16,5 @@ pub use stop_profile::StopProfile;
 pub use task::{
     GRASP_EPSILON_M, GRIPPER_TIME_S, GripperMove, LIFT_M, LOAD_SETTLE_S, LOAD_WINDOW_S,
     OPEN_CLEARANCE_M, POINT_HEIGHT_M, PRE_GRASP_M, Segment, Task, TaskPlanner, TaskSample,
-    grasp_epsilon_inner_m, pointing_down,
+    WeighedHand, grasp_epsilon_inner_m, pointing_down,
 };

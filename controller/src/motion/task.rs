@@ -2,9 +2,10 @@
 //!
 //! `point_at(centre)`: TCP 0.15 m above the object centre, pointing down, held.
 //! `grasp(pose, width)`: open the gripper, joint move to the pre-grasp 0.10 m back along the
-//! approach axis (the TCP z axis), wait there until the fingers are open, straight-line approach,
-//! close the gripper, check the grasp, straight-line lift 0.15 m, hold still while the object's
-//! weight is identified, joint move to the drop (home) pose. The controller's state machine steps through the segments; only the timed ones move
+//! approach axis (the TCP z axis), wait there until the fingers are open, hold still while the
+//! empty hand is weighed, straight-line approach, close the gripper, check the grasp,
+//! straight-line lift 0.15 m, hold still while the object is weighed, joint move to the drop
+//! (home) pose. The controller's state machine steps through the segments; only the timed ones move
 //! the arm, and every boundary between segments is a rest point.
 
 use super::cartesian_path::{CartesianLimits, CartesianPath};
@@ -96,16 +97,29 @@ pub enum Segment {
         /// Tolerance above, m.
         epsilon_outer_m: f64,
     },
-    /// Hold still for `settle_s`, then average the joint torques for `window_s`: the load in
-    /// the hand is the point mass at the TCP they hold (skipped after a missed grasp).
-    IdentifyLoad {
+    /// Hold still for `settle_s`, then average the joint torques for `window_s`. With the hand
+    /// empty they are the tare (what the arm's model of itself leaves over near where the
+    /// object will be weighed); holding the object, the load is the point mass at the TCP that
+    /// the torques beyond the tare hold (skipped after a missed grasp).
+    Weigh {
         /// Hold configuration, rad.
         q: [f64; DOF],
         /// Time before the torques count, s.
         settle_s: f64,
         /// Time they are averaged over, s.
         window_s: f64,
+        /// What the hand holds.
+        hand: WeighedHand,
     },
+}
+
+/// What a [`Segment::Weigh`] weighs.
+#[derive(Debug, Clone, Copy, PartialEq, Eq)]
+pub enum WeighedHand {
+    /// The empty hand: the tare.
+    Empty,
+    /// The hand with the object just grasped.
+    Holding,
 }
 
 impl Segment {
@@ -115,7 +129,7 @@ impl Segment {
             Segment::Joint(j) => j.duration_s(),
             Segment::Line(l) => l.duration_s(),
             Segment::Gripper { duration_s, .. } => *duration_s,
-            Segment::IdentifyLoad {
+            Segment::Weigh {
                 settle_s, window_s, ..
             } => settle_s + window_s,
             Segment::AwaitOpen { .. } | Segment::CheckGrasp { .. } => 0.0,
@@ -130,7 +144,7 @@ impl Segment {
             Segment::Gripper { q, .. }
             | Segment::AwaitOpen { q, .. }
             | Segment::CheckGrasp { q, .. }
-            | Segment::IdentifyLoad { q, .. } => JointSample {
+            | Segment::Weigh { q, .. } => JointSample {
                 q: *q,
                 dq: [0.0; DOF],
                 ddq: [0.0; DOF],
@@ -151,7 +165,7 @@ impl Segment {
             Segment::Gripper { q, .. }
             | Segment::AwaitOpen { q, .. }
             | Segment::CheckGrasp { q, .. }
-            | Segment::IdentifyLoad { q, .. } => *q,
+            | Segment::Weigh { q, .. } => *q,
         }
     }
 }
@@ -287,6 +301,12 @@ impl TaskPlanner<'_> {
                 q: q_pre,
                 min_width_m: (width_m + OPEN_CLEARANCE_M).min(GRIPPER_MAX_WIDTH_M),
             },
+            Segment::Weigh {
+                q: q_pre,
+                settle_s: LOAD_SETTLE_S,
+                window_s: LOAD_WINDOW_S,
+                hand: WeighedHand::Empty,
+            },
             Segment::Line(approach),
             Segment::Gripper {
                 q: q_grasp,
@@ -300,10 +320,11 @@ impl TaskPlanner<'_> {
                 epsilon_outer_m: GRASP_EPSILON_M,
             },
             Segment::Line(lift),
-            Segment::IdentifyLoad {
+            Segment::Weigh {
                 q: q_lifted,
                 settle_s: LOAD_SETTLE_S,
                 window_s: LOAD_WINDOW_S,
+                hand: WeighedHand::Holding,
             },
             Segment::Joint(drop),
         ]))

@@ -268,8 +268,8 @@ impl<'q> ControlThread<'q> {
     }
 
     /// See [`ControlStateMachine::load_taken`].
-    pub fn load_taken(&mut self, generation: u64) {
-        self.machine.load_taken(generation);
+    pub fn load_taken(&mut self, change: crate::state_machine::LoadChange) {
+        self.machine.load_taken(change);
     }
 
     /// The state machine (for tests and the final report).

@@ -144,6 +144,24 @@ pub fn describe(outcome: &Outcome) -> (MotionState, FailureReason, String) {
             FailureReason::ControllerFault,
             format!("the gripper did not open: {width_m:.4} m, the approach needs {needed_m:.4} m"),
         ),
+        Outcome::LoadUnclear {
+            mass_kg,
+            residual_nm,
+            fastest_rad_per_s,
+        } => (
+            MotionState::Failed,
+            FailureReason::ControllerFault,
+            format!(
+                "weighing the object gave no load to carry ({mass_kg:.3} kg, {residual_nm:.2} Nm unexplained, the arm at up to {fastest_rad_per_s:.3} rad/s): holding where it was weighed"
+            ),
+        ),
+        Outcome::TareUnclear { fastest_rad_per_s } => (
+            MotionState::Failed,
+            FailureReason::ControllerFault,
+            format!(
+                "the arm did not hold still to weigh the empty hand (up to {fastest_rad_per_s:.3} rad/s): holding at the pre-grasp"
+            ),
+        ),
         Outcome::LoadNotTaken { mass_kg } => (
             MotionState::Failed,
             FailureReason::ControllerFault,
@@ -531,6 +549,7 @@ impl Dispatcher {
                 mass_kg,
                 residual_nm,
                 held,
+                ..
             } => self.loads.push(IdentifiedLoad {
                 request_id,
                 mass_kg,

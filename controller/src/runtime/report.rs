@@ -51,11 +51,13 @@ pub fn log_event(event: &Event) {
             request_id,
             mass_kg,
             residual_nm,
+            fastest_rad_per_s,
             held,
         } => tracing::info!(
             request = request_id,
             mass_kg,
             residual_nm,
+            fastest_rad_per_s,
             held,
             "load in the hand identified"
         ),

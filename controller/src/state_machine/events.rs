@@ -143,11 +143,28 @@ pub enum Outcome {
         /// Distance needed, m.
         needed_m: f64,
     },
-    /// The arm did not take the new load in the hand in time (over FCI: `set_load` went
-    /// unanswered); the arm holds where the plan stopped.
+    /// The arm did not take the new load in the hand in time (over FCI: the robot did not
+    /// come to rest, or stayed out of reach); the arm holds where the plan stopped.
     LoadNotTaken {
         /// The load's mass, kg (0: the load dropped).
         mass_kg: f64,
+    },
+    /// The empty hand could not be weighed still at the pre-grasp in [`super::TARE_ATTEMPTS`]
+    /// tries; the arm holds there, before the approach.
+    TareUnclear {
+        /// The fastest joint velocity in the last try, rad/s.
+        fastest_rad_per_s: f64,
+    },
+    /// Weighing the object after the lift gave no load the arm may carry (the arm moved, the
+    /// hand touches something, more than the rated payload, a pull upwards); the arm holds
+    /// where it weighed.
+    LoadUnclear {
+        /// The estimated mass, kg.
+        mass_kg: f64,
+        /// The largest joint torque a point mass at the TCP does not explain, Nm.
+        residual_nm: f64,
+        /// The fastest joint velocity while the hand was weighed, empty or holding, rad/s.
+        fastest_rad_per_s: f64,
     },
 }
 
@@ -207,11 +224,12 @@ pub enum Event {
         mass_kg: f64,
         /// The largest joint torque a point mass at the TCP does not explain, Nm.
         residual_nm: f64,
-        /// Whether it is held as a load from now on (false: lighter than noise, or beyond the
-        /// rated payload).
+        /// The fastest joint velocity while the hand was weighed, empty or holding, rad/s.
+        fastest_rad_per_s: f64,
+        /// Whether it is held as a load from now on (false: lighter than noise, or not clean).
         held: bool,
     },
-    /// The fingers opened: the load they held is dropped.
+    /// The hand holds nothing any more (opened, or the object slipped out): its load is dropped.
     LoadReleased {
         /// The request.
         request_id: u64,

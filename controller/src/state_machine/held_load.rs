@@ -1,11 +1,18 @@
 //! The object in the hand, as a load on the arm.
 //!
-//! Nobody knows an object's mass beforehand (perception measures shapes), so it is identified:
-//! after a grasp's lift the arm holds still, and the joint torques that hold it there, averaged,
-//! are the object's weight through the arm's Jacobian. From then on the weight is part of the
-//! model: the external-torque estimate no longer counts it as a push, and an arm that
-//! compensates loads itself (a Panda, told through FCI's `set_load`) is given it, the plan
-//! waiting at a rest point until the arm has taken it. Opening the fingers drops it.
+//! Nobody knows an object's mass beforehand (perception measures shapes), so it is weighed: the
+//! arm holds still with the hand empty at the pre-grasp (the tare: what the arm's model of
+//! itself leaves over there, a real Panda's gravity model being off by a newton-metre or two),
+//! and again after the lift; the torques beyond the tare, averaged, are the object's weight
+//! through the arm's Jacobian. A weighing that is not clean (the arm moved, the torques are not
+//! a weight at the TCP, more than the rated payload, an upward pull) ends the motion rather than
+//! hand the arm a wrong load.
+//!
+//! From then on the weight is part of the model: the external-torque estimate no longer counts
+//! it as a push, the impedance law carries it as feedforward until the arm carries it itself, and
+//! an arm that compensates loads (a Panda, told through FCI's `set_load`) is given it at the next
+//! rest point, the plan waiting there until the arm has taken it. The load is dropped when the
+//! hand reports that it holds nothing any more (opened, or the object slipped out).
 //!
 //! Convention: a load is a point mass at the TCP origin (the object's centre between the
 //! fingers), [`Payload::com_in_tcp`] zero; its gravity torques are the ones that hold it
@@ -14,39 +21,65 @@
 use crate::model::{ArmDynamics, DOF, Payload};
 use nalgebra::Vector3;
 
-/// Lighter than this, kg, an estimate is noise (sensor offsets, friction), not a load.
+/// Lighter than this, kg, an estimate is no load (sensor noise, friction): nothing changes.
 pub const MIN_LOAD_KG: f64 = 0.02;
-/// The Panda's rated payload, kg: a heavier estimate is not taken as a load (and is logged).
+/// The Panda's rated payload, kg.
 pub const MAX_LOAD_KG: f64 = 3.0;
-/// How long a plan waits for the arm to take a new load before it gives up, s.
+/// Largest joint torque a clean weighing leaves unexplained, Nm: more is a hand touching
+/// something or an object hanging far off the TCP.
+pub const MAX_RESIDUAL_NM: f64 = 1.0;
+/// Fastest any joint may move during a weighing window, rad/s: a can swinging between the
+/// fingers keeps the wrist moving at up to 0.1 rad/s without changing what the mean torques
+/// say (its inertial torques are hundredths of a newton-metre and average out); an arm pushed
+/// or guided moves faster.
+pub const MAX_WEIGHING_VELOCITY_RAD_PER_S: f64 = 0.2;
+/// How far the fingers must have moved from where they held the object, m, with the hand
+/// saying it holds nothing, for the object to count as let go (a soft object squeezed out of
+/// the grasp window, still between the fingers, is not).
+pub const RELEASE_WIDTH_CHANGE_M: f64 = 0.005;
+/// States in a row that must say so (a single state that drops the grasp bit is no release;
+/// a hand that is not heard never releases).
+pub const RELEASE_STATES: u32 = 20;
+/// How long a plan waits for the arm to take a new load before it gives up, s (the time the
+/// plan is polled; a blocking `set_load` is not counted, see the FCI backend).
 pub const LOAD_TAKE_TIMEOUT_S: f64 = 2.0;
 
 /// A load the arm has not taken yet.
 #[derive(Debug, Clone, Copy, PartialEq)]
 pub struct LoadChange {
-    /// Counts the changes since start; [`HeldLoad::taken`] names the one taken.
+    /// Counts the changes since start.
     pub generation: u64,
     /// The load now held (None: nothing).
     pub load: Option<Payload>,
 }
 
-/// What the hand holds, and whether the arm has been told.
+/// What the hand holds, and what the arm has been told.
 #[derive(Debug, Clone, Copy, PartialEq)]
 pub struct HeldLoad {
     held: Option<Payload>,
+    /// The finger distance when the load was weighed, m.
+    width_m: f64,
+    /// States in a row that said the hand let go.
+    letting_go: u32,
     generation: u64,
     taken: u64,
+    /// The load the arm compensates itself (only an arm that takes loads).
+    carried_by_arm: Option<Payload>,
     arm_takes_loads: bool,
 }
 
 impl HeldLoad {
     /// Nothing held. `arm_takes_loads`: the arm compensates loads itself and must be told of
-    /// each (otherwise a change is taken the moment it is made).
+    /// each (otherwise a change is taken the moment it is made, and the controller carries the
+    /// load alone).
     pub fn new(arm_takes_loads: bool) -> Self {
         Self {
             held: None,
+            width_m: 0.0,
+            letting_go: 0,
             generation: 0,
             taken: 0,
+            carried_by_arm: None,
             arm_takes_loads,
         }
     }
@@ -69,15 +102,37 @@ impl HeldLoad {
         })
     }
 
-    /// The arm has taken the change counted `generation` (an older one changes nothing).
-    pub fn taken(&mut self, generation: u64) {
-        if generation <= self.generation {
-            self.taken = self.taken.max(generation);
+    /// The arm has taken `change` (one older than the newest leaves that one pending).
+    pub fn taken(&mut self, change: LoadChange) {
+        if change.generation <= self.generation && change.generation >= self.taken {
+            self.taken = change.generation;
+            self.carried_by_arm = change.load;
         }
     }
 
+    /// Holds `load` from now on, between fingers `width_m` apart (m).
+    pub(crate) fn hold(&mut self, load: Option<Payload>, width_m: f64) {
+        self.width_m = width_m;
+        self.letting_go = 0;
+        self.set(load);
+    }
+
+    /// Takes in the hand's state (`grasped` as in [`shm_types::ArmState::grasped`], the finger
+    /// distance in m): the load dropped, once the hand has said it holds nothing, with the
+    /// fingers moved from where they held it, for [`RELEASE_STATES`] states in a row.
+    pub(crate) fn note_hand(&mut self, grasped: u8, width_m: f64) -> Option<Payload> {
+        let held = self.held?;
+        let let_go = grasped == 0 && (width_m - self.width_m).abs() > RELEASE_WIDTH_CHANGE_M;
+        self.letting_go = if let_go { self.letting_go + 1 } else { 0 };
+        if self.letting_go < RELEASE_STATES {
+            return None;
+        }
+        self.hold(None, width_m);
+        Some(held)
+    }
+
     /// Holds `load` from now on.
-    pub(crate) fn set(&mut self, load: Option<Payload>) {
+    fn set(&mut self, load: Option<Payload>) {
         if self.held == load {
             return;
         }
@@ -90,58 +145,109 @@ impl HeldLoad {
 
     /// The torques (Nm) that hold the load at `q` (rad); zero when nothing is held.
     pub fn gravity(&self, model: &ArmDynamics, q: &[f64; DOF]) -> [f64; DOF] {
-        self.held
-            .map_or([0.0; DOF], |p| model.payload_gravity(q, &p))
+        gravity_of(model, self.held.as_ref(), q)
     }
+
+    /// The torques (Nm) the controller adds to carry the load at `q` (rad): its weight less
+    /// what the arm carries itself.
+    pub fn feedforward(&self, model: &ArmDynamics, q: &[f64; DOF]) -> [f64; DOF] {
+        let held = self.gravity(model, q);
+        let by_arm = gravity_of(model, self.carried_by_arm.as_ref(), q);
+        core::array::from_fn(|i| held[i] - by_arm[i])
+    }
+}
+
+fn gravity_of(model: &ArmDynamics, load: Option<&Payload>, q: &[f64; DOF]) -> [f64; DOF] {
+    load.map_or([0.0; DOF], |p| model.payload_gravity(q, p))
 }
 
 /// A load identified from holding torques.
 #[derive(Debug, Clone, Copy, PartialEq)]
 pub struct LoadEstimate {
-    /// Mass, kg (least squares; may be negative when something pushes the hand up).
+    /// Mass, kg (least squares; negative when something pulls the hand up).
     pub mass_kg: f64,
     /// Largest joint torque the point mass does not explain, Nm: large when the hand touches
     /// something or the object hangs far off the TCP.
     pub residual_nm: f64,
 }
 
+/// What a weighing of the object says.
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub enum Weighing {
+    /// A clean weighing: hold `Some` load from now on (None: lighter than [`MIN_LOAD_KG`]).
+    Load(Option<Payload>),
+    /// Not a weight at the TCP the arm may carry: the arm moved, the residual exceeds
+    /// [`MAX_RESIDUAL_NM`], or the mass is beyond the rated payload or pulls up.
+    Unclear,
+}
+
 impl LoadEstimate {
-    /// The load to hold, if the estimate is one: at least [`MIN_LOAD_KG`], at most
-    /// [`MAX_LOAD_KG`].
-    pub fn load(&self) -> Option<Payload> {
-        (MIN_LOAD_KG..=MAX_LOAD_KG)
-            .contains(&self.mass_kg)
-            .then_some(Payload {
-                mass: self.mass_kg,
-                com_in_tcp: Vector3::zeros(),
-            })
+    /// What the estimate says, the arm having been `still` through the window.
+    pub fn weighing(&self, still: bool) -> Weighing {
+        let m = self.mass_kg;
+        if !still
+            || self.residual_nm > MAX_RESIDUAL_NM
+            || !(-MIN_LOAD_KG..=MAX_LOAD_KG).contains(&m)
+        {
+            return Weighing::Unclear;
+        }
+        Weighing::Load((m >= MIN_LOAD_KG).then_some(Payload {
+            mass: m,
+            com_in_tcp: Vector3::zeros(),
+        }))
     }
 }
 
-/// The mean of the joint torques over the identification window.
+/// The means over a weighing window: joint torques and positions, and the fastest joint.
 #[derive(Debug, Clone, Copy, PartialEq, Default)]
-pub(crate) struct LoadIdentification {
-    sum: [f64; DOF],
+pub(crate) struct WeighingWindow {
+    tau_sum: [f64; DOF],
+    q_sum: [f64; DOF],
+    fastest_rad_per_s: f64,
     samples: u32,
 }
 
-impl LoadIdentification {
-    /// Adds one state's measured joint torques (Nm, gravity of the arm excluded).
-    pub(crate) fn add(&mut self, tau_nm: &[f64; DOF]) {
-        for (s, t) in self.sum.iter_mut().zip(tau_nm) {
-            *s += t;
+impl WeighingWindow {
+    /// Adds one state's measured joint torques (Nm, gravity of the arm excluded), positions
+    /// (rad) and velocities (rad/s).
+    pub(crate) fn add(&mut self, tau_nm: &[f64; DOF], q: &[f64; DOF], dq: &[f64; DOF]) {
+        for i in 0..DOF {
+            self.tau_sum[i] += tau_nm[i];
+            self.q_sum[i] += q[i];
+            self.fastest_rad_per_s = self.fastest_rad_per_s.max(dq[i].abs());
         }
         self.samples += 1;
     }
 
-    /// The load whose weight best explains the mean torque at `q` (rad); None without samples.
-    pub(crate) fn estimate(&self, model: &ArmDynamics, q: &[f64; DOF]) -> Option<LoadEstimate> {
-        if self.samples == 0 {
-            return None;
-        }
+    /// Whether no joint moved faster than [`MAX_WEIGHING_VELOCITY_RAD_PER_S`], and some
+    /// state was seen.
+    pub(crate) fn still(&self) -> bool {
+        self.samples > 0 && self.fastest_rad_per_s <= MAX_WEIGHING_VELOCITY_RAD_PER_S
+    }
+
+    /// The fastest joint velocity seen in the window, rad/s.
+    pub(crate) fn fastest_rad_per_s(&self) -> f64 {
+        self.fastest_rad_per_s
+    }
+
+    /// The mean joint torques, Nm; None without samples.
+    pub(crate) fn mean_tau(&self) -> Option<[f64; DOF]> {
         let n = f64::from(self.samples);
-        let mean: [f64; DOF] = core::array::from_fn(|i| self.sum[i] / n);
-        Some(identify(model, q, &mean))
+        (self.samples > 0).then(|| core::array::from_fn(|i| self.tau_sum[i] / n))
+    }
+
+    /// The load whose weight best explains the mean torque beyond `tare_nm`, at the mean
+    /// measured configuration; None without samples.
+    pub(crate) fn estimate(
+        &self,
+        model: &ArmDynamics,
+        tare_nm: &[f64; DOF],
+    ) -> Option<LoadEstimate> {
+        let tau = self.mean_tau()?;
+        let n = f64::from(self.samples);
+        let q: [f64; DOF] = core::array::from_fn(|i| self.q_sum[i] / n);
+        let holding: [f64; DOF] = core::array::from_fn(|i| tau[i] - tare_nm[i]);
+        Some(identify(model, &q, &holding))
     }
 }
 
@@ -174,102 +280,5 @@ pub fn identify(model: &ArmDynamics, q: &[f64; DOF], holding_nm: &[f64; DOF]) ->
 }
 
 #[cfg(test)]
-mod tests {
-    use super::*;
-    use crate::model::{READY_Q, panda};
-
-    fn model() -> ArmDynamics {
-        ArmDynamics::new(panda().unwrap())
-    }
-
-    #[test]
-    fn the_weight_of_a_held_mass_is_identified_from_its_holding_torques() {
-        let m = model();
-        let q = [0.3, 0.1, -0.2, -1.8, 0.1, 1.9, 0.6];
-        let load = Payload {
-            mass: 0.42,
-            com_in_tcp: Vector3::zeros(),
-        };
-        let mut window = LoadIdentification::default();
-        assert_eq!(window.estimate(&m, &q), None);
-        let holding = m.payload_gravity(&q, &load);
-        for k in 0..250 {
-            // Zero-mean sensor noise of 0.05 Nm.
-            let noise = if k % 2 == 0 { 0.05 } else { -0.05 };
-            window.add(&core::array::from_fn(|i| holding[i] + noise));
-        }
-        let e = window.estimate(&m, &q).unwrap();
-        assert!((e.mass_kg - 0.42).abs() < 1e-9, "{e:?}");
-        assert!(e.residual_nm < 1e-9, "{e:?}");
-        assert_eq!(e.load().unwrap().mass, e.mass_kg);
-    }
-
-    #[test]
-    fn noise_a_push_up_and_more_than_the_rated_payload_are_no_load() {
-        let m = model();
-        let per_kg = m.payload_gravity(
-            &READY_Q,
-            &Payload {
-                mass: 1.0,
-                com_in_tcp: Vector3::zeros(),
-            },
-        );
-        for (mass, load) in [(0.01, false), (-0.3, false), (3.5, false), (2.9, true)] {
-            let holding: [f64; DOF] = core::array::from_fn(|i| mass * per_kg[i]);
-            let e = identify(&m, &READY_Q, &holding);
-            assert!((e.mass_kg - mass).abs() < 1e-9);
-            assert_eq!(e.load().is_some(), load, "{mass} kg");
-        }
-        // A torque no weight at the TCP explains (joint 7 turns the hand about the vertical).
-        let mut twist = [0.0; DOF];
-        twist[6] = 1.0;
-        let e = identify(&m, &READY_Q, &twist);
-        assert!(
-            e.mass_kg.abs() < 0.01 && (e.residual_nm - 1.0).abs() < 0.01,
-            "{e:?}"
-        );
-    }
-
-    #[test]
-    fn an_arm_that_takes_loads_has_each_change_pending_until_it_takes_it() {
-        let payload = Payload {
-            mass: 0.3,
-            com_in_tcp: Vector3::zeros(),
-        };
-        let load = Some(payload);
-        let mut told = HeldLoad::new(true);
-        assert_eq!(told.pending(), None);
-        told.set(load);
-        let change = told.pending().unwrap();
-        assert_eq!(change.load, load);
-        told.set(load);
-        assert_eq!(told.pending(), Some(change), "the same load is no change");
-        told.taken(change.generation + 1);
-        assert_eq!(
-            told.pending(),
-            Some(change),
-            "a generation not made is not taken"
-        );
-        told.taken(change.generation);
-        assert_eq!(told.pending(), None);
-        told.set(None);
-        let dropped = told.pending().unwrap();
-        told.taken(change.generation);
-        assert_eq!(
-            told.pending(),
-            Some(dropped),
-            "an older change taken is not the new one"
-        );
-
-        let mut untold = HeldLoad::new(false);
-        untold.set(load);
-        assert_eq!(untold.pending(), None);
-        assert_eq!(untold.held(), load);
-        let q = READY_Q;
-        assert_eq!(
-            untold.gravity(&model(), &q),
-            model().payload_gravity(&q, &payload)
-        );
-        assert_eq!(HeldLoad::new(false).gravity(&model(), &q), [0.0; DOF]);
-    }
-}
+#[path = "held_load_tests.rs"]
+mod tests;

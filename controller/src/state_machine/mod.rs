@@ -35,9 +35,10 @@ pub use continuity::{Continuity, StateContinuity};
 pub use events::{Command, Event, Events, FaultRecord, Motion, Outcome, Refusal, Snapshot};
 pub use external_torque::ExternalTorque;
 pub use held_load::{
-    HeldLoad, LOAD_TAKE_TIMEOUT_S, LoadChange, LoadEstimate, MAX_LOAD_KG, MIN_LOAD_KG, identify,
+    HeldLoad, LOAD_TAKE_TIMEOUT_S, LoadChange, LoadEstimate, MAX_LOAD_KG, MAX_RESIDUAL_NM,
+    MAX_WEIGHING_VELOCITY_RAD_PER_S, MIN_LOAD_KG, Weighing, identify,
 };
-pub use running::{OPEN_TIMEOUT_S, SETTLE_TIMEOUT_S, SETTLE_TOLERANCE_RAD};
+pub use running::{OPEN_TIMEOUT_S, SETTLE_TIMEOUT_S, SETTLE_TOLERANCE_RAD, TARE_ATTEMPTS};
 
 /// While the fingers close on an object (and the grasp is checked) the external-torque
 /// thresholds of the shoulder and elbow joints (1 to 4) are this many times the configured
@@ -240,9 +241,18 @@ impl ControlStateMachine {
         self.observer.latest()
     }
 
-    /// The arm has taken the load change counted `generation`.
-    pub fn load_taken(&mut self, generation: u64) {
-        self.load.taken(generation);
+    /// The arm has taken `change` (it carries that load itself from now on).
+    pub fn load_taken(&mut self, change: LoadChange) {
+        self.load.taken(change);
+    }
+
+    /// The load change the arm has yet to take, once the setpoint is at rest: the moment an
+    /// arm that takes loads only between motions may be told (a plan waits at its next rest
+    /// point for it).
+    pub fn load_change_at_rest(&self) -> Option<LoadChange> {
+        let d = &self.desired;
+        let at_rest = d.dq.iter().chain(&d.ddq).all(|v| *v == 0.0);
+        self.load.pending().filter(|_| at_rest)
     }
 
     /// The mode.
@@ -467,6 +477,13 @@ impl ControlStateMachine {
         };
         self.observed_dt_ns = Some(dt_ns);
         self.last = Some(*state);
+        // Whatever the hand let go of (opened, or the object slipped out) is no load any more.
+        if let Some(dropped) = self.load.note_hand(state.grasped, state.gripper_width_m) {
+            let _ = events.push(Event::LoadReleased {
+                request_id: self.running().unwrap_or(0),
+                mass_kg: dropped.mass,
+            });
+        }
         if state.error_flags != 0 {
             let mut f = FaultRecord::plain(FaultCode::ArmReflex);
             f.arm_flags = state.error_flags;
@@ -497,6 +514,9 @@ impl ControlStateMachine {
         }
         let d = self.desired;
         let coriolis = self.model.coriolis(&state.q, &state.dq);
+        // The load in the hand, as far as the arm does not carry it itself.
+        let carry = self.load.feedforward(&self.model, &state.q);
+        let feedforward: [f64; DOF] = core::array::from_fn(|i| coriolis[i] + carry[i]);
         // Damping acts on the velocity error, so a moving setpoint is not braked.
         let dq_error: [f64; DOF] = core::array::from_fn(|i| state.dq[i] - d.dq[i]);
         let step_ns = if dt_ns == 0 { CONTROL_PERIOD_NS } else { dt_ns };
@@ -504,7 +524,7 @@ impl ControlStateMachine {
             &d.q,
             &state.q,
             &dq_error,
-            &coriolis,
+            &feedforward,
             &state.tau_commanded,
             step_ns,
         ) {

@@ -3,9 +3,9 @@
 //! arm to take a new load), and deciding how it ended.
 
 use super::events::{Event, Events, Motion, Outcome};
-use super::held_load::{HeldLoad, LOAD_TAKE_TIMEOUT_S, LoadIdentification};
+use super::held_load::{HeldLoad, LOAD_TAKE_TIMEOUT_S, Weighing, WeighingWindow};
 use crate::model::{ArmDynamics, DOF};
-use crate::motion::{GripperMove, JointSample, Segment};
+use crate::motion::{GripperMove, JointSample, Segment, WeighedHand};
 use shm_types::{ArmState, GripperAction};
 
 /// How close every joint must come to the goal for a motion to count as finished, rad: at the
@@ -30,6 +30,19 @@ pub const OPEN_TOLERANCE_M: f64 = 5e-4;
 /// How long the approach waits for the fingers to open, s.
 pub const OPEN_TIMEOUT_S: f64 = 3.0;
 
+/// Weighings of the empty hand before a grasp gives up on the arm coming to rest.
+pub const TARE_ATTEMPTS: u32 = 3;
+
+/// What follows the end of a weighing.
+enum WeighEnd {
+    /// The next segment.
+    Next,
+    /// The same weighing once more (the arm was not still).
+    Again,
+    /// The motion ends here.
+    Stop(Outcome),
+}
+
 /// A motion being executed.
 #[derive(Debug)]
 pub(crate) struct Running {
@@ -46,8 +59,14 @@ pub(crate) struct Running {
     /// Per-joint settle tolerance at the end, rad: looser for a grasp, whose end carries the
     /// object (decided once, from the plan).
     settle_tolerance_rad: &'static [f64; DOF],
-    /// The holding torques of an [`Segment::IdentifyLoad`].
-    identification: LoadIdentification,
+    /// The weighing under way, of a [`Segment::Weigh`].
+    window: WeighingWindow,
+    /// The mean torques with the hand empty, Nm, once weighed still.
+    tare_nm: Option<[f64; DOF]>,
+    /// The fastest joint velocity while the empty hand was weighed, rad/s.
+    tare_fastest_rad_per_s: f64,
+    /// Weighings of the empty hand so far.
+    tare_attempts: u32,
     /// How long the plan has waited for the arm to take a new load, s.
     load_wait_s: f64,
 }
@@ -89,7 +108,10 @@ impl Running {
             settle_s: 0.0,
             missed: None,
             fingers_moving: false,
-            identification: LoadIdentification::default(),
+            window: WeighingWindow::default(),
+            tare_nm: None,
+            tare_fastest_rad_per_s: 0.0,
+            tare_attempts: 0,
             load_wait_s: 0.0,
         }
     }
@@ -151,9 +173,10 @@ impl Running {
                     Segment::CheckGrasp { .. } => self.fingers_moving = false,
                     _ => {}
                 }
-                if let Some(missed) = enter(segment, self.motion.request_id, arm, cx.load, events) {
+                if let Some(missed) = enter(segment, self.motion.request_id, arm, events) {
                     self.missed = Some(missed);
                 }
+                self.window = WeighingWindow::default();
             }
             if let Segment::AwaitOpen { q, min_width_m } = segment {
                 // A hand's widest opening may read a hair under the nominal 0.08 m.
@@ -172,18 +195,25 @@ impl Running {
                 }
             } else {
                 let d = segment.duration_s();
-                if let Segment::IdentifyLoad { settle_s, .. } = segment
+                if let Segment::Weigh { settle_s, .. } = segment
                     && self.t_s + remaining >= *settle_s
                 {
-                    self.identification.add(&arm.tau_measured);
+                    self.window.add(&arm.tau_measured, &arm.q, &arm.dq);
                 }
                 if self.t_s + remaining < d {
                     self.t_s += remaining;
                     return (segment.sample(self.t_s), None);
                 }
                 remaining -= d - self.t_s;
-                if let Segment::IdentifyLoad { q, .. } = *segment {
-                    self.weigh(&q, &mut cx, events);
+                if let Segment::Weigh { q, hand, .. } = *segment {
+                    match self.weigh(hand, arm, &mut cx, events) {
+                        WeighEnd::Next => {}
+                        WeighEnd::Again => {
+                            self.t_s = 0.0;
+                            return (at_rest(q), None);
+                        }
+                        WeighEnd::Stop(unclear) => return (at_rest(q), Some(unclear)),
+                    }
                 }
             }
             self.segment += 1;
@@ -192,23 +222,63 @@ impl Running {
         }
     }
 
-    /// The end of an [`Segment::IdentifyLoad`] at `q`: the load the averaged torques hold is
-    /// held from now on (nothing after a missed grasp: the fingers were opened).
-    fn weigh(&mut self, q: &[f64; DOF], cx: &mut Context<'_>, events: &mut Events) {
-        if self.missed.is_some() {
-            return;
+    /// The end of a [`Segment::Weigh`]: the empty hand's torques are the tare; the object's,
+    /// beyond the tare, are its load, held from now on. Nothing is weighed after a missed grasp
+    /// (the fingers were opened) or once the hand holds nothing. A weighing that is not clean
+    /// ends the motion where it stands.
+    fn weigh(
+        &mut self,
+        hand: WeighedHand,
+        arm: &ArmState,
+        cx: &mut Context<'_>,
+        events: &mut Events,
+    ) -> WeighEnd {
+        let window = core::mem::take(&mut self.window);
+        if hand == WeighedHand::Empty {
+            self.tare_attempts += 1;
+            self.tare_nm = window.still().then(|| window.mean_tau()).flatten();
+            self.tare_fastest_rad_per_s = window.fastest_rad_per_s();
+            return match self.tare_nm {
+                Some(_) => WeighEnd::Next,
+                // Found before the approach, not after the lift with the object in the hand.
+                None if self.tare_attempts < TARE_ATTEMPTS => WeighEnd::Again,
+                None => WeighEnd::Stop(Outcome::TareUnclear {
+                    fastest_rad_per_s: self.tare_fastest_rad_per_s,
+                }),
+            };
         }
-        let Some(estimate) = self.identification.estimate(cx.model, q) else {
-            return;
+        if self.missed.is_some() || arm.grasped == 0 {
+            return WeighEnd::Next;
+        }
+        let Some(estimate) = window.estimate(cx.model, &self.tare_nm.unwrap_or([0.0; DOF])) else {
+            return WeighEnd::Next;
         };
-        let load = estimate.load();
+        // A hand that is not heard may hold the object or not: no load can be said.
+        let heard = arm.grasped == 1;
+        let weighing = if heard {
+            estimate.weighing(window.still() && self.tare_nm.is_some())
+        } else {
+            Weighing::Unclear
+        };
+        let fastest_rad_per_s = window.fastest_rad_per_s().max(self.tare_fastest_rad_per_s);
         let _ = events.push(Event::LoadIdentified {
             request_id: self.motion.request_id,
             mass_kg: estimate.mass_kg,
             residual_nm: estimate.residual_nm,
-            held: load.is_some(),
+            fastest_rad_per_s,
+            held: matches!(weighing, Weighing::Load(Some(_))),
         });
-        cx.load.set(load);
+        match weighing {
+            Weighing::Load(load) => {
+                cx.load.hold(load, arm.gripper_width_m);
+                WeighEnd::Next
+            }
+            Weighing::Unclear => WeighEnd::Stop(Outcome::LoadUnclear {
+                mass_kg: estimate.mass_kg,
+                residual_nm: estimate.residual_nm,
+                fastest_rad_per_s,
+            }),
+        }
     }
 
     /// After the last segment: hold the goal until the arm has settled there, or time out.
@@ -248,17 +318,13 @@ fn enter(
     segment: &Segment,
     request_id: u64,
     arm: &ArmState,
-    load: &mut HeldLoad,
     events: &mut Events,
 ) -> Option<Outcome> {
     let open = shm_types::motion::MAX_GRIPPER_WIDTH_M;
     match segment {
         Segment::Gripper { command, .. } => {
             let (action, width_m, force_n) = match *command {
-                GripperMove::Open => {
-                    release(load, request_id, events);
-                    (GripperAction::Move, open, 0.0)
-                }
+                GripperMove::Open => (GripperAction::Move, open, 0.0),
                 GripperMove::Grasp { width_m, force_n } => (GripperAction::Grasp, width_m, force_n),
             };
             let _ = events.push(Event::Gripper {
@@ -286,7 +352,6 @@ fn enter(
                 expected_m: *width_m,
             });
             // Let go of whatever the fingers hold, then retreat as planned.
-            release(load, request_id, events);
             let _ = events.push(Event::Gripper {
                 request_id,
                 action: GripperAction::Move,
@@ -302,17 +367,6 @@ fn enter(
         Segment::Joint(_)
         | Segment::Line(_)
         | Segment::AwaitOpen { .. }
-        | Segment::IdentifyLoad { .. } => None,
-    }
-}
-
-/// The fingers open: whatever they held is no load any more.
-fn release(load: &mut HeldLoad, request_id: u64, events: &mut Events) {
-    if let Some(held) = load.held() {
-        load.set(None);
-        let _ = events.push(Event::LoadReleased {
-            request_id,
-            mass_kg: held.mass,
-        });
+        | Segment::Weigh { .. } => None,
     }
 }

@@ -20,6 +20,10 @@ struct IdealArm {
     /// Mass of an object between the fingers, kg: its weight is felt while they grasp it.
     object_kg: f64,
     holding: bool,
+    /// Joint torques of a push on the hand while it holds the object, Nm.
+    push_nm: [f64; DOF],
+    /// What the arm's model gets wrong, in every measured torque, Nm.
+    bias_nm: [f64; DOF],
 }
 
 impl IdealArm {
@@ -35,6 +39,8 @@ impl IdealArm {
             model: ArmDynamics::new(panda().unwrap()),
             object_kg: 0.0,
             holding: false,
+            push_nm: [0.0; DOF],
+            bias_nm: [0.0; DOF],
         }
     }
 
@@ -44,14 +50,17 @@ impl IdealArm {
         let dt = DT_NS as f64 * 1e-9;
         let ddq: [f64; DOF] = core::array::from_fn(|i| (d.dq[i] - self.state.dq[i]) / dt);
         self.state.tau_measured = self.model.rnea(&self.state.q, &self.state.dq, &ddq, false);
+        for (t, b) in self.state.tau_measured.iter_mut().zip(self.bias_nm) {
+            *t += b;
+        }
         if self.holding {
             let object = crate::model::Payload {
                 mass: self.object_kg,
                 com_in_tcp: nalgebra::Vector3::zeros(),
             };
             let weight = self.model.payload_gravity(&self.state.q, &object);
-            for (t, w) in self.state.tau_measured.iter_mut().zip(weight) {
-                *t += w;
+            for i in 0..DOF {
+                self.state.tau_measured[i] += weight[i] + self.push_nm[i];
             }
         }
         self.state.q = d.q;
@@ -1015,6 +1024,7 @@ fn a_lifted_object_is_weighed_and_its_weight_is_no_external_torque_from_then_on(
                 mass_kg,
                 residual_nm,
                 held: true,
+                ..
             } => Some((*mass_kg, *residual_nm)),
             _ => None,
         })
@@ -1049,7 +1059,7 @@ fn an_arm_that_takes_loads_is_told_at_a_rest_point_and_the_plan_waits_for_it() {
             waited += 1;
             if waited == 500 {
                 assert!((change.load.unwrap().mass - 0.4).abs() < 1e-6);
-                m.load_taken(change.generation);
+                m.load_taken(change);
             }
         }
         finished(events).is_some()
@@ -1075,16 +1085,16 @@ fn a_load_the_arm_never_takes_ends_the_motion_where_it_waits() {
 }
 
 #[test]
-fn opening_the_fingers_drops_the_load_and_the_next_move_waits_until_the_arm_knows() {
+fn a_hand_that_lets_go_drops_the_load_and_the_arm_is_told_once_at_rest() {
     let (mut m, mut arm) = holding_at_ready();
     m.set_arm_takes_loads(true);
     grasp_of_mass(&mut m, &mut arm, 0.4, |m, events| {
-        if let Some(change) = m.load().pending() {
-            m.load_taken(change.generation);
+        if let Some(change) = m.load_change_at_rest() {
+            m.load_taken(change);
         }
         finished(events).is_some()
     });
-    assert!(m.load().held().is_some());
+    assert!(m.load().held().is_some() && m.load().pending().is_none());
     let from = m.desired().q;
     let mut to = from;
     to[0] += 0.2;
@@ -1099,17 +1109,19 @@ fn opening_the_fingers_drops_the_load_and_the_next_move_waits_until_the_arm_know
     m.apply(Command::Start(motion));
     assert_eq!(m.running(), Some(22));
     let mut state = arm.state;
-    let (mut all, mut waited) = (Vec::new(), 0);
+    let (mut all, mut moving_while_pending) = (Vec::new(), 0);
     for _ in 0..10_000 {
         let (command, events) = m.process(&state);
         all.extend_from_slice(&events);
-        if let Some(change) = m.load().pending() {
-            assert_eq!(change.load, None);
-            assert_eq!(m.desired().q, from, "moved before the arm knew");
-            waited += 1;
-            if waited == 50 {
-                m.load_taken(change.generation);
+        for e in &events {
+            if let Event::Gripper { width_m, .. } = e {
+                // The fingers open: the hand holds nothing from the next state on.
+                (arm.state.gripper_width_m, arm.state.grasped) = (*width_m, 0);
+                arm.holding = false;
             }
+        }
+        if m.load().pending().is_some() && m.load_change_at_rest().is_none() {
+            moving_while_pending += 1;
         }
         state = arm.follow(&m, command.as_ref());
         if finished(&events).is_some() {
@@ -1130,7 +1142,82 @@ fn opening_the_fingers_drops_the_load_and_the_next_move_waits_until_the_arm_know
         released.len() == 1 && (released[0] - 0.4).abs() < 1e-6,
         "{all:?}"
     );
-    assert_eq!(waited, 50);
     assert_eq!(m.load().held(), None);
+    assert!(
+        moving_while_pending > 100,
+        "the arm is never told while it moves"
+    );
     assert_eq!(finished(&all), Some(Outcome::Done));
+    let change = m.load_change_at_rest().expect("told once at rest");
+    assert_eq!(change.load, None);
+    m.load_taken(change);
+    assert_eq!(m.load().pending(), None);
+}
+
+#[test]
+fn a_weighing_with_the_hand_pushed_ends_the_grasp_where_it_weighed() {
+    let (mut m, mut arm) = holding_at_ready();
+    arm.push_nm[0] = 4.0;
+    // Something presses on the hand about the base's vertical axis while it holds the object.
+    let events = grasp_of_mass(&mut m, &mut arm, 0.4, |_, events| {
+        finished(events).is_some()
+    });
+    match finished(&events) {
+        Some(Outcome::LoadUnclear { residual_nm, .. }) => {
+            assert!(residual_nm > MAX_RESIDUAL_NM, "{residual_nm}")
+        }
+        other => panic!("{other:?}"),
+    }
+    assert_eq!(
+        m.load().held(),
+        None,
+        "no load taken from an unclear weighing"
+    );
+    assert_eq!(faults(&events), []);
+}
+
+#[test]
+fn the_tare_takes_a_model_bias_out_and_the_law_carries_the_weighed_load() {
+    let (mut m, mut arm) = holding_at_ready();
+    // The arm's model is off by 1.5 Nm at joint 2 and -1 Nm at joint 4 everywhere.
+    arm.bias_nm[1] = 1.5;
+    arm.bias_nm[3] = -1.0;
+    let mut identified = None;
+    grasp_of_mass(&mut m, &mut arm, 0.6, |_, events| {
+        for e in events {
+            if let Event::LoadIdentified { mass_kg, .. } = e {
+                identified = Some(*mass_kg);
+            }
+        }
+        finished(events).is_some()
+    });
+    let mass = identified.expect("weighed");
+    assert!(
+        (mass - 0.6).abs() < 1e-6,
+        "the bias read as {} kg",
+        mass - 0.6
+    );
+    // Held at rest where the ideal arm sits exactly: the command settles on the load's weight.
+    let mut state = arm.state;
+    let mut command = None;
+    for _ in 0..500 {
+        let (c, _) = m.process(&state);
+        command = c;
+        state = arm.follow(&m, command.as_ref());
+    }
+    let weight = arm.model.payload_gravity(
+        &state.q,
+        &crate::model::Payload {
+            mass,
+            com_in_tcp: nalgebra::Vector3::zeros(),
+        },
+    );
+    let tau = command.expect("holding").tau;
+    for i in 0..DOF {
+        assert!(
+            (tau[i] - weight[i]).abs() < 1e-3,
+            "joint {}: {tau:?} against {weight:?}",
+            i + 1
+        );
+    }
 }

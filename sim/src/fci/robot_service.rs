@@ -114,6 +114,8 @@ pub struct RobotService {
     reflex_flags: u32,
     settings: RobotSettings,
     loads_kg: Vec<f64>,
+    /// Refuse every set_load after the first.
+    refuse_loads: bool,
     counters: ServiceCounters,
     datagram: [u8; 512],
 }
@@ -133,6 +135,7 @@ impl RobotService {
             reflex_flags: 0,
             settings: RobotSettings::default(),
             loads_kg: Vec::new(),
+            refuse_loads: false,
             counters: ServiceCounters::default(),
             datagram: [0; 512],
         })
@@ -167,6 +170,11 @@ impl RobotService {
     /// What the client set.
     pub fn settings(&self) -> RobotSettings {
         self.settings
+    }
+
+    /// From now on every set_load after the first is refused, as by a robot that is not idle.
+    pub fn refuse_loads_after_first(&mut self, refuse: bool) {
+        self.refuse_loads = refuse;
     }
 
     /// Every load mass set since start, in order, kg.
@@ -286,7 +294,14 @@ impl RobotService {
                 self.reply(&request, &[1]);
             }
             // A Panda takes its settings only while idle.
-            _ if self.reflex || self.user_stopped || self.motion.is_some() => {
+            setter
+                if self.reflex
+                    || self.user_stopped
+                    || self.motion.is_some()
+                    || (setter == command::SET_LOAD
+                        && self.refuse_loads
+                        && !self.loads_kg.is_empty()) =>
+            {
                 tracing::warn!(
                     command = request.command,
                     "a setter refused: the robot is not idle"

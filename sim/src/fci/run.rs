@@ -24,8 +24,8 @@ use shm_types::process::{Process, ProcessError};
 use shm_types::{ArmState, GripperCommand, ObjectPoses, TorqueCommand, monotonic_now_ns};
 use zerocopy::IntoBytes;
 
-/// Disorder put into the state stream, to test how a client copes (0: none).
-#[derive(Debug, Clone, Copy, PartialEq, Eq, Default)]
+/// Disorder put into the state stream, to test how a client copes (0 or None: none).
+#[derive(Debug, Clone, Copy, PartialEq, Default)]
 pub struct StateFaults {
     /// Every this many cycles a state is sent twice.
     pub duplicate_every: u64,
@@ -33,6 +33,10 @@ pub struct StateFaults {
     pub reorder_every: u64,
     /// The state of this cycle goes out with a non-finite joint velocity (0: none).
     pub corrupt_at: u64,
+    /// The end-effector mass the states report, kg (None: the Franka Hand's).
+    pub end_effector_kg: Option<f64>,
+    /// Every load set after the set-up's is reported 0.1 kg heavier than it was set.
+    pub misreport_loads: bool,
 }
 
 /// Byte offset of `dq[0]` in a v5 `RobotState`.
@@ -131,7 +135,21 @@ pub fn run(
         state.published_ns = monotonic_now_ns();
         states.send(state)?;
         let frames = model.chain().forward(&state.q);
-        let wire = encode_state(&state, robot.modes(), robot.reflex_flags(), &model, &frames);
+        let settings = robot.settings();
+        let mut wire = encode_state(
+            &state,
+            robot.modes(),
+            robot.reflex_flags(),
+            &settings,
+            &model,
+            &frames,
+        );
+        if let Some(m) = faults.end_effector_kg {
+            wire.m_ee = zerocopy::little_endian::F64::new(m);
+        }
+        if faults.misreport_loads && robot.loads_kg().len() > 1 {
+            wire.m_load = zerocopy::little_endian::F64::new(settings.load_mass_kg + 0.1);
+        }
         let bytes: &[u8; STATE_BYTES] = wire.as_bytes().try_into().map_err(other)?;
         send_with_faults(&mut robot, bytes, cycle, faults, &mut held);
         run.published(state.seq, state.published_ns);

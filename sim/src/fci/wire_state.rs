@@ -2,9 +2,11 @@
 //! (370 bytes) read back, with franka-rs's packed wire structs: the layouts the real robot
 //! speaks, refused at any other size.
 
+use super::robot_service::RobotSettings;
 use controller::fci::robot_errors::errors_of;
 use controller::model::{ArmDynamics, Frames};
 use franka::wire::robot::v5::{RobotCommand, RobotState};
+use igrasp_config::hardware::FRANKA_HAND_MASS_KG;
 use shm_types::{ArmState, N_JOINTS};
 use zerocopy::little_endian::{F64, U64};
 use zerocopy::{FromBytes, FromZeros};
@@ -40,8 +42,6 @@ pub struct Modes {
     pub torque_control: bool,
 }
 
-/// The Franka Hand's mass with its fingers, kg (REFERENCE.md section 4).
-const HAND_MASS_KG: f64 = 0.73 + 2.0 * 0.015;
 /// Flange to TCP along the flange's z axis, m.
 const FLANGE_TO_TCP_M: f64 = 0.1034;
 
@@ -61,6 +61,7 @@ pub fn encode_state(
     arm: &ArmState,
     modes: Modes,
     reflex_flags: u32,
+    load: &RobotSettings,
     model: &ArmDynamics,
     frames: &Frames,
 ) -> RobotState {
@@ -85,7 +86,9 @@ pub fn encode_state(
     s.F_T_NE = f64s(&f_t_ee);
     s.EE_T_K = f64s(&identity);
     s.NE_T_EE = f64s(&identity);
-    s.m_ee = F64::new(HAND_MASS_KG);
+    s.m_ee = F64::new(FRANKA_HAND_MASS_KG);
+    s.m_load = F64::new(load.load_mass_kg);
+    s.F_x_Cload = f64s(&load.load_com_in_flange_m);
     s.I_ee = f64s(&[0.001, 0.0, 0.0, 0.0, 0.0025, 0.0, 0.0, 0.0, 0.0017]);
     s.F_x_Cee = f64s(&[-0.01, 0.0, 0.03]);
     let elbow = [arm.q[2], if arm.q[3] < 0.0 { -1.0 } else { 1.0 }];
@@ -155,12 +158,19 @@ mod tests {
             robot: RobotMode::Reflex,
             torque_control: false,
         };
-        let wire = encode_state(&arm, modes, arm.error_flags, &model, &frames);
+        let load = RobotSettings {
+            load_mass_kg: 0.2,
+            load_com_in_flange_m: [0.0, 0.0, 0.1],
+            ..Default::default()
+        };
+        let wire = encode_state(&arm, modes, arm.error_flags, &load, &model, &frames);
         let bytes = wire.as_bytes();
         assert_eq!(bytes.len(), STATE_BYTES);
         let back = RobotState::read_from_bytes(bytes).unwrap();
         let s = franka::RobotState::from_wire_v5(&back);
         assert_eq!(s.time.as_millis(), 42);
+        assert_eq!((s.m_load, s.F_x_Cload), (0.2, [0.0, 0.0, 0.1]));
+        assert_eq!(s.m_ee, FRANKA_HAND_MASS_KG);
         assert_eq!(s.q, arm.q);
         assert_eq!(s.tau_J_d, arm.tau_commanded);
         assert_eq!(s.robot_mode, franka::RobotMode::Reflex);

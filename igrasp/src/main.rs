@@ -305,6 +305,7 @@ fn main() -> ExitCode {
                 ],
                 ..SupervisorConfig::new(bin_dir, config)
             };
+            let ready = std::sync::Arc::clone(&supervision.all_ready);
             let processes: Vec<_> = profile
                 .processes_on(backend)
                 .iter()
@@ -325,7 +326,8 @@ fn main() -> ExitCode {
                         let verdict = shm_types::ipc::Ipc::open("igrasp_watch", &loaded.ipc)
                             .map_err(|e| e.to_string())
                             .and_then(|ipc| {
-                                igrasp::run_watch::watch_demo(&ipc, loaded, stop, &dir)
+                                let person = user == User::Terminal;
+                                igrasp::run_watch::watch_demo(&ipc, loaded, stop, &dir, person)
                             });
                         match verdict {
                             Ok(v) => {
@@ -340,7 +342,7 @@ fn main() -> ExitCode {
                     let talked = shm_types::ipc::Ipc::open("igrasp_terminal", &loaded.ipc)
                         .map_err(|e| e.to_string())
                         .and_then(|ipc| {
-                            igrasp::terminal_user::run(&ipc, &stop, speak)
+                            igrasp::terminal_user::run(&ipc, &stop, &ready, speak)
                                 .map_err(|e| e.to_string())
                         });
                     if let Err(e) = talked {

@@ -95,7 +95,7 @@ fn camera(file: &Path, seen: &Seen) -> Result<(), PictureError> {
     let (w, h) = (header.width, header.height);
     let image = base64::engine::general_purpose::STANDARD.encode(png_of(w, h, payload)?);
     let (pointed, grasped) = acted_on(seen);
-    let query = seen.truth.as_ref().map_or("", |t| t.query.as_str());
+    let query = seen.asked();
     let mut svg = String::new();
     let _ = write!(
         svg,

@@ -8,7 +8,7 @@ use crate::hil::MIN_LIFT_M;
 use shm_types::ipc::{FrameSubscriber, Ipc, IpcError, Subscriber};
 use shm_types::{
     COLORS, CameraFrameHeader, ControllerState, DialogueEvent, DialogueEventKind, GroundingResult,
-    MotionRequest, ObjectPoses, SceneTruth, TrueObject,
+    MotionRequest, ObjectPoses, Query, SceneTruth, TrueObject,
 };
 use std::time::{Duration, Instant};
 
@@ -35,6 +35,12 @@ pub struct Seen {
     pub motions: Vec<MotionRequest>,
     /// Where the world's objects are at the end.
     pub poses: Option<ObjectPoses>,
+    /// The request as it was asked (the first query of the run).
+    pub asked: Option<String>,
+    /// A person asked, not the simulated user: what they meant is theirs, not the world's
+    /// target, so the verdict says what was grasped and how far it rose, not whether it was
+    /// the target.
+    pub person: bool,
 }
 
 /// The subscriptions of a watch.
@@ -45,6 +51,7 @@ pub struct RunWatch {
     groundings: Subscriber<GroundingResult>,
     states: Subscriber<ControllerState>,
     motions: Subscriber<MotionRequest>,
+    queries: Subscriber<Query>,
     frames: FrameSubscriber,
     /// What has been seen so far.
     pub seen: Seen,
@@ -61,6 +68,7 @@ impl RunWatch {
             groundings: ipc.subscriber()?,
             states: ipc.subscriber()?,
             motions: ipc.subscriber()?,
+            queries: ipc.subscriber()?,
             frames: ipc.frame_subscriber(frame_payload_len)?,
             seen: Seen::default(),
             ended: None,
@@ -100,6 +108,11 @@ impl RunWatch {
         while let Some(m) = self.motions.receive()? {
             s.motions.push(m);
         }
+        while let Some(q) = self.queries.receive()? {
+            if s.asked.is_none() && q.revision == 0 && !q.text.as_str().is_empty() {
+                s.asked = Some(q.text.as_str().to_owned());
+            }
+        }
         if let Some(p) = self.poses.receive_latest()? {
             s.poses = Some(p);
         }
@@ -133,15 +146,18 @@ impl RunWatch {
 }
 
 /// Watches a demo run on `ipc` until its dialogue ends or `stop` is set, then writes its
-/// pictures into `pictures` and returns the verdict line.
+/// pictures into `pictures` and returns the verdict line; `person`: a person asks, not the
+/// simulated user.
 pub fn watch_demo(
     ipc: &Ipc,
     config: &igrasp_config::Config,
     stop: &std::sync::atomic::AtomicBool,
     pictures: &std::path::Path,
+    person: bool,
 ) -> Result<String, String> {
     let payload_len = sim::frame_header(&config.camera).payload_len();
     let mut watch = RunWatch::open(ipc, payload_len).map_err(|e| e.to_string())?;
+    watch.seen.person = person;
     watch
         .follow(
             ipc,
@@ -204,15 +220,59 @@ impl Seen {
 
     /// How far the target rose from where it stood, m.
     pub fn target_lift_m(&self) -> Option<f64> {
-        let t = self.truth.as_ref()?;
-        let target = t.target_object()?;
+        self.lift_m(self.truth.as_ref()?.target as usize)
+    }
+
+    /// How far world object `k` (index into the truth's objects) rose from where it stood, m.
+    fn lift_m(&self, k: usize) -> Option<f64> {
+        let object = self.truth.as_ref()?.objects().get(k)?;
         let now = self
             .poses
             .as_ref()?
             .objects()
             .iter()
-            .find(|p| p.id == target.id)?;
-        Some(now.position_in_base_m[2] - target.position_in_base_m[2])
+            .find(|p| p.id == object.id)?;
+        Some(now.position_in_base_m[2] - object.position_in_base_m[2])
+    }
+
+    /// The request as asked: the first query seen, else the world's.
+    pub fn asked(&self) -> &str {
+        match (&self.asked, &self.truth) {
+            (Some(a), _) => a,
+            (None, Some(t)) => t.query.as_str(),
+            (None, None) => "",
+        }
+    }
+
+    /// A person's verdict: what was grasped and how far it rose.
+    fn person_verdict(&self, t: &SceneTruth) -> String {
+        let asked = self.asked();
+        let questions = self.questions();
+        let end = self.end();
+        match end.and_then(|e| e.kind().ok()) {
+            Some(DialogueEventKind::Grasped) => {
+                let decided = self.decided();
+                let what = decided
+                    .and_then(|k| t.objects().get(k))
+                    .map_or_else(|| "an object it could not name".into(), describe);
+                let lift = decided.and_then(|k| self.lift_m(k)).unwrap_or(0.0);
+                let rose = if lift >= MIN_LIFT_M {
+                    "which rose"
+                } else {
+                    "but it did not rise with the hand"
+                };
+                format!(
+                    "verdict: asked for \"{asked}\": grasped the {what}, {rose} ({lift:.2} m); {questions} question(s)"
+                )
+            }
+            Some(kind) => format!(
+                "verdict: asked for \"{asked}\": nothing grasped ({kind:?}: {}); {questions} question(s)",
+                end.map_or("", |e| e.text.as_str())
+            ),
+            None => format!(
+                "verdict: asked for \"{asked}\": the dialogue did not end; {questions} question(s)"
+            ),
+        }
     }
 
     /// The target rose in the gripper.
@@ -227,7 +287,10 @@ impl Seen {
         let Some(t) = self.truth.as_ref() else {
             return "verdict: the world's truth was never seen".into();
         };
-        let asked = t.query.as_str();
+        if self.person {
+            return self.person_verdict(t);
+        }
+        let asked = self.asked();
         let target = t.target_object().map_or("?".into(), describe);
         let questions = self.questions();
         let end = self.end();

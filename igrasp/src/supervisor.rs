@@ -34,6 +34,9 @@ pub struct SupervisorConfig {
     /// Write each process's log to `<dir>/<name>.log` and the supervisor's to
     /// `<dir>/igrasp.log` instead of the launcher's stderr (None: stderr, prefixed).
     pub log_dir: Option<PathBuf>,
+    /// Set once every process has reported ready (for what must wait for them, such as a
+    /// person's first words).
+    pub all_ready: Arc<std::sync::atomic::AtomicBool>,
 }
 
 impl SupervisorConfig {
@@ -48,6 +51,7 @@ impl SupervisorConfig {
             extra_args: Vec::new(),
             env: Vec::new(),
             log_dir: None,
+            all_ready: Arc::default(),
         }
     }
 
@@ -286,6 +290,7 @@ pub fn run(
 
     if failure.is_none() && !stop.load(Ordering::Relaxed) {
         config.log(&format!("all {} processes ready", running.len()));
+        config.all_ready.store(true, Ordering::Relaxed);
         let end = config.duration.map(|d| Instant::now() + d);
         while !stop.load(Ordering::Relaxed) && end.is_none_or(|e| Instant::now() < e) {
             if let Ok(Event::Exited(i, status)) = rx.recv_timeout(poll) {

@@ -47,8 +47,14 @@ fn typed_lines() -> Receiver<String> {
 }
 
 /// Runs the terminal user on `ipc` until `stop` is set or the dialogue ends; `speak_out` says
-/// the robot's words aloud too.
-pub fn run(ipc: &Ipc, stop: &AtomicBool, speak_out: bool) -> Result<(), IpcError> {
+/// the robot's words aloud too. The person is asked for a request once `ready` is set (every
+/// process up): a request typed before the planner listens would be lost.
+pub fn run(
+    ipc: &Ipc,
+    stop: &AtomicBool,
+    ready: &AtomicBool,
+    speak_out: bool,
+) -> Result<(), IpcError> {
     let queries = ipc.publisher::<Query>()?;
     let answers = ipc.publisher::<DialogueAnswer>()?;
     let mut questions = ipc.subscriber::<DialogueQuestion>()?;
@@ -60,6 +66,11 @@ pub fn run(ipc: &Ipc, stop: &AtomicBool, speak_out: bool) -> Result<(), IpcError
             speak(text);
         }
     };
+    while !ready.load(Ordering::Relaxed) {
+        if stop.load(Ordering::Relaxed) || !ipc.wait(Duration::from_millis(10)) {
+            return Ok(());
+        }
+    }
     say("what would you like?");
     let mut pending: Option<DialogueQuestion> = None;
     let mut asked_for_query = true;

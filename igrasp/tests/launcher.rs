@@ -125,3 +125,55 @@ fn the_demo_profile_runs_the_pipeline_end_to_end() {
     });
     assert!(grasp_done, "the grasp (request 1) finished:\n{log}");
 }
+
+#[test]
+fn a_person_at_the_terminal_asks_answers_in_their_own_words_and_is_given_the_object() {
+    let pictures =
+        std::env::temp_dir().join(format!("igrasp_terminal_pictures_{}", std::process::id()));
+    let config = shared_machine_config();
+    let mut l = Spawned::start_typed(
+        env!("CARGO_BIN_EXE_igrasp").as_ref(),
+        &[
+            "run",
+            "--profile",
+            "demo",
+            "--user",
+            "terminal",
+            "--config",
+            config.to_str().unwrap(),
+            "--pictures",
+            pictures.to_str().unwrap(),
+        ],
+        &unique_prefix("terminal"),
+    );
+    l.wait_for("robot: what would you like?", START_TIMEOUT);
+    l.type_line("could you hand me the apple please");
+    let question = l.wait_for(
+        "robot: what is the color of your target",
+        Duration::from_secs(60),
+    );
+    assert!(
+        question.contains("green") && question.contains("red"),
+        "{question}"
+    );
+    l.type_line("hmm, it's the greenish one I think");
+    l.wait_for(
+        "(the dialogue is over: Ok(Grasped))",
+        Duration::from_secs(60),
+    );
+    let status = l.wait_exit(Duration::from_secs(60));
+    let log = l.log_text();
+    assert_eq!(status.code(), Some(0), "{log}");
+    // The verdict is about what the person asked and what was grasped, not the scene's target.
+    assert!(
+        log.contains(
+            "verdict: asked for \"could you hand me the apple please\": grasped the green apple, which rose"
+        ),
+        "{log}"
+    );
+    assert!(
+        !log.contains("[igrasp] user:"),
+        "no simulated user runs: {log}"
+    );
+    let _ = std::fs::remove_dir_all(&pictures);
+}

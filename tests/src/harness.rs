@@ -111,10 +111,27 @@ pub struct Spawned {
 impl Spawned {
     /// Starts `program args` with `IGRASP_IPC_PREFIX=prefix`.
     pub fn start(program: &Path, args: &[&str], prefix: &str) -> Self {
+        Self::spawn(program, args, prefix, Stdio::null())
+    }
+
+    /// [`Spawned::start`] with a standard input to type into ([`Spawned::type_line`]).
+    pub fn start_typed(program: &Path, args: &[&str], prefix: &str) -> Self {
+        Self::spawn(program, args, prefix, Stdio::piped())
+    }
+
+    /// Types `line` and Enter into the standard input of a [`Spawned::start_typed`] process.
+    pub fn type_line(&mut self, line: &str) {
+        use std::io::Write;
+        let stdin = self.child.stdin.as_mut().expect("started with start_typed");
+        writeln!(stdin, "{line}").expect("typing into the process");
+        stdin.flush().expect("typing into the process");
+    }
+
+    fn spawn(program: &Path, args: &[&str], prefix: &str, stdin: Stdio) -> Self {
         let mut child = Command::new(program)
             .args(args)
             .env(IPC_PREFIX_ENV, prefix)
-            .stdin(Stdio::null())
+            .stdin(stdin)
             .stdout(Stdio::piped())
             .stderr(Stdio::piped())
             .spawn()

@@ -244,37 +244,6 @@ impl Seen {
         }
     }
 
-    /// A person's verdict: what was grasped and how far it rose.
-    fn person_verdict(&self, t: &SceneTruth) -> String {
-        let asked = self.asked();
-        let questions = self.questions();
-        let end = self.end();
-        match end.and_then(|e| e.kind().ok()) {
-            Some(DialogueEventKind::Grasped) => {
-                let decided = self.decided();
-                let what = decided
-                    .and_then(|k| t.objects().get(k))
-                    .map_or_else(|| "an object it could not name".into(), describe);
-                let lift = decided.and_then(|k| self.lift_m(k)).unwrap_or(0.0);
-                let rose = if lift >= MIN_LIFT_M {
-                    "which rose"
-                } else {
-                    "but it did not rise with the hand"
-                };
-                format!(
-                    "verdict: asked for \"{asked}\": grasped the {what}, {rose} ({lift:.2} m); {questions} question(s)"
-                )
-            }
-            Some(kind) => format!(
-                "verdict: asked for \"{asked}\": nothing grasped ({kind:?}: {}); {questions} question(s)",
-                end.map_or("", |e| e.text.as_str())
-            ),
-            None => format!(
-                "verdict: asked for \"{asked}\": the dialogue did not end; {questions} question(s)"
-            ),
-        }
-    }
-
     /// The target rose in the gripper.
     pub fn succeeded(&self) -> bool {
         self.end()
@@ -282,49 +251,54 @@ impl Seen {
             && self.target_lift_m().is_some_and(|l| l >= MIN_LIFT_M)
     }
 
-    /// The verdict line: what was asked for, what was grasped, whether it was the target.
+    /// The verdict line: what was asked for, what was grasped, and whether it was the target
+    /// (of the simulated user, who means the world's target; a person means what they mean, so
+    /// their verdict says what was grasped and how far it rose).
     pub fn verdict(&self) -> String {
         let Some(t) = self.truth.as_ref() else {
             return "verdict: the world's truth was never seen".into();
         };
-        if self.person {
-            return self.person_verdict(t);
-        }
         let asked = self.asked();
         let target = t.target_object().map_or("?".into(), describe);
-        let questions = self.questions();
+        let head = if self.person {
+            format!("verdict: asked for \"{asked}\"")
+        } else {
+            format!("verdict: asked for \"{asked}\" (meaning the {target})")
+        };
         let end = self.end();
-        let grasped = self
-            .decided()
+        let decided = self.decided();
+        let what = decided
             .and_then(|k| t.objects().get(k))
-            .map(describe);
-        match end.and_then(|e| e.kind().ok()) {
+            .map_or_else(|| "an object it could not name".into(), describe);
+        let body = match end.and_then(|e| e.kind().ok()) {
+            Some(DialogueEventKind::Grasped) if self.person => {
+                let lift = decided.and_then(|k| self.lift_m(k)).unwrap_or(0.0);
+                let rose = if lift >= MIN_LIFT_M {
+                    "which rose"
+                } else {
+                    "but it did not rise with the hand"
+                };
+                format!("grasped the {what}, {rose} ({lift:.2} m)")
+            }
             Some(DialogueEventKind::Grasped) => {
                 let lift = self.target_lift_m().unwrap_or(0.0);
-                let what = grasped.unwrap_or_else(|| "an object it could not name".into());
-                let right = self.decided() == Some(t.target as usize);
                 if self.succeeded() {
+                    format!("grasped the {what}, the target, which rose {lift:.2} m")
+                } else if decided == Some(t.target as usize) {
                     format!(
-                        "verdict: asked for \"{asked}\" (meaning the {target}): grasped the {what}, the target, which rose {lift:.2} m; {questions} question(s)"
-                    )
-                } else if right {
-                    format!(
-                        "verdict: asked for \"{asked}\" (meaning the {target}): grasped at the {what}, the target, but it did not rise with the hand ({lift:.2} m); {questions} question(s)"
+                        "grasped at the {what}, the target, but it did not rise with the hand ({lift:.2} m)"
                     )
                 } else {
-                    format!(
-                        "verdict: asked for \"{asked}\" (meaning the {target}): grasped the {what}, NOT the target (which rose {lift:.2} m); {questions} question(s)"
-                    )
+                    format!("grasped the {what}, NOT the target (which rose {lift:.2} m)")
                 }
             }
             Some(kind) => format!(
-                "verdict: asked for \"{asked}\" (meaning the {target}): nothing grasped ({kind:?}: {}); {questions} question(s)",
+                "nothing grasped ({kind:?}: {})",
                 end.map_or("", |e| e.text.as_str())
             ),
-            None => format!(
-                "verdict: asked for \"{asked}\" (meaning the {target}): the dialogue did not end; {questions} question(s)"
-            ),
-        }
+            None => "the dialogue did not end".into(),
+        };
+        format!("{head}: {body}; {} question(s)", self.questions())
     }
 }
 

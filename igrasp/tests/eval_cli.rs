@@ -38,24 +38,21 @@ fn the_versioned_configurations_are_what_the_generator_makes() {
 /// One whole-system run at a time: each is six processes, and the machine has two cores.
 static ONE_AT_A_TIME: std::sync::Mutex<()> = std::sync::Mutex::new(());
 
-#[test]
-fn five_configurations_through_the_whole_system_lift_their_targets() {
+/// `igrasp eval --seed 1 <args> --json` on the shared machine's configuration, one run at a
+/// time: the exit code, the last line's JSON and the log.
+fn eval_json(args: &[&str], timeout: Duration) -> (Option<i32>, serde_json::Value, String) {
     let _one = ONE_AT_A_TIME.lock().unwrap_or_else(|e| e.into_inner());
     let config = shared_machine_config();
-    let (code, json, log) = run_json(
-        "igrasp",
-        &[
-            "eval",
-            "--configs",
-            "5",
-            "--seed",
-            "1",
-            "--method",
-            "attr",
-            "--config",
-            config.to_str().unwrap(),
-            "--json",
-        ],
+    let mut all = vec!["eval", "--seed", "1", "--config", config.to_str().unwrap()];
+    all.extend_from_slice(args);
+    all.push("--json");
+    run_json("igrasp", &all, timeout)
+}
+
+#[test]
+fn five_configurations_through_the_whole_system_lift_their_targets() {
+    let (code, json, log) = eval_json(
+        &["--configs", "5", "--method", "attr"],
         Duration::from_secs(900),
     );
     assert_eq!(code, Some(0), "{log}");
@@ -77,22 +74,8 @@ fn five_configurations_through_the_whole_system_lift_their_targets() {
 
 #[test]
 fn over_fci_two_configurations_through_the_whole_system_lift_their_targets() {
-    let _one = ONE_AT_A_TIME.lock().unwrap_or_else(|e| e.into_inner());
-    let config = shared_machine_config();
-    let (code, json, log) = run_json(
-        "igrasp",
-        &[
-            "eval",
-            "--configs",
-            "2",
-            "--seed",
-            "1",
-            "--backend",
-            "fci",
-            "--config",
-            config.to_str().unwrap(),
-            "--json",
-        ],
+    let (code, json, log) = eval_json(
+        &["--configs", "2", "--backend", "fci"],
         Duration::from_secs(600),
     );
     assert_eq!(code, Some(0), "{log}");

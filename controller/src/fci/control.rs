@@ -17,9 +17,9 @@
 use super::callback_link::CallbackLink;
 use super::gripper::HandShared;
 use super::robot_errors::RobotErrorNames;
-use super::setup::{RobotLoad, connect, flange_to_tcp, send_load, set_up};
+use super::setup::{RobotLoad, connect, flange_load, send_load, set_up};
 use super::state_bridge::{HandReading, arm_state_of};
-use crate::model::{ArmDynamics, ModelError, Payload, panda};
+use crate::model::{ArmDynamics, ModelError, panda};
 use crate::realtime::{self, RealtimeError};
 use crate::realtime_audit::{RealtimeAudit, set_ordinary_scheduler};
 use crate::runtime::{ControlReport, ControlThread, RtEnds};
@@ -233,12 +233,7 @@ impl<'q> CallbackStep<'q> {
         fci: &FciConfig,
     ) -> Result<Self, ModelError> {
         let mut model = ArmDynamics::new(panda()?);
-        if fci.load_mass_kg > 0.0 {
-            model.set_payload(Some(Payload {
-                mass: fci.load_mass_kg,
-                com_in_tcp: flange_to_tcp(fci.load_com_in_flange_m),
-            }));
-        }
+        model.set_payload(flange_load(fci.load_mass_kg, fci.load_com_in_flange_m));
         // The robot compensates the load in the hand once it is told of it.
         let mut machine = machine;
         machine.set_arm_takes_loads(true);

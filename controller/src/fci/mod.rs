@@ -37,6 +37,7 @@ pub use control::{
 };
 pub use gripper::{FciGripper, HandShared};
 pub use setup::{
-    RobotLoad, TCP_IN_FLANGE_M, connect, flange_to_tcp, send_load, set_up, tcp_to_flange,
+    RobotLoad, TCP_IN_FLANGE_M, connect, flange_load, flange_to_tcp, send_load, set_up,
+    tcp_to_flange,
 };
 pub use state_bridge::{HandReading, arm_state_of};

@@ -20,6 +20,15 @@ pub fn flange_to_tcp(point_in_flange_m: [f64; 3]) -> Vector3<f64> {
     Rotation3::from_axis_angle(&Vector3::z_axis(), core::f64::consts::FRAC_PI_4) * from_tcp_origin
 }
 
+/// A load of `mass_kg` whose centre of mass is at `com_in_flange_m` (flange frame, m), as the
+/// model takes it; None when it weighs nothing.
+pub fn flange_load(mass_kg: f64, com_in_flange_m: [f64; 3]) -> Option<Payload> {
+    (mass_kg > 0.0).then(|| Payload {
+        mass: mass_kg,
+        com_in_tcp: flange_to_tcp(com_in_flange_m),
+    })
+}
+
 /// A point of the TCP frame in the flange frame, m.
 pub fn tcp_to_flange(point_in_tcp: &Vector3<f64>) -> [f64; 3] {
     let p = Rotation3::from_axis_angle(&Vector3::z_axis(), -core::f64::consts::FRAC_PI_4)

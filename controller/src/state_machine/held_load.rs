@@ -89,11 +89,6 @@ impl HeldLoad {
         self.held
     }
 
-    /// Whether the arm must be told of each load.
-    pub fn arm_takes_loads(&self) -> bool {
-        self.arm_takes_loads
-    }
-
     /// The change the arm has yet to take, if any.
     pub fn pending(&self) -> Option<LoadChange> {
         (self.taken != self.generation).then_some(LoadChange {

@@ -12,8 +12,8 @@ use super::robot_service::{RobotService, RobotSettings, ServiceCounters};
 use super::wire_state::{STATE_BYTES, encode_state};
 use crate::arm_run::{ArmRun, POSES_EVERY, SIGNAL_EVERY, await_answer, log_reflex, publish_poses};
 use crate::fake_arm::FakeArm;
-use controller::fci::flange_to_tcp;
-use controller::model::{ArmDynamics, DOF, ModelError, Payload, panda};
+use controller::fci::flange_load;
+use controller::model::{ArmDynamics, DOF, ModelError, panda};
 use core::convert::Infallible;
 use core::time::Duration;
 use igrasp_config::ArmClock;
@@ -202,14 +202,8 @@ pub fn run(
 
 /// The torques (Nm) with which the robot holds the load it was told of, at `q` (rad).
 fn load_gravity(model: &ArmDynamics, settings: &RobotSettings, q: &[f64; DOF]) -> [f64; DOF] {
-    if settings.load_mass_kg <= 0.0 {
-        return [0.0; DOF];
-    }
-    let load = Payload {
-        mass: settings.load_mass_kg,
-        com_in_tcp: flange_to_tcp(settings.load_com_in_flange_m),
-    };
-    model.payload_gravity(q, &load)
+    flange_load(settings.load_mass_kg, settings.load_com_in_flange_m)
+        .map_or([0.0; DOF], |load| model.payload_gravity(q, &load))
 }
 
 /// Sends `state`, duplicated or held back for one cycle as `faults` asks.

@@ -1,6 +1,8 @@
 //! What a person's answer says: yes / no, a colour, a location, a new description of the
 //! target, or nothing usable. Keyword spotting over the answer's words, as the paper's system
-//! does; allocation-free and linear in the answer's length (at most [`TEXT_CAPACITY`] bytes).
+//! does; allocation-free, and bounded by the answer's capacity: at most [`TEXT_CAPACITY`] bytes,
+//! so at most 127 words; each keyword phrase is looked for at every word, and a value's negation
+//! among the words before it (polynomial in those 127 words, so bounded).
 //!
 //! Location convention: the person stands behind the camera, across the table from the robot,
 //! looking at the robot. Their left and right are the image's; "near me", "in front" and
@@ -405,9 +407,45 @@ fn yes_no_of(words: &Words, relation: bool) -> Option<ParsedAnswer> {
 /// ten; "not red, green": the last one named is the one meant.
 fn colour_of(words: &Words, own: &dyn Fn(usize) -> bool) -> Option<u8> {
     (0..words.n)
-        .filter(|&k| own(k))
+        .filter(|&k| own(k) && !names_a_thing(words, k))
         .filter_map(|k| nearest_colour(words.get(k)))
         .last()
+}
+
+/// Colour words that are also things of the catalog (fruit).
+const COLOURED_THINGS: &[&str] = &["orange", "lemon", "peach"];
+
+/// Words after which a fruit's name is a place, not a colour's object ("the lemon on the left").
+const PLACE_STARTS: &[&str] = &[
+    "in", "on", "at", "left", "right", "near", "by", "close", "closest",
+];
+
+/// Whether word `k` is a colour word used as the name of a thing: "an orange", "the lemon",
+/// "the peach on the left", "the orange next to the bowl" name fruit; "the orange one", "an
+/// orange cup", "it's lemon" name a colour. One of the ten colours keeps its colour unless a
+/// relation to another object follows it: "the orange" and "the orange on the left" answer
+/// "red or orange?".
+fn names_a_thing(words: &Words, k: usize) -> bool {
+    let w = words.get(k);
+    if k == 0 || !COLOURED_THINGS.contains(&w) {
+        return false;
+    }
+    let same_clause = k + 1 < words.n && words.clause[k + 1] == words.clause[k];
+    let next = same_clause.then(|| words.get(k + 1));
+    let relation_next = same_clause
+        && RELATIONS
+            .iter()
+            .any(|r| words.find_where(r, |j| j > k) == Some(k + 1));
+    let place_next = next.is_some_and(|n| PLACE_STARTS.contains(&n));
+    let alone = next.is_none_or(|n| n == "please");
+    let one_of_the_ten = shm_types::COLORS.contains(&w);
+    match words.get(k - 1) {
+        "a" | "an" => alone || relation_next || (place_next && !one_of_the_ten),
+        "the" | "this" | "that" | "my" => {
+            relation_next || (!one_of_the_ten && (alone || place_next))
+        }
+        _ => false,
+    }
 }
 
 /// Words that make a following "right" a side ("on the right", "top right").

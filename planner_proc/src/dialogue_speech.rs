@@ -188,3 +188,57 @@ pub fn go_home(request_id: u64, trail: LatencyTrail) -> MotionRequest {
         ..Default::default()
     }
 }
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    /// A colour table where candidate x's colour is `colours[x]` (one-hot).
+    fn table(colours: &[usize]) -> AttributeTable {
+        let mut t = AttributeTable::new(10);
+        for (x, &c) in colours.iter().enumerate() {
+            let mut w = [0.0; 10];
+            w[c] = 1.0;
+            t.set_row(x, &w, 0.05);
+        }
+        t
+    }
+
+    fn offered(colours: &[usize], scores: &[f64]) -> Vec<u8> {
+        let (v, n) = offered_values(&table(colours), &Belief::from_scores(scores));
+        v[..n].to_vec()
+    }
+
+    #[test]
+    fn values_are_offered_likeliest_first_until_they_hold_nine_tenths_of_the_mass() {
+        // red 0.6, green 0.35, blue 0.05: red and green hold 0.95 >= 0.9; blue is not offered.
+        assert_eq!(offered(&[2, 4, 3], &[0.6, 0.35, 0.05]), [2, 4]);
+        // red 0.5, green 0.3, blue 0.2: red and green hold only 0.8, so blue too.
+        assert_eq!(offered(&[2, 4, 3], &[0.5, 0.3, 0.2]), [2, 4, 3]);
+        // One colour holding it all is offered alone ("is it red?").
+        assert_eq!(offered(&[2, 2, 4], &[0.5, 0.49, 0.01 - 1e-9]), [2]);
+    }
+
+    #[test]
+    fn at_most_four_values_are_offered() {
+        let colours = [0, 1, 2, 3, 4, 5, 6, 7];
+        let v = offered(&colours, &[1.0; 8]);
+        assert_eq!(v.len(), MAX_OFFERED);
+        // Equal masses: the lowest value indices first, the same every time.
+        assert_eq!(v, [0, 1, 2, 3]);
+    }
+
+    #[test]
+    fn a_candidate_under_one_percent_puts_no_value_on_offer() {
+        // Sixteen blue candidates of 0.94 % each hold 15 % between them: red and green alone
+        // (85 %) fall short of the cut-off, but no blue candidate reaches 1 %, so blue is not
+        // offered.
+        let mut colours = vec![2, 4];
+        colours.extend([3; 16]);
+        let mut scores = vec![0.45, 0.40];
+        scores.extend([0.15 / 16.0; 16]);
+        assert_eq!(offered(&colours, &scores), [2, 4]);
+        // With 11 % it is: red and green hold only 0.89.
+        assert_eq!(offered(&[2, 4, 3], &[0.45, 0.44, 0.11]), [2, 4, 3]);
+    }
+}

@@ -336,6 +336,34 @@ fn a_new_description_is_grounded_again_and_fused_into_the_belief() {
 }
 
 #[test]
+fn an_object_out_of_reach_or_in_collision_is_said_and_the_other_one_is_grasped() {
+    for (reason, words) in [
+        (FailureReason::Unreachable, "I cannot reach it"),
+        (FailureReason::Workspace, "I cannot reach it"),
+        (FailureReason::Collision, "I would hit something on the way"),
+    ] {
+        let g = two_candidates();
+        let (mut dialogue, q) = asked(&g);
+        let step = dialogue.on_answer(&said("green", &q), SECOND);
+        let (first, _) = step.grasping.expect("a grasp");
+        let step =
+            dialogue.on_motion_status(&failed(step.motion.unwrap().request_id, reason), 2 * SECOND);
+        assert_eq!(step.events[0].kind(), Ok(DialogueEventKind::GraspFailed));
+        let told = step.said.expect("the user is told").text;
+        assert!(
+            told.as_str().contains(words),
+            "{reason:?}: {}",
+            told.as_str()
+        );
+        // Refused for this object, it would be refused again: the other one is all that is left.
+        let (next, _) = step.grasping.expect("the next object is grasped");
+        assert_ne!(next, first, "{reason:?}");
+        assert_eq!(step.motion.unwrap().kind, MotionKind::Grasp as u8);
+        assert!(dialogue.is_running());
+    }
+}
+
+#[test]
 fn a_failed_grasp_is_said_and_the_dialogue_goes_on_until_it_gives_up() {
     let config = Config::defaults().unwrap();
     let g = two_candidates();

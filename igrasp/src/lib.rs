@@ -19,6 +19,8 @@ pub mod model_report;
 pub mod perception_eval;
 pub mod profile;
 pub mod run_pictures;
+#[cfg(feature = "rerun")]
+pub mod run_recording;
 pub mod run_watch;
 pub mod supervisor;
 pub mod terminal_user;

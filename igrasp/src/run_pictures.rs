@@ -2,13 +2,14 @@
 //! candidates' boxes, their target scores and the pointed and grasped objects
 //! (`camera.svg`, the frame embedded as PNG); the belief over the candidates after every answer,
 //! bars over time like the paper's Fig. 5 (`belief.svg`); the arm's joint trajectory
-//! (`joints.svg`); and the verdict (`verdict.txt`).
+//! (`joints.svg`); and the verdict (`verdict.txt`). Built with the `rerun` feature, also a
+//! rerun recording of the run (`recording.rrd`, [`crate::run_recording`]).
 
 use crate::run_watch::Seen;
 use base64::Engine;
 use igrasp_config::Config;
 use plotters::prelude::*;
-use shm_types::{COLORS, DialogueEventKind, MotionKind};
+use shm_types::{DialogueEventKind, MotionKind};
 use std::fmt::Write as _;
 use std::path::Path;
 
@@ -26,6 +27,15 @@ pub enum PictureError {
     /// Encoding or drawing.
     #[error("{0}")]
     Draw(String),
+    /// Writing the rerun recording.
+    #[cfg(feature = "rerun")]
+    #[error("{file}: {source}")]
+    Recording {
+        /// The file.
+        file: String,
+        /// What went wrong.
+        source: crate::run_recording::RecordingError,
+    },
 }
 
 fn draw_err(e: impl std::fmt::Display) -> PictureError {
@@ -51,7 +61,16 @@ pub fn write(dir: &Path, seen: &Seen, config: &Config) -> Result<(), PictureErro
     write_file(
         &dir.join("verdict.txt"),
         format!("{}\n", seen.verdict()).as_bytes(),
-    )
+    )?;
+    #[cfg(feature = "rerun")]
+    {
+        let file = dir.join("recording.rrd");
+        crate::run_recording::write(&file, seen).map_err(|source| PictureError::Recording {
+            file: file.display().to_string(),
+            source,
+        })?;
+    }
+    Ok(())
 }
 
 /// The colour image of `payload` (RGB8 rows first) as PNG bytes.
@@ -113,15 +132,14 @@ fn camera(file: &Path, seen: &Seen) -> Result<(), PictureError> {
             } else {
                 ("#ffffff", 1)
             };
-            let colour = planner_proc::model::argmax(&o.color_prob).0;
             let _ = write!(
                 svg,
                 "<rect x=\"{u0:.0}\" y=\"{v0:.0}\" width=\"{:.0}\" height=\"{:.0}\" fill=\"none\" stroke=\"{stroke}\" stroke-width=\"{width}\"/>\n\
-                 <text x=\"{u0:.0}\" y=\"{:.0}\" font-size=\"12\" fill=\"{stroke}\" stroke=\"black\" stroke-width=\"0.3\">#{k} {} s={:.2}</text>\n",
+                 <text x=\"{u0:.0}\" y=\"{:.0}\" font-size=\"12\" fill=\"{stroke}\" stroke=\"black\" stroke-width=\"0.3\">{} s={:.2}</text>\n",
                 u1 - u0,
                 v1 - v0,
                 (v0 - 3.0).max(11.0),
-                COLORS.get(colour).copied().unwrap_or("?"),
+                seen.candidate_label(k),
                 o.target_score
             );
         }
@@ -161,31 +179,11 @@ fn beliefs(file: &Path, seen: &Seen) -> Result<(), PictureError> {
     let n = panels.len().max(1);
     let root = SVGBackend::new(file, (720, 170 * n as u32)).into_drawing_area();
     root.fill(&WHITE).map_err(draw_err)?;
-    let target = seen.truth.as_ref().and_then(|t| {
-        // The candidate standing where the world's target stands.
-        let g = seen.grounding.as_ref()?;
-        let p = t.target_object()?.position_in_base_m;
-        g.objects()
-            .iter()
-            .enumerate()
-            .map(|(k, o)| {
-                (
-                    k,
-                    (o.centroid_in_base_m[0] - p[0]).hypot(o.centroid_in_base_m[1] - p[1]),
-                )
-            })
-            .min_by(|a, b| a.1.total_cmp(&b.1))
-            .map(|(k, _)| k)
-    });
-    let label = |k: usize| -> String {
-        seen.grounding
-            .as_ref()
-            .and_then(|g| g.objects().get(k))
-            .map_or(format!("#{k}"), |o| {
-                let c = planner_proc::model::argmax(&o.color_prob).0;
-                format!("#{k} {}", COLORS.get(c).copied().unwrap_or("?"))
-            })
-    };
+    // The candidate standing where the world's target stands.
+    let target = seen
+        .truth
+        .as_ref()
+        .and_then(|t| seen.candidate_near(t.target_object()?.position_in_base_m));
     for (area, (title, b)) in root.split_evenly((n, 1)).iter().zip(&panels) {
         let mut chart = ChartBuilder::on(area)
             .caption(title, ("sans-serif", 14))
@@ -198,7 +196,7 @@ fn beliefs(file: &Path, seen: &Seen) -> Result<(), PictureError> {
             .configure_mesh()
             .disable_x_mesh()
             .x_label_formatter(&|v| match v {
-                SegmentValue::CenterOf(k) if *k < b.len() => label(*k),
+                SegmentValue::CenterOf(k) if *k < b.len() => seen.candidate_label(*k),
                 _ => String::new(),
             })
             .y_labels(3)
@@ -227,11 +225,11 @@ fn joints(file: &Path, seen: &Seen, config: &Config) -> Result<(), PictureError>
     let root = SVGBackend::new(file, (900, 420)).into_drawing_area();
     root.fill(&WHITE).map_err(draw_err)?;
     // Robot time: the arm's cycles, 1 ms each, whatever the arm's clock.
-    let t0 = seen.joints.first().map_or(0, |j| j.0);
+    let t0 = seen.joints.first().map_or(0, |j| j.arm_seq);
     let t_end = seen
         .joints
         .last()
-        .map_or(1.0, |j| (j.0.saturating_sub(t0)) as f64 * 1e-3)
+        .map_or(1.0, |j| (j.arm_seq.saturating_sub(t0)) as f64 * 1e-3)
         .max(1e-3);
     let (lo, hi) = config
         .robot
@@ -258,7 +256,7 @@ fn joints(file: &Path, seen: &Seen, config: &Config) -> Result<(), PictureError>
             .draw_series(LineSeries::new(
                 seen.joints
                     .iter()
-                    .map(|(t, q)| ((t.saturating_sub(t0)) as f64 * 1e-3, q[j])),
+                    .map(|s| ((s.arm_seq.saturating_sub(t0)) as f64 * 1e-3, s.q_rad[j])),
                 colour.stroke_width(2),
             ))
             .map_err(draw_err)?

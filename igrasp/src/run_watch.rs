@@ -29,8 +29,8 @@ pub struct Seen {
     pub frame: Option<(CameraFrameHeader, Vec<u8>)>,
     /// The dialogue's events in order.
     pub events: Vec<DialogueEvent>,
-    /// The controller's measured joint angles over robot time: (arm cycle, 1 ms each; q, rad).
-    pub joints: Vec<(u64, [f64; 7])>,
+    /// The controller's measured joint angles, one per controller state, in order.
+    pub joints: Vec<JointSample>,
     /// Every motion the planner requested.
     pub motions: Vec<MotionRequest>,
     /// Where the world's objects are at the end.
@@ -41,6 +41,17 @@ pub struct Seen {
     /// target, so the verdict says what was grasped and how far it rose, not whether it was
     /// the target.
     pub person: bool,
+}
+
+/// The arm's measured configuration in one controller state.
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct JointSample {
+    /// The arm cycle it measured (robot time, 1 ms a cycle, whatever the host's clock).
+    pub arm_seq: u64,
+    /// When the controller published it, CLOCK_MONOTONIC ns.
+    pub stamp_ns: u64,
+    /// Measured joint angles, rad.
+    pub q_rad: [f64; 7],
 }
 
 /// The subscriptions of a watch.
@@ -103,7 +114,11 @@ impl RunWatch {
             }
         }
         while let Some(c) = self.states.receive()? {
-            s.joints.push((c.arm_seq, c.q_rad));
+            s.joints.push(JointSample {
+                arm_seq: c.arm_seq,
+                stamp_ns: c.stamp_ns,
+                q_rad: c.q_rad,
+            });
         }
         while let Some(m) = self.motions.receive()? {
             s.motions.push(m);
@@ -187,19 +202,33 @@ impl Seen {
         self.events.iter().map(|e| e.questions).max().unwrap_or(0)
     }
 
-    /// The world object (index into the truth's objects) nearest `p_in_base`.
+    /// The world object (index into the truth's objects) nearest `p_in_base`, within
+    /// [`MATCH_M`].
     fn world_object(&self, p_in_base: [f64; 3]) -> Option<usize> {
         let t = self.truth.as_ref()?;
-        t.objects()
-            .iter()
-            .enumerate()
-            .map(|(k, o)| {
-                let q = o.position_in_base_m;
-                (k, (q[0] - p_in_base[0]).hypot(q[1] - p_in_base[1]))
-            })
+        nearest_xy(t.objects().iter().map(|o| o.position_in_base_m), p_in_base)
             .filter(|(_, d)| *d < MATCH_M)
-            .min_by(|a, b| a.1.total_cmp(&b.1))
             .map(|(k, _)| k)
+    }
+
+    /// The candidate of the first grounding whose centroid stands nearest `p_in_base` (x-y),
+    /// within [`MATCH_M`].
+    pub fn candidate_near(&self, p_in_base: [f64; 3]) -> Option<usize> {
+        let g = self.grounding.as_ref()?;
+        nearest_xy(g.objects().iter().map(|o| o.centroid_in_base_m), p_in_base)
+            .filter(|(_, d)| *d < MATCH_M)
+            .map(|(k, _)| k)
+    }
+
+    /// "#2 green": candidate `k` of the first grounding and its likeliest colour.
+    pub fn candidate_label(&self, k: usize) -> String {
+        self.grounding
+            .as_ref()
+            .and_then(|g| g.objects().get(k))
+            .map_or(format!("#{k}"), |o| {
+                let c = planner_proc::model::argmax(&o.color_prob).0;
+                format!("#{k} {}", COLORS.get(c).copied().unwrap_or("?"))
+            })
     }
 
     /// The world object the dialogue decided to grasp last.
@@ -302,8 +331,16 @@ impl Seen {
     }
 }
 
+/// Index of the point nearest `p` in the base's x-y plane, and its distance, m.
+fn nearest_xy(points: impl Iterator<Item = [f64; 3]>, p: [f64; 3]) -> Option<(usize, f64)> {
+    points
+        .map(|q| (q[0] - p[0]).hypot(q[1] - p[1]))
+        .enumerate()
+        .min_by(|a, b| a.1.total_cmp(&b.1))
+}
+
 /// "green apple".
-fn describe(o: &TrueObject) -> String {
+pub(crate) fn describe(o: &TrueObject) -> String {
     match COLORS.get(usize::from(o.colors[0])) {
         Some(c) => format!("{c} {}", o.category.as_str()),
         None => o.category.as_str().to_owned(),

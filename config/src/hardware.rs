@@ -44,6 +44,9 @@ pub const CONTROL_PERIOD_NS: u64 = 1_000_000;
 /// `communication_constraints_violation`.
 pub const MAX_LOST_COMMANDS: u32 = 20;
 
+/// Commands over which the robot reports its `control_command_success_rate` (the last 100).
+pub const COMMAND_SUCCESS_WINDOW: usize = 100;
+
 /// The Franka Hand's mass with its two fingers, kg (REFERENCE.md section 4: 0.73 kg and
 /// 0.015 kg a finger): the end effector the controller's model has, and the one Desk must be
 /// set to.

@@ -150,6 +150,13 @@ mod tests {
             e.contains("`controller.stiffness_nm_per_rad[4]` = -1"),
             "{e}"
         );
+        let e = load_str("[controller]\nmin_command_success_rate = 1.5\n")
+            .unwrap_err()
+            .to_string();
+        assert!(
+            e.contains("`controller.min_command_success_rate` = 1.5") && e.contains("[0, 1]"),
+            "{e}"
+        );
         let e = load_str("[ipc.qos.grounding]\nhistory = 9\n")
             .unwrap_err()
             .to_string();

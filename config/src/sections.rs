@@ -123,6 +123,10 @@ pub struct ControllerConfig {
     pub max_lost_commands: u32,
     /// No arm state for this long is a fault (arm lost), ms.
     pub arm_lost_timeout_ms: u32,
+    /// Fewest of the last 100 commands the robot must have received in time, as a fraction
+    /// (its `control_command_success_rate`); below it the controller faults and brakes before
+    /// the torques the robot reuses for lost commands make the arm oscillate. 0 disables.
+    pub min_command_success_rate: f64,
     /// Largest |q_desired - q| while the arm is controlled, per joint, rad; beyond it the
     /// controller faults (following error).
     pub following_error_rad: [f64; N_JOINTS],
@@ -179,6 +183,12 @@ impl ControllerConfig {
             self.arm_lost_timeout_ms,
             2,
             100,
+        )?;
+        c.range(
+            "controller.min_command_success_rate",
+            self.min_command_success_rate,
+            0.0,
+            1.0,
         )?;
         c.each(
             "controller.following_error_rad",
@@ -564,8 +574,10 @@ pub enum ArmEngineKind {
 pub enum ArmClock {
     /// A state every 1 ms of wall-clock time, as the robot.
     Realtime,
-    /// The next state as soon as the controller has answered the last one (at most 1 ms
-    /// later): the same physics, faster than real time where the machine allows.
+    /// The next state as soon as the controller has answered the last one (under torque
+    /// control waiting at most 50 ms, then the command is lost; otherwise at most 1 ms): the
+    /// same physics, faster than real time where the
+    /// machine allows, and paused rather than failed when it deschedules the controller.
     Lockstep,
 }
 

@@ -57,6 +57,13 @@ pub struct HilArgs {
     /// Keep a core busy with a spinning thread for the whole run.
     #[arg(long)]
     pub cpu_hog: bool,
+    /// The arm discards this many commands in a row, as if they came late, once every
+    /// `--drop-every` cycles (a starved controller, the same on any machine).
+    #[arg(long, value_name = "N", default_value_t = 0, requires = "drop_every")]
+    pub drop_commands: u64,
+    /// Cycles from one run of discarded commands to the next.
+    #[arg(long, value_name = "CYCLES", default_value_t = 0)]
+    pub drop_every: u64,
     /// Pin the fake arm to this CPU (with a controller pinned to another by its `cpu`).
     #[arg(long, value_name = "N")]
     pub arm_cpu: Option<usize>,
@@ -80,6 +87,7 @@ pub struct HilArgs {
 impl HilArgs {
     /// The run's options with the binaries in `bin_dir`, or what is wrong with the arguments.
     pub fn options(&self, bin_dir: PathBuf) -> Result<HilOptions, String> {
+        let drops = sim::CommandDrops::new(self.drop_commands, self.drop_every)?;
         if !(self.seconds.is_finite() && self.seconds >= 0.0) {
             return Err(format!(
                 "--seconds {} must be a non-negative number",
@@ -95,6 +103,7 @@ impl HilArgs {
             lockstep: self.lockstep,
             backend: self.backend,
             cpu_hog: self.cpu_hog,
+            drops,
             arm_cpu: self.arm_cpu,
             arm_realtime_priority: self.arm_realtime_priority,
             bin_dir,
@@ -123,6 +132,8 @@ pub struct HilOptions {
     pub backend: ArmBackend,
     /// Keep a core busy with a spinning thread for the whole run.
     pub cpu_hog: bool,
+    /// Commands the arm discards.
+    pub drops: sim::CommandDrops,
     /// Pin the fake arm to this CPU.
     pub arm_cpu: Option<usize>,
     /// SCHED_FIFO priority of the fake arm.
@@ -342,6 +353,15 @@ pub fn run(options: &HilOptions) -> Result<HilReport, HilError> {
     if options.lockstep {
         arm_args.push("--lockstep".into());
     }
+    if options.drops.run > 0 {
+        let sim::CommandDrops { run, every } = options.drops;
+        arm_args.extend([
+            "--drop-commands".into(),
+            run.to_string(),
+            "--drop-every".into(),
+            every.to_string(),
+        ]);
+    }
     if let Some(cpu) = options.arm_cpu {
         arm_args.extend(["--cpu".into(), cpu.to_string()]);
     }
@@ -407,6 +427,7 @@ pub fn run(options: &HilOptions) -> Result<HilReport, HilError> {
     weigh_grasps(&mut grasps, &arm, &controller);
     let json = json!({
         "cycles": arm["cycles"],
+        "received": arm["received"],
         "lost_commands": arm["lost_commands"],
         "success_rate": arm["success_rate"],
         "min_window_success_rate": arm["min_window_success_rate"],
@@ -426,12 +447,16 @@ pub fn run(options: &HilOptions) -> Result<HilReport, HilError> {
         "grasps": grasps,
         "reflexes": reflexes,
         "arm_flags": arm["flags"],
+        "first_reflex": arm["first_reflex"],
+        "reflex_detail": arm["reflex_detail"],
         "overruns": arm["overruns"],
         "engine": arm["engine"],
         "clock": arm["clock"],
         "backend": options.backend.name(),
         "fci": arm["fci"],
         "cpu_hog": options.cpu_hog,
+        "drop_commands": options.drops.run,
+        "drop_every": options.drops.every,
         "controller_realtime": controller["realtime"],
         "wall_s": started.elapsed().as_secs_f64(),
         "latency_histogram_10us": arm["latency_histogram_10us"],

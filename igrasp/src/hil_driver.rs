@@ -29,8 +29,8 @@ pub enum DriveError {
     /// IPC failed.
     #[error(transparent)]
     Ipc(#[from] IpcError),
-    /// The controller never came up holding.
-    #[error("the controller was not holding within {0:?}")]
+    /// The controller never came up holding (or faulted).
+    #[error("the controller was neither holding nor in a fault within {0:?}")]
     NotReady(Duration),
     /// A motion got no final status.
     #[error("request {0}: no final status within {1:?}")]
@@ -117,7 +117,16 @@ impl<'a> Driver<'a> {
             next_id: monotonic_now_ns(),
         };
         let deadline = Instant::now() + READY_TIMEOUT;
-        while d.newest.mode() != Ok(ControllerMode::Holding) || d.newest.arm_seq == 0 {
+        // A controller that faulted before the first motion is ready too: every motion then
+        // fails with its fault, which the run reports.
+        let ready = |s: &ControllerState| {
+            s.arm_seq > 0
+                && matches!(
+                    s.mode(),
+                    Ok(ControllerMode::Holding | ControllerMode::Fault)
+                )
+        };
+        while !ready(&d.newest) {
             if Instant::now() > deadline {
                 return Err(DriveError::NotReady(READY_TIMEOUT));
             }

@@ -1,6 +1,7 @@
-//! `igrasp eval`: the versioned configurations are the generator's, five of them run through
-//! the whole system (real processes, physics, simulated user) lift their targets, and a bad
-//! configurations file is refused naming what is wrong.
+//! `igrasp eval` and `igrasp profile`: the versioned configurations are the generator's, five of
+//! them run through the whole system (real processes, physics, simulated user) lift their
+//! targets, every method makes its row of the table, a profile has every stage and its raw
+//! trail, and a bad configurations file is refused naming what is wrong.
 
 use igrasp::eval_configurations::{EvalConfigurations, generate};
 use igrasp_tests::harness::{run_json, shared_machine_config, temp_file};
@@ -35,18 +36,24 @@ fn the_versioned_configurations_are_what_the_generator_makes() {
     assert!(file.configuration.iter().all(|c| c.kind != "unambiguous"));
 }
 
-/// One whole-system run at a time: each is six processes, and the machine has two cores.
-static ONE_AT_A_TIME: std::sync::Mutex<()> = std::sync::Mutex::new(());
-
-/// `igrasp eval --seed 1 <args> --json` on the shared machine's configuration, one run at a
-/// time: the exit code, the last line's JSON and the log.
-fn eval_json(args: &[&str], timeout: Duration) -> (Option<i32>, serde_json::Value, String) {
-    let _one = ONE_AT_A_TIME.lock().unwrap_or_else(|e| e.into_inner());
+/// `igrasp <command> --seed 1 <args> --json` on the shared machine's configuration, one run at
+/// a time: the exit code, the last line's JSON and the log.
+fn whole_system_json(
+    command: &str,
+    args: &[&str],
+    timeout: Duration,
+) -> (Option<i32>, serde_json::Value, String) {
+    let _one = igrasp_tests::harness::one_system_at_a_time();
     let config = shared_machine_config();
-    let mut all = vec!["eval", "--seed", "1", "--config", config.to_str().unwrap()];
+    let mut all = vec![command, "--seed", "1", "--config", config.to_str().unwrap()];
     all.extend_from_slice(args);
     all.push("--json");
     run_json("igrasp", &all, timeout)
+}
+
+/// `igrasp eval --seed 1 <args> --json`.
+fn eval_json(args: &[&str], timeout: Duration) -> (Option<i32>, serde_json::Value, String) {
+    whole_system_json("eval", args, timeout)
 }
 
 #[test]
@@ -70,6 +77,102 @@ fn five_configurations_through_the_whole_system_lift_their_targets() {
     assert_eq!(json["successes"], 5);
     // Progress lines, one per configuration, as the run goes.
     assert_eq!(log.matches("[eval] attr ").count(), 5, "{log}");
+}
+
+#[test]
+fn every_method_through_the_whole_system_makes_its_row_of_the_table() {
+    let (code, json, log) = eval_json(&["--all", "--configs", "1"], Duration::from_secs(900));
+    assert_eq!(code, Some(0), "{log}");
+    let methods: Vec<&str> = json["methods"]
+        .as_array()
+        .unwrap()
+        .iter()
+        .map(|m| m["method"].as_str().unwrap())
+        .collect();
+    assert_eq!(
+        methods,
+        ["randask", "reg", "fetch", "ingress", "attr"],
+        "{json}"
+    );
+    let trials = json["trial_outcomes"].as_array().unwrap();
+    assert_eq!(trials.len(), 5, "{json}");
+    // The table: a header, the grounding-only row, a row per method with its own figures.
+    let table: Vec<&str> = log.lines().filter(|l| l.starts_with("| ")).collect();
+    assert_eq!(table.len(), 7, "{log}");
+    assert!(table[1].starts_with("| grounding only |"), "{log}");
+    for (m, t) in json["methods"].as_array().unwrap().iter().zip(trials) {
+        assert_eq!(m["trials"], 1, "{m}");
+        let successes = u64::from(t["success"].as_bool().unwrap());
+        assert_eq!(m["successes"], successes, "{m} {t}");
+        assert_eq!(
+            m["mean_questions"].as_f64(),
+            t["questions"].as_f64(),
+            "{m} {t}"
+        );
+        let row = table
+            .iter()
+            .find(|l| l.starts_with(&format!("| {} |", m["method"].as_str().unwrap())))
+            .unwrap_or_else(|| panic!("no row for {m}\n{log}"));
+        assert!(row.contains(&format!("| {successes} / 1 |")), "{row}");
+    }
+}
+
+#[test]
+fn a_profile_of_one_episode_has_every_stage_and_its_raw_trail() {
+    let csv = std::env::temp_dir().join(format!("igrasp_{}_profile.csv", std::process::id()));
+    // In lockstep: on the real-time clock (the default) the 2-core VM's host starved the
+    // controller into the robot's communication reflex mid-episode in two runs of the suite,
+    // and what is checked here is the collection, the same on either clock.
+    let (code, json, log) = whole_system_json(
+        "profile",
+        &[
+            "--episodes",
+            "1",
+            "--lockstep",
+            "--csv",
+            csv.to_str().unwrap(),
+        ],
+        Duration::from_secs(600),
+    );
+    assert_eq!(code, Some(0), "{log}");
+    assert_eq!(
+        (&json["episodes"], &json["successes"], &json["clock"]),
+        (&1.into(), &1.into(), &"lockstep".into()),
+        "{json}"
+    );
+    let text = std::fs::read_to_string(&csv).unwrap();
+    let _ = std::fs::remove_file(&csv);
+    let mut lines = text.lines();
+    assert_eq!(lines.next(), Some("episode,stage,latency_ns"));
+    let rows: Vec<Vec<&str>> = lines.map(|l| l.split(',').collect()).collect();
+    // Attr-POMDP may grasp without asking; then no answer has a latency.
+    let asked = !log.contains("; 0 question(s)");
+    for stage in igrasp::latency_profile::STAGES {
+        let s = &json["stages"][stage];
+        let n = s["samples"].as_u64().unwrap();
+        if !asked && matches!(stage, "question->answer" | "answer->decision") {
+            continue;
+        }
+        assert!(n > 0, "{stage}: no samples\n{json}");
+        let (p50, p99, max) = (
+            s["p50_us"].as_f64().unwrap(),
+            s["p99_us"].as_f64().unwrap(),
+            s["max_us"].as_f64().unwrap(),
+        );
+        assert!(0.0 <= p50 && p50 <= p99 && p99 <= max, "{stage}: {s}");
+        // The raw trail holds every sample the table summarises, in ns.
+        let raw: Vec<u64> = rows
+            .iter()
+            .filter(|r| r[1] == stage)
+            .map(|r| r[2].parse().unwrap())
+            .collect();
+        assert_eq!(raw.len() as u64, n, "{stage}");
+        assert_eq!(
+            raw.iter().max().map(|&m| m as f64 / 1e3),
+            Some(max),
+            "{stage}"
+        );
+    }
 }
 
 #[test]

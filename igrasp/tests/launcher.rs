@@ -2,7 +2,9 @@
 //! stops the rest and exits non-zero naming it. It runs the sibling binaries that
 //! `cargo test --workspace` builds for the other crates' own process tests.
 
-use igrasp_tests::harness::{START_TIMEOUT, Spawned, shared_machine_config, unique_prefix};
+use igrasp_tests::harness::{
+    START_TIMEOUT, Spawned, one_system_at_a_time, shared_machine_config, unique_prefix,
+};
 use std::time::Duration;
 
 fn launcher(args: &[&str]) -> Spawned {
@@ -23,6 +25,7 @@ fn pid_of(log_line: &str) -> i32 {
 
 #[test]
 fn ctrl_c_stops_every_process_cleanly() {
+    let _one = one_system_at_a_time();
     let mut l = launcher(&["run", "--profile", "hil"]);
     l.wait_for("all 2 processes ready", START_TIMEOUT);
     l.signal(libc::SIGINT);
@@ -42,6 +45,7 @@ fn ctrl_c_stops_every_process_cleanly() {
 
 #[test]
 fn a_dead_process_stops_the_rest_and_is_named() {
+    let _one = one_system_at_a_time();
     let mut l = launcher(&["run", "--profile", "hil"]);
     let started = l.wait_for("started controller (pid", START_TIMEOUT);
     l.wait_for("all 2 processes ready", START_TIMEOUT);
@@ -62,6 +66,7 @@ fn a_dead_process_stops_the_rest_and_is_named() {
 
 #[test]
 fn the_demo_profile_runs_the_pipeline_end_to_end() {
+    let _one = one_system_at_a_time();
     let pictures =
         std::env::temp_dir().join(format!("igrasp_demo_pictures_{}", std::process::id()));
     let config = shared_machine_config();
@@ -128,6 +133,7 @@ fn the_demo_profile_runs_the_pipeline_end_to_end() {
 
 #[test]
 fn a_person_at_the_terminal_asks_answers_in_their_own_words_and_is_given_the_object() {
+    let _one = one_system_at_a_time();
     let pictures =
         std::env::temp_dir().join(format!("igrasp_terminal_pictures_{}", std::process::id()));
     let config = shared_machine_config();

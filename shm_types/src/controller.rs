@@ -46,6 +46,8 @@ crate::wire_code! {
         FollowingError = 7,
         /// The external torque on a joint exceeded its threshold (a collision).
         ExternalTorque = 8,
+        /// Too few of the last 100 commands reached the robot in time.
+        CommandLoss = 9,
     }
 }
 
@@ -62,6 +64,7 @@ impl FaultCode {
             FaultCode::BadCommand => "bad_command",
             FaultCode::FollowingError => "following_error",
             FaultCode::ExternalTorque => "external_torque",
+            FaultCode::CommandLoss => "command_loss",
         }
     }
 }

@@ -3,10 +3,13 @@
 //! Each cycle publishes the state, then waits for the command that answers it, polling every
 //! [`POLL_NS`] so the arrival time is measured (state published -> command received: the
 //! latency a real robot would see). With the real-time clock the arm steps at the next 1 ms
-//! deadline whatever happened; in lockstep it steps as soon as the answer is in, and at the
-//! latest 1 ms after the state, so a controller that falls silent meets the same rules.
+//! deadline whatever happened; in lockstep it steps as soon as the answer is in, and while it is
+//! under torque control at the latest [`LOCKSTEP_PATIENCE_NS`] after it began to wait, counting
+//! the command lost, so a controller that falls silent meets the same rules (its reflex comes
+//! after 21 waits, not 21 ms). An arm that expects no command (idle, braked, no Move over FCI)
+//! waits one period, so a lockstep arm between motions still runs at 1 kHz or faster.
 
-use crate::fake_arm::FakeArm;
+use crate::fake_arm::{ArmMode, FakeArm};
 use crate::rapier_scene::ObjectPose;
 use core::time::Duration;
 use igrasp_config::ArmClock;
@@ -21,6 +24,11 @@ use shm_types::{
 
 /// Time between polls for the answer, ns.
 pub const POLL_NS: u64 = 10_000;
+/// How long a lockstep arm waits for the answer to its state before counting it lost, ns.
+/// Simulated time stands still while it waits, so a controller that a loaded machine
+/// deschedules for tens of milliseconds pauses the simulation instead of losing 20 commands in
+/// a row (the controller's own watchdog gets a lockstep run's 100 ms, `eval_run`).
+pub const LOCKSTEP_PATIENCE_NS: u64 = 50_000_000;
 /// Object poses are published every this many cycles (50 Hz).
 pub(crate) const POSES_EVERY: u64 = 20;
 /// Checking for SIGINT/SIGTERM costs a system call: every this many cycles.
@@ -97,6 +105,7 @@ pub fn run(
             || ports.commands.receive(),
             |c| c.state_seq,
             state.seq,
+            arm.mode() == ArmMode::Controlled,
             &mut pacer,
             &mut run,
         )?;
@@ -118,17 +127,26 @@ pub fn run(
 }
 
 /// Waits for the command answering state `seq` until the cycle's deadline (real-time clock)
-/// or until it arrives (lockstep, never beyond the deadline); returns the newest command seen.
+/// or until it arrives (lockstep: never beyond [`LOCKSTEP_PATIENCE_NS`] from the call when the
+/// arm is `commanded`, one period when it is not); returns the newest command seen.
 /// `receive` yields the commands that have arrived, `seq_of` the state each answers.
 pub(crate) fn await_answer<C, E>(
     mut receive: impl FnMut() -> Result<Option<C>, E>,
     seq_of: impl Fn(&C) -> u64,
     seq: u64,
+    commanded: bool,
     pacer: &mut Pacer,
     run: &mut ArmRun,
 ) -> Result<Option<C>, E> {
     let mut newest: Option<C> = None;
     let mut answered = false;
+    let deadline = match (run.clock, commanded) {
+        (ArmClock::Realtime, _) => pacer.next_ns(),
+        // From the call, not from the pacer: the time the arm itself spent stepping or
+        // descheduled is not taken from the controller's.
+        (ArmClock::Lockstep, true) => monotonic_now_ns() + LOCKSTEP_PATIENCE_NS,
+        (ArmClock::Lockstep, false) => monotonic_now_ns() + CONTROL_PERIOD_NS,
+    };
     loop {
         while let Some(c) = receive()? {
             answered |= seq_of(&c) == seq;
@@ -137,23 +155,26 @@ pub(crate) fn await_answer<C, E>(
             newest = Some(c);
         }
         let now = monotonic_now_ns();
-        if answered && run.clock == ArmClock::Lockstep {
+        if run.clock == ArmClock::Lockstep && (answered || now >= deadline) {
             pacer.restart();
             return Ok(newest);
         }
-        if now >= pacer.next_ns() {
+        if now >= deadline {
             pacer.wait();
             return Ok(newest);
         }
-        sleep_until_ns((now + POLL_NS).min(pacer.next_ns()));
+        // Polling, not sleeping on the socket: a VM's vCPU that halts between commands wakes
+        // late (an FCI robot blocked in ppoll overran its deadline 1533-2188 times in a 10 s
+        // run on the 2-core VM, against 54-85 when it polled).
+        sleep_until_ns((now + POLL_NS).min(deadline));
     }
 }
 
 /// Logs the arm's latched reflexes `flags` (and the contacts of a collision).
 pub(crate) fn log_reflex(arm: &FakeArm, flags: u32) {
     let names = shm_types::error_flags::Names(flags);
-    match arm.collision() {
-        Some(contacts) => tracing::warn!(flags = %names, contacts, "reflex"),
+    match arm.reflex_detail() {
+        Some(detail) => tracing::warn!(flags = %names, detail, "reflex"),
         None => tracing::warn!(flags = %names, "reflex"),
     }
 }
@@ -214,6 +235,12 @@ impl ArmRun {
             "min_window_success_rate": c.min_success_rate_permille as f64 / 1000.0,
             "reflexes": c.reflexes,
             "flags": arm.flags(),
+            "first_reflex": c.first_reflex.map(|r| serde_json::json!({
+                "seq": r.seq,
+                "flag": shm_types::error_flags::Names(r.flag).to_string(),
+                "window_success_rate": r.success_rate_permille as f64 / 1000.0,
+            })),
+            "reflex_detail": arm.reflex_detail(),
             "overruns": self.overruns,
             "object_masses_kg": arm.engine().object_masses_kg(),
             "latency": self.latency.summary_json(),
@@ -223,5 +250,82 @@ impl ArmRun {
                 .map(|(start, n)| [start / 1000, n])
                 .collect::<Vec<_>>(),
         })
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    /// What [`await_answer`] did: its result, how long it took (ns) and how often it polled.
+    struct Waited {
+        got: Option<u64>,
+        ns: u64,
+        polls: u64,
+    }
+
+    /// `await_answer` on `clock` for state 7, called `late_ns` after the pacer's last restart
+    /// (the arm's own step), with the commands that `answers` yields poll by poll.
+    fn wait_on(clock: ArmClock, commanded: bool, late_ns: u64, answers: &[Option<u64>]) -> Waited {
+        let mut run = ArmRun::new("test", clock);
+        let mut pacer = Pacer::new(CONTROL_PERIOD_NS);
+        pacer.restart();
+        sleep_until_ns(monotonic_now_ns() + late_ns);
+        let start = monotonic_now_ns();
+        run.published(7, start);
+        let mut polls = 0;
+        let receive = || {
+            polls += 1;
+            Ok::<_, ()>(answers.get(polls as usize - 1).copied().flatten())
+        };
+        let got = await_answer(receive, |c| *c, 7, commanded, &mut pacer, &mut run).unwrap();
+        let ns = monotonic_now_ns() - start;
+        Waited { got, ns, polls }
+    }
+
+    #[test]
+    fn lockstep_steps_on_the_answer_and_keeps_the_newest_command() {
+        // An answer to an older state first, then the one to state 7 on the third poll.
+        let w = wait_on(ArmClock::Lockstep, true, 0, &[Some(6), None, Some(7)]);
+        assert_eq!(w.got, Some(7));
+        let w = wait_on(ArmClock::Lockstep, true, 0, &[Some(7)]);
+        assert_eq!(w.got, Some(7));
+    }
+
+    #[test]
+    fn a_silent_controller_is_waited_for_longer_in_lockstep_than_in_real_time() {
+        // The monotonic clock has passed the deadline when it returns: lower bounds hold anywhere.
+        let w = wait_on(ArmClock::Lockstep, true, 0, &[]);
+        assert_eq!(w.got, None);
+        assert!(w.ns >= LOCKSTEP_PATIENCE_NS, "{} ns", w.ns);
+        // An answer to an older state is kept, but is no answer: the arm waits on.
+        let w = wait_on(ArmClock::Lockstep, true, 0, &[Some(6)]);
+        assert_eq!(w.got, Some(6));
+        assert!(w.ns >= LOCKSTEP_PATIENCE_NS, "{} ns", w.ns);
+        let w = wait_on(ArmClock::Realtime, true, 0, &[]);
+        assert_eq!(w.got, None);
+    }
+
+    #[test]
+    fn the_time_the_arm_spent_stepping_is_not_taken_from_the_controller() {
+        // The arm was 60 ms late itself (a slow contact step, a descheduled process): the
+        // controller still has its whole patience, and its answer on the second poll counts.
+        let w = wait_on(ArmClock::Lockstep, true, 60_000_000, &[None, Some(7)]);
+        assert_eq!(w.got, Some(7));
+    }
+
+    #[test]
+    fn an_arm_that_expects_no_command_waits_one_period_in_lockstep() {
+        // Polls are at least POLL_NS apart: an upper bound on their count that no scheduler
+        // can break.
+        let w = wait_on(ArmClock::Lockstep, false, 0, &[]);
+        assert_eq!(w.got, None);
+        assert!(
+            w.polls <= CONTROL_PERIOD_NS / POLL_NS + 2,
+            "{} polls",
+            w.polls
+        );
+        let w = wait_on(ArmClock::Lockstep, false, 0, &[None, Some(7)]);
+        assert_eq!(w.got, Some(7));
     }
 }

@@ -19,12 +19,11 @@ use crate::rapier_arm::{RapierArm, RapierArmError};
 use crate::rapier_scene::ObjectPose;
 use crate::scene::Scene;
 use controller::model::{ArmDynamics, ModelError, friction, panda};
-use igrasp_config::hardware::{CONTROL_PERIOD_NS, GRIPPER_MAX_WIDTH_M, MAX_LOST_COMMANDS, PANDA};
+use igrasp_config::hardware::{
+    COMMAND_SUCCESS_WINDOW, CONTROL_PERIOD_NS, GRIPPER_MAX_WIDTH_M, MAX_LOST_COMMANDS, PANDA,
+};
 use igrasp_config::{ArmEngineKind, Config};
 use shm_types::{ArmState, GripperCommand, N_JOINTS, TorqueCommand, error_flags};
-
-/// Commands over which `control_command_success_rate` is averaged.
-const SUCCESS_WINDOW: usize = 100;
 
 /// External force on the arm beyond which the collision reflex trips, N (the Panda's default
 /// force threshold, `setCollisionBehavior` in libfranka's examples).
@@ -73,11 +72,41 @@ pub struct FakeArm {
     seq: u64,
     mode: ArmMode,
     lost_in_a_row: u32,
-    received: [bool; SUCCESS_WINDOW],
+    received: [bool; COMMAND_SUCCESS_WINDOW],
     flags: u32,
     counters: ArmCounters,
-    /// The contacts that tripped the last collision reflex, for the log.
-    collision: Option<String>,
+    /// What tripped the last reflex (contacts, or the joint beyond its limit), for the log.
+    reflex_detail: Option<String>,
+    /// Commands this arm discards as if they came late (a test's starved controller).
+    drops: CommandDrops,
+}
+
+/// Commands discarded on purpose: the last `run` cycles of every `every` (counted on the arm's
+/// clock from 0), so a test can starve a controller the same way on any machine (0: none).
+#[derive(Debug, Clone, Copy, Default, PartialEq, Eq)]
+pub struct CommandDrops {
+    /// Commands discarded in a row.
+    pub run: u64,
+    /// Cycles from one run of drops to the next.
+    pub every: u64,
+}
+
+impl CommandDrops {
+    /// `run` commands dropped of every `every`, or why that is no pattern (as a command line
+    /// names it).
+    pub fn new(run: u64, every: u64) -> Result<Self, String> {
+        if run > every {
+            return Err(format!(
+                "--drop-commands {run} is more than --drop-every {every}"
+            ));
+        }
+        Ok(Self { run, every })
+    }
+
+    /// Whether the command answering the state of cycle `seq` is discarded.
+    pub fn drops(&self, seq: u64) -> bool {
+        self.every > 0 && seq % self.every >= self.every - self.run.min(self.every)
+    }
 }
 
 /// What the arm counted since it started.
@@ -93,6 +122,20 @@ pub struct ArmCounters {
     pub reflexes: u64,
     /// The lowest `control_command_success_rate` published while controlled.
     pub min_success_rate_permille: u64,
+    /// The first reflex since the arm started.
+    pub first_reflex: Option<ReflexRecord>,
+}
+
+/// When a reflex braked the arm, and how well it was being commanded then.
+#[derive(Debug, Clone, Copy, PartialEq, Eq)]
+pub struct ReflexRecord {
+    /// The arm cycle that braked.
+    pub seq: u64,
+    /// The reflex raised, one [`error_flags`] bit.
+    pub flag: u32,
+    /// Commands that arrived in time over the last 100 cycles, per mille: what tells a reflex
+    /// that a starved controller's stale torques caused from one it commanded.
+    pub success_rate_permille: u64,
 }
 
 impl FakeArm {
@@ -135,14 +178,21 @@ impl FakeArm {
             seq: 0,
             mode: ArmMode::Idle,
             lost_in_a_row: 0,
-            received: [true; SUCCESS_WINDOW],
+            received: [true; COMMAND_SUCCESS_WINDOW],
             flags: 0,
             counters: ArmCounters {
                 min_success_rate_permille: 1000,
                 ..Default::default()
             },
-            collision: None,
+            reflex_detail: None,
+            drops: CommandDrops::default(),
         }
+    }
+
+    /// Discards commands as `drops` says from now on (the last torques stay applied).
+    pub fn with_drops(mut self, drops: CommandDrops) -> Self {
+        self.drops = drops;
+        self
     }
 
     /// What the arm counted so far.
@@ -170,10 +220,11 @@ impl FakeArm {
         self.flags
     }
 
-    /// What tripped the last collision reflex ("panda_hand on object 7: 35.7 N; ..."), if one
-    /// did since the last recovery.
-    pub fn collision(&self) -> Option<&str> {
-        self.collision.as_deref()
+    /// What tripped the last reflex since the last recovery, if it is known: the contacts of a
+    /// collision ("panda_hand on object 7: 35.7 N; ..."), or the joint beyond its limit
+    /// ("joint 7 at 2.704 rad/s, limit 2.61").
+    pub fn reflex_detail(&self) -> Option<&str> {
+        self.reflex_detail.as_deref()
     }
 
     /// The scene objects' poses now (none on the model engine).
@@ -184,7 +235,7 @@ impl FakeArm {
     /// Clears the latched reflexes; the arm waits, braked, for its next command.
     pub fn recover(&mut self) {
         self.flags = 0;
-        self.collision = None;
+        self.reflex_detail = None;
         self.lost_in_a_row = 0;
         if self.mode == ArmMode::Braked {
             self.mode = ArmMode::Idle;
@@ -206,7 +257,6 @@ impl FakeArm {
 
     /// The state to publish now (before any command for it has arrived).
     pub fn state(&self) -> ArmState {
-        let ok = self.received.iter().filter(|r| **r).count();
         ArmState {
             seq: self.seq,
             robot_time_ns: self.seq * CONTROL_PERIOD_NS,
@@ -216,7 +266,8 @@ impl FakeArm {
             tau_measured: self.tau_link,
             tau_commanded: self.tau,
             gripper_width_m: self.engine.finger_width_m(),
-            control_command_success_rate: ok as f64 / SUCCESS_WINDOW as f64,
+            control_command_success_rate: self.received_in_window() as f64
+                / COMMAND_SUCCESS_WINDOW as f64,
             error_flags: self.flags,
             grasped: u8::from(self.hand.is_grasped()),
             reserved: [0; 3],
@@ -226,7 +277,7 @@ impl FakeArm {
     /// One cycle: takes the newest command received since the last state (if any), steps the
     /// world 1 ms, and returns the next state.
     pub fn step(&mut self, command: Option<&TorqueCommand>) -> ArmState {
-        let on_time = command.filter(|c| c.state_seq == self.seq);
+        let on_time = command.filter(|c| c.state_seq == self.seq && !self.drops.drops(self.seq));
         match (self.mode, on_time) {
             (ArmMode::Braked, _) | (ArmMode::Idle, None) => {}
             (ArmMode::Idle, Some(c)) => {
@@ -269,6 +320,12 @@ impl FakeArm {
     fn brake(&mut self, flag: u32) {
         if self.mode != ArmMode::Braked {
             self.counters.reflexes += 1;
+            let permille = (self.received_in_window() * 1000 / COMMAND_SUCCESS_WINDOW) as u64;
+            self.counters.first_reflex.get_or_insert(ReflexRecord {
+                seq: self.seq,
+                flag,
+                success_rate_permille: permille,
+            });
         }
         self.flags |= flag;
         self.mode = ArmMode::Braked;
@@ -304,8 +361,13 @@ impl FakeArm {
         }
     }
 
+    /// Commands of the last [`COMMAND_SUCCESS_WINDOW`] cycles that arrived in time.
+    fn received_in_window(&self) -> usize {
+        self.received.iter().filter(|r| **r).count()
+    }
+
     fn record(&mut self, received: bool) {
-        self.received[(self.seq as usize) % SUCCESS_WINDOW] = received;
+        self.received[(self.seq as usize) % COMMAND_SUCCESS_WINDOW] = received;
     }
 
     fn check_reflexes(&mut self) {
@@ -315,7 +377,7 @@ impl FakeArm {
         let fingers = open && !self.hand.is_closing_on_something();
         let force = self.engine.collision_force_n(fingers);
         if force > COLLISION_FORCE_N {
-            self.collision = Some(match &self.engine {
+            self.reflex_detail = Some(match &self.engine {
                 ArmEngine::Rapier(a) => a.describe_contacts(),
                 ArmEngine::Model(_) => format!("the TCP pushed into the table: {force:.1} N"),
             });
@@ -329,10 +391,23 @@ impl FakeArm {
             );
             // At the limit and pushing further in: a recovered arm can still move back out.
             if (q[i] < min && dq[i] <= 0.0) || (q[i] > max && dq[i] >= 0.0) {
+                self.reflex_detail = Some(format!(
+                    "joint {} at {:.4} rad, limits [{}, {}]",
+                    i + 1,
+                    q[i],
+                    PANDA.q_min_rad[i],
+                    PANDA.q_max_rad[i]
+                ));
                 self.engine.clamp_q(&PANDA.q_min_rad, &PANDA.q_max_rad);
                 return self.brake(error_flags::JOINT_POSITION_LIMIT);
             }
             if dq[i].abs() > PANDA.dq_max_rad_per_s[i] {
+                self.reflex_detail = Some(format!(
+                    "joint {} at {:.3} rad/s, limit {}",
+                    i + 1,
+                    dq[i],
+                    PANDA.dq_max_rad_per_s[i]
+                ));
                 return self.brake(error_flags::JOINT_VELOCITY_LIMIT);
             }
         }
@@ -408,11 +483,54 @@ mod tests {
             assert_ne!(s.error_flags, 0);
             assert_eq!(a.mode(), ArmMode::Braked);
         }
+        assert_eq!(
+            a.counters().first_reflex,
+            Some(ReflexRecord {
+                seq: 22,
+                flag: error_flags::COMMUNICATION_CONSTRAINTS,
+                success_rate_permille: 790
+            })
+        );
         a.recover();
         let s = a.step(None);
         assert_eq!((s.error_flags, a.mode()), (0, ArmMode::Idle));
         a.step(Some(&answer(&s, [0.0; N_JOINTS])));
         assert_eq!(a.mode(), ArmMode::Controlled);
+    }
+
+    #[test]
+    fn dropped_commands_are_the_last_run_of_every_period() {
+        let d = CommandDrops { run: 2, every: 5 };
+        let dropped: Vec<u64> = (0..12).filter(|s| d.drops(*s)).collect();
+        assert_eq!(dropped, [3, 4, 8, 9]);
+        assert!((0..10).all(|s| CommandDrops { run: 9, every: 3 }.drops(s)));
+        assert!((0..10).all(|s| !CommandDrops::default().drops(s)));
+        assert_eq!(CommandDrops::new(2, 5), Ok(d));
+        assert_eq!(
+            CommandDrops::new(5, 3),
+            Err("--drop-commands 5 is more than --drop-every 3".into())
+        );
+    }
+
+    #[test]
+    fn a_dropped_command_is_lost_and_the_last_torques_stay_applied() {
+        for mut a in arms() {
+            a = a.with_drops(CommandDrops { run: 1, every: 4 });
+            let mut s = a.step(None);
+            let mut applied = Vec::new();
+            for k in 0..8 {
+                s = a.step(Some(&answer(&s, [0.01 * (k + 1) as f64; N_JOINTS])));
+                applied.push(s.tau_commanded[0]);
+            }
+            // States 1..=8 were answered; the answer to state 3 and to state 7 was dropped.
+            let want = [0.01, 0.02, 0.02, 0.04, 0.05, 0.06, 0.06, 0.08];
+            assert!(
+                applied.iter().zip(want).all(|(a, w)| (a - w).abs() < 1e-12),
+                "{applied:?}"
+            );
+            assert_eq!((a.counters().received, a.counters().lost), (6, 2));
+            assert_eq!(a.mode(), ArmMode::Controlled);
+        }
     }
 
     #[test]
@@ -489,6 +607,40 @@ mod tests {
         }
         assert_eq!(s.error_flags, error_flags::COLLISION, "{:?}", a.engine());
         assert_eq!(a.mode(), ArmMode::Braked);
+        // The reflex says what touched what, and a recovery forgets it.
+        let detail = a.reflex_detail().expect("a collision's detail").to_owned();
+        assert!(detail.contains("table"), "{detail}");
+        a.recover();
+        assert_eq!(a.reflex_detail(), None);
+    }
+
+    #[test]
+    fn a_joint_past_its_velocity_limit_brakes_the_arm_and_names_the_joint() {
+        // The wrist spun up by a torque ramped at 0.5 Nm a cycle (within the rate limit) to 5 Nm.
+        let mut a = FakeArm::model(&Config::defaults().unwrap(), vec![]).unwrap();
+        let mut s = a.step(None);
+        for _ in 0..2000 {
+            let mut tau = [0.0; N_JOINTS];
+            tau[6] = (s.tau_commanded[6] + 0.5).min(5.0);
+            s = a.step(Some(&answer(&s, tau)));
+            if s.error_flags != 0 {
+                break;
+            }
+        }
+        assert_eq!(s.error_flags, error_flags::JOINT_VELOCITY_LIMIT);
+        assert_eq!(a.mode(), ArmMode::Braked);
+        let detail = a.reflex_detail().expect("the joint's detail");
+        let limit = PANDA.dq_max_rad_per_s[6];
+        assert!(detail.starts_with("joint 7 at "), "{detail}");
+        assert!(
+            detail.ends_with(&format!("rad/s, limit {limit}")),
+            "{detail}"
+        );
+        let first = a
+            .counters()
+            .first_reflex
+            .expect("the first reflex's record");
+        assert_eq!(first.flag, error_flags::JOINT_VELOCITY_LIMIT);
     }
 
     #[test]

@@ -39,7 +39,9 @@ pub mod user;
 
 pub use arm_engine::ArmEngine;
 pub use catalog::{Catalog, CatalogEntry, CatalogError};
-pub use fake_arm::{ArmCounters, ArmMode, COLLISION_FORCE_N, FakeArm, FakeArmError};
+pub use fake_arm::{
+    ArmCounters, ArmMode, COLLISION_FORCE_N, CommandDrops, FakeArm, FakeArmError, ReflexRecord,
+};
 pub use file_error::FileError;
 pub use hand::FrankaHand;
 pub use model_arm::GraspableObject;

@@ -92,7 +92,8 @@ struct FciArgs {
     /// Hold every N-th state back and send it after the next one.
     #[arg(long, value_name = "N", default_value_t = 0)]
     reorder_every: u64,
-    /// Send the state of this cycle with a NaN joint velocity.
+    /// Send the state of this cycle and the 4 after it with a NaN joint velocity (five, so a
+    /// client late for one still reads one).
     #[arg(long, value_name = "CYCLE", default_value_t = 0)]
     corrupt_state_at: u64,
     /// Report this end-effector mass (kg), as a robot whose Desk is set to another end
@@ -113,7 +114,8 @@ struct ArmArgs {
     /// The arm's URDF for the physics engine (default: the project's config/panda.urdf).
     #[arg(long, value_name = "FILE")]
     urdf: Option<PathBuf>,
-    /// Step as soon as the controller has answered (never later than 1 ms), whatever
+    /// Step as soon as the controller has answered (waiting at most 50 ms under torque
+    /// control, 1 ms otherwise), whatever
     /// `sim.arm_clock` says: evaluation runs faster than real time.
     #[arg(long)]
     lockstep: bool,
@@ -125,6 +127,13 @@ struct ArmArgs {
     /// for the PC's scheduler.
     #[arg(long, value_name = "P", value_parser = clap::value_parser!(u32).range(1..100))]
     realtime_priority: Option<u32>,
+    /// Discard this many commands in a row, as if they came late (the last torques stay
+    /// applied), once every `--drop-every` cycles: a starved controller on any machine.
+    #[arg(long, value_name = "N", default_value_t = 0, requires = "drop_every")]
+    drop_commands: u64,
+    /// Cycles from one run of discarded commands to the next (at least `--drop-commands`).
+    #[arg(long, value_name = "CYCLES", default_value_t = 0)]
+    drop_every: u64,
     #[command(flatten)]
     report: ReportArg,
 }
@@ -263,8 +272,11 @@ fn start_arm(
         controller::realtime::set_fifo_priority(p)
             .map_err(|e| ProcessError::Other(format!("--realtime-priority {p}: {e}")))?;
     }
-    let arm =
-        FakeArm::new(&p.config, &urdf, scene).map_err(|e| ProcessError::Other(e.to_string()))?;
+    let drops = sim::CommandDrops::new(options.drop_commands, options.drop_every)
+        .map_err(ProcessError::Other)?;
+    let arm = FakeArm::new(&p.config, &urdf, scene)
+        .map_err(|e| ProcessError::Other(e.to_string()))?
+        .with_drops(drops);
     tracing::info!(engine = arm.engine().name(), clock = ?p.config.sim.arm_clock, "arm");
     Ok((p, arm))
 }

@@ -4,6 +4,7 @@
 //! The time limits here bound how long a broken test hangs; they are not performance claims.
 
 use igrasp_config::IPC_PREFIX_ENV;
+use shm_types::{ControllerState, FaultCode};
 use std::io::{BufRead, BufReader};
 use std::path::{Path, PathBuf};
 use std::process::{Child, Command, ExitStatus, Stdio};
@@ -41,12 +42,13 @@ pub fn cycles_to_communication_reflex(
     braked.seq - last.state_seq
 }
 
-/// A loopback TCP port nothing listens on now (for a fake FCI robot's services).
-pub fn free_port() -> u16 {
-    std::net::TcpListener::bind("127.0.0.1:0")
-        .and_then(|l| l.local_addr())
-        .expect("a free loopback port")
-        .port()
+/// `N` distinct loopback TCP ports nothing listens on now (for a fake FCI robot's services),
+/// as strings for a command line. Each is held until all are picked: a port released at once
+/// may be the kernel's next pick too, and a robot given one port twice fails to bind its hand.
+pub fn free_ports<const N: usize>() -> [String; N] {
+    let held =
+        [(); N].map(|()| std::net::TcpListener::bind("127.0.0.1:0").expect("a free loopback port"));
+    held.map(|l| l.local_addr().expect("a bound port").port().to_string())
 }
 
 /// An iceoryx2 prefix unique within this test binary. Deliberately the same names on every run
@@ -73,13 +75,21 @@ pub fn unique_prefix(tag: &str) -> String {
 
 /// Polls `f` every millisecond (waiting on `ipc`) until it gives a value; panics naming `what`
 /// after 30 s.
-pub fn eventually<T>(ipc: &shm_types::ipc::Ipc, what: &str, mut f: impl FnMut() -> Option<T>) -> T {
+pub fn eventually<T>(ipc: &shm_types::ipc::Ipc, what: &str, f: impl FnMut() -> Option<T>) -> T {
+    poll_for(ipc, f).unwrap_or_else(|| panic!("no {what} within 30 s"))
+}
+
+/// Polls `f` every millisecond (waiting on `ipc`) until it gives a value, for at most 30 s:
+/// [`eventually`] for a caller that explains a time-out itself.
+pub fn poll_for<T>(ipc: &shm_types::ipc::Ipc, mut f: impl FnMut() -> Option<T>) -> Option<T> {
     let deadline = Instant::now() + Duration::from_secs(30);
     loop {
         if let Some(v) = f() {
-            return v;
+            return Some(v);
         }
-        assert!(Instant::now() < deadline, "no {what} within 30 s");
+        if Instant::now() >= deadline {
+            return None;
+        }
         ipc.wait(Duration::from_millis(1));
     }
 }
@@ -260,15 +270,28 @@ pub fn exits_0_on_sigterm_and_sigint(program: &Path, args: &[&str]) {
     }
 }
 
+/// Serializes the tests of one binary that start 1 kHz processes (cargo runs a binary's tests
+/// on parallel threads): on two cores two such systems starve each other's control loops past
+/// the robot's 20 lost commands. Hold the guard for the whole test.
+pub fn one_system_at_a_time() -> std::sync::MutexGuard<'static, ()> {
+    static ONE: std::sync::Mutex<()> = std::sync::Mutex::new(());
+    // A test that failed while holding it poisons it; the next one still runs alone.
+    ONE.lock().unwrap_or_else(|e| e.into_inner())
+}
+
 /// A configuration for process tests on a shared, non-real-time machine running the whole suite
 /// in parallel: the fake arm can be descheduled for longer than a real robot ever is silent, so
-/// the arm-lost time-out is raised from 10 ms (the tests of that fault set their own).
+/// the arm-lost time-out is raised from 10 ms (the tests of that fault set their own); and such
+/// a machine starves the controller below the robot PC's minimum command success rate in runs
+/// the arm survives (a pointing motion of `arm_cli` faulted at 0.57 on this project's VM), so
+/// that check is off (it is tested in lockstep, `hil.rs`, where no scheduler decides).
 pub fn shared_machine_config() -> PathBuf {
-    temp_file(
-        "shared_machine.toml",
-        "[controller]\narm_lost_timeout_ms = 100\n",
-    )
+    temp_file("shared_machine.toml", SHARED_MACHINE_CONTROLLER)
 }
+
+/// The `[controller]` table of [`shared_machine_config`], for tests that add their own keys.
+pub const SHARED_MACHINE_CONTROLLER: &str =
+    "[controller]\narm_lost_timeout_ms = 100\nmin_command_success_rate = 0.0\n";
 
 /// Writes `text` to a fresh temporary file named after `name`.
 pub fn temp_file(name: &str, text: &str) -> PathBuf {
@@ -331,4 +354,92 @@ pub fn run_json(
         .unwrap_or_else(|| panic!("{name} printed no JSON line:\n{log}"));
     let json = serde_json::from_str(last).unwrap_or_else(|e| panic!("{e}: {last}"));
     (status.code(), json, log)
+}
+
+/// The panic payload of a real-time test attempt that the host starved ([`starved`]): the test
+/// saw the evidence (a fault that lost time causes where the test caused none, [`lost_time`],
+/// or an arm that ran too few cycles to test anything).
+#[derive(Debug)]
+pub struct Starved(pub String);
+
+/// Ends a test attempt as starved by the host, saying why: [`retry_when_starved`] runs it again;
+/// outside it, a plain failure with the reason.
+pub fn starved(why: String) -> ! {
+    if RETRYING.get() {
+        std::panic::panic_any(Starved(why))
+    }
+    panic!("starved by the host: {why}")
+}
+
+std::thread_local! {
+    /// Whether this thread runs an attempt of [`retry_when_starved`].
+    static RETRYING: std::cell::Cell<bool> = const { std::cell::Cell::new(false) };
+}
+
+/// Whether `state` is a fault that the controller latches when it itself lost time: the arm's
+/// states ran ahead of it (`state_gap`) or the robot received too few of its commands
+/// (`command_loss`).
+pub fn controller_lost_time(state: &ControllerState) -> bool {
+    matches!(
+        state.fault(),
+        Ok(FaultCode::StateGap | FaultCode::CommandLoss)
+    )
+}
+
+/// Whether `state` is a fault that lost time on either side causes: [`controller_lost_time`],
+/// the arm silent past the time-out (`arm_lost`), or the arm's communication reflex and no
+/// other flag.
+pub fn lost_time(state: &ControllerState) -> bool {
+    controller_lost_time(state)
+        || state.fault() == Ok(FaultCode::ArmLost)
+        || (state.fault() == Ok(FaultCode::ArmReflex)
+            && state.arm_error_flags == shm_types::error_flags::COMMUNICATION_CONSTRAINTS)
+}
+
+/// Ends the attempt [`starved`] when `state` is a fault that lost time causes ([`lost_time`]);
+/// `when` says where the test was, for the reason.
+pub fn starved_if_lost_time(when: &str, state: &ControllerState) {
+    if lost_time(state) {
+        starved(format!("{when}: {}", describe(state)));
+    }
+}
+
+/// A controller state's mode, fault and detail, for a message.
+pub fn describe(state: &ControllerState) -> String {
+    format!(
+        "{:?} {:?}: {}",
+        state.mode(),
+        state.fault(),
+        state.detail.as_str()
+    )
+}
+
+/// Runs `scenario`, a real-time test on the host's clock, up to `attempts` (at least 1) times:
+/// an attempt that ends [`starved`] is run again; any other panic fails the test at once, and
+/// so does the last attempt's starvation, with every reason. Each attempt run again is written
+/// to the process's stderr past the test harness's capture, so a run that passed on a later
+/// attempt still shows it in the log.
+pub fn retry_when_starved(attempts: u32, mut scenario: impl FnMut()) {
+    let mut reasons = Vec::new();
+    for attempt in 1..=attempts.max(1) {
+        RETRYING.set(true);
+        let outcome = std::panic::catch_unwind(std::panic::AssertUnwindSafe(&mut scenario));
+        RETRYING.set(false);
+        let Err(panic) = outcome else {
+            return;
+        };
+        let why = match panic.downcast::<Starved>() {
+            Ok(s) => s.0,
+            Err(other) => std::panic::resume_unwind(other),
+        };
+        let test = std::thread::current().name().unwrap_or("a test").to_owned();
+        let line =
+            format!("{test}: attempt {attempt} starved by the host ({why}); running it again\n");
+        reasons.push(why);
+        if attempt >= attempts {
+            panic!("all {attempt} attempts starved by the host: {reasons:#?}");
+        }
+        // Past libtest's capture, which holds only print! and eprint! output.
+        let _ = std::io::Write::write_all(&mut std::io::stderr(), line.as_bytes());
+    }
 }

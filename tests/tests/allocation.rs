@@ -283,8 +283,13 @@ fn receiving_and_rejecting_allocate_nothing() {
 #[test]
 fn over_fci_the_callback_and_franka_rs_loop_allocate_nothing_through_a_motion() {
     use franka::MAX_CUTOFF_FREQUENCY;
-    let config = Config::defaults().unwrap();
-    let [robot_port, gripper_port] = [0, 1].map(|_| igrasp_tests::harness::free_port().to_string());
+    let mut config = Config::defaults().unwrap();
+    // The robot in lockstep: what is counted is allocations, and on a shared machine a late
+    // callback would otherwise lose commands until the communication reflex ends the motion
+    // (this loop lost 46 of its first 125 commands on this project's VM; 3 runs of 4 tripped
+    // the reflex).
+    config.controller.min_command_success_rate = 0.0;
+    let [robot_port, gripper_port] = igrasp_tests::harness::free_ports();
     let mut robot = igrasp_tests::harness::Spawned::start(
         &igrasp_tests::harness::workspace_bin("sim"),
         &[
@@ -293,6 +298,7 @@ fn over_fci_the_callback_and_franka_rs_loop_allocate_nothing_through_a_motion() 
             &robot_port,
             "--gripper-port",
             &gripper_port,
+            "--lockstep",
         ],
         &unique_prefix("alloc_fci"),
     );
@@ -347,7 +353,11 @@ fn over_fci_the_callback_and_franka_rs_loop_allocate_nothing_through_a_motion() 
             MAX_CUTOFF_FREQUENCY,
         )
         .unwrap();
-    assert_eq!(counted, Some((0, 0)), "allocated or freed in the loop");
+    assert_eq!(
+        counted,
+        Some((0, 0)),
+        "allocated or freed in the loop: {seen:?}"
+    );
     assert!(
         seen.iter()
             .any(|e| matches!(e, Event::Finished { request_id: 3, .. })),

@@ -6,7 +6,8 @@
 use controller::motion::{JointLimits, StopProfile};
 use igrasp_config::Config;
 use igrasp_tests::harness::{
-    Spawned, free_port, shared_machine_config, unique_prefix, workspace_bin,
+    Spawned, free_ports, one_system_at_a_time, retry_when_starved, shared_machine_config, starved,
+    starved_if_lost_time, unique_prefix, workspace_bin,
 };
 use shm_types::ipc::{Ipc, Publisher, Subscriber};
 use shm_types::{
@@ -28,22 +29,42 @@ struct Rig {
     states: Subscriber<ControllerState>,
     arm_states: Subscriber<ArmState>,
     seen: Vec<MotionStatus>,
+    /// Last, so the processes are gone before the next test starts its own.
+    _one: std::sync::MutexGuard<'static, ()>,
 }
 
 impl Rig {
-    fn start(tag: &str, with_arm: bool) -> Self {
-        Self::start_on(tag, with_arm.then_some(&["arm"][..]), &[])
+    /// The fake arm over iceoryx2 in lockstep: these tests time no silence, and a host that
+    /// starves the controller on the real-time clock trips the arm's communication reflex or
+    /// the controller's state-gap fault instead. The arm waits at most 50 ms for a command,
+    /// within the shared-machine configuration's 100 ms arm-lost time-out.
+    fn start(tag: &str) -> Self {
+        Self::start_on(tag, Some(&["arm", "--lockstep"]), &[])
+    }
+
+    /// The fake arm on the real-time clock, for a test of what a silent controller meets.
+    fn start_real_time(tag: &str) -> Self {
+        Self::start_on(tag, Some(&["arm"]), &[])
+    }
+
+    /// The controller alone: the test is its arm.
+    fn start_armless(tag: &str) -> Self {
+        Self::start_on(tag, None, &[])
     }
 
     /// The controller's `fci` backend against `sim fci-robot` on free loopback ports.
     fn start_over_fci(tag: &str) -> Self {
-        let (robot, gripper) = (free_port().to_string(), free_port().to_string());
+        let [robot, gripper] = free_ports();
+        // Lockstep: these tests time no silence, and a host that starves the controller trips
+        // the robot's communication reflex or the controller's state-gap fault instead (both
+        // seen on this project's VM); the robot's clock still measures the stop.
         let arm = [
             "fci-robot",
             "--robot-port",
             &robot,
             "--gripper-port",
             &gripper,
+            "--lockstep",
         ];
         let robot = format!("127.0.0.1:{robot}");
         let gripper = format!("127.0.0.1:{gripper}");
@@ -53,6 +74,7 @@ impl Rig {
 
     /// The fake arm started with `arm` (if any), and the controller with `controller`.
     fn start_on(tag: &str, arm: Option<&[&str]>, controller: &[&str]) -> Self {
+        let one = one_system_at_a_time();
         let prefix = unique_prefix(tag);
         let config = shared_machine_config();
         let config = config.to_str().unwrap().to_owned();
@@ -80,6 +102,7 @@ impl Rig {
             arm_states: ipc.subscriber().unwrap(),
             ipc,
             seen: Vec::new(),
+            _one: one,
         }
     }
 
@@ -188,7 +211,7 @@ fn holding(s: &ControllerState) -> bool {
 
 #[test]
 fn stop_mid_motion_brings_the_arm_to_rest_as_predicted_and_nothing_starts_after() {
-    stop_mid_motion(Rig::start("stop", true));
+    stop_mid_motion(Rig::start("stop"));
 }
 
 #[test]
@@ -264,23 +287,50 @@ fn stop_mid_motion(mut rig: Rig) {
 
 #[test]
 fn a_stalled_controller_faults_without_a_lunge_and_runs_again_after_recovery() {
-    let mut rig = Rig::start("stall", true);
+    // On the real-time clock: a host that deschedules the arm through the stall is retried.
+    retry_when_starved(5, stalled_controller);
+}
+
+fn stalled_controller() {
+    let mut rig = Rig::start_real_time("stall");
     rig.until_state("holding", holding);
     rig.send(1, MotionKind::PointAt, [0.5, -0.3, 0.05]);
     rig.running(1);
-    rig.record(400);
+    let before = rig.record(400);
     rig.controller.signal(libc::SIGSTOP);
     std::thread::sleep(Duration::from_millis(50));
+    // The arm's cycles since the last state seen before the stop, read while the controller is
+    // still stopped: at least as many as it left unanswered.
+    let during = rig.arm_states();
     rig.controller.signal(libc::SIGCONT);
+    let stopped_cycles = match (before.last(), during.last()) {
+        (Some(b), Some(d)) => d.seq - b.seq,
+        _ => 0,
+    };
+    // A host that descheduled the arm too left it fewer cycles than the reflex needs: the
+    // attempt tests nothing.
+    if stopped_cycles < 22 {
+        starved(format!(
+            "the arm ran {stopped_cycles} cycles in the controller's 50 ms stop"
+        ));
+    }
     let resumed = rig.record(5);
     let after = rig.record(1000);
     // The arm raised its communication reflex and braked; nothing pushed it afterwards.
     let braked: Vec<_> = after.iter().filter(|s| s.error_flags != 0).collect();
-    assert!(!braked.is_empty(), "the arm latched a reflex");
     assert!(
-        braked
-            .iter()
-            .all(|s| s.error_flags & error_flags::COMMUNICATION_CONSTRAINTS != 0)
+        !braked.is_empty(),
+        "the arm latched no reflex in {stopped_cycles} cycles of the controller stopped"
+    );
+    let other = braked
+        .iter()
+        .find(|s| s.error_flags & error_flags::COMMUNICATION_CONSTRAINTS == 0);
+    assert!(
+        other.is_none(),
+        "a reflex other than the communication reflex: flags {:#x} at cycle {} ({stopped_cycles} \
+         cycles stopped)",
+        other.map_or(0, |s| s.error_flags),
+        other.map_or(0, |s| s.seq)
     );
     let peak_tau = after
         .iter()
@@ -318,6 +368,10 @@ fn a_stalled_controller_faults_without_a_lunge_and_runs_again_after_recovery() {
     rig.until_state("holding after recovery", holding);
     rig.send(4, MotionKind::GoHome, [0.0; 3]);
     let home = rig.final_status(4);
+    if home.state() != Ok(MotionState::Done) {
+        let s = rig.until_state("in fault", |s| s.mode() == Ok(ControllerMode::Fault));
+        starved_if_lost_time("going home after the recovery", &s);
+    }
     assert_eq!(
         home.state(),
         Ok(MotionState::Done),
@@ -368,7 +422,7 @@ impl FakeStates {
 
 #[test]
 fn a_state_with_a_huge_velocity_and_a_state_gap_are_faults_and_no_command_is_ever_nan() {
-    let mut rig = Rig::start("inject", false);
+    let mut rig = Rig::start_armless("inject");
     let mut arm = FakeStates::new(&rig);
     let mut commands = arm.run(100, |_| {});
     rig.until_state("holding", holding);
@@ -406,7 +460,7 @@ fn a_state_with_a_huge_velocity_and_a_state_gap_are_faults_and_no_command_is_eve
 
 #[test]
 fn a_grasp_on_an_empty_spot_is_reported_missed() {
-    grasp_on_an_empty_spot(Rig::start("empty", true));
+    grasp_on_an_empty_spot(Rig::start("empty"));
 }
 
 #[test]
@@ -435,7 +489,7 @@ fn grasp_on_an_empty_spot(mut rig: Rig) {
 
 #[test]
 fn a_motion_out_of_the_workspace_or_into_the_table_is_refused_naming_why() {
-    let mut rig = Rig::start("refuse", true);
+    let mut rig = Rig::start("refuse");
     rig.until_state("holding", holding);
     rig.send(1, MotionKind::PointAt, [0.5, 0.0, -0.4]);
     let below = rig.final_status(1);
@@ -462,7 +516,7 @@ fn a_motion_out_of_the_workspace_or_into_the_table_is_refused_naming_why() {
 
 #[test]
 fn a_request_during_a_motion_preempts_it_through_a_stop_and_runs() {
-    let mut rig = Rig::start("preempt", true);
+    let mut rig = Rig::start("preempt");
     rig.until_state("holding", holding);
     rig.send(1, MotionKind::PointAt, [0.5, -0.3, 0.05]);
     rig.running(1);

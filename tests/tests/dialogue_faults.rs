@@ -3,16 +3,15 @@
 //! say what happened and end with the arm at home, or carry on past the garbage.
 
 use igrasp_config::Config;
-use igrasp_tests::harness::{Spawned, eventually, temp_file, unique_prefix, workspace_bin};
+use igrasp_tests::harness::{
+    SHARED_MACHINE_CONTROLLER, Spawned, eventually, temp_file, unique_prefix, workspace_bin,
+};
 use shm_types::ipc::{Ipc, Publisher, Subscriber};
 use shm_types::{
     ControllerMode, ControllerState, DialogueAnswer, DialogueEvent, DialogueEventKind, MotionKind,
     MotionRequest, Text,
 };
 use std::time::Duration;
-
-/// One test at a time: each runs six processes, two of them at 1 kHz, on two cores.
-static ONE_AT_A_TIME: std::sync::Mutex<()> = std::sync::Mutex::new(());
 
 /// Where the arm must end, rad.
 const HOME_TOLERANCE_RAD: f64 = 0.02;
@@ -35,8 +34,10 @@ impl System {
         let prefix = unique_prefix(tag);
         let file = temp_file(
             "dialogue_faults.toml",
-            "[controller]\narm_lost_timeout_ms = 100\n\
-             [planner]\nanswer_timeout_s = 1.5\nperception_timeout_s = 1.0\n",
+            &format!(
+                "{SHARED_MACHINE_CONTROLLER}\
+                 [planner]\nanswer_timeout_s = 1.5\nperception_timeout_s = 1.0\n"
+            ),
         );
         let mut config = Config::load(&file).unwrap();
         config.ipc.prefix = prefix.clone();
@@ -145,7 +146,7 @@ impl System {
 
 #[test]
 fn a_user_who_never_answers_is_asked_again_then_the_robot_gives_up_at_home() {
-    let _one = ONE_AT_A_TIME.lock().unwrap_or_else(|e| e.into_inner());
+    let _one = igrasp_tests::harness::one_system_at_a_time();
     // FETCH points first: the arm is away from home when the robot gives up.
     let mut system = System::start("mute", &["--method", "fetch"], &["--mute"]);
     system.requested(MotionKind::PointAt);
@@ -170,7 +171,7 @@ fn a_user_who_never_answers_is_asked_again_then_the_robot_gives_up_at_home() {
 
 #[test]
 fn perception_dying_mid_dialogue_is_said_and_the_arm_goes_home() {
-    let _one = ONE_AT_A_TIME.lock().unwrap_or_else(|e| e.into_inner());
+    let _one = igrasp_tests::harness::one_system_at_a_time();
     let mut system = System::start("blind", &["--method", "fetch"], &["--answer-delay-s", "3"]);
     system.requested(MotionKind::PointAt);
     system.event(DialogueEventKind::Asked);
@@ -191,7 +192,7 @@ fn perception_dying_mid_dialogue_is_said_and_the_arm_goes_home() {
 
 #[test]
 fn garbage_on_the_answer_stream_is_rejected_and_the_dialogue_goes_on_to_the_grasp() {
-    let _one = ONE_AT_A_TIME.lock().unwrap_or_else(|e| e.into_inner());
+    let _one = igrasp_tests::harness::one_system_at_a_time();
     let mut system = System::start("garbage", &[], &["--answer-delay-s", "0.5"]);
     let asked = system.event(DialogueEventKind::Asked);
     let mut bad_utf8 = DialogueAnswer {

@@ -8,13 +8,10 @@ use franka::{
     FciVersion, FrankaError, MAX_CUTOFF_FREQUENCY, RealtimeConfig, Robot, RobotMode, RobotOptions,
     Torques, VersionPolicy,
 };
-use igrasp_tests::harness::{Spawned, free_port, unique_prefix, workspace_bin};
+use igrasp_tests::harness::{Spawned, free_ports, unique_prefix, workspace_bin};
 use std::io::{Read, Write};
 use std::net::TcpStream;
 use std::time::Duration;
-
-/// One robot at a time: each runs a 1 kHz clock, and the machine has two cores.
-static ONE_AT_A_TIME: std::sync::Mutex<()> = std::sync::Mutex::new(());
 
 struct FakeRobot {
     process: Spawned,
@@ -28,8 +25,8 @@ impl FakeRobot {
     }
 
     fn start_with_prefix(prefix: &str, extra: &[&str]) -> Self {
-        let one = ONE_AT_A_TIME.lock().unwrap_or_else(|e| e.into_inner());
-        let (robot, gripper) = (free_port().to_string(), free_port().to_string());
+        let one = igrasp_tests::harness::one_system_at_a_time();
+        let [robot, gripper] = free_ports();
         let mut args = vec![
             "fci-robot",
             "--robot-port",
@@ -137,15 +134,23 @@ fn a_client_that_stops_answering_trips_the_communication_reflex_after_20_lost_cy
     let ipc = shm_types::ipc::Ipc::open("fci_silent_test", &c.ipc).unwrap();
     let mut states = ipc.subscriber::<shm_types::ArmState>().unwrap();
     let mut received = ipc.subscriber::<shm_types::TorqueCommand>().unwrap();
-    let robot = FakeRobot::start_with_prefix(&prefix, &["--config", config.to_str().unwrap()]);
+    // Lockstep: the robot counts a command lost only after waiting 50 ms for it, so a host that
+    // starves this test's client for a moment pauses the robot instead of tripping the reflex
+    // before cycle 200; the silence below is 25 such waits, the rule the same (20 lost).
+    let robot = FakeRobot::start_with_prefix(
+        &prefix,
+        &["--config", config.to_str().unwrap(), "--lockstep"],
+    );
     let client = robot.client();
     let mut cycles = 0u32;
     let result = client.control_torques(
         |_state, _| {
             cycles += 1;
             if cycles == 200 {
-                // 60 robot cycles without an answer.
-                std::thread::sleep(Duration::from_millis(60));
+                // 25 robot cycles without an answer.
+                std::thread::sleep(Duration::from_nanos(
+                    25 * sim::arm_run::LOCKSTEP_PATIENCE_NS,
+                ));
             }
             // A torque of its own each cycle (well within the rate limit), so the robot's
             // record tells which command it applied last.
@@ -209,9 +214,20 @@ fn a_client_that_stops_answering_trips_the_communication_reflex_after_20_lost_cy
 
 #[test]
 fn states_sent_twice_or_out_of_order_reach_the_callback_once_and_in_order_and_the_arm_is_held() {
-    let robot = FakeRobot::start(
+    let report =
+        std::env::temp_dir().join(format!("igrasp_fci_disorder_{}.json", std::process::id()));
+    let mut robot = FakeRobot::start(
         "fci_disorder",
-        &["--duplicate-every", "7", "--reorder-every", "11"],
+        &[
+            // Lockstep: the disorder, not the host's scheduling, is what the client meets.
+            "--lockstep",
+            "--duplicate-every",
+            "7",
+            "--reorder-every",
+            "11",
+            "--report",
+            report.to_str().unwrap(),
+        ],
     );
     let client = robot.client();
     let mut times = Vec::with_capacity(2000);
@@ -234,11 +250,20 @@ fn states_sent_twice_or_out_of_order_reach_the_callback_once_and_in_order_and_th
         times.windows(2).all(|w| w[1] > w[0]),
         "the callback saw a state twice or an older one after a newer"
     );
-    // A held-back state arrives after its successor and is dropped: some ids are skipped,
-    // never more than one at a time here.
-    let skipped: u64 = times.windows(2).map(|w| w[1] - w[0] - 1).sum();
-    assert!(skipped > 0, "no reordered state was dropped");
-    assert!(times.windows(2).all(|w| w[1] - w[0] <= 3), "{times:?}");
+    // The robot's clock is its message id, cycle + 1. A held-back state (every 11th cycle)
+    // arrives after its successor and is dropped, every one of them; a duplicated one (every
+    // 7th) reaches the callback once. Other ids may be missing too: a client the machine
+    // descheduled answers the newest state, as libfranka does.
+    let (first, last) = (times[0], times[times.len() - 1]);
+    let held: Vec<u64> = (first..=last).filter(|t| (t - 1) % 11 == 0).collect();
+    assert!(held.len() >= 100, "{times:?}");
+    let delivered: Vec<u64> = held.iter().copied().filter(|t| times.contains(t)).collect();
+    assert!(
+        delivered.is_empty(),
+        "held-back states reached the callback: {delivered:?}"
+    );
+    let duplicated = (first..=last).filter(|t| (t - 1) % 7 == 0 && (t - 1) % 11 != 0);
+    let duplicated_seen = duplicated.filter(|t| times.contains(t)).count() as u64;
 
     // The controller's own callback over the same disorder holds the arm without a fault: a
     // dropped state is a counted gap of one, never a StateGap or an invalid state.
@@ -264,6 +289,22 @@ fn states_sent_twice_or_out_of_order_reach_the_callback_once_and_in_order_and_th
     let machine = step.thread().machine();
     assert_eq!(machine.fault(), None, "{:?}", machine.fault());
     assert_eq!(machine.faults_raised(), 0);
+
+    // The robot did send the disorder the callbacks saw through: every state seen once above
+    // whose id is a 7th was sent twice, every 11th held back.
+    drop(client);
+    robot.process.signal(libc::SIGTERM);
+    let status = robot.process.wait_exit(Duration::from_secs(20));
+    assert!(status.success(), "{}", robot.process.log_text());
+    let report: serde_json::Value =
+        serde_json::from_str(&std::fs::read_to_string(&report).unwrap()).unwrap();
+    let sent_twice = report["fci"]["states_sent_twice"].as_u64().unwrap();
+    let held_back = report["fci"]["states_held_back"].as_u64().unwrap();
+    assert!(
+        sent_twice >= duplicated_seen && duplicated_seen > 100,
+        "{report}"
+    );
+    assert!(held_back >= held.len() as u64, "{report}");
     assert!(step.thread().counters().cycles >= 1500);
 }
 

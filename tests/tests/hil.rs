@@ -9,14 +9,9 @@ use serde_json::Value;
 use std::path::Path;
 use std::time::Duration;
 
-/// One run at a time: each is two processes stepping as fast as the other answers, and the
-/// machine has two cores (run together they starve each other past the robot's 20 lost
-/// commands).
-static ONE_AT_A_TIME: std::sync::Mutex<()> = std::sync::Mutex::new(());
-
 /// Runs `igrasp hil --json args`: its exit code, last-line JSON and log.
 fn hil(args: &[&str]) -> (Option<i32>, Value, String) {
-    let _one = ONE_AT_A_TIME.lock().unwrap_or_else(|e| e.into_inner());
+    let _one = igrasp_tests::harness::one_system_at_a_time();
     let mut all = vec!["hil", "--json"];
     all.extend_from_slice(args);
     run_json("igrasp", &all, Duration::from_secs(600))
@@ -167,4 +162,103 @@ fn grasping(backend: &str) {
     }
     assert_eq!(r["grasp_ok"], true);
     assert_eq!(r["reflexes"], 0, "{r}");
+}
+
+#[test]
+fn a_link_losing_19_commands_in_every_100_or_4_in_10_still_points_and_lifts() {
+    // 4 in 10 keeps the configured minimum success rate, 0.6, exactly: no command-loss fault.
+    let links = [
+        ("shm", 19, 100),
+        ("fci", 19, 100),
+        ("shm", 4, 10),
+        ("fci", 4, 10),
+    ];
+    for (backend, run, every) in links {
+        let (code, r, log) = lossy_link(backend, run, every, &["--points", "3"]);
+        assert_eq!(code, Some(0), "{r}\n{log}");
+        assert_eq!(
+            (&r["reflexes"], &r["arm_flags"]),
+            (&0.into(), &0.into()),
+            "{r}"
+        );
+        let kept = 1.0 - run as f64 / every as f64;
+        let rate = r["success_rate"].as_f64().unwrap();
+        assert!((rate - kept).abs() <= 0.01, "{r}");
+        assert_eq!(r["min_window_success_rate"].as_f64(), Some(kept), "{r}");
+        assert_eq!(
+            (&r["points"], &r["point_failure_count"]),
+            (&3.into(), &0.into()),
+            "{r}"
+        );
+        assert_eq!(r["grasp_ok"], true, "{r}");
+    }
+}
+
+#[test]
+fn a_controller_losing_half_its_commands_faults_and_leaves_the_arm_to_the_robot() {
+    for backend in ["shm", "fci"] {
+        // A second of robot time: the arm's clock goes on past the fault.
+        let (code, r, log) = lossy_link(backend, 5, 10, &["--seconds", "1"]);
+        assert_ne!(code, Some(0), "{r}\n{log}");
+        let fault = log
+            .lines()
+            .find(|l| l.contains("ERROR controller::runtime::report: fault:"))
+            .unwrap_or_else(|| panic!("no fault: {log}"));
+        assert!(fault.contains("code=\"command_loss\""), "{fault}");
+        assert!(fault.contains("(minimum 0.6)"), "{fault}");
+        assert_eq!(r["point_failure_count"], r["points"], "{r}");
+        assert_eq!(r["grasp_ok"], false, "{r}");
+        // The stale torques of the lost commands never drove a joint past its velocity limit
+        // (they did, before the fault existed).
+        match backend {
+            // The robot took the arm at once: one motion, no reflex.
+            "fci" => {
+                assert_eq!(r["arm_flags"], 0, "{r}");
+                assert_eq!(r["fci"]["motions"], 1, "{r}");
+            }
+            // A fake arm over shared memory has no hand-over: it brakes on its communication
+            // reflex once the controller's commands stop.
+            _ => {
+                let flags = r["arm_flags"].as_u64().unwrap() as u32;
+                assert_eq!(
+                    flags,
+                    shm_types::error_flags::COMMUNICATION_CONSTRAINTS,
+                    "{r}"
+                );
+                assert_eq!(r["reflexes"], 1, "{r}");
+            }
+        }
+    }
+}
+
+/// Pointing motions (`length`: how many, or for how long) and a grasp in lockstep over
+/// `backend`, the arm dropping `run` commands of every `every`.
+fn lossy_link(
+    backend: &str,
+    run: u64,
+    every: u64,
+    length: &[&str],
+) -> (Option<i32>, Value, String) {
+    let (run_arg, every_arg) = (run.to_string(), every.to_string());
+    let mut args = length.to_vec();
+    args.extend_from_slice(&[
+        "--grasps",
+        "1",
+        "--seed",
+        "2",
+        "--lockstep",
+        "--drop-commands",
+        &run_arg,
+        "--drop-every",
+        &every_arg,
+        "--backend",
+        backend,
+    ]);
+    let (code, r, log) = hil(&args);
+    assert_eq!(
+        (&r["backend"], &r["drop_commands"]),
+        (&backend.into(), &run.into()),
+        "{r}"
+    );
+    (code, r, log)
 }

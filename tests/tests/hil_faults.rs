@@ -2,17 +2,31 @@
 //! killed with SIGKILL mid-motion, each restarted, and the hand pushed into a table the
 //! controller does not know about. One suite, two backends: the fake arm over iceoryx2, and the
 //! same world behind the Franka Control Interface (`sim fci-robot`) driven by the controller's
-//! `fci` backend, whose world the fake robot publishes over iceoryx2 as the fake arm does. Times are the robot's (arm cycles) or the controller's own
-//! measurement of the silence it reacted to, never the test's wall clock.
-
+//! `fci` backend, whose world the fake robot publishes over iceoryx2 as the fake arm does.
+//! Times are the robot's (arm cycles) or the controller's own measurement of the silence it
+//! reacted to, never the test's wall clock.
+//!
+//! The fake robot behind FCI always runs in lockstep: a host that starves the controller for
+//! 20 ms (CI's and this project's VMs do) pauses it instead of tripping the communication reflex
+//! before the fault under test, and a killed controller still meets the robot's rule, its reflex
+//! 21 lost commands later (waits, not milliseconds). The silences timed over FCI are the
+//! controller's own: franka-rs's 1 s read of a robot killed or frozen. Over shared memory the
+//! arm stays real-time: a lockstep arm waiting for a starved controller would age its last state
+//! past the controller's 30 ms arm-lost time-out. So a shared-memory test whose attempt the host
+//! starved is run again, five attempts at most (`harness::retry_when_starved`). An attempt is
+//! starved only by the controller's state: a fault that lost time causes (`harness::lost_time`)
+//! before the test caused its own, in place of the table's contact, or once the system was
+//! healthy again after recovery; the controller's own `state_gap` or `command_loss` at any
+//! time. Any other failure fails at once.
 use igrasp_config::Config;
 use igrasp_tests::harness::{
-    Spawned, eventually, free_port, temp_file, unique_prefix, workspace_bin,
+    Spawned, controller_lost_time, describe, eventually, free_ports, poll_for, retry_when_starved,
+    starved, starved_if_lost_time, temp_file, unique_prefix, workspace_bin,
 };
 use shm_types::ipc::{Ipc, Publisher, Subscriber};
 use shm_types::{
-    ArmState, ControllerMode, ControllerState, FaultCode, MotionKind, MotionRequest, MotionState,
-    MotionStatus, Pose, TorqueCommand, error_flags,
+    ArmState, ControllerMode, ControllerState, FailureReason, FaultCode, MotionKind, MotionRequest,
+    MotionState, MotionStatus, Pose, TorqueCommand, error_flags,
 };
 use std::path::Path;
 use std::time::Duration;
@@ -20,9 +34,6 @@ use std::time::Duration;
 /// The arm-lost time-out these tests run with, ms: below the 50 ms the controller must meet,
 /// above what a shared test machine descheduling the arm for a moment needs.
 const ARM_LOST_MS: u64 = 30;
-
-/// One test at a time: each runs two processes at 1 kHz, and the machine has two cores.
-static ONE_AT_A_TIME: std::sync::Mutex<()> = std::sync::Mutex::new(());
 
 /// Which arm the controller drives.
 #[derive(Debug, Clone, Copy, PartialEq, Eq)]
@@ -57,22 +68,25 @@ struct Bench {
     arm_states: Subscriber<ArmState>,
     commands: Subscriber<TorqueCommand>,
     next_id: u64,
+    /// Last, so the processes are gone before the next test starts its own.
+    _one: std::sync::MutexGuard<'static, ()>,
 }
 
 impl Bench {
-    fn new(tag: &str, backend: Backend) -> (Self, std::sync::MutexGuard<'static, ()>) {
-        let guard = ONE_AT_A_TIME.lock().unwrap_or_else(|e| e.into_inner());
-        (Self::open(tag, backend), guard)
-    }
-
-    fn open(tag: &str, backend: Backend) -> Self {
+    fn new(tag: &str, backend: Backend) -> Self {
+        let one = igrasp_tests::harness::one_system_at_a_time();
         let prefix = unique_prefix(tag);
         // Deep buffers on the 1 kHz services, so the test's own subscribers miss no state or
-        // command while it looks elsewhere.
+        // command while it looks elsewhere. The command-loss check off, as in every
+        // shared-machine configuration (`harness::shared_machine_config`): this VM's host drops
+        // windows near 0.6 in real-time runs the arm may survive (two `igrasp hil` runs over
+        // shared memory with nothing else running: lowest windows 0.47 and 0.62), so most
+        // attempts would be starved by it.
         let config = temp_file(
             "hil_faults.toml",
             &format!(
                 "[controller]\narm_lost_timeout_ms = {ARM_LOST_MS}\n\
+                 min_command_success_rate = 0.0\n\
                  [ipc.qos.arm_state]\nbuffer = 256\n\
                  [ipc.qos.torque_command]\nbuffer = 256\n"
             ),
@@ -82,7 +96,7 @@ impl Bench {
         let ipc = Ipc::open("hil_faults_test", &c.ipc).unwrap();
         Self {
             backend,
-            ports: (free_port().to_string(), free_port().to_string()),
+            ports: free_ports().into(),
             prefix,
             config: config.display().to_string(),
             arm: None,
@@ -94,6 +108,7 @@ impl Bench {
             commands: ipc.subscriber().unwrap(),
             ipc,
             next_id: 100,
+            _one: one,
         }
     }
 
@@ -110,6 +125,9 @@ impl Bench {
             ],
         };
         args.extend_from_slice(&["--config", &self.config]);
+        if self.backend == Backend::Fci {
+            args.push("--lockstep");
+        }
         args.extend_from_slice(extra);
         let mut a = Spawned::start(&workspace_bin("sim"), &args, &self.prefix);
         a.wait_ready();
@@ -134,12 +152,43 @@ impl Bench {
         assert_eq!(p.wait_exit(Duration::from_secs(10)).code(), None);
     }
 
-    /// The first controller state that `want` accepts.
+    /// The first controller state that `want` accepts; after 30 s, a panic with the last state
+    /// seen and the logs of both processes.
     fn until(&mut self, what: &str, want: impl Fn(&ControllerState) -> bool) -> ControllerState {
-        let states = &mut self.states;
-        eventually(&self.ipc, what, || {
-            std::iter::from_fn(|| states.receive().unwrap()).find(|s| want(s))
-        })
+        let (states, mut last) = (&mut self.states, None);
+        let found = poll_for(&self.ipc, || {
+            std::iter::from_fn(|| states.receive().unwrap())
+                .inspect(|s| last = Some(*s))
+                .find(|s| want(s))
+        });
+        found.unwrap_or_else(|| self.timed_out(what, last))
+    }
+
+    /// No `what` within 30 s: a panic with the last controller state seen (the newest waiting,
+    /// else `last`) and the logs of both processes; a starved attempt's when that state is a
+    /// fault the controller's lost time caused.
+    fn timed_out(&mut self, what: &str, last: Option<ControllerState>) -> ! {
+        let last = std::iter::from_fn(|| self.states.receive().unwrap())
+            .last()
+            .or(last);
+        let described = last.map_or("none".into(), |s| describe(&s));
+        if last.as_ref().is_some_and(controller_lost_time) {
+            starved(format!("no {what}: {described}"));
+        }
+        panic!(
+            "no {what} within 30 s; last controller state: {described}\n{}",
+            self.logs()
+        )
+    }
+
+    /// The logs of both processes so far.
+    fn logs(&mut self) -> String {
+        let log = |p: &mut Option<Spawned>| p.as_mut().map(Spawned::log_text).unwrap_or_default();
+        format!(
+            "controller log:\n{}\narm log:\n{}",
+            log(&mut self.controller),
+            log(&mut self.arm)
+        )
     }
 
     fn send(&mut self, kind: MotionKind, at: [f64; 3]) -> u64 {
@@ -161,10 +210,11 @@ impl Bench {
 
     fn final_status(&mut self, id: u64) -> MotionStatus {
         let statuses = &mut self.statuses;
-        eventually(&self.ipc, "final status", || {
+        let found = poll_for(&self.ipc, || {
             std::iter::from_fn(|| statuses.receive().unwrap())
                 .find(|s| s.request_id == id && s.state() != Ok(MotionState::Running))
-        })
+        });
+        found.unwrap_or_else(|| self.timed_out(&format!("final status of request {id}"), None))
     }
 
     /// Recovers and points: the system works again.
@@ -175,9 +225,16 @@ impl Bench {
         self.until("holding after recovery", |s| {
             s.mode() == Ok(ControllerMode::Holding) && s.arm_error_flags == 0
         });
+        // Healthy again: from here on, any fault that lost time causes is the host's.
         let id = self.send(MotionKind::PointAt, [0.45, -0.1, 0.05]);
         let s = self.final_status(id);
-        assert_eq!(s.state(), Ok(MotionState::Done), "{}", s.detail.as_str());
+        if s.state() != Ok(MotionState::Done) {
+            let fault = self.until("the fault", |s| s.mode() == Ok(ControllerMode::Fault));
+            // Shown if the test fails (libtest keeps a passing test's output to itself).
+            eprintln!("{}", self.logs());
+            starved_if_lost_time("the point after recovery", &fault);
+            panic!("the point after recovery: {}", describe(&fault));
+        }
     }
 
     /// Both processes up, the arm 0.3 s into a long pointing motion.
@@ -188,6 +245,25 @@ impl Bench {
         self.send(MotionKind::PointAt, [0.4, 0.3, 0.05]);
         self.until("moving", moving);
         std::thread::sleep(Duration::from_millis(300));
+        // Still moving: a real-time run the host starved has faulted by now, and says so.
+        let newest = std::iter::from_fn(|| self.states.receive().unwrap()).last();
+        let now = newest.unwrap_or_else(|| self.until("a state 0.3 s into the motion", |_| true));
+        starved_if_lost_time("0.3 s into the motion", &now);
+        assert_eq!(
+            now.mode(),
+            Ok(ControllerMode::Moving),
+            "{}",
+            now.detail.as_str()
+        );
+    }
+
+    /// Whether the arm's log so far has a line containing `text`.
+    fn arm_log_has(&mut self, text: &str) -> bool {
+        self.arm
+            .as_mut()
+            .expect("running")
+            .log_text()
+            .contains(text)
     }
 
     fn log_has_no_stale_resource(p: &mut Option<Spawned>) {
@@ -206,7 +282,7 @@ fn moving(s: &ControllerState) -> bool {
 
 #[test]
 fn a_killed_controller_leaves_the_arm_braked_within_21_ms_and_a_new_one_recovers_it() {
-    killed_controller(Backend::Shm);
+    retry_when_starved(5, || killed_controller(Backend::Shm));
 }
 
 #[test]
@@ -215,7 +291,7 @@ fn over_fci_a_killed_controller_leaves_the_arm_braked_within_21_ms_and_a_new_one
 }
 
 fn killed_controller(backend: Backend) {
-    let (mut b, _one) = Bench::new("kill_ctl", backend);
+    let mut b = Bench::new("kill_ctl", backend);
     b.mid_motion();
     // Watch the arm and the commands from before the kill on, draining every millisecond.
     let (mut states, mut commands) = (Vec::new(), Vec::new());
@@ -260,7 +336,7 @@ fn killed_controller(backend: Backend) {
 
 #[test]
 fn a_killed_arm_is_reported_lost_within_50_ms_and_a_new_one_runs_after_recovery() {
-    killed_arm(Backend::Shm);
+    retry_when_starved(5, || killed_arm(Backend::Shm));
 }
 
 #[test]
@@ -269,7 +345,7 @@ fn over_fci_a_killed_robot_is_reported_lost_within_1_s_and_a_new_one_runs_after_
 }
 
 fn killed_arm(backend: Backend) {
-    let (mut b, _one) = Bench::new("kill_arm", backend);
+    let mut b = Bench::new("kill_arm", backend);
     b.mid_motion();
     Bench::kill(&mut b.arm);
     let lost = b.until("arm lost", |s| s.fault() == Ok(FaultCode::ArmLost));
@@ -294,9 +370,41 @@ fn killed_arm(backend: Backend) {
     Bench::log_has_no_stale_resource(&mut b.arm);
 }
 
+/// The controller reconnects while the robot is frozen (its reconnect period is 200 ms; the
+/// connection waits in the listener's backlog): the thawed robot takes it as a new client and
+/// ends the old motion. (A real Panda would have braked 20 ms into the silence; frozen, this
+/// one cannot.) An attempt in which the host delayed the controller's reconnect past the thaw
+/// tested the other order (the next test's), and is run again.
 #[test]
 fn over_fci_a_frozen_robot_is_lost_after_the_clients_1_s_and_runs_again_when_it_thaws() {
-    let (mut b, _one) = Bench::new("freeze", Backend::Fci);
+    retry_when_starved(5, || {
+        let mut b = frozen_robot(Duration::from_millis(300));
+        if !b.arm_log_has("a new client replaces the old one") {
+            starved("the robot thawed before the controller reconnected".into());
+        }
+    });
+}
+
+/// The robot thaws before the controller reconnects (200 ms later): it finds its client gone
+/// and the motion orphaned, which its communication reflex ends 21 ms later; the reconnected
+/// controller recovers it from that reflex (connected sooner, it would wait for the motion's
+/// end first). An attempt in which a starved test thawed the robot only after the reconnect
+/// tested the other order, and is run again.
+#[test]
+fn over_fci_a_robot_that_thaws_before_the_controller_reconnects_is_recovered() {
+    retry_when_starved(5, || {
+        let mut b = frozen_robot(Duration::ZERO);
+        if b.arm_log_has("a new client replaces the old one") {
+            starved("the controller reconnected before the robot thawed".into());
+        }
+        assert!(b.arm_log_has("the client disconnected"));
+    });
+}
+
+/// SIGSTOP mid-motion; SIGCONT `thawed_after` the controller declared the arm lost; a recovery
+/// brings the system back.
+fn frozen_robot(thawed_after: Duration) -> Bench {
+    let mut b = Bench::new("freeze", Backend::Fci);
     b.mid_motion();
     // SIGSTOP: the connection stays open and nothing answers, as with a pulled cable.
     b.arm.as_ref().unwrap().signal(libc::SIGSTOP);
@@ -308,16 +416,15 @@ fn over_fci_a_frozen_robot_is_lost_after_the_clients_1_s_and_runs_again_when_it_
         lost.fault_value,
         lost.detail.as_str()
     );
-    std::thread::sleep(Duration::from_millis(300));
+    std::thread::sleep(thawed_after);
     b.arm.as_ref().unwrap().signal(libc::SIGCONT);
-    // The thawed robot lost its client mid-motion and braked with its communication reflex;
-    // the controller reconnects, and a recovery brings the system back.
     b.recover_and_point();
+    b
 }
 
 #[test]
 fn over_fci_the_user_stop_mid_motion_latches_a_fault_that_outlives_its_release() {
-    let (mut b, _one) = Bench::new("user_stop", Backend::Fci);
+    let mut b = Bench::new("user_stop", Backend::Fci);
     b.mid_motion();
     // SIGUSR1 presses the fake robot's user stop.
     b.arm.as_ref().unwrap().signal(libc::SIGUSR1);
@@ -325,10 +432,17 @@ fn over_fci_the_user_stop_mid_motion_latches_a_fault_that_outlives_its_release()
     assert_eq!(s.fault(), Ok(FaultCode::ArmReflex), "{}", s.detail.as_str());
     let stopped = error_flags::USER_STOPPED | error_flags::MOTION_ABORTED;
     assert_ne!(s.arm_error_flags & stopped, 0, "{}", s.detail.as_str());
-    // A recovery asked for while the stop is still pressed cannot be carried out, and is
-    // spent: it must not resume the arm by itself once the stop is released.
-    b.send(MotionKind::Recover, [0.0; 3]);
-    std::thread::sleep(Duration::from_millis(300));
+    // A recovery asked for while the stop is still pressed cannot be carried out: it fails
+    // saying why, and is spent: it must not resume the arm by itself once the stop is released.
+    let id = b.send(MotionKind::Recover, [0.0; 3]);
+    let spent = b.final_status(id);
+    assert_eq!(spent.state(), Ok(MotionState::Failed));
+    assert_eq!(spent.reason(), Ok(FailureReason::ControllerFault));
+    assert!(
+        spent.detail.as_str().contains("user stop is pressed"),
+        "{}",
+        spent.detail.as_str()
+    );
     b.arm.as_ref().unwrap().signal(libc::SIGUSR1);
     std::thread::sleep(Duration::from_millis(500));
     let s = b.until("a state after the release", |_| true);
@@ -339,9 +453,9 @@ fn over_fci_the_user_stop_mid_motion_latches_a_fault_that_outlives_its_release()
 
 #[test]
 fn over_fci_a_state_with_a_nan_velocity_is_refused_and_the_held_arm_stays_where_it_is() {
-    let (mut b, _one) = Bench::new("nan_state", Backend::Fci);
-    // The robot's 4000th state (4 s after it started, the controller holding by then) carries
-    // a NaN joint velocity on the wire.
+    let mut b = Bench::new("nan_state", Backend::Fci);
+    // The robot's 4000th state and the four after it (4 s after it started, the controller
+    // holding by then) carry a NaN joint velocity on the wire.
     b.start_arm(&["--corrupt-state-at", "4000"]);
     b.start_controller();
     let held = b.until("holding", holding);
@@ -364,7 +478,7 @@ fn over_fci_a_state_with_a_nan_velocity_is_refused_and_the_held_arm_stays_where_
 
 #[test]
 fn the_hand_pushed_into_an_unknown_table_trips_the_collision_reflex() {
-    pushed_into_the_table(Backend::Shm);
+    retry_when_starved(5, || pushed_into_the_table(Backend::Shm));
 }
 
 #[test]
@@ -373,7 +487,7 @@ fn over_fci_the_hand_pushed_into_an_unknown_table_trips_the_collision_reflex() {
 }
 
 fn pushed_into_the_table(backend: Backend) {
-    let (mut b, _one) = Bench::new("table", backend);
+    let mut b = Bench::new("table", backend);
     let scene = Path::new(env!("CARGO_MANIFEST_DIR")).join("fixtures/raised_table.toml");
     b.start_arm(&["--scene", scene.to_str().unwrap()]);
     b.start_controller();
@@ -384,6 +498,7 @@ fn pushed_into_the_table(backend: Backend) {
     let status = b.final_status(id);
     assert_eq!(status.state(), Ok(MotionState::Failed));
     let s = b.until("the fault", |s| s.mode() == Ok(ControllerMode::Fault));
+    starved_if_lost_time("instead of the table", &s);
     let detail = s.detail.as_str().to_owned();
     match s.fault() {
         Ok(FaultCode::ArmReflex) => {
@@ -398,7 +513,7 @@ fn pushed_into_the_table(backend: Backend) {
 
 #[test]
 fn over_fci_a_robot_whose_end_effector_is_not_the_hand_is_refused_by_name() {
-    let (mut b, _one) = Bench::new("end_effector", Backend::Fci);
+    let mut b = Bench::new("end_effector", Backend::Fci);
     b.start_arm(&["--end-effector-kg", "1.6"]);
     let robot = format!("127.0.0.1:{}", b.ports.0);
     let gripper = format!("127.0.0.1:{}", b.ports.1);
@@ -425,7 +540,7 @@ fn over_fci_a_robot_whose_end_effector_is_not_the_hand_is_refused_by_name() {
 /// and the grasp ends `Failed` with the fault latched and the object still in the hand. The
 /// controller's log.
 fn grasp_whose_load_the_robot_does_not_take(tag: &str, robot_flag: &str) -> String {
-    let (mut b, _one) = Bench::new(tag, Backend::Fci);
+    let mut b = Bench::new(tag, Backend::Fci);
     let file = Path::new(env!("CARGO_MANIFEST_DIR")).join("fixtures/hil_grasps.toml");
     b.start_arm(&["--scene", file.to_str().unwrap(), robot_flag]);
     b.start_controller();

@@ -16,6 +16,7 @@
 
 use super::callback_link::CallbackLink;
 use super::gripper::HandShared;
+use super::recovery::RecoveryStep;
 use super::robot_errors::RobotErrorNames;
 use super::setup::{RobotLoad, connect, flange_load, send_load, set_up};
 use super::state_bridge::{HandReading, arm_state_of};
@@ -142,6 +143,7 @@ pub fn run_fci_control_thread(
         hand,
         running,
         set_up_pending: true,
+        recovery_waited: 0,
     };
     let period = Duration::from_millis(u64::from(config.controller.fci.reconnect_period_ms));
     let mut outage_logged = false;
@@ -269,7 +271,16 @@ impl<'q> CallbackStep<'q> {
             }
             self.link.offer(arm);
         }
+        // Outside a control session the robot's success window (0 then) is not this
+        // controller's, and whatever is computed is not sent: the window is judged again after
+        // 100 commands sent in a row (before the poll, so it does not judge this state).
+        if !in_control {
+            self.thread.command_not_sent();
+        }
         let Ok(_) = self.thread.poll(&mut self.link, now);
+        if !in_control {
+            self.thread.command_not_sent();
+        }
         self.link.take_command().map(|c| c.tau)
     }
 
@@ -322,8 +333,10 @@ impl<'q> CallbackStep<'q> {
     }
 
     /// The robot ended external control unasked: latched until [`CallbackStep::recovered`].
-    pub fn robot_aborted(&mut self) {
+    /// A recovery still pending cannot complete by itself now, and is refused saying `why`.
+    pub fn robot_aborted(&mut self, why: &'static str) {
         self.aborted = true;
+        self.thread.recovery_impossible(why);
     }
 
     /// The robot was recovered (or was ready) when a recovery was asked for: the latched
@@ -352,6 +365,8 @@ struct FciLoop<'a, 'q> {
     running: &'a AtomicBool,
     /// The robot has not taken the configured set-up since it was connected.
     set_up_pending: bool,
+    /// Robot states the recovery asked for has waited for the robot ([`RecoveryStep::Wait`]).
+    recovery_waited: u32,
 }
 
 impl FciLoop<'_, '_> {
@@ -367,6 +382,7 @@ impl FciLoop<'_, '_> {
 
     /// Reads and controls `robot` until the thread is to end (Ok) or the robot is lost.
     fn drive(&mut self, robot: &Robot, config: &ControllerConfig) -> FrankaResult<()> {
+        self.recovery_waited = 0;
         loop {
             if !self.read_until_commanded(robot, config)? {
                 return Ok(());
@@ -385,11 +401,13 @@ impl FciLoop<'_, '_> {
                 Err(FrankaError::Control(e)) => {
                     let names = RobotErrorNames(&e.last_motion_errors.0);
                     tracing::warn!(errors = %names, move_status = ?e.move_status, "the robot ended the motion: {}", e.message);
-                    self.step.robot_aborted();
+                    self.step.robot_aborted("the robot ended the motion before the recovery completed (its log says why)");
                 }
                 Err(FrankaError::Command(e)) => {
                     tracing::warn!("the robot refused torque control: {e}");
-                    self.step.robot_aborted();
+                    self.step.robot_aborted(
+                        "the robot refused torque control before the recovery completed",
+                    );
                 }
                 Err(e) => return Err(e),
             }
@@ -447,7 +465,8 @@ impl FciLoop<'_, '_> {
                 let sent = RobotLoad::of(&config.fci, held.as_ref());
                 if !self.robot_reports(robot, &sent)? {
                     tracing::error!(sent = ?sent, "the robot does not report the load it was sent");
-                    self.step.robot_aborted();
+                    self.step
+                        .robot_aborted("the robot does not report the load it was sent");
                     return Ok(false);
                 }
                 self.set_up_pending = false;
@@ -459,7 +478,8 @@ impl FciLoop<'_, '_> {
             }
             Err(FrankaError::Command(e)) => {
                 tracing::error!("the robot refused its set-up or a load: {e}");
-                self.step.robot_aborted();
+                self.step
+                    .robot_aborted("the robot refused its set-up or a load");
                 Ok(false)
             }
             Err(e) => Err(e),
@@ -483,31 +503,50 @@ impl FciLoop<'_, '_> {
         Ok(false)
     }
 
-    /// A recovery the state machine asked for, against the robot's `mode` now: a robot in a
-    /// reflex runs its automatic error recovery; an idle one is ready. Only then is a latched
-    /// abort cleared: a robot whose user stop is pressed (or that is guided, or in another
-    /// mode) cannot be recovered from here, and the request is spent (a later release needs a
-    /// new `Recover`).
+    /// A recovery the state machine asked for, carried out as the robot's `mode` now allows
+    /// ([`RecoveryStep`]). Only a ready or recovered robot clears a latched abort; a request
+    /// the robot cannot carry out (or refuses) is spent and fails saying why, so a later
+    /// release needs a new `Recover`.
     fn recover_if_asked(&mut self, robot: &Robot, mode: RobotMode) -> FrankaResult<()> {
-        if !self.step.thread.take_recovery_request() {
+        if !self.step.thread.recovery_requested() {
+            self.recovery_waited = 0;
             return Ok(());
         }
-        match mode {
-            RobotMode::Idle => self.step.recovered(),
-            RobotMode::Reflex => {
+        let step = RecoveryStep::for_mode(mode, self.recovery_waited);
+        if step == RecoveryStep::Wait {
+            self.recovery_waited += 1;
+            return Ok(());
+        }
+        self.recovery_waited = 0;
+        self.step.thread.take_recovery_request();
+        let why = match step {
+            RecoveryStep::Ready | RecoveryStep::Wait => None,
+            RecoveryStep::AutomaticRecovery => {
                 tracing::info!("automatic error recovery");
                 let result = robot.automatic_error_recovery();
                 self.step.thread.rebase();
                 match result {
-                    Ok(()) => self.step.recovered(),
+                    Ok(()) => None,
                     Err(FrankaError::Command(e)) => {
-                        tracing::warn!("the robot refused to recover: {e}")
+                        tracing::warn!("the robot refused to recover: {e}");
+                        Some("the robot refused its automatic error recovery (its log says why)")
                     }
-                    Err(e) => return Err(e),
+                    Err(e) => {
+                        // Taken, and never to be carried out: a robot recovered later (from
+                        // Desk, say) must not be taken over on it.
+                        let why = "the robot was lost during its automatic error recovery";
+                        self.step.thread.recovery_impossible(why);
+                        return Err(e);
+                    }
                 }
             }
-            other => {
-                tracing::warn!(mode = ?other, "the robot cannot be recovered from here: release its user stop (or end guiding), then recover again")
+            RecoveryStep::Impossible(why) => Some(why),
+        };
+        match why {
+            None => self.step.recovered(),
+            Some(why) => {
+                tracing::warn!(?mode, "the robot cannot be recovered from here: {why}");
+                self.step.thread.recovery_impossible(why);
             }
         }
         Ok(())

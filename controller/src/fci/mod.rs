@@ -26,6 +26,7 @@
 mod callback_link;
 mod control;
 mod gripper;
+pub mod recovery;
 pub mod robot_errors;
 mod setup;
 mod state_bridge;

@@ -19,6 +19,11 @@ pub const SNAPSHOT_QUEUE: usize = 8;
 pub const RETIRED_QUEUE: usize = 8;
 /// A snapshot every this many cycles (and on every cycle with events).
 pub const SNAPSHOT_EVERY: u64 = 10;
+/// How long a recovery may wait for a healthy arm, ns. Then it is refused: whoever asked
+/// hears, and an arm healthy much later (recovered from the robot's own panel, say) is never
+/// taken over on a request long past. Five times what a Panda's automatic error recovery and
+/// the fault brake before it take together.
+pub const RECOVERY_TIMEOUT_NS: u64 = 5_000_000_000;
 
 /// The arm as the control thread sees it: the newest valid state, and a place for commands.
 pub trait ArmLink {
@@ -143,6 +148,8 @@ pub struct ControlThread<'q> {
     /// The state machine asked the arm to recover (`Event::RecoverArm`) since the last
     /// [`ControlThread::take_recovery_request`].
     recovery_requested: bool,
+    /// When the recovery the state machine waits for was asked, host ns.
+    recovery_asked_ns: Option<u64>,
 }
 
 impl<'q> ControlThread<'q> {
@@ -159,6 +166,7 @@ impl<'q> ControlThread<'q> {
             reaction: LatencyReport::new("state->command"),
             compute: LatencyReport::new("compute"),
             recovery_requested: false,
+            recovery_asked_ns: None,
         }
     }
 
@@ -166,10 +174,19 @@ impl<'q> ControlThread<'q> {
     /// from the link's own sends.
     pub fn poll<L: ArmLink>(&mut self, link: &mut L, now_ns: u64) -> Result<bool, L::Error> {
         while let Some(command) = self.ends.commands.dequeue() {
+            let asked_ns = match command {
+                Command::Recover { asked_ns, .. } => Some(asked_ns),
+                _ => None,
+            };
             let events = self.machine.apply(command);
-            self.recovery_requested |= events.iter().any(|e| matches!(e, Event::RecoverArm { .. }));
+            if events.iter().any(|e| matches!(e, Event::RecoverArm { .. })) {
+                self.recovery_requested = true;
+                self.recovery_asked_ns = asked_ns;
+            }
             self.emit(&events);
         }
+        // Before the state: one that comes after a long block (a connect) is too late.
+        self.expire_recovery(now_ns);
         let state = link.latest()?;
         let (rejected, why) = link.rejected();
         if rejected > self.rejected_seen {
@@ -220,6 +237,18 @@ impl<'q> ControlThread<'q> {
         Ok(answered)
     }
 
+    /// Refuses a recovery that has waited [`RECOVERY_TIMEOUT_NS`] for a healthy arm.
+    fn expire_recovery(&mut self, now_ns: u64) {
+        let Some(asked_ns) = self.recovery_asked_ns else {
+            return;
+        };
+        if !self.machine.recovery_pending() {
+            self.recovery_asked_ns = None;
+        } else if now_ns.saturating_sub(asked_ns) > RECOVERY_TIMEOUT_NS {
+            self.recovery_impossible("the arm was not healthy within 5 s of the request");
+        }
+    }
+
     fn emit(&mut self, events: &[Event]) {
         enqueue_events(&mut self.ends.events, &mut self.counters, events);
     }
@@ -255,16 +284,46 @@ impl<'q> ControlThread<'q> {
         }
     }
 
+    /// Whether the state machine has asked the arm to recover, and the request was neither
+    /// taken nor refused since.
+    pub fn recovery_requested(&self) -> bool {
+        self.recovery_requested
+    }
+
     /// Whether the state machine asked the arm to recover since the last call: the very moment
     /// it did, on this thread (a backend that owns the robot's connection carries it out here,
-    /// with no other thread in between to delay it past a later fault).
+    /// with no other thread in between to delay it past a later fault). A request taken now
+    /// gets [`RECOVERY_TIMEOUT_NS`] anew for the arm to become healthy, so a slow recovery by
+    /// the robot itself is not refused once it is done.
     pub fn take_recovery_request(&mut self) -> bool {
-        core::mem::take(&mut self.recovery_requested)
+        let taken = core::mem::take(&mut self.recovery_requested);
+        if taken && self.recovery_asked_ns.is_some() {
+            self.recovery_asked_ns = Some(monotonic_now_ns());
+        }
+        taken
+    }
+
+    /// The arm cannot carry out the recovery asked for (`why`, told whoever asked): see
+    /// [`ControlStateMachine::recovery_impossible`]. A request not yet taken is withdrawn, so
+    /// no backend carries out a refused recovery. Allocation-free.
+    pub fn recovery_impossible(&mut self, why: &'static str) {
+        self.recovery_requested = false;
+        self.recovery_asked_ns = None;
+        let events = self.machine.recovery_impossible(why);
+        self.emit(&events);
+        if !events.is_empty() {
+            self.snapshot();
+        }
     }
 
     /// See [`ControlStateMachine::rebase`].
     pub fn rebase(&mut self) {
         self.machine.rebase();
+    }
+
+    /// See [`ControlStateMachine::command_not_sent`].
+    pub fn command_not_sent(&mut self) {
+        self.machine.command_not_sent();
     }
 
     /// See [`ControlStateMachine::load_taken`].
@@ -292,3 +351,7 @@ impl<'q> ControlThread<'q> {
         (self.counters, self.reaction, self.compute)
     }
 }
+
+#[cfg(test)]
+#[path = "control_thread_tests.rs"]
+mod tests;

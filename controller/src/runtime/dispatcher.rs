@@ -91,6 +91,30 @@ pub struct IdentifiedLoad {
     pub held: bool,
 }
 
+/// What a refused request's status says.
+fn refusal_detail(why: Refusal) -> String {
+    match why {
+        Refusal::InFault(code) => {
+            format!(
+                "the controller is in a fault ({}); recover first",
+                code.name()
+            )
+        }
+        Refusal::Busy => "another motion is running; stop it first".to_owned(),
+        Refusal::NoArm => "no arm state yet".to_owned(),
+        Refusal::StaleRecovery => {
+            "a newer fault was raised after this recovery was asked: look at it and recover again"
+                .to_owned()
+        }
+        Refusal::RecoveryImpossible { why } => {
+            format!("the arm cannot recover now: {why}; recover again once it can")
+        }
+        Refusal::StartMismatch { joint, by_rad } => format!(
+            "the plan starts {by_rad:.2e} rad away from the held configuration at joint {joint}"
+        ),
+    }
+}
+
 fn status(
     request_id: u64,
     state: MotionState,
@@ -235,6 +259,21 @@ impl Dispatcher {
         status(request_id, MotionState::Failed, reason, detail, trail)
     }
 
+    /// The recoveries that the attempt for `request_id` answered, taken from those pending:
+    /// every one asked up to and including it. The control thread applies them in the order
+    /// they were asked, so one asked later (still queued to it) waits for an answer of its own;
+    /// none when `request_id` was answered already (a duplicate is not answered twice).
+    fn answered_recoveries(&mut self, request_id: u64) -> Vec<u64> {
+        match self
+            .pending_recoveries
+            .iter()
+            .position(|&r| r == request_id)
+        {
+            Some(k) => self.pending_recoveries.drain(..=k).collect(),
+            None => Vec::new(),
+        }
+    }
+
     /// Cancels the queued and in-flight requests, reporting them with `detail`.
     fn cancel_queued(&mut self, reason: FailureReason, detail: &str, out: &mut Vec<Output>) {
         self.epoch += 1;
@@ -260,6 +299,7 @@ impl Dispatcher {
                 out.push(Output::Control(Command::Recover {
                     request_id: id,
                     faults_seen: self.faults_seen,
+                    asked_ns: monotonic_now_ns(),
                 }));
                 return out;
             }
@@ -466,6 +506,15 @@ impl Dispatcher {
                 }
                 self.plan_waiting(&mut out);
             }
+            Event::Refused {
+                request_id,
+                why: why @ Refusal::RecoveryImpossible { .. },
+            } => {
+                let detail = refusal_detail(why);
+                for id in self.answered_recoveries(request_id) {
+                    out.push(self.fail(id, FailureReason::ControllerFault, &detail));
+                }
+            }
             Event::Refused { request_id, why } => match (why, self.starting.take(), self.hold_q) {
                 (Refusal::StartMismatch { .. }, Some((request, epoch)), Some(from_q))
                     if request.request_id == request_id
@@ -484,24 +533,10 @@ impl Dispatcher {
                         Refusal::InFault(_) => FailureReason::ControllerFault,
                         _ => FailureReason::Rejected,
                     };
-                    let detail = match other {
-                        Refusal::InFault(code) => {
-                            format!(
-                                "the controller is in a fault ({}); recover first",
-                                code.name()
-                            )
-                        }
-                        Refusal::Busy => "another motion is running; stop it first".to_owned(),
-                        Refusal::NoArm => "no arm state yet".to_owned(),
-                        Refusal::StaleRecovery => {
-                            self.pending_recoveries.retain(|r| *r != request_id);
-                            "a newer fault was raised after this recovery was asked: look at it and recover again".to_owned()
-                        }
-                        Refusal::StartMismatch { joint, by_rad } => format!(
-                            "the plan starts {by_rad:.2e} rad away from the held configuration at joint {joint}"
-                        ),
-                    };
-                    out.push(self.fail(request_id, reason, &detail));
+                    if other == Refusal::StaleRecovery {
+                        self.pending_recoveries.retain(|r| *r != request_id);
+                    }
+                    out.push(self.fail(request_id, reason, &refusal_detail(other)));
                 }
             },
             Event::Faulted { fault, aborted } => {
@@ -524,13 +559,7 @@ impl Dispatcher {
             Event::Recovered { request_id, at } => {
                 self.fault = None;
                 self.hold_q = Some(at);
-                // Every recovery asked for so far is answered by this one (a later duplicate of
-                // an answered request is not answered twice).
-                let ids = std::mem::take(&mut self.pending_recoveries);
-                if !ids.contains(&request_id) {
-                    return out;
-                }
-                for id in ids {
+                for id in self.answered_recoveries(request_id) {
                     let trail = self.take_trail(id);
                     let done = "recovered; holding";
                     out.push(status(
@@ -727,5 +756,48 @@ mod tests {
             d.on_request(&request(4, MotionKind::GoHome)).as_slice(),
             [Output::Plan { .. }]
         ));
+    }
+
+    #[test]
+    fn a_recovery_the_arm_cannot_carry_out_fails_every_recovery_it_spent_saying_why() {
+        let mut d = holding();
+        d.on_event(&Event::Faulted {
+            fault: FaultRecord::plain(shm_types::FaultCode::ArmReflex),
+            aborted: None,
+        });
+        d.on_request(&request(2, MotionKind::Recover));
+        d.on_request(&request(3, MotionKind::Recover));
+        // Asked after 3, still on its way to the control thread when 3 is refused.
+        d.on_request(&request(6, MotionKind::Recover));
+        let why = Refusal::RecoveryImpossible {
+            why: "the robot's user stop is pressed: release it",
+        };
+        let out = d.on_event(&Event::Refused { request_id: 3, why });
+        let fault = (
+            Some(MotionState::Failed),
+            Some(FailureReason::ControllerFault),
+        );
+        assert_eq!(
+            statuses(&out),
+            [(2, fault.0, fault.1), (3, fault.0, fault.1)]
+        );
+        let Some(Output::Status(s)) = out.first() else {
+            panic!("{out:?}")
+        };
+        assert_eq!(
+            s.detail.as_str(),
+            "the arm cannot recover now: the robot's user stop is pressed: release it; \
+             recover again once it can"
+        );
+        // 6 waits for its own answer; a duplicate answer is no answer.
+        let recovered = |id| Event::Recovered {
+            request_id: id,
+            at: READY_Q,
+        };
+        assert_eq!(statuses(&d.on_event(&recovered(3))), []);
+        assert_eq!(
+            statuses(&d.on_event(&recovered(6))),
+            [(6, Some(MotionState::Done), Some(FailureReason::None))]
+        );
     }
 }

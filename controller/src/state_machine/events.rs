@@ -32,6 +32,9 @@ pub enum Command {
         request_id: u64,
         /// Faults raised before the request was made, as far as the asker knew.
         faults_seen: u64,
+        /// When the request arrived, CLOCK_MONOTONIC ns: its time-out runs from then, however
+        /// long the control thread was kept from hearing it.
+        asked_ns: u64,
     },
 }
 
@@ -111,6 +114,12 @@ impl core::fmt::Display for FaultRecord {
                 "joint {j}: external torque {:.2} Nm beyond {} Nm (collision)",
                 self.value, self.limit
             ),
+            FaultCode::CommandLoss => write!(
+                f,
+                "the robot received {:.2} of the last 100 commands in time (minimum {}): the \
+                 controller is starved (a real-time kernel and priority keep it on time)",
+                self.value, self.limit
+            ),
         }
     }
 }
@@ -179,6 +188,12 @@ pub enum Refusal {
     NoArm,
     /// A recovery asked before the latest fault was raised.
     StaleRecovery,
+    /// The arm cannot carry out the recovery now (its user stop is pressed, say): the fault
+    /// stays latched until a recovery asked for once it can.
+    RecoveryImpossible {
+        /// Why, in words for whoever asked.
+        why: &'static str,
+    },
     /// The plan starts elsewhere than the configuration held now.
     StartMismatch {
         /// Joint with the largest difference, 1-based.

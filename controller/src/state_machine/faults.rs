@@ -5,11 +5,15 @@ use super::events::{Event, Events, FaultRecord, Refusal};
 use super::{ControlStateMachine, Setpoint, gripper_stop, largest};
 use crate::model::DOF;
 use crate::motion::StopProfile;
+use igrasp_config::hardware::COMMAND_SUCCESS_WINDOW;
 use shm_types::{ArmState, ControllerMode, FaultCode, Rejection};
 
 impl ControlStateMachine {
     /// Latches `fault` (the first one wins), cancels the running motion, and either brakes from
-    /// the measured state or, when the arm has braked itself, stops commanding.
+    /// the measured state or stops commanding: when the arm has braked itself, or when the
+    /// commands do not reach it (a stop profile needs them; the robot's own control does not,
+    /// and over FCI it takes the arm at once, while a fake arm over shared memory brakes on its
+    /// communication reflex).
     pub(super) fn raise(
         &mut self,
         fault: FaultRecord,
@@ -41,7 +45,10 @@ impl ControlStateMachine {
         self.law.reset();
         self.observer.reset();
         self.setpoint = match state {
-            Some(s) if s.error_flags == 0 && fault.code != FaultCode::ArmLost => {
+            Some(s)
+                if s.error_flags == 0
+                    && !matches!(fault.code, FaultCode::ArmLost | FaultCode::CommandLoss) =>
+            {
                 // Brake from where the arm is and how it moves; an implausible state (the stop
                 // would exceed the limits) is held where it is instead.
                 let stop = &self.limits.stop;
@@ -111,6 +118,30 @@ impl ControlStateMachine {
         true
     }
 
+    /// Raises a command-loss fault when the robot's success window, filled by this controller's
+    /// commands alone, shows fewer arriving than the configured minimum. Each lost command
+    /// leaves the last torques applied; many of them turn the impedance law's damping into a
+    /// delayed push that makes the arm oscillate, so the arm is left to the robot.
+    /// Under an older fault (a stop or a hold on commands that do not arrive either) the arm is
+    /// left to the robot the same way, and the older fault stays the one latched.
+    pub(super) fn command_loss(&mut self, state: &ArmState, events: &mut Events) {
+        let min = self.limits.min_command_success_rate;
+        if self.setpoint.is_none()
+            || self.commanded_in_a_row < COMMAND_SUCCESS_WINDOW as u64
+            || state.control_command_success_rate >= min
+        {
+            return;
+        }
+        if self.fault.is_some() {
+            self.setpoint = None;
+            self.law.reset();
+            return;
+        }
+        let mut f = FaultRecord::plain(FaultCode::CommandLoss);
+        (f.value, f.limit) = (state.control_command_success_rate, min);
+        self.raise(f, Some(state), events);
+    }
+
     /// The command is finite, within the torque limits and within one step of what the arm
     /// applied last.
     pub(super) fn check_command(
@@ -138,6 +169,7 @@ impl ControlStateMachine {
             return;
         };
         self.fault = None;
+        self.commanded_in_a_row = 0;
         self.law.reset();
         self.observer.reset();
         // The arm may have restarted: this state is the new baseline.

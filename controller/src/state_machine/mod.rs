@@ -86,6 +86,8 @@ pub struct MachineLimits {
     pub max_gap: u64,
     /// Longest silence of the arm, ns.
     pub arm_lost_ns: u64,
+    /// Fewest commands of the robot's window that must have arrived, fraction (0: no check).
+    pub min_command_success_rate: f64,
     /// Limits of every stop (the robot's, unscaled).
     pub stop: JointLimits,
 }
@@ -108,6 +110,7 @@ impl MachineLimits {
             }),
             max_gap: u64::from(c.max_lost_commands),
             arm_lost_ns: u64::from(c.arm_lost_timeout_ms) * 1_000_000,
+            min_command_success_rate: c.min_command_success_rate,
             stop: JointLimits::from_config(&config.robot, 1.0),
         }
     }
@@ -143,6 +146,10 @@ pub struct ControlStateMachine {
     queued: Option<Motion>,
     /// Faults raised since start (a recovery names the count it saw).
     faults_raised: u64,
+    /// Commands produced in a row (for consecutive states, none withheld, none computed outside
+    /// a control session: see [`ControlStateMachine::command_not_sent`]): once they fill the
+    /// robot's success window, its rate measures this controller.
+    commanded_in_a_row: u64,
     continuity: StateContinuity,
     observer: ExternalTorque,
     last: Option<ArmState>,
@@ -212,6 +219,7 @@ impl ControlStateMachine {
             still_cycles: 0,
             queued: None,
             faults_raised: 0,
+            commanded_in_a_row: 0,
             continuity: StateContinuity::new(),
             observer: ExternalTorque::new(),
             last: None,
@@ -336,6 +344,14 @@ impl ControlStateMachine {
     /// so the gap is no loss. Never to be called while this machine commands the arm.
     pub fn rebase(&mut self) {
         self.continuity.reset();
+        self.commanded_in_a_row = 0;
+    }
+
+    /// The command for the last state did not reach the arm (it was computed while the robot
+    /// was not under this controller's control): the robot's success window is no measure of
+    /// this controller until it has sent 100 commands in a row again. Allocation-free.
+    pub fn command_not_sent(&mut self) {
+        self.commanded_in_a_row = 0;
     }
 
     /// Handles a request. Allocation-free (a refused or cancelled motion is kept for
@@ -348,6 +364,7 @@ impl ControlStateMachine {
             Command::Recover {
                 request_id,
                 faults_seen,
+                ..
             } => {
                 if self.fault.is_some() && faults_seen != self.faults_raised {
                     // Asked before a newer fault was raised: that one was not seen by whoever
@@ -364,6 +381,22 @@ impl ControlStateMachine {
                     let _ = events.push(Event::RecoverArm { request_id });
                 }
             }
+        }
+        events
+    }
+
+    /// Whether a recovery waits for a healthy state.
+    pub fn recovery_pending(&self) -> bool {
+        self.recovering.is_some()
+    }
+
+    /// The arm cannot carry out the recovery asked for last (`why`): that request is refused,
+    /// and the fault stays latched (a later healthy state recovers nothing by itself).
+    pub fn recovery_impossible(&mut self, why: &'static str) -> Events {
+        let mut events = Events::new();
+        if let Some(request_id) = self.recovering.take() {
+            let why = Refusal::RecoveryImpossible { why };
+            let _ = events.push(Event::Refused { request_id, why });
         }
         events
     }
@@ -437,6 +470,15 @@ impl ControlStateMachine {
     /// [`ControlStateMachine::command`], adding its events to `events` (the control thread
     /// keeps one buffer rather than moving a new one out of every cycle).
     pub fn command_into(&mut self, state: &ArmState, events: &mut Events) -> Option<TorqueCommand> {
+        let command = self.command_for(state, events);
+        self.commanded_in_a_row = match command {
+            Some(_) => self.commanded_in_a_row.saturating_add(1),
+            None => 0,
+        };
+        command
+    }
+
+    fn command_for(&mut self, state: &ArmState, events: &mut Events) -> Option<TorqueCommand> {
         let continuity = self.continuity.observe(state, self.limits.max_gap);
         // The measured acceleration, from consecutive states only (a brake after a gap starts
         // from zero acceleration, not from a stale one).
@@ -491,6 +533,7 @@ impl ControlStateMachine {
             // The arm has braked: never command it until it is recovered.
             self.setpoint = None;
         }
+        self.command_loss(state, events);
         let braking = matches!(self.setpoint, Some(Setpoint::Stop { .. }));
         if self.fault.is_some() && self.recovering.is_some() && state.error_flags == 0 && !braking {
             self.recover(state, events);

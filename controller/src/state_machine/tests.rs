@@ -322,7 +322,8 @@ fn an_arm_reflex_latches_stops_commanding_and_only_recovery_clears_it() {
     assert_eq!(
         m.apply(Command::Recover {
             request_id: 8,
-            faults_seen: 1
+            faults_seen: 1,
+            asked_ns: 0,
         })
         .as_slice(),
         [Event::RecoverArm { request_id: 8 }]
@@ -347,6 +348,88 @@ fn an_arm_reflex_latches_stops_commanding_and_only_recovery_clears_it() {
     );
     assert_eq!(m.desired().q, state.q);
     assert!(command.is_some());
+}
+
+#[test]
+fn too_few_commands_received_is_a_fault_once_the_robot_window_holds_only_ours() {
+    let mut m = ControlStateMachine::new(&config()).unwrap();
+    let mut arm = IdealArm::at(READY_Q);
+    // What the robot counted before this controller's first 100 commands says nothing of it.
+    arm.state.control_command_success_rate = 0.0;
+    assert_eq!(faults(&run(&mut m, &mut arm, 100)), []);
+    arm.state.control_command_success_rate = 0.6;
+    assert_eq!(faults(&run(&mut m, &mut arm, 50)), [], "at the minimum");
+    arm.state.control_command_success_rate = 0.59;
+    let (command, events) = m.process(&arm.tick());
+    assert_eq!(
+        command, None,
+        "a controller whose commands are lost leaves the arm"
+    );
+    assert!(matches!(
+        events.as_slice(),
+        [
+            Event::Faulted { fault, aborted: None },
+            Event::ModeChanged { mode: ControllerMode::Fault }
+        ] if fault.code == FaultCode::CommandLoss && fault.value == 0.59 && fault.limit == 0.6
+    ));
+    assert!(!m.has_setpoint());
+    assert_eq!(m.process(&arm.tick()).0, None);
+    // A recovery holds again, and counts its own 100 commands before it judges the link.
+    m.apply(Command::Recover {
+        request_id: 9,
+        faults_seen: 1,
+        asked_ns: 0,
+    });
+    let mut events = Vec::new();
+    for _ in 0..100 {
+        let (command, more) = m.process(&arm.tick());
+        assert!(command.is_some());
+        events.extend(more);
+    }
+    assert_eq!(faults(&events), []);
+    assert!(events.contains(&Event::ModeChanged {
+        mode: ControllerMode::Holding
+    }));
+    let (command, events) = m.process(&arm.tick());
+    assert_eq!(
+        (command, faults(&events)),
+        (None, vec![FaultCode::CommandLoss])
+    );
+}
+
+#[test]
+fn a_command_not_sent_restarts_the_count_and_an_older_fault_leaves_the_arm_too() {
+    let (mut m, mut arm) = holding_at_ready();
+    run(&mut m, &mut arm, 150);
+    // Computed outside a control session (over FCI, between motions): the robot reports 0.
+    m.command_not_sent();
+    arm.state.control_command_success_rate = 0.0;
+    for _ in 0..100 {
+        assert!(m.process(&arm.tick()).0.is_some());
+    }
+    assert_eq!(m.fault(), None);
+    // A gap latches its own fault and brakes on commands; once they are seen not to arrive,
+    // the arm is left to the robot and the first fault stays the one latched.
+    arm.state.control_command_success_rate = 1.0;
+    arm.state.seq += 30;
+    let (command, events) = m.process(&arm.tick());
+    assert_eq!(faults(&events), [FaultCode::StateGap]);
+    assert!(command.is_some(), "the fault's stop is commanded");
+    arm.state.control_command_success_rate = 0.5;
+    assert_eq!(m.process(&arm.tick()).0, None);
+    assert!(!m.has_setpoint());
+    assert_eq!(m.fault().map(|f| f.code), Some(FaultCode::StateGap));
+}
+
+#[test]
+fn a_minimum_command_success_rate_of_0_checks_nothing() {
+    let mut c = config();
+    c.controller.min_command_success_rate = 0.0;
+    let mut m = ControlStateMachine::new(&c).unwrap();
+    let mut arm = IdealArm::at(READY_Q);
+    arm.state.control_command_success_rate = 0.0;
+    assert_eq!(faults(&run(&mut m, &mut arm, 300)), []);
+    assert_eq!(m.mode(), ControllerMode::Holding);
 }
 
 #[test]
@@ -388,6 +471,7 @@ fn a_restarted_arm_and_a_long_gap_are_faults_a_short_gap_is_counted() {
     m.apply(Command::Recover {
         request_id: 1,
         faults_seen: 1,
+        asked_ns: 0,
     });
     let (command, _) = m.process(&arm.tick());
     assert_eq!(m.mode(), ControllerMode::Holding);
@@ -759,6 +843,7 @@ fn recovery_waits_for_the_fault_brake_to_finish() {
     m.apply(Command::Recover {
         request_id: 2,
         faults_seen: 1,
+        asked_ns: 0,
     });
     let mut recovered_at = None;
     let mut previous = m.desired();
@@ -820,6 +905,7 @@ fn a_recovery_asked_before_a_newer_fault_does_not_clear_it() {
     m.apply(Command::Recover {
         request_id: 1,
         faults_seen: 1,
+        asked_ns: 0,
     });
     run(&mut m, &mut arm, 1000);
     assert_eq!(m.mode(), ControllerMode::Holding);
@@ -831,6 +917,7 @@ fn a_recovery_asked_before_a_newer_fault_does_not_clear_it() {
     let events = m.apply(Command::Recover {
         request_id: 2,
         faults_seen: 1,
+        asked_ns: 0,
     });
     assert_eq!(
         events.as_slice(),
@@ -841,6 +928,38 @@ fn a_recovery_asked_before_a_newer_fault_does_not_clear_it() {
     );
     run(&mut m, &mut arm, 100);
     assert_eq!(m.mode(), ControllerMode::Fault);
+}
+
+#[test]
+fn a_recovery_the_arm_cannot_carry_out_is_refused_and_the_fault_stays_latched() {
+    let (mut m, mut arm) = holding_at_ready();
+    arm.state.error_flags = error_flags::USER_STOPPED;
+    m.process(&arm.tick());
+    m.apply(Command::Recover {
+        request_id: 4,
+        faults_seen: 1,
+        asked_ns: 0,
+    });
+    let why = "the robot's user stop is pressed: release it";
+    assert_eq!(
+        m.recovery_impossible(why).as_slice(),
+        [Event::Refused {
+            request_id: 4,
+            why: Refusal::RecoveryImpossible { why }
+        }]
+    );
+    // Spent: the stop released, the fault stays until a new request.
+    assert!(m.recovery_impossible(why).is_empty());
+    arm.state.error_flags = 0;
+    run(&mut m, &mut arm, 100);
+    assert_eq!(m.mode(), ControllerMode::Fault);
+    m.apply(Command::Recover {
+        request_id: 5,
+        faults_seen: 1,
+        asked_ns: 0,
+    });
+    run(&mut m, &mut arm, 100);
+    assert_eq!(m.mode(), ControllerMode::Holding);
 }
 
 #[test]

@@ -107,6 +107,8 @@ pub struct RobotService {
     session: Option<Session>,
     /// The id of the running Move, if one runs.
     motion: Option<u32>,
+    /// The client that started the running motion is gone.
+    orphaned: bool,
     reflex: bool,
     /// The user stop is pressed.
     user_stopped: bool,
@@ -130,6 +132,7 @@ impl RobotService {
             udp,
             session: None,
             motion: None,
+            orphaned: false,
             reflex: false,
             user_stopped: false,
             reflex_flags: 0,
@@ -165,6 +168,20 @@ impl RobotService {
     /// Whether torques are applied (a Move runs).
     pub fn torque_control(&self) -> bool {
         self.motion.is_some()
+    }
+
+    /// Whether a motion runs whose client is still connected: the one motion a lockstep robot
+    /// waits for commands in. A motion whose client is gone has no one to answer it; it goes on
+    /// without commands until the robot's communication reflex ends it 21 cycles later, as a
+    /// Panda's does (a client connected since did not start it, and does not command it).
+    pub fn awaits_commands(&self) -> bool {
+        self.motion.is_some() && !self.orphaned
+    }
+
+    /// Forgets the client; a motion it started runs on, orphaned.
+    fn drop_client(&mut self) {
+        self.session = None;
+        self.orphaned |= self.motion.is_some();
     }
 
     /// What the client set.
@@ -215,9 +232,7 @@ impl RobotService {
                             tracing::warn!("dropping the client: {e}");
                         }
                     }
-                    // A motion whose client is gone goes on without commands: the robot's
-                    // communication reflex ends it, as a Panda's does.
-                    self.session = None;
+                    self.drop_client();
                 }
             }
         }
@@ -229,7 +244,7 @@ impl RobotService {
             && let Err(e) = s.connection.reply(request.command, request.id, payload)
         {
             tracing::warn!("cannot reply: {e}");
-            self.session = None;
+            self.drop_client();
         }
     }
 
@@ -240,7 +255,7 @@ impl RobotService {
                 command = request.command,
                 "unknown command; dropping the client"
             );
-            self.session = None;
+            self.drop_client();
             return;
         };
         if request.payload.len() != expected {
@@ -251,7 +266,7 @@ impl RobotService {
                 expected,
                 "a request of the wrong size; dropping the client"
             );
-            self.session = None;
+            self.drop_client();
             return;
         }
         let p = &request.payload;
@@ -349,7 +364,7 @@ impl RobotService {
         let target = self.session.as_mut().map(|s| s.announce_udp_port(udp_port));
         let Some(Ok(target)) = target else {
             tracing::warn!("the client's address is unknown: dropping it");
-            self.session = None;
+            self.drop_client();
             return;
         };
         self.counters.connects += 1;
@@ -378,10 +393,13 @@ impl RobotService {
         self.reply(request, &[move_status::MOTION_STARTED]);
     }
 
-    /// Ends the running motion, answering its Move with `status` (None: no one to answer).
+    /// Ends the running motion, answering its Move with `status` (None: no one to answer). An
+    /// orphaned motion's Move was its gone client's: a client connected since never sent it,
+    /// and is not answered it.
     fn end_motion(&mut self, status: Option<u8>) {
+        let orphaned = core::mem::take(&mut self.orphaned);
         let Some(id) = self.motion.take() else { return };
-        if let Some(status) = status {
+        if let Some(status) = status.filter(|_| !orphaned) {
             let request = Request {
                 command: command::MOVE,
                 id,
@@ -450,3 +468,7 @@ impl RobotService {
         }
     }
 }
+
+#[cfg(test)]
+#[path = "robot_service_tests.rs"]
+mod tests;

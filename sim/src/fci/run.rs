@@ -11,7 +11,7 @@ use super::gripper_service::GripperService;
 use super::robot_service::{RobotService, RobotSettings, ServiceCounters};
 use super::wire_state::{STATE_BYTES, encode_state};
 use crate::arm_run::{ArmRun, POSES_EVERY, SIGNAL_EVERY, await_answer, log_reflex, publish_poses};
-use crate::fake_arm::FakeArm;
+use crate::fake_arm::{ArmMode, FakeArm};
 use controller::fci::flange_load;
 use controller::model::{ArmDynamics, DOF, ModelError, panda};
 use core::convert::Infallible;
@@ -24,6 +24,11 @@ use shm_types::process::{Process, ProcessError};
 use shm_types::{ArmState, GripperCommand, ObjectPoses, TorqueCommand, monotonic_now_ns};
 use zerocopy::IntoBytes;
 
+/// How many states in a row `--corrupt-state-at` corrupts: a client that a loaded machine makes
+/// late reads only the newest of the states waiting for it (as libfranka does), so one state
+/// alone could pass unseen.
+pub const CORRUPT_RUN: u64 = 5;
+
 /// Disorder put into the state stream, to test how a client copes (0 or None: none).
 #[derive(Debug, Clone, Copy, PartialEq, Default)]
 pub struct StateFaults {
@@ -31,7 +36,8 @@ pub struct StateFaults {
     pub duplicate_every: u64,
     /// Every this many cycles a state is held back and sent after the next one.
     pub reorder_every: u64,
-    /// The state of this cycle goes out with a non-finite joint velocity (0: none).
+    /// The states of this cycle and the [`CORRUPT_RUN`] - 1 after it go out with a non-finite
+    /// joint velocity (0: none).
     pub corrupt_at: u64,
     /// The end-effector mass the states report, kg (None: the Franka Hand's).
     pub end_effector_kg: Option<f64>,
@@ -50,6 +56,8 @@ pub struct FciRobotRun {
     pub service: ServiceCounters,
     /// What the client set.
     pub settings: RobotSettings,
+    /// The disorder put into the state stream.
+    pub disorder: StateDisorder,
     /// Every load mass the client set, in order, kg.
     pub loads_kg: Vec<f64>,
 }
@@ -70,6 +78,8 @@ impl FciRobotRun {
             "joint_stiffness_nm_per_rad": self.settings.joint_stiffness_nm_per_rad,
             "load_mass_kg": self.settings.load_mass_kg,
             "loads_kg": self.loads_kg,
+            "states_sent_twice": self.disorder.sent_twice,
+            "states_held_back": self.disorder.held_back,
         });
         report
     }
@@ -97,7 +107,7 @@ pub fn run(
     let mut pacer = Pacer::new(CONTROL_PERIOD_NS);
     let mut poses = Vec::new();
     let mut hand_commands: Vec<GripperCommand> = Vec::with_capacity(4);
-    let mut held: Option<[u8; STATE_BYTES]> = None;
+    let mut disorder = StateDisorder::default();
     let mut state = arm.state();
     let mut flags = 0;
     let user_stop = std::sync::Arc::new(core::sync::atomic::AtomicBool::new(false));
@@ -151,13 +161,17 @@ pub fn run(
             wire.m_load = zerocopy::little_endian::F64::new(settings.load_mass_kg + 0.1);
         }
         let bytes: &[u8; STATE_BYTES] = wire.as_bytes().try_into().map_err(other)?;
-        send_with_faults(&mut robot, bytes, cycle, faults, &mut held);
+        send_with_faults(&mut robot, bytes, cycle, faults, &mut disorder);
         run.published(state.seq, state.published_ns);
         gripper.send_state(cycle, state.gripper_width_m, state.grasped == 1);
+        // A state held back has not reached the client: nothing can answer it yet.
+        let commanded =
+            robot.awaits_commands() && arm.mode() != ArmMode::Braked && disorder.held.is_none();
         let answer = await_answer(
             || Ok::<_, Infallible>(robot.receive()),
             |c| c.message_id.saturating_sub(1),
             state.seq,
+            commanded,
             &mut pacer,
             &mut run,
         );
@@ -195,6 +209,7 @@ pub fn run(
         arm: run,
         service: robot.counters(),
         settings: robot.settings(),
+        disorder,
         loads_kg: robot.loads_kg().to_vec(),
     };
     Ok((arm, run))
@@ -206,30 +221,44 @@ fn load_gravity(model: &ArmDynamics, settings: &RobotSettings, q: &[f64; DOF]) -
         .map_or([0.0; DOF], |load| model.payload_gravity(q, &load))
 }
 
+/// The state held back for a cycle, and what [`send_with_faults`] did.
+#[derive(Debug, Clone, Default)]
+pub struct StateDisorder {
+    held: Option<[u8; STATE_BYTES]>,
+    /// States sent a second time.
+    pub sent_twice: u64,
+    /// States sent after their successor.
+    pub held_back: u64,
+}
+
 /// Sends `state`, duplicated or held back for one cycle as `faults` asks.
 fn send_with_faults(
     robot: &mut RobotService,
     state: &[u8; STATE_BYTES],
     cycle: u64,
     faults: StateFaults,
-    held: &mut Option<[u8; STATE_BYTES]>,
+    disorder: &mut StateDisorder,
 ) {
     let every = |n: u64| n > 0 && cycle > 0 && cycle.is_multiple_of(n);
-    if faults.corrupt_at > 0 && cycle == faults.corrupt_at {
+    if faults.corrupt_at > 0
+        && (faults.corrupt_at..faults.corrupt_at + CORRUPT_RUN).contains(&cycle)
+    {
         let mut corrupt = *state;
         corrupt[DQ_OFFSET..DQ_OFFSET + 8].copy_from_slice(&f64::NAN.to_le_bytes());
         tracing::warn!(cycle, "a state sent with a NaN joint velocity");
         return robot.send_state(&corrupt);
     }
-    if every(faults.reorder_every) && held.is_none() {
-        *held = Some(*state);
+    if every(faults.reorder_every) && disorder.held.is_none() {
+        disorder.held = Some(*state);
         return;
     }
     robot.send_state(state);
-    if let Some(older) = held.take() {
+    if let Some(older) = disorder.held.take() {
         robot.send_state(&older);
+        disorder.held_back += 1;
     }
     if every(faults.duplicate_every) {
         robot.send_state(state);
+        disorder.sent_twice += 1;
     }
 }

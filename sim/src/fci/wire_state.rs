@@ -109,7 +109,13 @@ pub fn encode_state(
     s.errors = errors_of(arm.error_flags).map(u8::from);
     s.reflex_reason = errors_of(reflex_flags).map(u8::from);
     s.robot_mode = modes.robot as u8;
-    s.control_command_success_rate = F64::new(arm.control_command_success_rate);
+    // libfranka: "a value of zero if no control or motion generator loop is currently running".
+    let rate = if modes.torque_control {
+        arm.control_command_success_rate
+    } else {
+        0.0
+    };
+    s.control_command_success_rate = F64::new(rate);
     s
 }
 
@@ -173,6 +179,16 @@ mod tests {
         assert_eq!(s.m_ee, FRANKA_HAND_MASS_KG);
         assert_eq!(s.q, arm.q);
         assert_eq!(s.tau_J_d, arm.tau_commanded);
+        // The success rate is the robot's only while a control session runs.
+        assert_eq!(s.control_command_success_rate, 0.0);
+        let controlled = Modes {
+            torque_control: true,
+            ..modes
+        };
+        let wire = encode_state(&arm, controlled, 0, &load, &model, &frames);
+        let back = RobotState::read_from_bytes(wire.as_bytes()).unwrap();
+        let in_control = franka::RobotState::from_wire_v5(&back);
+        assert_eq!(in_control.control_command_success_rate, 0.97);
         assert_eq!(s.robot_mode, franka::RobotMode::Reflex);
         assert_eq!(s.current_errors.names(), ["cartesian_reflex"]);
         assert_eq!(s.last_motion_errors.names(), ["cartesian_reflex"]);

@@ -44,6 +44,12 @@ pub const CONTROL_PERIOD_NS: u64 = 1_000_000;
 /// `communication_constraints_violation`.
 pub const MAX_LOST_COMMANDS: u32 = 20;
 
+/// The longest `controller.arm_lost_timeout_ms` may be, ms: franka-rs's own read time-out, after
+/// which the `fci` backend notices a silent robot whatever is configured (the robot brakes by
+/// itself 20 ms into a silence). Longer than the 10 ms default only for simulations whose time
+/// stands still while the host deschedules them (lockstep runs, tests on a shared machine).
+pub const MAX_ARM_LOST_TIMEOUT_MS: u32 = 1000;
+
 /// Commands over which the robot reports its `control_command_success_rate` (the last 100).
 pub const COMMAND_SUCCESS_WINDOW: usize = 100;
 

@@ -121,11 +121,14 @@ pub struct ControllerConfig {
     /// A jump of the arm's state sequence by more than this many cycles is a fault; smaller gaps
     /// are counted. At most the robot's own tolerance, 20.
     pub max_lost_commands: u32,
-    /// No arm state for this long is a fault (arm lost), ms.
+    /// No arm state for this long is a fault (arm lost), ms; at most
+    /// [`crate::hardware::MAX_ARM_LOST_TIMEOUT_MS`].
     pub arm_lost_timeout_ms: u32,
     /// Fewest of the last 100 commands the robot must have received in time, as a fraction
-    /// (its `control_command_success_rate`); below it the controller faults and brakes before
-    /// the torques the robot reuses for lost commands make the arm oscillate. 0 disables.
+    /// (its `control_command_success_rate`); below it the controller faults and stops
+    /// commanding before the torques the robot reuses for lost commands make the arm oscillate
+    /// (a stop profile would need the commands being lost): over FCI the robot then takes the
+    /// arm, a fake arm over iceoryx2 brakes on its communication reflex. 0 disables.
     pub min_command_success_rate: f64,
     /// Largest |q_desired - q| while the arm is controlled, per joint, rad; beyond it the
     /// controller faults (following error).
@@ -182,7 +185,7 @@ impl ControllerConfig {
             "controller.arm_lost_timeout_ms",
             self.arm_lost_timeout_ms,
             2,
-            100,
+            crate::hardware::MAX_ARM_LOST_TIMEOUT_MS,
         )?;
         c.range(
             "controller.min_command_success_rate",

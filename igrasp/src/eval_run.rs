@@ -16,8 +16,9 @@ use std::path::PathBuf;
 use std::sync::atomic::{AtomicBool, Ordering};
 use std::time::{Duration, Instant};
 
-/// The controller's arm-lost time-out in lockstep trials, ms (the most configuration allows).
-pub const LOCKSTEP_ARM_LOST_TIMEOUT_MS: u32 = 100;
+/// The controller's arm-lost time-out in lockstep trials, ms: five times the 100 ms for which
+/// this project's 2-core VM has descheduled a process (about once a second under load).
+pub const LOCKSTEP_ARM_LOST_TIMEOUT_MS: u32 = 500;
 
 /// Writes `config` to `file` for a run's processes. With a `lockstep` arm, whose time stands
 /// still while the machine deschedules it (or while a physics step with many contacts takes

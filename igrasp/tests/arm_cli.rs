@@ -1,8 +1,15 @@
 //! `igrasp arm status|point|home|stop|recover --json` against a running controller and fake arm:
-//! the JSON fields, the exit codes, and what happens to the arm.
+//! the JSON fields, the exit codes, and what happens to the arm. The arm runs in lockstep: these
+//! tests time nothing, and this project's VM has descheduled the controller for 100 ms about
+//! once a second, which on the real-time clock is a state gap of 99 (the robot's rule is 20).
+//! An attempt that a starved host faulted all the same (one that lost time causes) is run again,
+//! five attempts at most.
 
-use igrasp_tests::harness::{Spawned, shared_machine_config, unique_prefix, workspace_bin};
+use igrasp_tests::harness::{
+    Spawned, retry_when_starved, shared_machine_config, starved, unique_prefix, workspace_bin,
+};
 use serde_json::Value;
+use shm_types::error_flags::COMMUNICATION_CONSTRAINTS;
 use std::process::Command;
 use std::time::Duration;
 
@@ -18,7 +25,7 @@ fn system(tag: &str) -> System {
     let config = shared_machine_config().to_str().unwrap().to_owned();
     let mut arm = Spawned::start(
         &workspace_bin("sim"),
-        &["arm", "--config", &config],
+        &["arm", "--lockstep", "--config", &config],
         &prefix,
     );
     arm.wait_ready();
@@ -36,8 +43,36 @@ fn system(tag: &str) -> System {
     }
 }
 
-/// Runs `igrasp arm <args> --json`: exit code and the JSON of the last line.
+/// Runs `igrasp arm <args> --json`: exit code and the JSON of the last line. An answer that
+/// failed or reports a fault ends the attempt [`starved`] when the controller's fault is one that
+/// lost time causes: this test causes none.
 fn arm(s: &System, args: &[&str]) -> (i32, Value) {
+    let (code, json) = arm_once(s, args);
+    let faulted = |j: &Value| j["state"] == "fault" || j["controller"] == "fault";
+    if code != 0 || faulted(&json) {
+        let status = if args == ["status"] {
+            json.clone()
+        } else {
+            arm_once(s, &["status"]).1
+        };
+        if lost_time_fault(&status) {
+            starved(format!("igrasp arm {args:?}: {json}; status: {status}"));
+        }
+    }
+    (code, json)
+}
+
+/// Whether `status` (of `igrasp arm status --json`) is a fault that a starved host causes: the
+/// controller behind the arm's states, or the arm silent or without commands past its bounds.
+fn lost_time_fault(status: &Value) -> bool {
+    match status["fault"].as_str() {
+        Some("state_gap" | "command_loss" | "arm_lost") => true,
+        Some("arm_reflex") => status["arm_error_flags"] == COMMUNICATION_CONSTRAINTS,
+        _ => false,
+    }
+}
+
+fn arm_once(s: &System, args: &[&str]) -> (i32, Value) {
     let out = Command::new(env!("CARGO_BIN_EXE_igrasp"))
         .arg("arm")
         .args(args)
@@ -58,6 +93,10 @@ fn arm(s: &System, args: &[&str]) -> (i32, Value) {
 
 #[test]
 fn status_point_stop_home_and_recover_report_what_they_did() {
+    retry_when_starved(5, status_point_stop_home_and_recover);
+}
+
+fn status_point_stop_home_and_recover() {
     let s = system("armcli");
     let (code, status) = arm(&s, &["status"]);
     assert_eq!(code, 0, "{status}");
@@ -77,8 +116,19 @@ fn status_point_stop_home_and_recover_report_what_they_did() {
     assert!(point["request_id"].as_u64().unwrap() > 0);
     assert!(point["tcp_error_mm"].as_f64().unwrap() < 5.0, "{point}");
 
-    // A stop mid-motion: at rest, with the time it took.
-    let (code, sent) = arm(&s, &["point", "--at", "0.5,-0.3,0.05", "--no-wait"]);
+    // A stop mid-motion: at rest, with the time it took. Slow, so that the lockstep arm (some
+    // times faster than real time) is still on its way when the stop comes.
+    let (code, sent) = arm(
+        &s,
+        &[
+            "point",
+            "--at",
+            "0.5,-0.3,0.05",
+            "--no-wait",
+            "--speed",
+            "0.02",
+        ],
+    );
     assert_eq!(
         (code, sent["state"].as_str()),
         (0, Some("running")),

@@ -1,9 +1,11 @@
 //! The launcher starts a profile, stops everything cleanly on Ctrl-C, and when one process dies
 //! stops the rest and exits non-zero naming it. It runs the sibling binaries that
-//! `cargo test --workspace` builds for the other crates' own process tests.
+//! `cargo test --workspace` builds for the other crates' own process tests. The demo runs with
+//! the fake arm in lockstep (`harness::shared_machine_lockstep_config`): these tests time
+//! nothing, and the real-time clock is the hardware-in-the-loop suites' (`hil_run`, `hil_faults`).
 
 use igrasp_tests::harness::{
-    START_TIMEOUT, Spawned, one_system_at_a_time, shared_machine_config, unique_prefix,
+    START_TIMEOUT, Spawned, one_system_at_a_time, shared_machine_lockstep_config, unique_prefix,
 };
 use std::time::Duration;
 
@@ -69,7 +71,7 @@ fn the_demo_profile_runs_the_pipeline_end_to_end() {
     let _one = one_system_at_a_time();
     let pictures =
         std::env::temp_dir().join(format!("igrasp_demo_pictures_{}", std::process::id()));
-    let config = shared_machine_config();
+    let config = shared_machine_lockstep_config();
     let config = config.to_str().unwrap();
     let mut l = launcher(&[
         "run",
@@ -136,7 +138,7 @@ fn a_person_at_the_terminal_asks_answers_in_their_own_words_and_is_given_the_obj
     let _one = one_system_at_a_time();
     let pictures =
         std::env::temp_dir().join(format!("igrasp_terminal_pictures_{}", std::process::id()));
-    let config = shared_machine_config();
+    let config = shared_machine_lockstep_config();
     let mut l = Spawned::start_typed(
         env!("CARGO_BIN_EXE_igrasp").as_ref(),
         &[

@@ -26,9 +26,10 @@ use shm_types::{
 pub const POLL_NS: u64 = 10_000;
 /// How long a lockstep arm waits for the answer to its state before counting it lost, ns.
 /// Simulated time stands still while it waits, so a controller that a loaded machine
-/// deschedules for tens of milliseconds pauses the simulation instead of losing 20 commands in
-/// a row (the controller's own watchdog gets a lockstep run's 100 ms, `eval_run`).
-pub const LOCKSTEP_PATIENCE_NS: u64 = 50_000_000;
+/// deschedules (for 100 ms, about once a second, on this project's 2-core VM) pauses the
+/// simulation instead of losing commands (the controller's own watchdog gets a lockstep run's
+/// 500 ms, `eval_run`). A controller that stays silent meets its reflex 21 waits later, 5.25 s.
+pub const LOCKSTEP_PATIENCE_NS: u64 = 250_000_000;
 /// Object poses are published every this many cycles (50 Hz).
 pub(crate) const POSES_EVERY: u64 = 20;
 /// Checking for SIGINT/SIGTERM costs a system call: every this many cycles.

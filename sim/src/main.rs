@@ -114,7 +114,7 @@ struct ArmArgs {
     /// The arm's URDF for the physics engine (default: the project's config/panda.urdf).
     #[arg(long, value_name = "FILE")]
     urdf: Option<PathBuf>,
-    /// Step as soon as the controller has answered (waiting at most 50 ms under torque
+    /// Step as soon as the controller has answered (waiting at most 250 ms under torque
     /// control, 1 ms otherwise), whatever
     /// `sim.arm_clock` says: evaluation runs faster than real time.
     #[arg(long)]

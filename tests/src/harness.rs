@@ -280,8 +280,9 @@ pub fn one_system_at_a_time() -> std::sync::MutexGuard<'static, ()> {
 }
 
 /// A configuration for process tests on a shared, non-real-time machine running the whole suite
-/// in parallel: the fake arm can be descheduled for longer than a real robot ever is silent, so
-/// the arm-lost time-out is raised from 10 ms (the tests of that fault set their own); and such
+/// in parallel: the fake arm can be descheduled for longer than a real robot ever is silent
+/// (100 ms, about once a second under load, on this project's 2-core VM), so the arm-lost
+/// time-out is raised from 10 ms to 500 ms (the tests of that fault set their own); and such
 /// a machine starves the controller below the robot PC's minimum command success rate in runs
 /// the arm survives (a pointing motion of `arm_cli` faulted at 0.57 on this project's VM), so
 /// that check is off (it is tested in lockstep, `hil.rs`, where no scheduler decides).
@@ -289,9 +290,17 @@ pub fn shared_machine_config() -> PathBuf {
     temp_file("shared_machine.toml", SHARED_MACHINE_CONTROLLER)
 }
 
+/// [`shared_machine_config`] with the fake arm in lockstep (`[sim] arm_clock`), for launcher
+/// runs that time nothing: on the real-time clock a host that deschedules the controller for
+/// 100 ms is a state gap of 99, beyond the robot's 20.
+pub fn shared_machine_lockstep_config() -> PathBuf {
+    let text = format!("{SHARED_MACHINE_CONTROLLER}[sim]\narm_clock = \"lockstep\"\n");
+    temp_file("shared_machine_lockstep.toml", &text)
+}
+
 /// The `[controller]` table of [`shared_machine_config`], for tests that add their own keys.
 pub const SHARED_MACHINE_CONTROLLER: &str =
-    "[controller]\narm_lost_timeout_ms = 100\nmin_command_success_rate = 0.0\n";
+    "[controller]\narm_lost_timeout_ms = 500\nmin_command_success_rate = 0.0\n";
 
 /// Writes `text` to a fresh temporary file named after `name`.
 pub fn temp_file(name: &str, text: &str) -> PathBuf {

@@ -36,8 +36,8 @@ struct Rig {
 impl Rig {
     /// The fake arm over iceoryx2 in lockstep: these tests time no silence, and a host that
     /// starves the controller on the real-time clock trips the arm's communication reflex or
-    /// the controller's state-gap fault instead. The arm waits at most 50 ms for a command,
-    /// within the shared-machine configuration's 100 ms arm-lost time-out.
+    /// the controller's state-gap fault instead. The arm waits at most 250 ms for a command,
+    /// within the shared-machine configuration's 500 ms arm-lost time-out.
     fn start(tag: &str) -> Self {
         Self::start_on(tag, Some(&["arm", "--lockstep"]), &[])
     }

@@ -134,7 +134,7 @@ fn a_client_that_stops_answering_trips_the_communication_reflex_after_20_lost_cy
     let ipc = shm_types::ipc::Ipc::open("fci_silent_test", &c.ipc).unwrap();
     let mut states = ipc.subscriber::<shm_types::ArmState>().unwrap();
     let mut received = ipc.subscriber::<shm_types::TorqueCommand>().unwrap();
-    // Lockstep: the robot counts a command lost only after waiting 50 ms for it, so a host that
+    // Lockstep: the robot counts a command lost only after waiting 250 ms for it, so a host that
     // starves this test's client for a moment pauses the robot instead of tripping the reflex
     // before cycle 200; the silence below is 25 such waits, the rule the same (20 lost).
     let robot = FakeRobot::start_with_prefix(

@@ -174,7 +174,13 @@ pub fn run_fci_control_thread(
         loop_.set_up_pending = true;
         match loop_.drive(&robot, &config.controller) {
             Ok(()) => break,
-            Err(e) => tracing::warn!("lost the robot: {e}"),
+            Err(e) => {
+                tracing::warn!("lost the robot: {e}");
+                // A recovery asked of the lost connection is not carried out on the next one:
+                // whoever asked did not see what the robot did in between.
+                let why = "the robot was lost before the recovery completed";
+                loop_.step.thread.recovery_impossible(why);
+            }
         }
         // Declared lost before trying again: a robot that accepts a connection and never
         // answers holds the connect (franka-rs waits for the reply without a deadline).
@@ -252,8 +258,9 @@ impl<'q> CallbackStep<'q> {
 
     /// One poll with the robot's state (None: no state, the silence counts), the hand as last
     /// read, `in_control` when the state came to the torque callback; the torques the state
-    /// machine commands, if it commands. Outside the callback a robot that moves is moved by
-    /// someone else: not available to this controller.
+    /// machine commands, if it commands. Outside the callback a robot that moves or recovers
+    /// is someone else's (Desk, another client): not available to this controller, so no
+    /// recovery completes on it until it is idle.
     pub fn step(
         &mut self,
         state: Option<&franka::RobotState>,
@@ -266,7 +273,11 @@ impl<'q> CallbackStep<'q> {
             if self.aborted {
                 arm.error_flags |= error_flags::MOTION_ABORTED;
             }
-            if !in_control && s.robot_mode == RobotMode::Move {
+            let someone_elses = matches!(
+                s.robot_mode,
+                RobotMode::Move | RobotMode::AutomaticErrorRecovery
+            );
+            if !in_control && someone_elses {
                 arm.error_flags |= error_flags::USER_STOPPED;
             }
             self.link.offer(arm);
@@ -526,7 +537,10 @@ impl FciLoop<'_, '_> {
                 let result = robot.automatic_error_recovery();
                 self.step.thread.rebase();
                 match result {
-                    Ok(()) => None,
+                    Ok(()) => {
+                        self.step.thread.recovery_ran();
+                        None
+                    }
                     Err(FrankaError::Command(e)) => {
                         tracing::warn!("the robot refused to recover: {e}");
                         Some("the robot refused its automatic error recovery (its log says why)")
@@ -552,3 +566,7 @@ impl FciLoop<'_, '_> {
         Ok(())
     }
 }
+
+#[cfg(test)]
+#[path = "control_tests.rs"]
+mod tests;

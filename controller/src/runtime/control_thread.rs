@@ -292,15 +292,19 @@ impl<'q> ControlThread<'q> {
 
     /// Whether the state machine asked the arm to recover since the last call: the very moment
     /// it did, on this thread (a backend that owns the robot's connection carries it out here,
-    /// with no other thread in between to delay it past a later fault). A request taken now
-    /// gets [`RECOVERY_TIMEOUT_NS`] anew for the arm to become healthy, so a slow recovery by
-    /// the robot itself is not refused once it is done.
+    /// with no other thread in between to delay it past a later fault). The request's
+    /// [`RECOVERY_TIMEOUT_NS`] still counts from its arrival (see [`Self::recovery_ran`]).
     pub fn take_recovery_request(&mut self) -> bool {
-        let taken = core::mem::take(&mut self.recovery_requested);
-        if taken && self.recovery_asked_ns.is_some() {
+        core::mem::take(&mut self.recovery_requested)
+    }
+
+    /// The robot's own recovery, carried out for the request taken, has run: the arm gets
+    /// [`RECOVERY_TIMEOUT_NS`] anew from now to become healthy, so a slow recovery by the robot
+    /// is not refused once it is done. Nothing when no recovery is pending.
+    pub fn recovery_ran(&mut self) {
+        if self.recovery_asked_ns.is_some() {
             self.recovery_asked_ns = Some(monotonic_now_ns());
         }
-        taken
     }
 
     /// The arm cannot carry out the recovery asked for (`why`, told whoever asked): see

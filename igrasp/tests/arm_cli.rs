@@ -3,10 +3,11 @@
 //! tests time nothing, and this project's VM has descheduled the controller for 100 ms about
 //! once a second, which on the real-time clock is a state gap of 99 (the robot's rule is 20).
 //! An attempt that a starved host faulted all the same (one that lost time causes) is run again,
-//! five attempts at most.
+//! eight attempts at most.
 
 use igrasp_tests::harness::{
-    Spawned, retry_when_starved, shared_machine_config, starved, unique_prefix, workspace_bin,
+    STARVED_ATTEMPTS, Spawned, retry_when_starved, shared_machine_config, starved, unique_prefix,
+    workspace_bin,
 };
 use serde_json::Value;
 use shm_types::error_flags::COMMUNICATION_CONSTRAINTS;
@@ -93,7 +94,7 @@ fn arm_once(s: &System, args: &[&str]) -> (i32, Value) {
 
 #[test]
 fn status_point_stop_home_and_recover_report_what_they_did() {
-    retry_when_starved(5, status_point_stop_home_and_recover);
+    retry_when_starved(STARVED_ATTEMPTS, status_point_stop_home_and_recover);
 }
 
 fn status_point_stop_home_and_recover() {

@@ -423,6 +423,11 @@ pub fn describe(state: &ControllerState) -> String {
     )
 }
 
+/// Attempts a real-time process test gets ([`retry_when_starved`]): on this project's VM, whose
+/// host took a vCPU away for 100 ms about once a second on a loaded day, one shared-memory fault
+/// test needed four.
+pub const STARVED_ATTEMPTS: u32 = 8;
+
 /// Runs `scenario`, a real-time test on the host's clock, up to `attempts` (at least 1) times:
 /// an attempt that ends [`starved`] is run again; any other panic fails the test at once, and
 /// so does the last attempt's starvation, with every reason. Each attempt run again is written

@@ -6,8 +6,8 @@
 use controller::motion::{JointLimits, StopProfile};
 use igrasp_config::Config;
 use igrasp_tests::harness::{
-    Spawned, free_ports, one_system_at_a_time, retry_when_starved, shared_machine_config, starved,
-    starved_if_lost_time, unique_prefix, workspace_bin,
+    STARVED_ATTEMPTS, Spawned, free_ports, one_system_at_a_time, retry_when_starved,
+    shared_machine_config, starved, starved_if_lost_time, unique_prefix, workspace_bin,
 };
 use shm_types::ipc::{Ipc, Publisher, Subscriber};
 use shm_types::{
@@ -288,7 +288,7 @@ fn stop_mid_motion(mut rig: Rig) {
 #[test]
 fn a_stalled_controller_faults_without_a_lunge_and_runs_again_after_recovery() {
     // On the real-time clock: a host that deschedules the arm through the stall is retried.
-    retry_when_starved(5, stalled_controller);
+    retry_when_starved(STARVED_ATTEMPTS, stalled_controller);
 }
 
 fn stalled_controller() {

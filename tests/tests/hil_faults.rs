@@ -13,15 +13,15 @@
 //! controller's own: franka-rs's 1 s read of a robot killed or frozen. Over shared memory the
 //! arm stays real-time: a lockstep arm waiting for a starved controller would age its last state
 //! past the controller's 30 ms arm-lost time-out. So a shared-memory test whose attempt the host
-//! starved is run again, five attempts at most (`harness::retry_when_starved`). An attempt is
+//! starved is run again, eight attempts at most (`harness::retry_when_starved`). An attempt is
 //! starved only by the controller's state: a fault that lost time causes (`harness::lost_time`)
 //! before the test caused its own, in place of the table's contact, or once the system was
 //! healthy again after recovery; the controller's own `state_gap` or `command_loss` at any
 //! time. Any other failure fails at once.
 use igrasp_config::Config;
 use igrasp_tests::harness::{
-    Spawned, controller_lost_time, describe, eventually, free_ports, poll_for, retry_when_starved,
-    starved, starved_if_lost_time, temp_file, unique_prefix, workspace_bin,
+    STARVED_ATTEMPTS, Spawned, controller_lost_time, describe, eventually, free_ports, poll_for,
+    retry_when_starved, starved, starved_if_lost_time, temp_file, unique_prefix, workspace_bin,
 };
 use shm_types::ipc::{Ipc, Publisher, Subscriber};
 use shm_types::{
@@ -282,7 +282,7 @@ fn moving(s: &ControllerState) -> bool {
 
 #[test]
 fn a_killed_controller_leaves_the_arm_braked_within_21_ms_and_a_new_one_recovers_it() {
-    retry_when_starved(5, || killed_controller(Backend::Shm));
+    retry_when_starved(STARVED_ATTEMPTS, || killed_controller(Backend::Shm));
 }
 
 #[test]
@@ -336,7 +336,7 @@ fn killed_controller(backend: Backend) {
 
 #[test]
 fn a_killed_arm_is_reported_lost_within_50_ms_and_a_new_one_runs_after_recovery() {
-    retry_when_starved(5, || killed_arm(Backend::Shm));
+    retry_when_starved(STARVED_ATTEMPTS, || killed_arm(Backend::Shm));
 }
 
 #[test]
@@ -377,7 +377,7 @@ fn killed_arm(backend: Backend) {
 /// tested the other order (the next test's), and is run again.
 #[test]
 fn over_fci_a_frozen_robot_is_lost_after_the_clients_1_s_and_runs_again_when_it_thaws() {
-    retry_when_starved(5, || {
+    retry_when_starved(STARVED_ATTEMPTS, || {
         let mut b = frozen_robot(Duration::from_millis(300));
         if !b.arm_log_has("a new client replaces the old one") {
             starved("the robot thawed before the controller reconnected".into());
@@ -392,7 +392,7 @@ fn over_fci_a_frozen_robot_is_lost_after_the_clients_1_s_and_runs_again_when_it_
 /// tested the other order, and is run again.
 #[test]
 fn over_fci_a_robot_that_thaws_before_the_controller_reconnects_is_recovered() {
-    retry_when_starved(5, || {
+    retry_when_starved(STARVED_ATTEMPTS, || {
         let mut b = frozen_robot(Duration::ZERO);
         if b.arm_log_has("a new client replaces the old one") {
             starved("the controller reconnected before the robot thawed".into());
@@ -478,7 +478,7 @@ fn over_fci_a_state_with_a_nan_velocity_is_refused_and_the_held_arm_stays_where_
 
 #[test]
 fn the_hand_pushed_into_an_unknown_table_trips_the_collision_reflex() {
-    retry_when_starved(5, || pushed_into_the_table(Backend::Shm));
+    retry_when_starved(STARVED_ATTEMPTS, || pushed_into_the_table(Backend::Shm));
 }
 
 #[test]

@@ -5,12 +5,14 @@
 //! An attempt that a starved host faulted all the same (one that lost time causes) is run again,
 //! eight attempts at most.
 
+use igrasp_tests::harness;
 use igrasp_tests::harness::{
     STARVED_ATTEMPTS, Spawned, retry_when_starved, shared_machine_config, starved, unique_prefix,
     workspace_bin,
 };
 use serde_json::Value;
-use shm_types::error_flags::COMMUNICATION_CONSTRAINTS;
+use shm_types::FaultCode;
+use shm_types::wire_code::WireCode;
 use std::process::Command;
 use std::time::Duration;
 
@@ -63,14 +65,12 @@ fn arm(s: &System, args: &[&str]) -> (i32, Value) {
     (code, json)
 }
 
-/// Whether `status` (of `igrasp arm status --json`) is a fault that a starved host causes: the
-/// controller behind the arm's states, or the arm silent or without commands past its bounds.
+/// Whether `status` (of `igrasp arm status --json`) is a fault that a starved host causes
+/// ([`harness::lost_time_fault`], by the fault's name).
 fn lost_time_fault(status: &Value) -> bool {
-    match status["fault"].as_str() {
-        Some("state_gap" | "command_loss" | "arm_lost") => true,
-        Some("arm_reflex") => status["arm_error_flags"] == COMMUNICATION_CONSTRAINTS,
-        _ => false,
-    }
+    let fault = FaultCode::ALL.iter().find(|f| status["fault"] == f.name());
+    let flags = status["arm_error_flags"].as_u64().unwrap_or(0) as u32;
+    fault.is_some_and(|&f| harness::lost_time_fault(f, flags))
 }
 
 fn arm_once(s: &System, args: &[&str]) -> (i32, Value) {

@@ -395,14 +395,22 @@ pub fn controller_lost_time(state: &ControllerState) -> bool {
     )
 }
 
-/// Whether `state` is a fault that lost time on either side causes: [`controller_lost_time`],
-/// the arm silent past the time-out (`arm_lost`), or the arm's communication reflex and no
-/// other flag.
+/// Whether `state` is a fault that lost time on either side causes ([`lost_time_fault`]).
 pub fn lost_time(state: &ControllerState) -> bool {
-    controller_lost_time(state)
-        || state.fault() == Ok(FaultCode::ArmLost)
-        || (state.fault() == Ok(FaultCode::ArmReflex)
-            && state.arm_error_flags == shm_types::error_flags::COMMUNICATION_CONSTRAINTS)
+    state
+        .fault()
+        .is_ok_and(|f| lost_time_fault(f, state.arm_error_flags))
+}
+
+/// Whether `fault`, with the arm's `arm_error_flags`, is one that lost time on either side
+/// causes: those of [`controller_lost_time`], the arm silent past the time-out (`arm_lost`), or
+/// the arm's communication reflex and no other flag.
+pub fn lost_time_fault(fault: FaultCode, arm_error_flags: u32) -> bool {
+    matches!(
+        fault,
+        FaultCode::StateGap | FaultCode::CommandLoss | FaultCode::ArmLost
+    ) || (fault == FaultCode::ArmReflex
+        && arm_error_flags == shm_types::error_flags::COMMUNICATION_CONSTRAINTS)
 }
 
 /// Ends the attempt [`starved`] when `state` is a fault that lost time causes ([`lost_time`]);

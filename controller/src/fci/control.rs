@@ -545,13 +545,9 @@ impl FciLoop<'_, '_> {
                         tracing::warn!("the robot refused to recover: {e}");
                         Some("the robot refused its automatic error recovery (its log says why)")
                     }
-                    Err(e) => {
-                        // Taken, and never to be carried out: a robot recovered later (from
-                        // Desk, say) must not be taken over on it.
-                        let why = "the robot was lost during its automatic error recovery";
-                        self.step.thread.recovery_impossible(why);
-                        return Err(e);
-                    }
+                    // Lost: the request is refused with the connection (`run_fci_control_thread`),
+                    // so a robot recovered later (from Desk, say) is not taken over on it.
+                    Err(e) => return Err(e),
                 }
             }
             RecoveryStep::Impossible(why) => Some(why),

@@ -305,7 +305,7 @@ impl FakeArm {
         self.counters.cycles += 1;
         let state = self.state();
         if self.mode == ArmMode::Controlled {
-            let permille = (state.control_command_success_rate * 1000.0).round() as u64;
+            let permille = self.success_rate_permille();
             let c = &mut self.counters;
             c.min_success_rate_permille = c.min_success_rate_permille.min(permille);
         }
@@ -320,11 +320,11 @@ impl FakeArm {
     fn brake(&mut self, flag: u32) {
         if self.mode != ArmMode::Braked {
             self.counters.reflexes += 1;
-            let permille = (self.received_in_window() * 1000 / COMMAND_SUCCESS_WINDOW) as u64;
+            let success_rate_permille = self.success_rate_permille();
             self.counters.first_reflex.get_or_insert(ReflexRecord {
                 seq: self.seq,
                 flag,
-                success_rate_permille: permille,
+                success_rate_permille,
             });
         }
         self.flags |= flag;
@@ -364,6 +364,11 @@ impl FakeArm {
     /// Commands of the last [`COMMAND_SUCCESS_WINDOW`] cycles that arrived in time.
     fn received_in_window(&self) -> usize {
         self.received.iter().filter(|r| **r).count()
+    }
+
+    /// The published `control_command_success_rate`, per mille.
+    fn success_rate_permille(&self) -> u64 {
+        (self.received_in_window() * 1000 / COMMAND_SUCCESS_WINDOW) as u64
     }
 
     fn record(&mut self, received: bool) {

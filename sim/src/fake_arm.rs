@@ -72,6 +72,9 @@ pub struct FakeArm {
     seq: u64,
     mode: ArmMode,
     lost_in_a_row: u32,
+    /// A motion started and its first command has not arrived: the cycles until it does
+    /// count as lost (see [`FakeArm::start_motion`]).
+    awaiting_first_command: bool,
     received: [bool; COMMAND_SUCCESS_WINDOW],
     flags: u32,
     counters: ArmCounters,
@@ -116,7 +119,8 @@ pub struct ArmCounters {
     pub cycles: u64,
     /// Commands that answered their state in time while controlled.
     pub received: u64,
-    /// Cycles, while controlled, whose command did not arrive in time.
+    /// Cycles, while controlled or awaiting a started motion's first command, whose command
+    /// did not arrive in time.
     pub lost: u64,
     /// Reflexes raised (each braking counts once).
     pub reflexes: u64,
@@ -178,6 +182,7 @@ impl FakeArm {
             seq: 0,
             mode: ArmMode::Idle,
             lost_in_a_row: 0,
+            awaiting_first_command: false,
             received: [true; COMMAND_SUCCESS_WINDOW],
             flags: 0,
             counters: ArmCounters {
@@ -248,8 +253,20 @@ impl FakeArm {
         self.carried = tau_nm;
     }
 
+    /// A motion started (over FCI, the robot accepted a Move): as on a Panda, it expects a
+    /// command every cycle from now on, the first one included, so a client that never
+    /// commands it (it left, or hangs, after its Move) meets the communication reflex after
+    /// `MAX_LOST_COMMANDS` + 1 cycles instead of leaving the motion running for ever.
+    pub fn start_motion(&mut self) {
+        if self.mode == ArmMode::Idle {
+            self.awaiting_first_command = true;
+            self.lost_in_a_row = 0;
+        }
+    }
+
     /// The controller ended its motion: the brakes hold the arm until the next command.
     pub fn release(&mut self) {
+        self.awaiting_first_command = false;
         if self.mode == ArmMode::Controlled {
             self.mode = ArmMode::Idle;
         }
@@ -279,9 +296,11 @@ impl FakeArm {
     pub fn step(&mut self, command: Option<&TorqueCommand>) -> ArmState {
         let on_time = command.filter(|c| c.state_seq == self.seq && !self.drops.drops(self.seq));
         match (self.mode, on_time) {
+            (ArmMode::Idle, None) if self.awaiting_first_command => self.miss(),
             (ArmMode::Braked, _) | (ArmMode::Idle, None) => {}
             (ArmMode::Idle, Some(c)) => {
                 self.mode = ArmMode::Controlled;
+                self.awaiting_first_command = false;
                 self.apply(c);
             }
             (ArmMode::Controlled, Some(c)) => self.apply(c),
@@ -329,6 +348,7 @@ impl FakeArm {
         }
         self.flags |= flag;
         self.mode = ArmMode::Braked;
+        self.awaiting_first_command = false;
         self.engine.halt();
         self.tau = [0.0; N_JOINTS];
         self.tau_link = [0.0; N_JOINTS];
@@ -353,9 +373,16 @@ impl FakeArm {
 
     /// A missing command: the last torques stay applied, as on the real robot.
     fn lose(&mut self) {
+        self.record(false);
+        self.miss();
+    }
+
+    /// A command that did not come, counted towards the communication reflex. Before a
+    /// motion's first command it is not in the success rate, which rates the commands of a
+    /// motion under way.
+    fn miss(&mut self) {
         self.counters.lost += 1;
         self.lost_in_a_row += 1;
-        self.record(false);
         if self.lost_in_a_row > MAX_LOST_COMMANDS {
             self.brake(error_flags::COMMUNICATION_CONSTRAINTS);
         }
@@ -501,6 +528,42 @@ mod tests {
         assert_eq!((s.error_flags, a.mode()), (0, ArmMode::Idle));
         a.step(Some(&answer(&s, [0.0; N_JOINTS])));
         assert_eq!(a.mode(), ArmMode::Controlled);
+    }
+
+    #[test]
+    fn a_started_motion_that_is_never_commanded_meets_the_communication_reflex() {
+        let mut a = arm();
+        a.step(None);
+        a.start_motion();
+        for _ in 0..MAX_LOST_COMMANDS {
+            a.step(None);
+            assert_eq!(a.mode(), ArmMode::Idle);
+        }
+        let s = a.step(None);
+        assert_eq!(a.mode(), ArmMode::Braked);
+        assert_eq!(s.error_flags, error_flags::COMMUNICATION_CONSTRAINTS);
+        assert_eq!(a.counters().lost, u64::from(MAX_LOST_COMMANDS) + 1);
+        assert_eq!(
+            s.control_command_success_rate, 1.0,
+            "no motion under way to rate"
+        );
+
+        // A first command within the limit takes control; one released motion does not make
+        // the next idle arm wait for commands.
+        a.recover();
+        a.step(None);
+        a.start_motion();
+        for _ in 0..MAX_LOST_COMMANDS {
+            a.step(None);
+        }
+        let s = a.state();
+        a.step(Some(&answer(&s, [0.0; N_JOINTS])));
+        assert_eq!(a.mode(), ArmMode::Controlled);
+        a.release();
+        for _ in 0..2 * MAX_LOST_COMMANDS {
+            a.step(None);
+        }
+        assert_eq!((a.mode(), a.flags()), (ArmMode::Idle, 0));
     }
 
     #[test]

@@ -1,8 +1,8 @@
 //! The fake robot behind the Franka Control Interface (`sim fci-robot`), driven by a real FCI
 //! v5 client (franka-rs, what the controller's `fci` backend uses) and by raw bytes: the
-//! version check, the reflex a silent client trips after 20 lost cycles, states sent out of
-//! order or twice, and requests of the wrong size. Counts are the robot's (cycles, message
-//! ids), never the test's wall clock.
+//! version check, the reflex a silent client trips after 20 lost cycles (and one that left
+//! before its first command), states sent out of order or twice, and requests of the wrong
+//! size. Counts are the robot's (cycles, message ids), never the test's wall clock.
 
 use franka::{
     FciVersion, FrankaError, MAX_CUTOFF_FREQUENCY, RealtimeConfig, Robot, RobotMode, RobotOptions,
@@ -60,6 +60,27 @@ fn connect(address: &str) -> Robot {
     // The test thread must not stay at the SCHED_FIFO 99 the connect raised it to.
     controller::realtime_audit::set_ordinary_scheduler().unwrap();
     robot
+}
+
+/// A torque-controlled motion of 100 cycles that holds the arm where it is (the torques the
+/// robot last applied): the robot takes a motion and ends it as asked.
+fn hold_for_100_cycles(client: &Robot) {
+    let mut n = 0;
+    client
+        .control_torques(
+            |s, _| {
+                n += 1;
+                let t = Torques::new(s.tau_J_d);
+                if n == 100 {
+                    franka::motion_finished(t)
+                } else {
+                    t
+                }
+            },
+            false,
+            MAX_CUTOFF_FREQUENCY,
+        )
+        .unwrap();
 }
 
 /// Sends one robot request `{u32 command, u32 id, u32 size}` + payload; returns the reply's
@@ -194,22 +215,46 @@ fn a_client_that_stops_answering_trips_the_communication_reflex_after_20_lost_cy
         .find(|s| s.robot_mode == RobotMode::Idle)
         .expect("idle after the recovery");
     assert!(!state.current_errors.any());
-    let mut n = 0;
-    client
-        .control_torques(
-            |s, _| {
-                n += 1;
-                let t = Torques::new(s.tau_J_d);
-                if n == 100 {
-                    franka::motion_finished(t)
-                } else {
-                    t
-                }
-            },
-            false,
-            MAX_CUTOFF_FREQUENCY,
-        )
-        .unwrap();
+    hold_for_100_cycles(&client);
+}
+
+/// A client that leaves right after its Move started, before its first command: the robot's
+/// communication reflex ends the motion (as a Panda's does), so the next client finds a robot
+/// it can recover and move, not a motion that runs for ever.
+#[test]
+fn a_motion_whose_client_left_before_its_first_command_is_ended_by_the_communication_reflex() {
+    let mut robot = FakeRobot::start("fci_orphan", &[]);
+    {
+        let states = std::net::UdpSocket::bind("127.0.0.1:0").unwrap();
+        let udp_port = states.local_addr().unwrap().port();
+        let mut s = TcpStream::connect(&robot.address).unwrap();
+        let mut connect = 5u16.to_le_bytes().to_vec();
+        connect.extend_from_slice(&udp_port.to_le_bytes());
+        assert_eq!(request(&mut s, 0, 1, &connect), [0, 5, 0]);
+        // Move {external controller (2), zero joint velocity generator (1), ...}: started (1).
+        let mut r#move = vec![0u8; 56];
+        r#move[..4].copy_from_slice(&2u32.to_le_bytes());
+        r#move[4..8].copy_from_slice(&1u32.to_le_bytes());
+        assert_eq!(request(&mut s, 1, 2, &r#move), [1]);
+    }
+    // Seen gone before the next client connects (else that one would replace it, ending the
+    // motion without a reflex).
+    robot
+        .process
+        .wait_for("the client disconnected", Duration::from_secs(10));
+    let client = robot.client();
+    // Counted in states, not in time: a motion left running would show Move in every one.
+    let reflex = (0..2000)
+        .map(|_| client.read_once().unwrap())
+        .find(|s| s.robot_mode == RobotMode::Reflex)
+        .expect("the orphaned motion ends in a reflex");
+    assert!(
+        reflex
+            .current_errors
+            .get("communication_constraints_violation")
+    );
+    client.automatic_error_recovery().unwrap();
+    hold_for_100_cycles(&client);
 }
 
 #[test]

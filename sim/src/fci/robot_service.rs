@@ -98,6 +98,8 @@ pub struct ArmActions {
     pub recover: bool,
     /// Stop applying torques (the motion ended).
     pub release: bool,
+    /// A motion started: the arm expects a command every cycle from the next one.
+    pub start: bool,
 }
 
 /// The command service and the state stream.
@@ -278,7 +280,7 @@ impl RobotService {
         };
         match request.command {
             command::CONNECT => self.connect(&request),
-            command::MOVE => self.start_motion(&request),
+            command::MOVE => actions.start |= self.start_motion(&request),
             command::STOP_MOVE => {
                 if self.motion.is_some() {
                     self.end_motion(Some(move_status::PREEMPTED));
@@ -372,7 +374,8 @@ impl RobotService {
         self.reply(request, &reply);
     }
 
-    fn start_motion(&mut self, request: &Request) {
+    /// Whether the motion started.
+    fn start_motion(&mut self, request: &Request) -> bool {
         let p = &request.payload;
         let controller_mode = u32::from_le_bytes([p[0], p[1], p[2], p[3]]);
         let generator_mode = u32::from_le_bytes([p[4], p[5], p[6], p[7]]);
@@ -386,11 +389,13 @@ impl RobotService {
                 reflex = self.reflex,
                 "Move refused"
             );
-            return self.reply(request, &[move_status::NOT_POSSIBLE]);
+            self.reply(request, &[move_status::NOT_POSSIBLE]);
+            return false;
         }
         self.counters.motions += 1;
         self.motion = Some(request.id);
         self.reply(request, &[move_status::MOTION_STARTED]);
+        true
     }
 
     /// Ends the running motion, answering its Move with `status` (None: no one to answer). An

@@ -134,6 +134,9 @@ pub fn run(
         if actions.release {
             arm.release();
         }
+        if actions.start {
+            arm.start_motion();
+        }
         if actions.recover || actions.release {
             // The state about to go out shows the recovery already.
             state = arm.state();

@@ -256,9 +256,10 @@ impl FakeArm {
     /// A motion started (over FCI, the robot accepted a Move): as on a Panda, it expects a
     /// command every cycle from now on, the first one included, so a client that never
     /// commands it (it left, or hangs, after its Move) meets the communication reflex after
-    /// `MAX_LOST_COMMANDS` + 1 cycles instead of leaving the motion running for ever.
+    /// `MAX_LOST_COMMANDS` + 1 cycles instead of leaving the motion running for ever. Once
+    /// per motion: a second call before its first command does not restart the count.
     pub fn start_motion(&mut self) {
-        if self.mode == ArmMode::Idle {
+        if self.mode == ArmMode::Idle && !self.awaiting_first_command {
             self.awaiting_first_command = true;
             self.lost_in_a_row = 0;
         }
@@ -535,9 +536,12 @@ mod tests {
         let mut a = arm();
         a.step(None);
         a.start_motion();
-        for _ in 0..MAX_LOST_COMMANDS {
+        for i in 0..MAX_LOST_COMMANDS {
             a.step(None);
             assert_eq!(a.mode(), ArmMode::Idle);
+            if i == 10 {
+                a.start_motion(); // the same motion: its count goes on
+            }
         }
         let s = a.step(None);
         assert_eq!(a.mode(), ArmMode::Braked);

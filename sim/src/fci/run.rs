@@ -134,7 +134,8 @@ pub fn run(
         if actions.release {
             arm.release();
         }
-        if actions.start {
+        // Not a motion stopped in the same cycle it started: nothing would command it.
+        if actions.start && robot.torque_control() {
             arm.start_motion();
         }
         if actions.recover || actions.release {

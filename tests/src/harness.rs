@@ -389,10 +389,12 @@ std::thread_local! {
 /// states ran ahead of it (`state_gap`) or the robot received too few of its commands
 /// (`command_loss`).
 pub fn controller_lost_time(state: &ControllerState) -> bool {
-    matches!(
-        state.fault(),
-        Ok(FaultCode::StateGap | FaultCode::CommandLoss)
-    )
+    state.fault().is_ok_and(controller_lost_time_fault)
+}
+
+/// The faults of [`controller_lost_time`], by code.
+fn controller_lost_time_fault(fault: FaultCode) -> bool {
+    matches!(fault, FaultCode::StateGap | FaultCode::CommandLoss)
 }
 
 /// Whether `state` is a fault that lost time on either side causes ([`lost_time_fault`]).
@@ -406,11 +408,10 @@ pub fn lost_time(state: &ControllerState) -> bool {
 /// causes: those of [`controller_lost_time`], the arm silent past the time-out (`arm_lost`), or
 /// the arm's communication reflex and no other flag.
 pub fn lost_time_fault(fault: FaultCode, arm_error_flags: u32) -> bool {
-    matches!(
-        fault,
-        FaultCode::StateGap | FaultCode::CommandLoss | FaultCode::ArmLost
-    ) || (fault == FaultCode::ArmReflex
-        && arm_error_flags == shm_types::error_flags::COMMUNICATION_CONSTRAINTS)
+    controller_lost_time_fault(fault)
+        || fault == FaultCode::ArmLost
+        || (fault == FaultCode::ArmReflex
+            && arm_error_flags == shm_types::error_flags::COMMUNICATION_CONSTRAINTS)
 }
 
 /// Ends the attempt [`starved`] when `state` is a fault that lost time causes ([`lost_time`]);

@@ -61,5 +61,9 @@ pub const FRANKA_HAND_MASS_KG: f64 = 0.73 + 2.0 * 0.015;
 /// Widest opening of the Franka Hand (finger distance), m.
 pub const GRIPPER_MAX_WIDTH_M: f64 = 0.08;
 
+/// The Franka Hand's continuous grasp force, N (its peak, 140 N, only for 2 s at most):
+/// `controller.max_grasp_force_n` may only be lower.
+pub const GRIPPER_CONTINUOUS_FORCE_N: f64 = 70.0;
+
 /// Speed of the Franka Hand's fingers used by grasps and moves, m/s (finger distance).
 pub const GRIPPER_SPEED_M_PER_S: f64 = 0.1;

@@ -157,6 +157,20 @@ mod tests {
             e.contains("`controller.min_command_success_rate` = 1.5") && e.contains("[0, 1]"),
             "{e}"
         );
+        let e = load_str("[controller]\nmax_grasp_force_n = 100.0\n")
+            .unwrap_err()
+            .to_string();
+        assert!(
+            e.contains("`controller.max_grasp_force_n` = 100") && e.contains("70"),
+            "{e}"
+        );
+        let e = load_str("[controller]\ncontrol_stall_timeout_ms = 5\n")
+            .unwrap_err()
+            .to_string();
+        assert!(
+            e.contains("`controller.control_stall_timeout_ms` = 5"),
+            "{e}"
+        );
         let e = load_str("[ipc.qos.grounding]\nhistory = 9\n")
             .unwrap_err()
             .to_string();

@@ -130,14 +130,25 @@ pub struct ControllerConfig {
     /// (a stop profile would need the commands being lost): over FCI the robot then takes the
     /// arm, a fake arm over iceoryx2 brakes on its communication reflex. 0 disables.
     pub min_command_success_rate: f64,
+    /// The control thread silent for longer than this (outside a call to the robot that has a
+    /// deadline of its own) is a fault (`control_thread_stalled`), ms, in [10, 1000].
+    pub control_stall_timeout_ms: u32,
     /// Largest |q_desired - q| while the arm is controlled, per joint, rad; beyond it the
     /// controller faults (following error).
     pub following_error_rad: [f64; N_JOINTS],
     /// Largest external torque (measured minus what the model expects) per joint, Nm; beyond it
     /// the controller faults (collision).
     pub external_torque_threshold_nm: [f64; N_JOINTS],
+    /// After a contact fault (`external_torque`) the arm, once braked, is held with this
+    /// fraction of its stiffness (gravity still compensated) so that a trapped hand can push
+    /// it away, in (0, 1].
+    pub contact_hold_stiffness_fraction: f64,
     /// Cap on a request's `speed_fraction` (human-interaction speed), in (0, 1].
     pub max_speed_fraction: f64,
+    /// Largest grasp force a request may ask for, N, in (0, the Franka Hand's continuous
+    /// [`crate::hardware::GRIPPER_CONTINUOUS_FORCE_N`]]: a request above it is refused by
+    /// name, never clamped.
+    pub max_grasp_force_n: f64,
     /// Cap on the TCP's speed along any planned motion, m/s.
     pub max_tcp_speed_m_per_s: f64,
     /// Largest change of any joint between a motion's start and its goal, rad: keeps IK on the
@@ -193,6 +204,12 @@ impl ControllerConfig {
             0.0,
             1.0,
         )?;
+        c.range(
+            "controller.control_stall_timeout_ms",
+            self.control_stall_timeout_ms,
+            10,
+            1000,
+        )?;
         c.each(
             "controller.following_error_rad",
             &self.following_error_rad,
@@ -208,10 +225,22 @@ impl ControllerConfig {
             )?;
         }
         c.above(
+            "controller.contact_hold_stiffness_fraction",
+            self.contact_hold_stiffness_fraction,
+            0.0,
+            1.0,
+        )?;
+        c.above(
             "controller.max_speed_fraction",
             self.max_speed_fraction,
             0.0,
             1.0,
+        )?;
+        c.above(
+            "controller.max_grasp_force_n",
+            self.max_grasp_force_n,
+            0.0,
+            crate::hardware::GRIPPER_CONTINUOUS_FORCE_N,
         )?;
         c.above(
             "controller.max_tcp_speed_m_per_s",

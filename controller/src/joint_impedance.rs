@@ -35,6 +35,8 @@ pub struct JointImpedance {
     lowpass_alpha: f64,
     /// Last commanded torque, Nm (None before the first command or after a reset).
     last_tau: Option<[f64; N_JOINTS]>,
+    /// Fraction of the stiffness in force, in (0, 1] (1: the configured gains).
+    compliance: f64,
 }
 
 impl JointImpedance {
@@ -48,7 +50,20 @@ impl JointImpedance {
             rate_max_nm_per_s: config.robot.torque_rate_max_nm_per_s,
             lowpass_alpha: wc_dt / (1.0 + wc_dt),
             last_tau: None,
+            compliance: 1.0,
         }
+    }
+
+    /// Holds with `fraction` of the configured stiffness (clamped into (0, 1]) and the damping
+    /// scaled by its square root, so the damping ratio stays the configured one: a compliant
+    /// hold a person can push away. 1 restores the configured gains.
+    pub fn set_compliance(&mut self, fraction: f64) {
+        self.compliance = fraction.clamp(f64::MIN_POSITIVE, 1.0);
+    }
+
+    /// The fraction of the stiffness in force.
+    pub fn compliance(&self) -> f64 {
+        self.compliance
     }
 
     /// Largest torque change allowed over `dt_ns` of robot time, Nm.
@@ -81,10 +96,11 @@ impl JointImpedance {
     ) -> Result<[f64; N_JOINTS], NonFiniteTorque> {
         let previous = self.last_tau.unwrap_or(*last_commanded);
         let max_step = self.max_step_nm(dt_ns);
+        let (k, d) = (self.compliance, self.compliance.sqrt());
         let mut tau = [0.0; N_JOINTS];
         for i in 0..N_JOINTS {
-            let raw =
-                self.stiffness[i] * (q_d[i] - q[i]) - self.damping[i] * dq[i] + feedforward[i];
+            let raw = k * self.stiffness[i] * (q_d[i] - q[i]) - d * self.damping[i] * dq[i]
+                + feedforward[i];
             // An infinity would be clamped into a plausible torque: refuse it before the clamps.
             if !raw.is_finite() {
                 return Err(NonFiniteTorque { joint: i + 1 });
@@ -139,6 +155,24 @@ mod tests {
         }
         assert!((tau[0] - 0.6).abs() < 1e-9, "{tau:?}");
         assert!((tau[1] + 0.5).abs() < 1e-9, "{tau:?}");
+    }
+
+    #[test]
+    fn a_compliant_hold_scales_the_stiffness_and_the_damping_by_its_square_root() {
+        let mut l = law();
+        l.set_compliance(0.1);
+        let q_d = [0.01, 0.0, 0.0, 0.0, 0.0, 0.0, 0.0];
+        let dq = [0.0, 0.01, 0.0, 0.0, 0.0, 0.0, 0.0];
+        let mut tau = [0.0; 7];
+        for _ in 0..200 {
+            tau = l
+                .process(&q_d, &[0.0; 7], &dq, &[0.0; 7], &tau, DT)
+                .unwrap();
+        }
+        assert!((tau[0] - 0.6).abs() < 1e-9, "{tau:?}");
+        assert!((tau[1] + 0.5 * 0.1f64.sqrt()).abs() < 1e-9, "{tau:?}");
+        l.set_compliance(1.0);
+        assert_eq!(l.compliance(), 1.0);
     }
 
     #[test]

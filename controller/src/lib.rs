@@ -18,6 +18,7 @@ pub mod motion;
 pub mod planning;
 pub mod realtime;
 pub mod realtime_audit;
+pub mod robot_call;
 pub mod runtime;
 pub mod state_machine;
 

@@ -8,8 +8,10 @@ use controller::fci::{HandShared, run_fci_control_thread};
 use controller::model::{ArmChain, panda};
 use controller::planning::{PlanFailure, Planning};
 use controller::runtime::{
-    ArmSide, Dispatcher, IoEnds, Output, Queues, controller_state, log_event, run_control_thread,
+    ArmSide, Dispatcher, IoEnds, Line, Liveness, Output, Queues, Watchdog, controller_state,
+    log_event, run_control_thread,
 };
+use controller::state_machine::Snapshot;
 use controller::{Command, ControlStateMachine};
 use core::sync::atomic::{AtomicBool, Ordering};
 use core::time::Duration;
@@ -66,7 +68,16 @@ const STATE_PERIOD_NS: u64 = 50_000_000;
 /// The request id of the stop an exiting controller makes.
 const EXIT_STOP_ID: u64 = u64::MAX;
 /// How long an exiting controller waits for the arm to come to rest.
-const EXIT_STOP_TIMEOUT: Duration = Duration::from_secs(3);
+const EXIT_STOP_TIMEOUT: Duration = Duration::from_millis(1000);
+/// How long after it is told to end the controller waits for its control thread; with its
+/// log written out ([`shm_types::process::LOG_FLUSH_TIMEOUT`]) the process is gone within 2 s,
+/// whatever its threads do, naming what hung.
+const EXIT_TIMEOUT: Duration = Duration::from_millis(1700);
+/// What of [`EXIT_TIMEOUT`] is left for the control thread once its connection is cut.
+const EXIT_CUT_GRACE: Duration = Duration::from_millis(400);
+/// A call to the robot that has waited this long at exit is a hang, not the next state on its
+/// way: its connection is cut.
+const EXIT_HUNG_CALL: Duration = Duration::from_millis(100);
 
 fn main() -> ExitCode {
     exit_with(run(&Args::parse()))
@@ -84,7 +95,7 @@ fn run(args: &Args) -> Result<(), ProcessError> {
     }
     let hand = Arc::new(HandShared::default());
     let arm = ArmSide::open(&p.config, &p.ipc, &hand)?;
-    let mut side = IoSide::open(&p.ipc, arm)?;
+    let mut side = IoSide::open(&p.ipc, arm, &p.config)?;
     let planning = Planning::spawn(&p.config).map_err(other)?;
     let machine = ControlStateMachine::new(&p.config).map_err(other)?;
     let mut queues = Queues::new();
@@ -116,14 +127,34 @@ fn run(args: &Args) -> Result<(), ProcessError> {
                 break;
             }
         }
+        let leaving = std::time::Instant::now();
         // Leaving: bring a moving arm to rest first rather than abandon it to its reflexes.
         if running.load(Ordering::Relaxed) {
             side.stop_before_exit(&planning, &mut io);
         }
         running.store(false, Ordering::Relaxed);
+        let cut = side.await_end(&control, io.liveness, leaving + EXIT_TIMEOUT);
+        if !control.is_finished() {
+            let why = match cut {
+                Some(call) => {
+                    format!("it waited on the robot in {call}, even once its connection was cut")
+                }
+                None => "it hangs".to_owned(),
+            };
+            tracing::error!(
+                "the control thread did not end within {EXIT_TIMEOUT:?}: {why}; exiting"
+            );
+            shm_types::process::flush_logs();
+            std::process::exit(1);
+        }
         let report = control
             .join()
             .map_err(|_| other("the control thread panicked"))??;
+        if let Some(call) = cut {
+            outcome = outcome.and(Err(other(format!(
+                "at exit the control thread still waited on the robot in {call}: its connection was cut"
+            ))));
+        }
         tracing::info!(
             cycles = report.counters.cycles,
             rejected = report.rejected,
@@ -161,13 +192,14 @@ struct IoSide {
     dispatcher: Dispatcher,
     backlog: VecDeque<Command>,
     scene: Vec<Obstacle>,
-    snapshot: Option<controller::state_machine::Snapshot>,
+    snapshot: Option<Snapshot>,
     last_state_ns: u64,
     planning_lost: bool,
+    watchdog: Watchdog,
 }
 
 impl IoSide {
-    fn open(ipc: &Ipc, arm: ArmSide) -> Result<Self, ProcessError> {
+    fn open(ipc: &Ipc, arm: ArmSide, config: &igrasp_config::Config) -> Result<Self, ProcessError> {
         Ok(Self {
             requests: ipc.subscriber()?,
             stops: ipc.subscriber()?,
@@ -182,6 +214,7 @@ impl IoSide {
             snapshot: None,
             last_state_ns: 0,
             planning_lost: false,
+            watchdog: Watchdog::new(config.controller.control_stall_timeout_ms),
         })
     }
 
@@ -189,6 +222,7 @@ impl IoSide {
         let mut outputs = Vec::new();
         let received = self.receive(planning, &mut outputs);
         outputs.extend(self.drain(io));
+        self.watch(io.liveness, &mut outputs);
         // Whatever was decided before an error is carried out (a stop above all).
         self.handle(outputs, planning, io);
         received
@@ -246,6 +280,54 @@ impl IoSide {
             }
         }
         Ok(())
+    }
+
+    /// A control thread that stalled, or a call to the robot or the hand past its deadline: the
+    /// fault latched here at once, and the connection concerned cut so the call fails.
+    fn watch(&mut self, liveness: &Liveness, outputs: &mut Vec<Output>) {
+        let now = monotonic_now_ns();
+        let heard = self.arm.hand_heard();
+        let calls = self.arm.hand_calls();
+        let Some(alarm) = self.watchdog.check(liveness, &calls, heard, now) else {
+            return;
+        };
+        let cut = self.arm.cut(alarm.line);
+        if !alarm.latch {
+            return tracing::warn!(cut, "still no answer: {}", alarm.fault);
+        }
+        tracing::error!(
+            code = alarm.fault.code.name(),
+            cut,
+            "fault: {}",
+            alarm.fault
+        );
+        outputs.extend(self.dispatcher.on_io_fault(alarm.fault));
+    }
+
+    /// Waits until `deadline` for the control thread to end; with [`EXIT_CUT_GRACE`] left and
+    /// the thread still in a call to the robot, cuts its connection. Returns the call cut.
+    fn await_end<T>(
+        &self,
+        control: &std::thread::ScopedJoinHandle<'_, T>,
+        liveness: &Liveness,
+        deadline: std::time::Instant,
+    ) -> Option<&'static str> {
+        let mut cut = None;
+        let hung = EXIT_HUNG_CALL.as_nanos() as u64;
+        while !control.is_finished() && std::time::Instant::now() < deadline {
+            let late = std::time::Instant::now() + EXIT_CUT_GRACE >= deadline;
+            let waiting = liveness.arm.waiting(monotonic_now_ns());
+            if let Some((call, _)) = waiting.filter(|&(_, ns)| late && cut.is_none() && ns > hung) {
+                tracing::warn!(
+                    "the control thread still waits on the robot in {}: cutting its connection",
+                    call.name()
+                );
+                self.arm.cut(Line::Arm);
+                cut = Some(call.name());
+            }
+            std::thread::sleep(Duration::from_millis(5));
+        }
+        cut
     }
 
     /// What the control thread reported since the last poll.
@@ -315,15 +397,13 @@ impl IoSide {
             }
         }
         let now = monotonic_now_ns();
-        if let Some(s) = &self.snapshot
+        // A fault latched here is shown even before the control thread was ever heard.
+        let unheard = self.dispatcher.fault().map(|_| Snapshot::unheard());
+        if let Some(s) = &self.snapshot.or(unheard)
             && (publish_state || now.saturating_sub(self.last_state_ns) > STATE_PERIOD_NS)
         {
-            report(
-                self.state_out
-                    .send(controller_state(s, &self.chain))
-                    .map(drop),
-                "controller state",
-            );
+            let state = controller_state(s, &self.chain, self.dispatcher.fault());
+            report(self.state_out.send(state).map(drop), "controller state");
             self.last_state_ns = now;
         }
     }
@@ -347,6 +427,10 @@ impl IoSide {
         self.handle(outputs, planning, io);
         let deadline = std::time::Instant::now() + EXIT_STOP_TIMEOUT;
         while std::time::Instant::now() < deadline {
+            // A hang meanwhile is latched as any other (and the stop waits no more for it).
+            let mut alarms = Vec::new();
+            self.watch(io.liveness, &mut alarms);
+            self.handle(alarms, planning, io);
             let outputs = self.drain(io);
             let done = outputs.iter().find_map(|o| match o {
                 Output::Status(s) if s.request_id == EXIT_STOP_ID => Some(s.state()),

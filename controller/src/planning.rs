@@ -143,6 +143,16 @@ impl MotionPlanner {
             detail,
         };
         let c = &self.config.controller;
+        if request.kind() == Ok(MotionKind::Grasp) && request.grasp_force_n > c.max_grasp_force_n {
+            return Err(fail(
+                FailureReason::Rejected,
+                format!(
+                    "grasp force {} N is above [controller] max_grasp_force_n = {} N: refused, \
+                     not clamped",
+                    request.grasp_force_n, c.max_grasp_force_n
+                ),
+            ));
+        }
         let fraction = request.speed_fraction.min(c.max_speed_fraction);
         let mut cartesian = CartesianLimits::panda(fraction);
         cartesian.velocity_m_per_s = cartesian.velocity_m_per_s.min(c.max_tcp_speed_m_per_s);
@@ -161,7 +171,7 @@ impl MotionPlanner {
                 planner.grasp(q, pose, request.gripper_width_m, request.grasp_force_n)
             }
             Ok(MotionKind::GoHome) => planner.move_to(q, &self.config.robot.home_q_rad),
-            Ok(MotionKind::Stop | MotionKind::Recover) | Err(_) => {
+            Ok(MotionKind::Stop | MotionKind::Recover | MotionKind::Resume) | Err(_) => {
                 return Err(fail(FailureReason::Rejected, "not a motion to plan".into()));
             }
         };

@@ -166,3 +166,30 @@ fn an_unreachable_grasp_is_refused() {
             .starts_with("unreachable")
     );
 }
+
+#[test]
+fn a_grasp_force_above_the_configured_cap_is_refused_by_name_not_clamped() {
+    let mut config = igrasp_config::Config::defaults().unwrap();
+    config.controller.max_grasp_force_n = 50.0;
+    let planner = controller::planning::MotionPlanner::new(&config).unwrap();
+    let grasp = |force_n| shm_types::MotionRequest {
+        request_id: 3,
+        kind: shm_types::MotionKind::Grasp as u8,
+        target_in_base: shm_types::Pose {
+            translation_m: [0.5, 0.0, 0.05],
+            rotation_xyzw: [1.0, 0.0, 0.0, 0.0],
+        },
+        gripper_width_m: 0.05,
+        grasp_force_n: force_n,
+        ..Default::default()
+    };
+    let home = config.robot.home_q_rad;
+    let refused = planner.plan(&grasp(50.5), &home, &[]).unwrap_err();
+    assert_eq!(refused.reason, shm_types::FailureReason::Rejected);
+    assert!(
+        refused.detail.contains("max_grasp_force_n = 50 N"),
+        "{}",
+        refused.detail
+    );
+    assert!(planner.plan(&grasp(50.0), &home, &[]).is_ok());
+}

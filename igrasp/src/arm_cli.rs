@@ -1,4 +1,4 @@
-//! `igrasp arm status|point|home|stop|recover`: what a person at the robot uses to check it
+//! `igrasp arm status|point|home|stop|resume|recover`: what a person at the robot uses to check it
 //! before a dialogue runs, talking to a running controller over its services (same
 //! configuration and `IGRASP_IPC_PREFIX`). Every command prints one JSON object as its last line.
 
@@ -17,6 +17,8 @@ use std::time::{Duration, Instant};
 pub const STATE_TIMEOUT: Duration = Duration::from_secs(3);
 /// How long a motion may take before the command gives up waiting.
 pub const MOTION_TIMEOUT: Duration = Duration::from_secs(60);
+/// How long `stop` waits for the controller to report the arm at rest.
+pub const STOP_TIMEOUT: Duration = Duration::from_secs(5);
 
 /// What the command does.
 #[derive(Debug, Clone, Copy, PartialEq)]
@@ -30,8 +32,10 @@ pub enum ArmAction {
     },
     /// Go to the home pose.
     Home,
-    /// Stop and report the time to rest.
+    /// Stop and report the time to rest; the stop stays in force until a resume.
     Stop,
+    /// Leave an operator's stop.
+    Resume,
     /// Leave a fault.
     Recover,
 }
@@ -50,6 +54,12 @@ pub enum ArmCliError {
     /// The request got no final status.
     #[error("request {0}: no final status within {1:?}")]
     NoStatus(u64, Duration),
+    /// The stop reached no controller.
+    #[error(
+        "stop {0}: no controller received it (is the controller running with this configuration \
+         and IGRASP_IPC_PREFIX?)"
+    )]
+    StopNotReceived(u64),
     /// The arm model did not load.
     #[error("arm model: {0}")]
     Model(String),
@@ -90,14 +100,15 @@ fn latest_state(
     Err(ArmCliError::NoController(STATE_TIMEOUT))
 }
 
-/// The first status of `request_id` (any, when `first`), else its final one.
+/// The first status of `request_id` (any, when `first`), else its final one, within `timeout`.
 fn await_status(
     sub: &mut Subscriber<MotionStatus>,
     ipc: &Ipc,
     request_id: u64,
     first: bool,
+    timeout: Duration,
 ) -> Result<MotionStatus, ArmCliError> {
-    let deadline = Instant::now() + MOTION_TIMEOUT;
+    let deadline = Instant::now() + timeout;
     while Instant::now() < deadline {
         while let Some(s) = sub.receive()? {
             if s.request_id == request_id
@@ -110,11 +121,21 @@ fn await_status(
             break;
         }
     }
-    Err(ArmCliError::NoStatus(request_id, MOTION_TIMEOUT))
+    Err(ArmCliError::NoStatus(request_id, timeout))
 }
 
-fn mode_name(s: &ControllerState) -> &'static str {
+/// The mode, or `unresponsive` when the control thread's snapshot in `s` is older than
+/// `stall_ns` now (the controller's `control_stall_timeout_ms`, past which it faults itself).
+fn mode_name(s: &ControllerState, stall_ns: u64) -> &'static str {
+    if control_age_ns(s) > stall_ns {
+        return "unresponsive";
+    }
     s.mode().map_or("unknown", ControllerMode::name)
+}
+
+/// How old the control thread's last snapshot is now, ns.
+fn control_age_ns(s: &ControllerState) -> u64 {
+    monotonic_now_ns().saturating_sub(s.control_stamp_ns)
 }
 
 fn fault_value(s: &ControllerState) -> Value {
@@ -124,9 +145,11 @@ fn fault_value(s: &ControllerState) -> Value {
     }
 }
 
-fn status_json(s: &ControllerState) -> Value {
+fn status_json(s: &ControllerState, stall_ns: u64) -> Value {
     json!({
-        "state": mode_name(s),
+        "state": mode_name(s, stall_ns),
+        "stopped": s.stopped == 1,
+        "control_age_ms": control_age_ns(s) as f64 * 1e-6,
         "fault": fault_value(s),
         "fault_detail": s.detail.as_str(),
         "q": s.q_rad,
@@ -139,14 +162,21 @@ fn status_json(s: &ControllerState) -> Value {
     })
 }
 
-/// Carries out `action` on node `ipc`; `home_q` (rad) is the configured home pose.
+/// Carries out `action` on node `ipc` with `config` (its home pose, and the controller's
+/// stall time-out past which its state shows `unresponsive`).
 pub fn run(
     ipc: &Ipc,
     action: ArmAction,
     wait: bool,
     speed_fraction: f64,
-    home_q: &[f64; DOF],
+    config: &igrasp_config::Config,
 ) -> Result<ArmReport, ArmCliError> {
+    let stall_ns = u64::from(config.controller.control_stall_timeout_ms) * 1_000_000;
+    let home_q = &config.robot.home_q_rad;
+    if action == ArmAction::Stop {
+        // At once, whatever the controller's state shows (or whether it shows one).
+        return stop(ipc, stall_ns);
+    }
     let mut states = ipc.subscriber::<ControllerState>()?;
     let mut statuses = ipc.subscriber::<MotionStatus>()?;
     // The controller must be there before anything is sent.
@@ -154,45 +184,12 @@ pub fn run(
     let (kind, target) = match action {
         ArmAction::Status => {
             return Ok(ArmReport {
-                json: status_json(&before),
+                json: status_json(&before, stall_ns),
                 ok: true,
             });
         }
-        ArmAction::Stop => {
-            let stops = ipc.publisher::<StopRequest>()?;
-            let request_id = fresh_id();
-            let sent = monotonic_now_ns();
-            stops.send(StopRequest {
-                request_id,
-                stamp_ns: sent,
-                ..Default::default()
-            })?;
-            let status = await_status(&mut statuses, ipc, request_id, false)?;
-            let stop_ms = status.stamp_ns.saturating_sub(sent) as f64 * 1e-6;
-            // At rest: over 100 ms no joint drifts faster than twice the velocity below which
-            // the controller declared rest (an impedance-held arm settles exponentially).
-            let a = latest_state(&mut states, ipc, status.stamp_ns)?;
-            std::thread::sleep(Duration::from_millis(100));
-            let b = latest_state(&mut states, ipc, a.stamp_ns + 1)?;
-            let dt_s = b.stamp_ns.saturating_sub(a.stamp_ns) as f64 * 1e-9;
-            let bound = 2.0 * REST_VELOCITY_RAD_PER_S * dt_s.max(1e-3);
-            let drift = (0..DOF)
-                .map(|i| (a.q_rad[i] - b.q_rad[i]).abs())
-                .fold(0.0, f64::max);
-            let still = drift <= bound;
-            let done = status.state() == Ok(MotionState::Done);
-            return Ok(ArmReport {
-                json: json!({
-                    "request_id": request_id,
-                    "state": mode_name(&b),
-                    "at_rest": done && still,
-                    "stop_ms": stop_ms,
-                    "drift_rad_per_s": drift / dt_s.max(1e-3),
-                    "detail": status.detail.as_str(),
-                }),
-                ok: done,
-            });
-        }
+        ArmAction::Stop => unreachable!("sent above"),
+        ArmAction::Resume => (MotionKind::Resume, None),
         ArmAction::Recover => (MotionKind::Recover, None),
         ArmAction::Home => (MotionKind::GoHome, None),
         ArmAction::Point { at } => (MotionKind::PointAt, Some(at)),
@@ -211,7 +208,7 @@ pub fn run(
     })?;
     // Even without waiting for the end, wait for the controller to take the request: a sample
     // whose publisher is gone before the subscriber connected is never delivered.
-    let status = await_status(&mut statuses, ipc, request_id, !wait)?;
+    let status = await_status(&mut statuses, ipc, request_id, !wait, MOTION_TIMEOUT)?;
     if !wait {
         let state = status
             .state()
@@ -231,11 +228,12 @@ pub fn run(
         "state": if done { "done" } else { "failed" },
         "reason": reason,
         "detail": status.detail.as_str(),
-        "controller": mode_name(&after),
+        "controller": mode_name(&after, stall_ns),
     });
-    if kind == MotionKind::Recover {
-        report["state"] = Value::from(mode_name(&after));
+    if matches!(kind, MotionKind::Recover | MotionKind::Resume) {
+        report["state"] = Value::from(mode_name(&after, stall_ns));
         report["fault"] = fault_value(&after);
+        report["stopped"] = Value::from(after.stopped == 1);
     } else {
         let chain = panda().map_err(|e| ArmCliError::Model(e.to_string()))?;
         let goal = match target {
@@ -254,6 +252,51 @@ pub fn run(
     })
 }
 
+/// Sends a stop at once, then waits at most [`STOP_TIMEOUT`] for the controller to report the
+/// arm at rest, and checks that it stays there.
+fn stop(ipc: &Ipc, stall_ns: u64) -> Result<ArmReport, ArmCliError> {
+    let stops = ipc.publisher::<StopRequest>()?;
+    // Listening for the answer must not keep the stop from going out.
+    let statuses = ipc.subscriber::<MotionStatus>();
+    let request_id = fresh_id();
+    let sent = monotonic_now_ns();
+    let received = stops.send(StopRequest {
+        request_id,
+        stamp_ns: sent,
+        ..Default::default()
+    })?;
+    if received == 0 {
+        return Err(ArmCliError::StopNotReceived(request_id));
+    }
+    let mut statuses = statuses?;
+    let states = &mut ipc.subscriber::<ControllerState>()?;
+    let status = await_status(&mut statuses, ipc, request_id, false, STOP_TIMEOUT)?;
+    let stop_ms = status.stamp_ns.saturating_sub(sent) as f64 * 1e-6;
+    // At rest: over 100 ms no joint drifts faster than twice the velocity below which the
+    // controller declared rest (an impedance-held arm settles exponentially).
+    let a = latest_state(states, ipc, status.stamp_ns)?;
+    std::thread::sleep(Duration::from_millis(100));
+    let b = latest_state(states, ipc, a.stamp_ns + 1)?;
+    let dt_s = b.stamp_ns.saturating_sub(a.stamp_ns) as f64 * 1e-9;
+    let bound = 2.0 * REST_VELOCITY_RAD_PER_S * dt_s.max(1e-3);
+    let drift = (0..DOF)
+        .map(|i| (a.q_rad[i] - b.q_rad[i]).abs())
+        .fold(0.0, f64::max);
+    let still = drift <= bound;
+    let done = status.state() == Ok(MotionState::Done);
+    Ok(ArmReport {
+        json: json!({
+            "request_id": request_id,
+            "state": mode_name(&b, stall_ns),
+            "at_rest": done && still,
+            "stop_ms": stop_ms,
+            "drift_rad_per_s": drift / dt_s.max(1e-3),
+            "detail": status.detail.as_str(),
+        }),
+        ok: done,
+    })
+}
+
 /// Parses "x,y,z" (m).
 pub fn parse_point(text: &str) -> Result<[f64; 3], String> {
     let values: Result<Vec<f64>, _> = text.split(',').map(|s| s.trim().parse::<f64>()).collect();
@@ -266,4 +309,24 @@ pub fn parse_point(text: &str) -> Result<[f64; 3], String> {
         return Err(format!("--at {text:?}: not finite"));
     }
     Ok(p)
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn a_controller_whose_control_thread_reported_long_ago_is_shown_unresponsive() {
+        let mut s = ControllerState {
+            mode: ControllerMode::Holding as u8,
+            control_stamp_ns: monotonic_now_ns(),
+            ..Default::default()
+        };
+        let stall_ns = 100_000_000;
+        assert_eq!(mode_name(&s, stall_ns), "holding");
+        s.control_stamp_ns = monotonic_now_ns() - 2 * stall_ns;
+        assert_eq!(mode_name(&s, stall_ns), "unresponsive");
+        let json = status_json(&s, stall_ns);
+        assert!(json["control_age_ms"].as_f64().unwrap() >= 200.0, "{json}");
+    }
 }

@@ -117,13 +117,13 @@ impl<'a> Driver<'a> {
             next_id: monotonic_now_ns(),
         };
         let deadline = Instant::now() + READY_TIMEOUT;
-        // A controller that faulted before the first motion is ready too: every motion then
-        // fails with its fault, which the run reports.
+        // A controller that faulted (or was stopped) before the first motion is ready too:
+        // every motion then fails saying why, which the run reports.
         let ready = |s: &ControllerState| {
             s.arm_seq > 0
                 && matches!(
                     s.mode(),
-                    Ok(ControllerMode::Holding | ControllerMode::Fault)
+                    Ok(ControllerMode::Holding | ControllerMode::Fault | ControllerMode::Stopped)
                 )
         };
         while !ready(&d.newest) {

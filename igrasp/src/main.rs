@@ -145,8 +145,10 @@ enum ArmCommand {
         #[arg(long, default_value_t = 0.3)]
         speed: f64,
     },
-    /// Stop: decelerate to rest and cancel every queued motion.
+    /// Stop: decelerate to rest, cancel every queued motion, and refuse motions until a resume.
     Stop,
+    /// Leave a stop: motions are accepted again (the arm does not move).
+    Resume,
     /// Leave a latched fault (clears the arm's reflex, then holds where the arm is).
     Recover,
 }
@@ -171,6 +173,7 @@ fn arm(action: ArmCommand, config: Option<PathBuf>) -> ExitCode {
         },
         ArmCommand::Home { no_wait, speed } => (ArmAction::Home, !no_wait, speed),
         ArmCommand::Stop => (ArmAction::Stop, true, 0.3),
+        ArmCommand::Resume => (ArmAction::Resume, true, 0.3),
         ArmCommand::Recover => (ArmAction::Recover, true, 0.3),
     };
     if !(speed > 0.0 && speed <= 1.0) {
@@ -179,7 +182,7 @@ fn arm(action: ArmCommand, config: Option<PathBuf>) -> ExitCode {
     }
     let result = shm_types::ipc::Ipc::open("igrasp_arm", &config.ipc)
         .map_err(igrasp::arm_cli::ArmCliError::from)
-        .and_then(|ipc| run(&ipc, action, wait, speed, &config.robot.home_q_rad));
+        .and_then(|ipc| run(&ipc, action, wait, speed, &config));
     match result {
         Ok(report) => print_report(&report.json, report.ok),
         Err(e) => {

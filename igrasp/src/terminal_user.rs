@@ -5,7 +5,8 @@
 use crossbeam_channel::{Receiver, unbounded};
 use shm_types::ipc::{Ipc, IpcError};
 use shm_types::{
-    DialogueAnswer, DialogueEvent, DialogueQuestion, Query, QuestionKind, Stage, Text,
+    DialogueAnswer, DialogueEvent, DialogueEventKind, DialogueQuestion, Query, QuestionKind, Stage,
+    Text,
 };
 use std::io::{BufRead, Write};
 use std::process::{Command, Stdio};
@@ -74,7 +75,9 @@ fn typed_lines() -> Receiver<String> {
 
 /// Runs the terminal user on `ipc` until `stop` is set or the dialogue ends; `speak_out` says
 /// the robot's words aloud too. The person is asked for a request once `ready` is set (every
-/// process up): a request typed before the planner listens would be lost.
+/// process up): a request typed before the planner listens would be lost. A dialogue that ends
+/// on an operator's stop does not end the session: what the person types next ("resume") is a
+/// new request, and once the robot resumes it asks for one again.
 pub fn run(
     ipc: &Ipc,
     stop: &AtomicBool,
@@ -101,6 +104,7 @@ pub fn run(
     say("what would you like?");
     let mut pending: Option<DialogueQuestion> = None;
     let mut asked_for_query = true;
+    let mut query_id = 1;
     while !stop.load(Ordering::Relaxed) && ipc.wait(Duration::from_millis(10)) {
         if let Ok(line) = lines.try_recv() {
             let line = line.trim();
@@ -109,7 +113,7 @@ pub fn run(
                     continue;
                 }
                 let mut query = Query {
-                    query_id: 1,
+                    query_id,
                     text: Text::new(line),
                     ..Default::default()
                 };
@@ -138,10 +142,27 @@ pub fn run(
             say(q.text.as_str());
             if q.kind() != Ok(QuestionKind::Inform) {
                 pending = Some(q);
+            } else if q.text.as_str() == planner_proc::dialogue_speech::RESUMING {
+                query_id += 1;
+                asked_for_query = true;
+                say("what would you like?");
             }
         }
         while let Some(e) = events.receive()? {
-            if e.kind().is_ok_and(|k| k.ends()) {
+            let stopped = e
+                .text
+                .as_str()
+                .contains(planner_proc::dialogue_speech::SAY_RESUME);
+            if e.kind() == Ok(DialogueEventKind::GaveUp) && stopped {
+                // The arm waits for a resume: the next line typed is a request of its own.
+                query_id += 1;
+                asked_for_query = true;
+                pending = None;
+                let _ = writeln!(
+                    std::io::stdout().lock(),
+                    "(the arm is stopped: type resume to go on, or press Ctrl-C to end)"
+                );
+            } else if e.kind().is_ok_and(|k| k.ends()) {
                 let _ = writeln!(
                     std::io::stdout().lock(),
                     "(the dialogue is over: {:?})",

@@ -138,9 +138,34 @@ fn status_point_stop_home_and_recover() {
     std::thread::sleep(Duration::from_millis(300));
     let (code, stop) = arm(&s, &["stop"]);
     assert_eq!(code, 0, "{stop}");
-    assert_eq!(stop["state"], "holding");
+    assert_eq!(stop["state"], "stopped");
     assert_eq!(stop["at_rest"], true, "{stop}");
     assert!(stop["stop_ms"].as_f64().unwrap() > 0.0);
+
+    // The stop stays in force: a motion is refused by name until a resume.
+    let (code, refused) = arm(&s, &["home"]);
+    assert_eq!(
+        (code, refused["reason"].as_str()),
+        (1, Some("stopped")),
+        "{refused}"
+    );
+    let (code, status) = arm(&s, &["status"]);
+    assert_eq!(code, 0, "{status}");
+    assert_eq!(
+        (status["state"].as_str(), status["stopped"].as_bool()),
+        (Some("stopped"), Some(true))
+    );
+    assert!(
+        status["control_age_ms"].as_f64().unwrap() >= 0.0,
+        "{status}"
+    );
+    let (code, resumed) = arm(&s, &["resume"]);
+    assert_eq!(code, 0, "{resumed}");
+    assert_eq!(
+        (resumed["state"].as_str(), resumed["stopped"].as_bool()),
+        (Some("holding"), Some(false)),
+        "{resumed}"
+    );
 
     let (code, home) = arm(&s, &["home"]);
     assert_eq!(code, 0, "{home}");
@@ -182,4 +207,13 @@ fn usage_and_config_errors_exit_2_and_a_missing_controller_exits_1() {
         .unwrap();
     assert_eq!(nobody.status.code(), Some(1));
     assert!(String::from_utf8_lossy(&nobody.stderr).contains("no controller state"));
+    // A stop is sent whatever the controller's state shows, and says when nobody received it.
+    let unheard = Command::new(env!("CARGO_BIN_EXE_igrasp"))
+        .args(["arm", "stop", "--json"])
+        .env(igrasp_config::IPC_PREFIX_ENV, unique_prefix("nobody"))
+        .output()
+        .unwrap();
+    assert_eq!(unheard.status.code(), Some(1));
+    let said = String::from_utf8_lossy(&unheard.stderr);
+    assert!(said.contains("no controller received it"), "{said}");
 }

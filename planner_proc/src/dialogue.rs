@@ -133,6 +133,8 @@ pub struct Dialogue {
     config: PlannerConfig,
     session: Option<Session>,
     finished_query: u64,
+    /// A query that was a word to the robot ("resume"), not a description: never grounded.
+    command_query: u64,
     next_request_id: u64,
 }
 
@@ -156,6 +158,7 @@ impl Dialogue {
             config: config.clone(),
             session: None,
             finished_query: 0,
+            command_query: 0,
             next_request_id: 1,
         })
     }
@@ -205,7 +208,8 @@ impl Dialogue {
                 _ => DialogueStep::default(),
             };
         }
-        if g.query_id == 0 || g.n_objects == 0 || g.query_id == self.finished_query {
+        let ended = [self.finished_query, self.command_query].contains(&g.query_id);
+        if g.query_id == 0 || g.n_objects == 0 || ended {
             return DialogueStep::default();
         }
         let (model, codes) = self.model_of(g);
@@ -234,6 +238,27 @@ impl Dialogue {
         );
         self.session = Some(s);
         self.next_action(step, now_ns)
+    }
+
+    /// A request typed or said while no dialogue runs: "resume" (and its like, see
+    /// [`speech::asks_to_resume`]) leaves an operator's stop, and is no description to ground
+    /// (its grounding is ignored). Anything else waits for its grounding.
+    pub fn on_query(&mut self, query: &Query) -> DialogueStep {
+        let mut step = DialogueStep::default();
+        if self.session.is_some() || !speech::asks_to_resume(query.text.as_str()) {
+            return step;
+        }
+        self.command_query = query.query_id;
+        step.said = Some(speech::question(
+            query.query_id,
+            0,
+            query.trail,
+            QuestionKind::Inform,
+            Text::new(speech::RESUMING),
+        ));
+        step.motion = Some(speech::resume(self.next_request_id, query.trail));
+        self.next_request_id += 1;
+        step
     }
 
     /// Reads the user's answer to the pending question and plans the next turn.
@@ -347,6 +372,10 @@ impl Dialogue {
                 ..
             } if request_id == status.request_id => {
                 if state == Ok(MotionState::Failed) {
+                    if let Some(words) = speech::interrupted_words(reason) {
+                        // Someone stopped the arm or took it over: it stays where it is.
+                        return self.give_up(step, words, now_ns, false);
+                    }
                     let words =
                         speech::motion_failure_words("point at it", reason, status.detail.as_str());
                     if reason == FailureReason::ControllerFault {
@@ -363,9 +392,14 @@ impl Dialogue {
                 step
             }
             Waiting::Farewell { request_id, .. } if request_id == status.request_id => {
-                if reason != FailureReason::ControllerFault {
+                // Home only after a pointing that ended by itself: never after a fault, a
+                // stop or someone else's request.
+                let interrupted = speech::interrupted_words(reason);
+                if reason != FailureReason::ControllerFault && interrupted.is_none() {
                     step.motion = Some(speech::go_home(self.next_request_id, s.trail));
                     self.next_request_id += 1;
+                } else if let Some(words) = interrupted {
+                    step.said = Some(inform(s, words));
                 }
                 self.end();
                 step
@@ -402,8 +436,13 @@ impl Dialogue {
                         said.push_str(". I stop here until my arm is recovered.");
                         return self.give_up(step, said, now_ns, false);
                     }
-                    // Stopped by someone, or refused as it stands: the arm stays where it is.
-                    FailureReason::Preempted | FailureReason::Rejected | FailureReason::None => {
+                    // Stopped by someone, or taken over: the arm stays where it is.
+                    FailureReason::Preempted | FailureReason::Stopped => {
+                        let said = speech::interrupted_words(reason).unwrap_or(words);
+                        return self.give_up(step, said, now_ns, false);
+                    }
+                    // Refused as it stands: the arm stays where it is.
+                    FailureReason::Rejected | FailureReason::StaleScene | FailureReason::None => {
                         let mut said = words;
                         said.push_str(". I stop here.");
                         return self.give_up(step, said, now_ns, false);
@@ -419,13 +458,7 @@ impl Dialogue {
                     said.push_str(". I have tried enough and stop here.");
                     return self.give_up(step, said, now_ns, true);
                 }
-                let mut said = speech::question(
-                    s.query_id,
-                    u64::from(s.history.questions),
-                    s.trail,
-                    QuestionKind::Inform,
-                    words,
-                );
+                let mut said = inform(s, words);
                 said.pointed_object = object as u32;
                 step.said = Some(said);
                 // A missed grasp may take on a second try; a plan refused for this object (out of
@@ -524,13 +557,7 @@ impl Dialogue {
             return step;
         };
         push_event(&mut step, s, DialogueEventKind::GaveUp, None, said, now_ns);
-        step.said = Some(speech::question(
-            s.query_id,
-            u64::from(s.history.questions),
-            s.trail,
-            QuestionKind::Inform,
-            said,
-        ));
+        step.said = Some(inform(s, said));
         // The controller refuses a new motion while one runs: home follows the pointing.
         if let (true, Waiting::Pointing { request_id, .. }) = (home, s.waiting) {
             s.waiting = Waiting::Farewell {
@@ -722,6 +749,17 @@ impl Dialogue {
 }
 
 /// Asks `q` (for `action`) now and waits for its answer.
+/// What the robot says in the dialogue of `s`, asking nothing.
+fn inform(s: &Session, words: Text) -> DialogueQuestion {
+    speech::question(
+        s.query_id,
+        u64::from(s.history.questions),
+        s.trail,
+        QuestionKind::Inform,
+        words,
+    )
+}
+
 fn ask(step: &mut DialogueStep, s: &mut Session, q: DialogueQuestion, action: Action, now_ns: u64) {
     s.waiting = Waiting::Answer {
         question: q,

@@ -116,6 +116,8 @@ pub fn motion_failure_words(what: &str, reason: FailureReason, detail: &str) -> 
         FailureReason::LimitViolation => "my joints cannot get there",
         FailureReason::ControllerFault => "my arm stopped with a fault",
         FailureReason::Preempted => "the motion was interrupted",
+        FailureReason::Stopped => "someone pressed stop",
+        FailureReason::StaleScene => "what I saw of the table is too old",
         FailureReason::Rejected | FailureReason::None => "the motion was refused",
     };
     let mut t = Text::default();
@@ -124,6 +126,60 @@ pub fn motion_failure_words(what: &str, reason: FailureReason, detail: &str) -> 
         let _ = write!(t, " ({detail})");
     }
     t
+}
+
+/// What the robot says when a motion it asked for was stopped or taken over by someone else:
+/// the dialogue ends there and the arm stays where it is. `None` for any other failure.
+pub fn interrupted_words(reason: FailureReason) -> Option<Text> {
+    match reason {
+        FailureReason::Stopped => {
+            let mut t = Text::new("I stopped: someone pressed stop. ");
+            t.push_str(SAY_RESUME);
+            Some(t)
+        }
+        FailureReason::Preempted => Some(Text::new(
+            "I stopped: another request took over my arm. I wait here.",
+        )),
+        _ => None,
+    }
+}
+
+/// How the robot tells that it waits for a resume after a stop.
+pub const SAY_RESUME: &str = "Say resume, or use igrasp arm resume.";
+
+/// What the robot says when asked to resume after a stop.
+pub const RESUMING: &str = "Resuming: my arm takes requests again.";
+
+/// Whether `text` asks the robot to go on after a stop ("resume", "go on", "continue").
+pub fn asks_to_resume(text: &str) -> bool {
+    let words: heapless::Vec<&str, 8> = text
+        .split(|c: char| !c.is_alphanumeric())
+        .filter(|w| !w.is_empty())
+        .take(8)
+        .collect();
+    let lower = |w: &str, like: &str| w.eq_ignore_ascii_case(like);
+    match words.as_slice() {
+        [w] => ["resume", "continue", "unpause"]
+            .iter()
+            .any(|l| lower(w, l)),
+        [a, b] => {
+            (lower(a, "go") && lower(b, "on"))
+                || (lower(a, "carry") && lower(b, "on"))
+                || (lower(a, "please") && asks_to_resume(b))
+                || (lower(b, "please") && asks_to_resume(a))
+        }
+        _ => false,
+    }
+}
+
+/// The request that leaves an operator's stop (the arm does not move).
+pub fn resume(request_id: u64, trail: LatencyTrail) -> MotionRequest {
+    MotionRequest {
+        request_id,
+        trail,
+        kind: MotionKind::Resume as u8,
+        ..Default::default()
+    }
 }
 
 /// A question of `kind` with `text`, pointing at nothing.

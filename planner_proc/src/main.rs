@@ -93,6 +93,7 @@ fn run(args: &Args) -> Result<(), ProcessError> {
                 text = query.text.as_str(),
                 "query"
             );
+            out.publish(dialogue.on_query(&query))?;
         }
         if let Some(g) = groundings.receive_latest()? {
             perceived.record(

@@ -638,6 +638,80 @@ fn a_stopped_grasp_is_not_tried_again() {
 }
 
 #[test]
+fn a_stop_or_another_request_while_pointing_ends_the_dialogue_and_nothing_moves() {
+    for (reason, words) in [
+        (
+            FailureReason::Stopped,
+            "Say resume, or use igrasp arm resume.",
+        ),
+        (FailureReason::Preempted, "another request took over my arm"),
+    ] {
+        let (mut dialogue, step, g) = pointing_dialogue();
+        let point = step.motion.unwrap();
+        let step = dialogue.on_motion_status(&failed(point.request_id, reason), SECOND);
+        assert_eq!(step.events[0].kind(), Ok(DialogueEventKind::GaveUp));
+        assert!(step.motion.is_none(), "{reason:?}: nothing moves");
+        assert!(step.question.is_none(), "{reason:?}: nothing asked");
+        let said = step.said.unwrap();
+        assert!(said.text.as_str().contains(words), "{}", said.text.as_str());
+        assert!(!dialogue.is_running());
+        // It waits: later groundings of the query start nothing, and time moves nothing.
+        assert!(dialogue.on_grounding(&g, 2 * SECOND).is_empty());
+        assert!(dialogue.on_tick(200 * SECOND).is_empty());
+    }
+}
+
+#[test]
+fn a_stop_during_the_farewell_pointing_sends_the_arm_nowhere() {
+    let config = Config::defaults().unwrap();
+    let mut g = two_candidates();
+    g.n_objects = 1;
+    g.objects[0].grasp_status = shm_types::GraspStatus::TooWide as u32;
+    for reason in [FailureReason::Stopped, FailureReason::Preempted] {
+        let mut dialogue = Dialogue::new(&config.planner).unwrap();
+        let point = dialogue.on_grounding(&g, 0).motion.unwrap();
+        let step = dialogue.on_motion_status(&failed(point.request_id, reason), SECOND);
+        assert!(step.motion.is_none(), "{reason:?}: no home after the stop");
+        assert!(step.said.is_some(), "{reason:?}: says why");
+        assert!(!dialogue.is_running());
+    }
+}
+
+#[test]
+fn resume_said_after_a_stop_leaves_it_and_is_not_grounded() {
+    let config = Config::defaults().unwrap();
+    let mut dialogue = Dialogue::new(&config.planner).unwrap();
+    let query = |query_id, text| shm_types::Query {
+        query_id,
+        text: Text::new(text),
+        ..Default::default()
+    };
+    let step = dialogue.on_query(&query(4, "Resume, please"));
+    let resume = step.motion.unwrap();
+    assert_eq!(resume.kind, MotionKind::Resume as u8);
+    assert_eq!(
+        step.said.unwrap().text.as_str(),
+        "Resuming: my arm takes requests again."
+    );
+    // Its grounding starts no dialogue; a request is left to its grounding.
+    let mut g = two_candidates();
+    g.query_id = 4;
+    assert!(dialogue.on_grounding(&g, SECOND).is_empty());
+    // Nor does a late grounding of the query the stop ended (perception grounds it still).
+    let (mut stopped, step, g) = pointing_dialogue();
+    let point = step.motion.unwrap();
+    stopped.on_motion_status(&failed(point.request_id, FailureReason::Stopped), SECOND);
+    assert!(stopped.on_query(&query(9, "resume")).motion.is_some());
+    assert!(
+        stopped.on_grounding(&g, 2 * SECOND).is_empty(),
+        "the ended dialogue restarted"
+    );
+    for text in ["give me the apple", "resume the apple", "don't resume", ""] {
+        assert!(dialogue.on_query(&query(5, text)).is_empty(), "{text}");
+    }
+}
+
+#[test]
 fn a_declined_object_is_pointed_at_then_the_arm_goes_home() {
     let config = Config::defaults().unwrap();
     let mut g = two_candidates();

@@ -22,6 +22,9 @@ crate::wire_code! {
         Stopping = 4,
         /// Latched in a fault until an explicit recovery.
         Fault = 5,
+        /// Held where an operator's stop brought it to rest; every motion is refused until an
+        /// explicit resume ([`crate::MotionKind::Resume`]).
+        Stopped = 6,
     }
 }
 
@@ -48,6 +51,12 @@ crate::wire_code! {
         ExternalTorque = 8,
         /// Too few of the last 100 commands reached the robot in time.
         CommandLoss = 9,
+        /// The controller's own control thread published nothing for over 100 ms (it hangs,
+        /// or a call to the robot blocks it).
+        ControlThreadStalled = 10,
+        /// A call to the robot or the hand got no answer within its deadline; `detail` names
+        /// the call. The connection was dropped.
+        RobotNotAnswering = 11,
     }
 }
 
@@ -65,6 +74,8 @@ impl FaultCode {
             FaultCode::FollowingError => "following_error",
             FaultCode::ExternalTorque => "external_torque",
             FaultCode::CommandLoss => "command_loss",
+            FaultCode::ControlThreadStalled => "control_thread_stalled",
+            FaultCode::RobotNotAnswering => "robot_not_answering",
         }
     }
 }
@@ -78,17 +89,21 @@ impl ControllerMode {
             ControllerMode::Moving => "moving",
             ControllerMode::Stopping => "stopping",
             ControllerMode::Fault => "fault",
+            ControllerMode::Stopped => "stopped",
         }
     }
 }
 
 /// The controller's state, published a few times a second and on every change of mode.
 #[derive(Debug, Clone, Copy, PartialEq, ZeroCopySend)]
-#[type_name("igrasp.ControllerState.v1")]
+#[type_name("igrasp.ControllerState.v2")]
 #[repr(C)]
 pub struct ControllerState {
     /// When published, CLOCK_MONOTONIC ns.
     pub stamp_ns: u64,
+    /// When the control thread itself last reported (the snapshot this state shows),
+    /// CLOCK_MONOTONIC ns: `stamp_ns - control_stamp_ns` is how stale the rest of it is.
+    pub control_stamp_ns: u64,
     /// Sequence number of the newest arm state the controller processed.
     pub arm_seq: u64,
     /// The request being executed, 0 when none.
@@ -119,14 +134,17 @@ pub struct ControllerState {
     pub grasped: u8,
     /// What the fault was, in words ("joint 4 lagged 0.12 rad behind its setpoint").
     pub detail: Text,
+    /// 1 while an operator's stop is in force (also under a fault), until a resume; else 0.
+    pub stopped: u8,
     /// Zero; keeps the layout free of implicit padding.
-    pub reserved: [u8; 8],
+    pub reserved: [u8; 7],
 }
 
 impl Default for ControllerState {
     fn default() -> Self {
         Self {
             stamp_ns: 0,
+            control_stamp_ns: 0,
             arm_seq: 0,
             request_id: 0,
             q_rad: [0.0; N_JOINTS],
@@ -142,7 +160,8 @@ impl Default for ControllerState {
             fault_joint: 0,
             grasped: 0,
             detail: Text::default(),
-            reserved: [0; 8],
+            stopped: 0,
+            reserved: [0; 7],
         }
     }
 }
@@ -178,18 +197,24 @@ impl Validate for ControllerState {
             u64::from(self.fault_joint),
             N_JOINTS,
         )?;
-        if self.grasped > 1 {
-            return Err(Rejection::UnknownCode {
-                field: "controller.grasped",
-                value: u32::from(self.grasped),
-            });
+        for (field, flag) in [
+            ("controller.grasped", self.grasped),
+            ("controller.stopped", self.stopped),
+        ] {
+            if flag > 1 {
+                return Err(Rejection::UnknownCode {
+                    field,
+                    value: u32::from(flag),
+                });
+            }
         }
         self.detail.checked("controller.detail").map(drop)
     }
 }
 
-/// Stop the arm: cancel every queued and running motion and decelerate to rest. Travels on its
-/// own service, which never drops a sample (a full buffer makes the sender wait, then fail).
+/// Stop the arm: cancel every queued and running motion, decelerate to rest and stay there, every
+/// motion refused, until an explicit resume ([`crate::MotionKind::Resume`]). Travels on its own
+/// service, which never drops a sample (a full buffer makes the sender wait, then fail).
 #[derive(Debug, Clone, Copy, PartialEq, Default, ZeroCopySend)]
 #[type_name("igrasp.StopRequest.v1")]
 #[repr(C)]

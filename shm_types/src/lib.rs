@@ -23,6 +23,7 @@ pub mod grounding;
 pub mod ipc;
 pub mod latency;
 pub mod latency_report;
+pub mod log_queue;
 pub mod motion;
 pub mod pacer;
 pub mod pose;
@@ -78,7 +79,7 @@ assert_layout! {
     TrueObject: 320, 8;
     SceneTruth: 10_504, 8;
     GripperCommand: 56, 8;
-    ControllerState: 464, 8;
+    ControllerState: 472, 8;
     StopRequest: 80, 8;
     ArmRecovery: 16, 8;
 }

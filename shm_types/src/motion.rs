@@ -27,12 +27,15 @@ crate::wire_code! {
         Grasp = 2,
         /// Go to the home (ready) pose.
         GoHome = 3,
-        /// Stop the current motion and hold (the stop service,
-        /// [`crate::Topic::MotionStop`], is the one that cannot drop it).
+        /// Stop the current motion and hold, refusing motions until a [`MotionKind::Resume`]
+        /// (the stop service, [`crate::Topic::MotionStop`], is the one that cannot drop it).
         Stop = 4,
         /// Leave a latched fault: clear the arm's reflex if it has one, then hold where the
         /// arm is. The only request a faulted controller accepts.
         Recover = 5,
+        /// Leave an operator's stop: motions are accepted again from the configuration held.
+        /// The arm does not move.
+        Resume = 6,
     }
 }
 
@@ -144,6 +147,12 @@ crate::wire_code! {
         Rejected = 7,
         /// The motion would take the TCP out of the configured workspace box.
         Workspace = 8,
+        /// Cancelled by an operator's stop, or refused because a stop is in force (until a
+        /// resume).
+        Stopped = 9,
+        /// The obstacles known are older than the configured `max_scene_age_s`: the plan waits
+        /// for a fresh grounding.
+        StaleScene = 10,
     }
 }
 

@@ -3,9 +3,11 @@
 //! open services, loop on `p.ipc.wait(..)`, return.
 
 use crate::ipc::{Ipc, IpcError};
+use crate::log_queue::{LOG_QUEUE_LINES, LogQueue};
 use igrasp_config::{Config, ConfigError};
 use std::path::PathBuf;
 use std::process::ExitCode;
+use std::time::Duration;
 
 /// Flags every process binary takes.
 #[derive(Debug, Clone, Default, clap::Args)]
@@ -87,26 +89,46 @@ impl Process {
     }
 }
 
-/// Logs to stderr at the level of `RUST_LOG` (default `info`), without colours when not a terminal.
+/// The process's log queue, once logging has started.
+static LOG: std::sync::OnceLock<LogQueue> = std::sync::OnceLock::new();
+
+/// How long an ending process waits for its log lines to be written.
+pub const LOG_FLUSH_TIMEOUT: Duration = Duration::from_millis(200);
+
+/// Logs to stderr at the level of `RUST_LOG` (default `info`), without colours when not a
+/// terminal, through a bounded queue and a logger thread ([`LogQueue`]): no thread that logs
+/// ever waits on stderr.
 pub fn init_logging() {
     use std::io::IsTerminal;
     let filter = tracing_subscriber::EnvFilter::try_from_default_env()
         .unwrap_or_else(|_| tracing_subscriber::EnvFilter::new("info"));
+    let queue = LOG.get_or_init(|| LogQueue::spawn(std::io::stderr(), LOG_QUEUE_LINES));
     let _ = tracing_subscriber::fmt()
         .with_env_filter(filter)
-        .with_writer(std::io::stderr)
+        .with_writer(queue.clone())
         .with_ansi(std::io::stderr().is_terminal())
         .try_init();
 }
 
+/// Writes out the log lines still queued (waiting at most [`LOG_FLUSH_TIMEOUT`]): call before
+/// the process exits. Returns the lines dropped because the queue was full.
+pub fn flush_logs() -> u64 {
+    LOG.get().map_or(0, |q| {
+        q.flush(LOG_FLUSH_TIMEOUT);
+        q.dropped()
+    })
+}
+
 /// Runs `body` and turns its outcome into an exit code, logging the error.
 pub fn exit_with(result: Result<(), ProcessError>) -> ExitCode {
-    match result {
+    let code = match result {
         Ok(()) => ExitCode::SUCCESS,
         Err(e) => {
             init_logging();
             tracing::error!("{e}");
             e.exit_code()
         }
-    }
+    };
+    flush_logs();
+    code
 }

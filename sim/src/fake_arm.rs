@@ -82,6 +82,11 @@ pub struct FakeArm {
     reflex_detail: Option<String>,
     /// Commands this arm discards as if they came late (a test's starved controller).
     drops: CommandDrops,
+    /// Pushes on the TCP, and the kinematics that turns them into joint torques.
+    pushes: Vec<TcpPush>,
+    push_chain: Option<Box<controller::model::ArmChain>>,
+    /// The cycle of the first command ever applied.
+    first_command_seq: Option<u64>,
 }
 
 /// Commands discarded on purpose: the last `run` cycles of every `every` (counted on the arm's
@@ -109,6 +114,58 @@ impl CommandDrops {
     /// Whether the command answering the state of cycle `seq` is discarded.
     pub fn drops(&self, seq: u64) -> bool {
         self.every > 0 && seq % self.every >= self.every - self.run.min(self.every)
+    }
+}
+
+/// A push on the TCP from outside the arm (a person's hand): `force_n` (base frame, N) from
+/// `from_cycle` cycles after the arm's first command, for `cycles` cycles. It moves the arm as a force there would (its joint
+/// torques J^T f join the dynamics) and is not in the measured torques, as a hand on a Panda is
+/// not: a controller sees it only as external torque. It acts while the arm is controlled; the
+/// brakes of a braked or idle arm hold against it.
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct TcpPush {
+    /// The first cycle pushed, counted from the arm's first command.
+    pub from_cycle: u64,
+    /// Cycles pushed.
+    pub cycles: u64,
+    /// The force at the TCP, base frame, N.
+    pub force_n: [f64; 3],
+}
+
+impl TcpPush {
+    /// Parses `CYCLE:CYCLES:FX,FY,FZ` (as `--push` takes it; N), or says what is wrong.
+    pub fn parse(text: &str) -> Result<Self, String> {
+        let bad = |why: &str| format!("--push {text:?}: {why} (CYCLE:CYCLES:FX,FY,FZ, N)");
+        let [from, cycles, force] = text.split(':').collect::<Vec<_>>()[..] else {
+            return Err(bad("three fields separated by ':'"));
+        };
+        let from_cycle = from
+            .trim()
+            .parse()
+            .map_err(|_| bad("CYCLE is not a count"))?;
+        let cycles = cycles
+            .trim()
+            .parse()
+            .map_err(|_| bad("CYCLES is not a count"))?;
+        let f: Vec<f64> = force
+            .split(',')
+            .map(|v| v.trim().parse::<f64>())
+            .collect::<Result<_, _>>()
+            .map_err(|_| bad("a force is not a number"))?;
+        let force_n: [f64; 3] = f.try_into().map_err(|_| bad("three forces"))?;
+        if force_n.iter().any(|v| !v.is_finite() || v.abs() > 200.0) {
+            return Err(bad("forces are finite and within 200 N"));
+        }
+        Ok(Self {
+            from_cycle,
+            cycles,
+            force_n,
+        })
+    }
+
+    /// Whether it acts `since` cycles after the first command.
+    fn acts_at(&self, since: u64) -> bool {
+        since >= self.from_cycle && since - self.from_cycle < self.cycles
     }
 }
 
@@ -191,7 +248,36 @@ impl FakeArm {
             },
             reflex_detail: None,
             drops: CommandDrops::default(),
+            pushes: Vec::new(),
+            push_chain: None,
+            first_command_seq: None,
         }
+    }
+
+    /// Pushes the TCP as `pushes` say (see [`TcpPush`]).
+    pub fn with_pushes(mut self, pushes: Vec<TcpPush>) -> Result<Self, FakeArmError> {
+        if !pushes.is_empty() {
+            self.push_chain = Some(Box::new(panda()?));
+        }
+        self.pushes = pushes;
+        Ok(self)
+    }
+
+    /// The joint torques of the pushes acting this cycle, Nm.
+    fn push_torques(&self) -> [f64; N_JOINTS] {
+        let mut tau = [0.0; N_JOINTS];
+        let (Some(chain), Some(first)) = (&self.push_chain, self.first_command_seq) else {
+            return tau;
+        };
+        let since = self.seq - first;
+        for p in self.pushes.iter().filter(|p| p.acts_at(since)) {
+            let jac = chain.jacobian(&chain.forward(&self.engine.q()));
+            let f = nalgebra::Vector3::from(p.force_n);
+            for (i, t) in tau.iter_mut().enumerate() {
+                *t += jac.fixed_view::<3, 1>(0, i).dot(&f);
+            }
+        }
+        tau
     }
 
     /// Discards commands as `drops` says from now on (the last torques stay applied).
@@ -313,7 +399,9 @@ impl FakeArm {
             let f = friction::torques(&self.engine.dq());
             let applied: [f64; N_JOINTS] = core::array::from_fn(|i| self.tau[i] + self.carried[i]);
             self.tau_link = core::array::from_fn(|i| applied[i] - f[i]);
-            if !self.engine.step(&applied, dt_s) {
+            let push = self.push_torques();
+            let moving: [f64; N_JOINTS] = core::array::from_fn(|i| applied[i] + push[i]);
+            if !self.engine.step(&moving, dt_s) {
                 self.brake(error_flags::JOINT_VELOCITY_LIMIT);
             }
             self.check_reflexes();
@@ -356,6 +444,7 @@ impl FakeArm {
     }
 
     fn apply(&mut self, command: &TorqueCommand) {
+        self.first_command_seq.get_or_insert(self.seq);
         self.counters.received += 1;
         self.lost_in_a_row = 0;
         self.record(true);
@@ -639,6 +728,47 @@ mod tests {
         );
         assert_eq!(a.mode(), ArmMode::Braked);
         assert!(s.q[3] <= PANDA.q_max_rad[3] + 1e-12);
+    }
+
+    #[test]
+    fn a_push_on_the_tcp_moves_the_arm_but_is_not_in_its_measured_torques() {
+        let config = Config::defaults().unwrap();
+        let push = TcpPush::parse("10:200:0,20,0").unwrap();
+        assert_eq!(
+            push,
+            TcpPush {
+                from_cycle: 10,
+                cycles: 200,
+                force_n: [0.0, 20.0, 0.0]
+            }
+        );
+        for bad in ["10:200", "a:1:0,0,0", "1:1:0,0", "1:1:0,0,1e9"] {
+            assert!(TcpPush::parse(bad).is_err(), "{bad}");
+        }
+        let mut pushed = FakeArm::model(&config, vec![])
+            .unwrap()
+            .with_pushes(vec![push])
+            .unwrap();
+        let mut still = FakeArm::model(&config, vec![]).unwrap();
+        let (mut a, mut b) = (pushed.step(None), still.step(None));
+        for _ in 0..300 {
+            // Both commanded nothing but zero torques (the model's arm weighs nothing).
+            a = pushed.step(Some(&answer(&a, [0.0; N_JOINTS])));
+            b = still.step(Some(&answer(&b, [0.0; N_JOINTS])));
+        }
+        let tcp_y = |s: &ArmState| panda().unwrap().forward(&s.q).tcp.translation.vector.y;
+        assert!(tcp_y(&a) - tcp_y(&b) > 1e-3, "pushed along +y");
+        assert_eq!(b.q, config.robot.home_q_rad, "the other arm stays");
+        // Joint 1 bears the push (its lever is the TCP's reach) but measures only friction.
+        let chain = panda().unwrap();
+        let jac = chain.jacobian(&chain.forward(&a.q));
+        let push_nm = jac[(1, 0)] * 20.0;
+        assert!(push_nm.abs() > 3.0, "{push_nm}");
+        assert!(
+            a.tau_measured[0].abs() < 0.2 * push_nm.abs(),
+            "measured {} Nm of a {push_nm} Nm push",
+            a.tau_measured[0]
+        );
     }
 
     #[test]

@@ -41,6 +41,7 @@ pub use arm_engine::ArmEngine;
 pub use catalog::{Catalog, CatalogEntry, CatalogError};
 pub use fake_arm::{
     ArmCounters, ArmMode, COLLISION_FORCE_N, CommandDrops, FakeArm, FakeArmError, ReflexRecord,
+    TcpPush,
 };
 pub use file_error::FileError;
 pub use hand::FrankaHand;

@@ -106,6 +106,13 @@ struct FciArgs {
     /// Report every load set after the set-up's 0.1 kg heavier than it was set.
     #[arg(long)]
     misreport_loads: bool,
+    /// From this request on, the robot's server answers nothing (its state stream goes on), as
+    /// a robot whose kernel keeps the connection but whose server hangs: connect, move,
+    /// finish_motion, stop_move, set_collision_behavior, set_joint_impedance, set_load,
+    /// automatic_error_recovery; or the hand's: gripper_connect, homing, grasp, gripper_move,
+    /// gripper_stop.
+    #[arg(long, value_name = "CALL")]
+    stop_answering: Option<String>,
 }
 
 /// How the fake arm runs.
@@ -134,6 +141,11 @@ struct ArmArgs {
     /// Cycles from one run of discarded commands to the next (at least `--drop-commands`).
     #[arg(long, value_name = "CYCLES", default_value_t = 0)]
     drop_every: u64,
+    /// Push the TCP with a force (base frame, N) for CYCLES cycles from CYCLE cycles after the
+    /// first command, as a person's hand would: CYCLE:CYCLES:FX,FY,FZ. May be given more than
+    /// once.
+    #[arg(long, value_name = "PUSH")]
+    push: Vec<String>,
     #[command(flatten)]
     report: ReportArg,
 }
@@ -237,7 +249,19 @@ fn run_fci_robot(
         misreport_loads: fci.misreport_loads,
     };
     let mut robot = robot;
+    let mut gripper = gripper;
     robot.refuse_loads_after_first(fci.refuse_loads);
+    if let Some(call) = &fci.stop_answering {
+        let hang = sim::fci::RobotHang::named(call);
+        let hand = sim::fci::gripper_service::hand_request_named(call);
+        if hang.is_none() && hand.is_none() {
+            return Err(ProcessError::Other(format!(
+                "--stop-answering {call:?}: not a call of the robot or the hand"
+            )));
+        }
+        robot.stop_answering_at(hang);
+        gripper.stop_answering_at(hand);
+    }
     let clock = p.config.sim.arm_clock;
     let (arm, run) = sim::fci::run(&p, arm, clock, robot, gripper, faults)?;
     tracing::info!("latency {}", run.arm.latency);
@@ -274,9 +298,15 @@ fn start_arm(
     }
     let drops = sim::CommandDrops::new(options.drop_commands, options.drop_every)
         .map_err(ProcessError::Other)?;
+    let pushes = options
+        .push
+        .iter()
+        .map(|t| sim::TcpPush::parse(t))
+        .collect::<Result<Vec<_>, _>>()
+        .map_err(ProcessError::Other)?;
     let arm = FakeArm::new(&p.config, &urdf, scene)
-        .map_err(|e| ProcessError::Other(e.to_string()))?
-        .with_drops(drops);
+        .and_then(|a| a.with_drops(drops).with_pushes(pushes))
+        .map_err(|e| ProcessError::Other(e.to_string()))?;
     tracing::info!(engine = arm.engine().name(), clock = ?p.config.sim.arm_clock, "arm");
     Ok((p, arm))
 }

@@ -162,6 +162,24 @@ pub fn motion_request() -> MotionRequest {
     }
 }
 
+/// A request of `kind` at `at` (base frame, m) as an operator sends it in the process tests: a
+/// grasp points the TCP straight down (a half turn about x) on an object 0.05 m wide, with
+/// 40 N, at half speed.
+pub fn motion_at(request_id: u64, kind: MotionKind, at: [f64; 3]) -> MotionRequest {
+    MotionRequest {
+        request_id,
+        target_in_base: Pose {
+            translation_m: at,
+            rotation_xyzw: [1.0, 0.0, 0.0, 0.0],
+        },
+        gripper_width_m: 0.05,
+        grasp_force_n: 40.0,
+        speed_fraction: 0.5,
+        kind: kind as u8,
+        ..Default::default()
+    }
+}
+
 /// A failed motion status.
 pub fn motion_status() -> MotionStatus {
     MotionStatus {

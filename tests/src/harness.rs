@@ -299,8 +299,8 @@ pub fn shared_machine_lockstep_config() -> PathBuf {
 }
 
 /// The `[controller]` table of [`shared_machine_config`], for tests that add their own keys.
-pub const SHARED_MACHINE_CONTROLLER: &str =
-    "[controller]\narm_lost_timeout_ms = 500\nmin_command_success_rate = 0.0\n";
+pub const SHARED_MACHINE_CONTROLLER: &str = "[controller]\narm_lost_timeout_ms = 500\nmin_command_success_rate = 0.0\n\
+     control_stall_timeout_ms = 500\n";
 
 /// Writes `text` to a fresh temporary file named after `name`.
 pub fn temp_file(name: &str, text: &str) -> PathBuf {
@@ -394,7 +394,10 @@ pub fn controller_lost_time(state: &ControllerState) -> bool {
 
 /// The faults of [`controller_lost_time`], by code.
 fn controller_lost_time_fault(fault: FaultCode) -> bool {
-    matches!(fault, FaultCode::StateGap | FaultCode::CommandLoss)
+    matches!(
+        fault,
+        FaultCode::StateGap | FaultCode::CommandLoss | FaultCode::ControlThreadStalled
+    )
 }
 
 /// Whether `state` is a fault that lost time on either side causes ([`lost_time_fault`]).

@@ -6,13 +6,14 @@
 use controller::motion::{JointLimits, StopProfile};
 use igrasp_config::Config;
 use igrasp_tests::harness::{
-    STARVED_ATTEMPTS, Spawned, free_ports, one_system_at_a_time, retry_when_starved,
-    shared_machine_config, starved, starved_if_lost_time, unique_prefix, workspace_bin,
+    SHARED_MACHINE_CONTROLLER, STARVED_ATTEMPTS, Spawned, free_ports, one_system_at_a_time,
+    retry_when_starved, shared_machine_config, starved, starved_if_lost_time, unique_prefix,
+    workspace_bin,
 };
 use shm_types::ipc::{Ipc, Publisher, Subscriber};
 use shm_types::{
     ArmState, ControllerMode, ControllerState, FailureReason, FaultCode, MotionKind, MotionRequest,
-    MotionState, MotionStatus, Pose, StopRequest, TorqueCommand, error_flags,
+    MotionState, MotionStatus, StopRequest, TorqueCommand, error_flags,
 };
 use std::time::{Duration, Instant};
 
@@ -74,9 +75,18 @@ impl Rig {
 
     /// The fake arm started with `arm` (if any), and the controller with `controller`.
     fn start_on(tag: &str, arm: Option<&[&str]>, controller: &[&str]) -> Self {
+        Self::start_configured(tag, arm, controller, &shared_machine_config())
+    }
+
+    /// [`Rig::start_on`] with the configuration file `config`.
+    fn start_configured(
+        tag: &str,
+        arm: Option<&[&str]>,
+        controller: &[&str],
+        config: &std::path::Path,
+    ) -> Self {
         let one = one_system_at_a_time();
         let prefix = unique_prefix(tag);
-        let config = shared_machine_config();
         let config = config.to_str().unwrap().to_owned();
         let arm = arm.map(|args| {
             let mut args = args.to_vec();
@@ -165,21 +175,8 @@ impl Rig {
     }
 
     fn send(&self, request_id: u64, kind: MotionKind, at: [f64; 3]) {
-        self.requests
-            .send(MotionRequest {
-                request_id,
-                // Grasps point the TCP straight down (a half turn about x).
-                target_in_base: Pose {
-                    translation_m: at,
-                    rotation_xyzw: [1.0, 0.0, 0.0, 0.0],
-                },
-                gripper_width_m: 0.05,
-                grasp_force_n: 40.0,
-                speed_fraction: 0.5,
-                kind: kind as u8,
-                ..Default::default()
-            })
-            .unwrap();
+        let request = igrasp_tests::fixtures::motion_at(request_id, kind, at);
+        self.requests.send(request).unwrap();
     }
 
     /// Every arm state published since the last call.
@@ -191,11 +188,15 @@ impl Rig {
         out
     }
 
-    /// Arm states for `cycles` cycles of robot time.
+    /// Arm states for `cycles` cycles of robot time from the newest one.
     fn record(&mut self, cycles: u64) -> Vec<ArmState> {
         let mut out = self.arm_states();
-        let start = out.last().map_or(0, |s| s.seq);
         let deadline = Instant::now() + WAIT;
+        while out.is_empty() && Instant::now() < deadline {
+            std::thread::sleep(Duration::from_millis(1));
+            out.extend(self.arm_states());
+        }
+        let start = out.last().map_or(0, |s| s.seq);
         while out.last().is_none_or(|s| s.seq < start + cycles) && Instant::now() < deadline {
             std::thread::sleep(Duration::from_millis(1));
             out.extend(self.arm_states());
@@ -240,7 +241,7 @@ fn stop_mid_motion(mut rig: Rig) {
     let stop = rig.final_status(2);
     assert_eq!(stop.state(), Ok(MotionState::Done), "{stop:?}");
     let point = rig.final_status(1);
-    assert_eq!(point.reason(), Ok(FailureReason::Preempted), "{point:?}");
+    assert_eq!(point.reason(), Ok(FailureReason::Stopped), "{point:?}");
     let after = rig.record(1500);
 
     // What the deceleration predicts from the measured state (the profile at the robot's
@@ -282,7 +283,190 @@ fn stop_mid_motion(mut rig: Rig) {
             .any(|s| s.request_id == 1 && s.state() == Ok(MotionState::Done)),
         "the stopped motion finished anyway"
     );
-    assert!(holding(&rig.until_state("holding after the stop", holding)));
+    let held = rig.until_state("stopped after the stop", stopped);
+    assert_eq!(held.stopped, 1, "{held:?}");
+}
+
+fn stopped(s: &ControllerState) -> bool {
+    s.mode() == Ok(ControllerMode::Stopped)
+}
+
+/// Where in a motion the operator stops it.
+#[derive(Debug, Clone, Copy)]
+enum Phase {
+    /// The arm on its way to point.
+    Pointing,
+    /// A grasp's descent from the pre-grasp, the fingers open.
+    Approach,
+    /// A grasp's fingers closing.
+    Closing,
+    /// A home motion after a pointing (the motion the planner used to send after its farewell
+    /// pointing was stopped).
+    Home,
+}
+
+/// The grasp the phases stop: an empty spot of the fake arm's table (the fingers close on
+/// nothing), base frame, m.
+const GRASP_AT: [f64; 3] = [0.5, 0.0, 0.035];
+
+impl Rig {
+    /// Records arm states until `reached` holds for a state and the one before it; panics with
+    /// the log if it never does.
+    fn until_arm(&mut self, what: &str, mut reached: impl FnMut(&ArmState, &ArmState) -> bool) {
+        let deadline = Instant::now() + WAIT;
+        let mut last: Option<ArmState> = None;
+        while Instant::now() < deadline {
+            for s in self.arm_states() {
+                if last.is_some_and(|l| reached(&l, &s)) {
+                    return;
+                }
+                last = Some(s);
+            }
+            self.pump();
+            std::thread::sleep(Duration::from_millis(1));
+        }
+        panic!("the arm never reached {what}:\n{}", self.log());
+    }
+
+    /// Starts the motion of `phase` and returns once the arm is in that phase.
+    fn enter_phase(&mut self, phase: Phase) {
+        let chain = controller::model::panda().unwrap();
+        let tcp_z = move |s: &ArmState| chain.forward(&s.q).tcp.translation.vector.z;
+        match phase {
+            Phase::Pointing => {
+                self.send(1, MotionKind::PointAt, [0.5, 0.3, 0.05]);
+                self.running(1);
+                let mut cycles = 0;
+                self.until_arm("half a second of pointing", |_, _| {
+                    cycles += 1;
+                    cycles > 500
+                });
+            }
+            Phase::Approach | Phase::Closing => {
+                self.send(1, MotionKind::Grasp, GRASP_AT);
+                self.running(1);
+                let z = GRASP_AT[2];
+                if matches!(phase, Phase::Approach) {
+                    self.until_arm("the approach", |a, b| {
+                        b.gripper_width_m > 0.055
+                            && tcp_z(b) < tcp_z(a)
+                            && tcp_z(b) < z + 0.07
+                            && tcp_z(b) > z + 0.03
+                    });
+                } else {
+                    self.until_arm("the fingers closing", |a, b| {
+                        b.gripper_width_m < a.gripper_width_m - 1e-6
+                            && b.gripper_width_m < 0.045
+                            && b.gripper_width_m > 0.02
+                    });
+                }
+            }
+            Phase::Home => {
+                self.send(1, MotionKind::PointAt, [0.5, 0.3, 0.05]);
+                assert_eq!(self.final_status(1).state(), Ok(MotionState::Done));
+                self.send(2, MotionKind::GoHome, [0.0; 3]);
+                self.running(2);
+                self.record(400);
+            }
+        }
+    }
+}
+
+#[test]
+fn a_stop_in_any_phase_holds_the_arm_whatever_is_sent_until_a_resume() {
+    for phase in [
+        Phase::Pointing,
+        Phase::Approach,
+        Phase::Closing,
+        Phase::Home,
+    ] {
+        stop_holds_until_resumed(Rig::start("stop_holds"), phase);
+    }
+}
+
+#[test]
+fn over_fci_a_stop_holds_the_arm_whatever_is_sent_until_a_resume() {
+    stop_holds_until_resumed(Rig::start_over_fci("stop_holds_fci"), Phase::Closing);
+}
+
+fn stop_holds_until_resumed(mut rig: Rig, phase: Phase) {
+    rig.until_state("holding", holding);
+    rig.enter_phase(phase);
+    rig.stops
+        .send(StopRequest {
+            request_id: 100,
+            ..Default::default()
+        })
+        .unwrap();
+    // Sent once the stop is in force, while it brakes: refused, never run at rest.
+    rig.until_state("the stop in force", |s| s.stopped == 1);
+    rig.send(101, MotionKind::PointAt, [0.5, -0.3, 0.05]);
+    rig.send(102, MotionKind::GoHome, [0.0; 3]);
+    let stop = rig.final_status(100);
+    assert_eq!(stop.state(), Ok(MotionState::Done), "{phase:?}: {stop:?}");
+    // And sent at rest.
+    rig.send(103, MotionKind::Grasp, GRASP_AT);
+    rig.send(104, MotionKind::Recover, [0.0; 3]);
+    rig.send(105, MotionKind::PointAt, [0.5, 0.3, 0.05]);
+    for id in [101, 102, 103, 105] {
+        let s = rig.final_status(id);
+        assert_eq!(
+            (s.state(), s.reason()),
+            (Ok(MotionState::Failed), Ok(FailureReason::Stopped)),
+            "{phase:?}: request {id}: {s:?}"
+        );
+    }
+    let cut = rig.final_status(if matches!(phase, Phase::Home) { 2 } else { 1 });
+    assert_eq!(
+        cut.reason(),
+        Ok(FailureReason::Stopped),
+        "{phase:?}: {cut:?}"
+    );
+    // The stop is answered once no joint moves faster than 0.01 rad/s; the impedance law then
+    // settles the last millimetres onto the held setpoint (2 mrad seen, time constant about
+    // 0.15 s). From half a second on, five seconds of robot time within 1 mrad of the rest.
+    rig.arm_states();
+    let settling = rig.record(500);
+    let answered = settling[0];
+    let rest = *settling.last().unwrap();
+    let after = rig.record(5000);
+    assert!(
+        after.last().unwrap().seq >= rest.seq + 5000,
+        "{phase:?}: states {} to {} after rest at {}",
+        after.first().unwrap().seq,
+        after.last().unwrap().seq,
+        rest.seq
+    );
+    let farthest = |from: &ArmState, states: &[ArmState]| {
+        states
+            .iter()
+            .flat_map(|s| (0..7).map(move |i| (s.q[i] - from.q[i]).abs()))
+            .fold(0.0, f64::max)
+    };
+    let settled = farthest(&answered, &settling);
+    assert!(
+        settled < 5e-3,
+        "{phase:?}: {settled} rad settling after the stop"
+    );
+    let moved = farthest(&rest, &after);
+    assert!(
+        moved < 1e-3,
+        "{phase:?}: the arm moved {moved} rad after rest"
+    );
+    let state = rig.until_state("stopped", stopped);
+    assert_eq!(state.stopped, 1);
+    // A resume, and a motion runs from where the arm was held.
+    rig.send(106, MotionKind::Resume, [0.0; 3]);
+    assert_eq!(rig.final_status(106).state(), Ok(MotionState::Done));
+    rig.until_state("holding after the resume", holding);
+    rig.send(107, MotionKind::GoHome, [0.0; 3]);
+    let home = rig.final_status(107);
+    assert_eq!(
+        home.state(),
+        Ok(MotionState::Done),
+        "{phase:?}: {home:?}\n{}",
+        rig.log()
+    );
 }
 
 #[test]
@@ -536,4 +720,76 @@ fn a_request_during_a_motion_preempts_it_through_a_stop_and_runs() {
         "{second:?}\n{}",
         rig.log()
     );
+}
+
+/// The TCP's position at `q`, base frame, m.
+fn tcp_at(q: &[f64; 7]) -> nalgebra::Vector3<f64> {
+    controller::model::panda()
+        .unwrap()
+        .forward(q)
+        .tcp
+        .translation
+        .vector
+}
+
+#[test]
+fn after_a_collision_the_held_arm_yields_to_a_hand_and_does_not_sag() {
+    // Robot time from the arm's first command: 40 N along +y on the TCP for 0.3 s (a collision:
+    // joint 1 feels about 12 Nm, beyond the 10 configured here), then 20 N from 2.5 s to 4 s,
+    // then nothing.
+    let arm = [
+        "arm",
+        "--lockstep",
+        "--push",
+        "500:300:0,40,0",
+        "--push",
+        "2500:1500:0,20,0",
+    ];
+    let config = igrasp_tests::harness::temp_file(
+        "yield.toml",
+        &format!(
+            "{SHARED_MACHINE_CONTROLLER}external_torque_threshold_nm = [10.0, 10.0, 10.0, 10.0, 10.0, 10.0, 10.0]\n"
+        ),
+    );
+    let mut rig = Rig::start_configured("yield", Some(&arm), &[], &config);
+    let first = rig.until_state("holding", holding).arm_seq;
+    let fault = rig.until_state("the collision", |s| s.mode() == Ok(ControllerMode::Fault));
+    assert_eq!(fault.fault(), Ok(FaultCode::ExternalTorque), "{fault:?}");
+    // Every arm state until 8 s of robot time after the first command, and where the arm is
+    // held once it has braked (the setpoint stays there under the fault).
+    let mut states = rig.arm_states();
+    while states.last().is_none_or(|s| s.seq < first + 8000) {
+        let more = rig.record(500);
+        states.extend(more);
+    }
+    let held = rig
+        .until_state("held", |s| s.arm_seq > first + 8000)
+        .q_desired_rad;
+    let off = |s: &ArmState| (tcp_at(&s.q) - tcp_at(&held)).norm();
+    let during = |from: u64, to: u64| {
+        states
+            .iter()
+            .filter(move |s| (first + from..first + to).contains(&s.seq))
+    };
+    // Pushed with 20 N, the compliant arm gives way by centimetres (about 7 cm at a tenth of the
+    // stiffness; held stiffly, 1 cm).
+    let yielded = during(3000, 4000).map(off).fold(0.0, f64::max);
+    assert!(
+        yielded > 0.04,
+        "the held arm gave way {yielded} m to a 20 N push"
+    );
+    // Unpushed, it does not sag: it stays where it is held, still.
+    let quiet: Vec<_> = during(6000, 8000).collect();
+    assert!(quiet.len() > 500, "{} states", quiet.len());
+    let sag = quiet.iter().map(|s| off(s)).fold(0.0, f64::max);
+    assert!(sag < 2e-3, "{sag} m from the held pose without a push");
+    let start = tcp_at(&quiet[0].q);
+    let drift = quiet
+        .iter()
+        .map(|s| (tcp_at(&s.q) - start).norm())
+        .fold(0.0, f64::max);
+    assert!(drift < 1e-3, "drifted {drift} m without a push");
+    // A recovery holds it stiffly again where it is.
+    rig.send(1, MotionKind::Recover, [0.0; 3]);
+    assert_eq!(rig.final_status(1).state(), Ok(MotionState::Done));
 }

@@ -1,6 +1,7 @@
 //! Faults of the dialogue with the whole system running as real processes: a user who never
-//! answers, perception dying mid-dialogue, and garbage on the answer stream. The robot must
-//! say what happened and end with the arm at home, or carry on past the garbage.
+//! answers, perception dying mid-dialogue, garbage on the answer stream, and an operator's stop.
+//! The robot must say what happened and end with the arm at home, carry on past the garbage, or
+//! leave the arm where the stop brought it.
 
 use igrasp_config::Config;
 use igrasp_tests::harness::{
@@ -9,7 +10,7 @@ use igrasp_tests::harness::{
 use shm_types::ipc::{Ipc, Publisher, Subscriber};
 use shm_types::{
     ControllerMode, ControllerState, DialogueAnswer, DialogueEvent, DialogueEventKind, MotionKind,
-    MotionRequest, Text,
+    MotionRequest, StopRequest, Text,
 };
 use std::time::Duration;
 
@@ -24,6 +25,7 @@ struct System {
     states: Subscriber<ControllerState>,
     motions: Subscriber<MotionRequest>,
     answers: Publisher<DialogueAnswer>,
+    stops: Publisher<StopRequest>,
     seen: Vec<DialogueEvent>,
 }
 
@@ -46,6 +48,7 @@ impl System {
         let states = ipc.subscriber().unwrap();
         let motions = ipc.subscriber().unwrap();
         let answers = ipc.publisher().unwrap();
+        let stops = ipc.publisher().unwrap();
         let file = file.display().to_string();
         let mut processes = Vec::new();
         let mut user = vec!["user"];
@@ -73,6 +76,7 @@ impl System {
             states,
             motions,
             answers,
+            stops,
             seen: Vec::new(),
         }
     }
@@ -120,6 +124,18 @@ impl System {
                 .zip(&home)
                 .all(|(q, h)| (q - h).abs() < HOME_TOLERANCE_RAD);
             (there && s.mode() == Ok(ControllerMode::Holding)).then_some(s)
+        })
+    }
+
+    /// Waits for the newest controller state that `done` accepts.
+    fn controller(
+        &mut self,
+        what: &str,
+        done: impl Fn(&ControllerState) -> bool,
+    ) -> ControllerState {
+        let states = &mut self.states;
+        eventually(&self.ipc, what, || {
+            std::iter::from_fn(|| states.receive().unwrap()).find(|s| done(s))
         })
     }
 
@@ -240,4 +256,72 @@ fn garbage_on_the_answer_stream_is_rejected_and_the_dialogue_goes_on_to_the_gras
         planner.contains("3 rejected"),
         "the planner counts the three invalid answers:\n{planner}"
     );
+}
+
+#[test]
+fn a_stop_while_the_robot_points_ends_the_dialogue_and_the_arm_stays_until_a_resume() {
+    let _one = igrasp_tests::harness::one_system_at_a_time();
+    // FETCH points first; the user would answer its question at once.
+    let mut system = System::start(
+        "stopped",
+        &["--method", "fetch"],
+        &["--answer-delay-s", "0.2"],
+    );
+    let point = system.requested(MotionKind::PointAt);
+    system.controller("the arm pointing", |s| {
+        s.request_id == point.request_id && s.mode() == Ok(ControllerMode::Moving)
+    });
+    system
+        .stops
+        .send(StopRequest {
+            request_id: 1 << 40,
+            ..Default::default()
+        })
+        .unwrap();
+    let gave_up = system.event(DialogueEventKind::GaveUp);
+    assert!(
+        gave_up
+            .text
+            .as_str()
+            .contains("someone pressed stop. Say resume, or use igrasp arm resume"),
+        "{:?}",
+        system.texts()
+    );
+    // Three seconds of robot time from half a second after rest: the arm stays where it is,
+    // and the planner asks for no motion.
+    let at_rest = system.controller("the arm stopped", |s| {
+        s.mode() == Ok(ControllerMode::Stopped)
+    });
+    let from = system.controller("half a second later", |s| s.arm_seq > at_rest.arm_seq + 500);
+    let mut last = from;
+    while last.arm_seq < from.arm_seq + 3000 {
+        last = system.controller("robot time going on", |s| s.arm_seq > last.arm_seq);
+        let moved = (0..7)
+            .map(|i| (last.q_rad[i] - from.q_rad[i]).abs())
+            .fold(0.0, f64::max);
+        assert!(moved < 1e-3, "the arm moved {moved} rad after the stop");
+        assert_eq!(last.mode(), Ok(ControllerMode::Stopped), "{last:?}");
+    }
+    let planned = std::iter::from_fn(|| system.motions.receive().unwrap()).count();
+    assert_eq!(planned, 0, "the planner moved the arm after the stop");
+    // The person says resume: the planner leaves the stop, and starts no dialogue for the word.
+    let queries = system.ipc.publisher::<shm_types::Query>().unwrap();
+    queries
+        .send(shm_types::Query {
+            query_id: 99,
+            text: Text::new("resume"),
+            ..Default::default()
+        })
+        .unwrap();
+    system.requested(MotionKind::Resume);
+    let held = system.controller("holding after the resume", |s| {
+        s.mode() == Ok(ControllerMode::Holding)
+    });
+    assert_eq!(held.stopped, 0);
+    assert!(
+        !std::iter::from_fn(|| system.events.receive().unwrap())
+            .any(|e| e.kind() == Ok(DialogueEventKind::Started)),
+        "a dialogue started for the word resume"
+    );
+    system.stop();
 }

@@ -86,7 +86,7 @@ impl Bench {
             "hil_faults.toml",
             &format!(
                 "[controller]\narm_lost_timeout_ms = {ARM_LOST_MS}\n\
-                 min_command_success_rate = 0.0\n\
+                 min_command_success_rate = 0.0\ncontrol_stall_timeout_ms = 500\n\
                  [ipc.qos.arm_state]\nbuffer = 256\n\
                  [ipc.qos.torque_command]\nbuffer = 256\n"
             ),
@@ -237,24 +237,23 @@ impl Bench {
         }
     }
 
-    /// Both processes up, the arm 0.3 s into a long pointing motion.
+    /// Both processes up, the arm 0.3 s of robot time into a long pointing motion (the
+    /// lockstep arm's clock runs faster than the wall's when the host allows).
     fn mid_motion(&mut self) {
         self.start_arm(&[]);
         self.start_controller();
         self.until("holding", holding);
         self.send(MotionKind::PointAt, [0.4, 0.3, 0.05]);
-        self.until("moving", moving);
-        std::thread::sleep(Duration::from_millis(300));
+        let start = self.until("moving", moving).arm_seq;
+        let now = self.until("0.3 s into the motion", |s| {
+            s.arm_seq >= start + 300 || s.mode() != Ok(ControllerMode::Moving)
+        });
         // Still moving: a real-time run the host starved has faulted by now, and says so.
-        let newest = std::iter::from_fn(|| self.states.receive().unwrap()).last();
-        let now = newest.unwrap_or_else(|| self.until("a state 0.3 s into the motion", |_| true));
         starved_if_lost_time("0.3 s into the motion", &now);
-        assert_eq!(
-            now.mode(),
-            Ok(ControllerMode::Moving),
-            "{}",
-            now.detail.as_str()
-        );
+        if now.mode() != Ok(ControllerMode::Moving) {
+            let logs = self.logs();
+            panic!("0.3 s into the motion: {}\n{logs}", describe(&now));
+        }
     }
 
     /// Whether the arm's log so far has a line containing `text`.

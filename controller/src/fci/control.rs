@@ -23,7 +23,7 @@ use super::state_bridge::{HandReading, arm_state_of};
 use crate::model::{ArmDynamics, ModelError, panda};
 use crate::realtime::{self, RealtimeError};
 use crate::realtime_audit::{RealtimeAudit, set_ordinary_scheduler};
-use crate::runtime::{ControlReport, ControlThread, RtEnds};
+use crate::runtime::{ControlReport, ControlThread, RobotCall, RtEnds};
 use crate::state_machine::{
     ControlStateMachine, MachineLimits, REST_CYCLES, REST_VELOCITY_RAD_PER_S,
 };
@@ -37,8 +37,9 @@ use std::time::{Duration, Instant};
 /// Cycles in a row the state machine may leave unanswered while it controls (each answered with
 /// the robot's last torques, as a lost command is) before the arm is handed to the robot.
 pub const MAX_UNCOMMANDED_CYCLES: u32 = 20;
-/// Cycles an ending thread keeps commanding an arm that is not yet at rest, at most.
-pub const EXIT_GRACE_CYCLES: u32 = 2000;
+/// Cycles an ending thread keeps commanding an arm that is not yet at rest, at most (the
+/// process is gone 2 s after it is told to end; the exit's stop had most of them).
+pub const EXIT_GRACE_CYCLES: u32 = 300;
 /// How far the end effector the robot reports (Desk's setting) may be from the Franka Hand the
 /// controller's model has, kg.
 pub const END_EFFECTOR_TOLERANCE_KG: f64 = 0.05;
@@ -148,9 +149,11 @@ pub fn run_fci_control_thread(
     let period = Duration::from_millis(u64::from(config.controller.fci.reconnect_period_ms));
     let mut outage_logged = false;
     while running.load(Ordering::Relaxed) {
-        let robot = match connect(&config.controller.fci) {
+        let slot = &loop_.step.thread.liveness().arm;
+        let robot = match slot.during(RobotCall::Connect, || connect(&config.controller.fci)) {
             Ok(robot) => robot,
             Err(e) => {
+                loop_.note_overran();
                 if !outage_logged {
                     tracing::warn!(address = %config.controller.fci.robot_address, "cannot reach the robot: {e}; retrying");
                     outage_logged = true;
@@ -161,9 +164,10 @@ pub fn run_fci_control_thread(
         };
         outage_logged = false;
         restore_scheduler(&config.controller)?;
-        match robot.read_once() {
+        match loop_.read(&robot) {
             Ok(first) => check_end_effector(&first)?,
             Err(e) => {
+                loop_.note_overran();
                 tracing::warn!("no state from the robot: {e}; retrying");
                 loop_.silence_for(period);
                 continue;
@@ -175,6 +179,7 @@ pub fn run_fci_control_thread(
         match loop_.drive(&robot, &config.controller) {
             Ok(()) => break,
             Err(e) => {
+                loop_.note_overran();
                 tracing::warn!("lost the robot: {e}");
                 // A recovery asked of the lost connection is not carried out on the next one:
                 // whoever asked did not see what the robot did in between.
@@ -267,7 +272,17 @@ impl<'q> CallbackStep<'q> {
         hand: HandReading,
         in_control: bool,
     ) -> Option<[f64; 7]> {
-        let now = monotonic_now_ns();
+        self.step_at(state, hand, in_control, monotonic_now_ns())
+    }
+
+    /// [`CallbackStep::step`] at host time `now` (ns).
+    fn step_at(
+        &mut self,
+        state: Option<&franka::RobotState>,
+        hand: HandReading,
+        in_control: bool,
+        now: u64,
+    ) -> Option<[f64; 7]> {
         if let Some(s) = state {
             let mut arm = arm_state_of(s, hand, &self.model, now);
             if self.aborted {
@@ -308,7 +323,11 @@ impl<'q> CallbackStep<'q> {
         hand: HandReading,
         running: bool,
     ) -> Torques {
-        let command = self.step(Some(state), hand, true);
+        // The robot answered: the Move started, or the state waited for came.
+        let slot = &self.thread.liveness().arm;
+        slot.leave();
+        let now = monotonic_now_ns();
+        let command = self.step_at(Some(state), hand, true, now);
         let _ = self.thread.take_recovery_request();
         let torques = match command {
             Some(tau) => {
@@ -336,6 +355,14 @@ impl<'q> CallbackStep<'q> {
             || new_load
             || self.uncommanded > MAX_UNCOMMANDED_CYCLES
             || (!running && (self.at_rest >= REST_CYCLES || self.ending > EXIT_GRACE_CYCLES));
+        // Until the next callback the thread waits on the robot: its answer to the end of the
+        // motion, or its next state.
+        let wait = if hand_over {
+            RobotCall::FinishMotion
+        } else {
+            RobotCall::NextState
+        };
+        slot.enter(wait, now);
         if hand_over {
             franka::motion_finished(torques)
         } else {
@@ -391,6 +418,21 @@ impl FciLoop<'_, '_> {
         }
     }
 
+    /// A call to the robot that failed after its deadline (the io side cut its connection for
+    /// it) is the robot not answering it: latched, naming the call.
+    fn note_overran(&mut self) {
+        if let Some(call) = self.step.thread.liveness().arm.take_overran() {
+            tracing::error!("the robot did not answer {} in time", call.name());
+            self.step.thread.robot_not_answering(call);
+        }
+    }
+
+    /// One state of `robot` outside a motion (named `read_once` while it waits).
+    fn read(&self, robot: &Robot) -> FrankaResult<franka::RobotState> {
+        let slot = &self.step.thread.liveness().arm;
+        slot.during(RobotCall::ReadOnce, || robot.read_once())
+    }
+
     /// Reads and controls `robot` until the thread is to end (Ok) or the robot is lost.
     fn drive(&mut self, robot: &Robot, config: &ControllerConfig) -> FrankaResult<()> {
         self.recovery_waited = 0;
@@ -399,6 +441,8 @@ impl FciLoop<'_, '_> {
                 return Ok(());
             }
             self.step.starting();
+            let slot = &self.step.thread.liveness().arm;
+            slot.enter(RobotCall::Move, monotonic_now_ns());
             let (step, hand, running) = (&mut self.step, self.hand, self.running);
             let result = robot.control_torques(
                 |state, _period| {
@@ -407,6 +451,7 @@ impl FciLoop<'_, '_> {
                 true,
                 MAX_CUTOFF_FREQUENCY,
             );
+            slot.leave_at(monotonic_now_ns());
             match result {
                 Ok(()) => {}
                 Err(FrankaError::Control(e)) => {
@@ -434,7 +479,7 @@ impl FciLoop<'_, '_> {
         config: &ControllerConfig,
     ) -> FrankaResult<bool> {
         while self.running.load(Ordering::Relaxed) {
-            let state = robot.read_once()?;
+            let state = self.read(robot)?;
             let commanded = self
                 .step
                 .step(Some(&state), self.hand.reading(), false)
@@ -457,14 +502,15 @@ impl FciLoop<'_, '_> {
         let held = load.held();
         // Only with the plan at rest: a load that changed mid-motion waits for its end.
         let change = self.step.thread.machine().load_change_at_rest();
+        let slot = &self.step.thread.liveness().arm;
         let result = if self.set_up_pending {
-            set_up(robot, config, held.as_ref())
+            set_up(robot, config, held.as_ref(), slot)
         } else if change.is_some() {
             tracing::info!(
                 mass_kg = held.map_or(0.0, |p| p.mass),
                 "telling the robot the load in the hand"
             );
-            send_load(robot, &config.fci, held.as_ref())
+            send_load(robot, &config.fci, held.as_ref(), slot)
         } else {
             return Ok(true);
         };
@@ -502,7 +548,7 @@ impl FciLoop<'_, '_> {
     /// (each also stepped through the state machine).
     fn robot_reports(&mut self, robot: &Robot, sent: &RobotLoad) -> FrankaResult<bool> {
         for _ in 0..LOAD_ECHO_STATES {
-            let state = robot.read_once()?;
+            let state = self.read(robot)?;
             self.step.step(Some(&state), self.hand.reading(), false);
             let com_off = (0..3)
                 .map(|i| (state.F_x_Cload[i] - sent.com_in_flange_m[i]).abs())
@@ -534,13 +580,13 @@ impl FciLoop<'_, '_> {
             RecoveryStep::Ready | RecoveryStep::Wait => None,
             RecoveryStep::AutomaticRecovery => {
                 tracing::info!("automatic error recovery");
-                let result = robot.automatic_error_recovery();
+                let slot = &self.step.thread.liveness().arm;
+                let result = slot.during(RobotCall::AutomaticErrorRecovery, || {
+                    robot.automatic_error_recovery()
+                });
                 self.step.thread.rebase();
                 match result {
-                    Ok(()) => {
-                        self.step.thread.recovery_ran();
-                        None
-                    }
+                    Ok(()) => None,
                     Err(FrankaError::Command(e)) => {
                         tracing::warn!("the robot refused to recover: {e}");
                         Some("the robot refused its automatic error recovery (its log says why)")

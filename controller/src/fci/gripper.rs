@@ -6,6 +6,7 @@
 //! until it reports again.
 
 use super::state_bridge::HandReading;
+use crate::runtime::{CallSlot, RobotCall};
 use core::sync::atomic::{AtomicBool, AtomicU64, Ordering};
 use crossbeam_channel::{Receiver, RecvTimeoutError, Sender};
 use franka::{FrankaResult, Gripper};
@@ -25,6 +26,10 @@ pub struct HandShared {
     /// Stops asked for so far; each queued command carries the count at its sending, and one
     /// sent before a later stop is dropped, never started after it.
     stops: AtomicU64,
+    /// The command thread's blocking call to the hand (connect, homing, move, grasp).
+    pub command_call: CallSlot,
+    /// The state thread's blocking call to the hand (stop).
+    pub stop_call: CallSlot,
 }
 
 /// The grasp bit of [`HandShared`]'s word.
@@ -38,6 +43,8 @@ impl Default for HandShared {
             word: AtomicU64::new(UNHEARD_BIT),
             grasp_failed: AtomicBool::new(false),
             stops: AtomicU64::new(0),
+            command_call: CallSlot::default(),
+            stop_call: CallSlot::default(),
         }
     }
 }
@@ -137,7 +144,10 @@ fn serve(
     let mut outage_logged = false;
     let mut homed = false;
     while running.load(Ordering::Relaxed) {
-        let gripper = match Gripper::new(address) {
+        let connected = shared
+            .command_call
+            .during(RobotCall::GripperConnect, || Gripper::new(address));
+        let gripper = match connected {
             Ok(g) => g,
             Err(e) => {
                 if !outage_logged {
@@ -184,8 +194,12 @@ fn run_commands(
     connected: &AtomicBool,
     homed: &mut bool,
 ) -> FrankaResult<()> {
+    let call = &shared.command_call;
     if !*homed {
-        report("homing", gripper.homing())?;
+        report(
+            "homing",
+            call.during(RobotCall::Homing, || gripper.homing()),
+        )?;
         *homed = true;
     }
     while running.load(Ordering::Relaxed) && connected.load(Ordering::Relaxed) {
@@ -200,16 +214,20 @@ fn run_commands(
         }
         shared.grasp_failed.store(false, Ordering::Relaxed);
         let result = match c.action() {
-            Ok(GripperAction::Move) => gripper.move_gripper(c.width_m, c.speed_m_per_s),
-            Ok(GripperAction::Grasp) => gripper.grasp(
-                c.width_m,
-                c.speed_m_per_s,
-                c.force_n,
-                c.epsilon_inner_m,
-                c.epsilon_outer_m,
-            ),
-            Ok(GripperAction::Homing) => gripper.homing(),
-            Ok(GripperAction::Stop) => gripper.stop(),
+            Ok(GripperAction::Move) => call.during(RobotCall::GripperMove, || {
+                gripper.move_gripper(c.width_m, c.speed_m_per_s)
+            }),
+            Ok(GripperAction::Grasp) => call.during(RobotCall::Grasp, || {
+                gripper.grasp(
+                    c.width_m,
+                    c.speed_m_per_s,
+                    c.force_n,
+                    c.epsilon_inner_m,
+                    c.epsilon_outer_m,
+                )
+            }),
+            Ok(GripperAction::Homing) => call.during(RobotCall::Homing, || gripper.homing()),
+            Ok(GripperAction::Stop) => call.during(RobotCall::GripperStop, || gripper.stop()),
             Err(_) => continue,
         };
         if c.action() == Ok(GripperAction::Grasp) && matches!(result, Ok(false)) {
@@ -252,8 +270,13 @@ fn read_states(
     connected: &AtomicBool,
 ) {
     while running.load(Ordering::Relaxed) && connected.load(Ordering::Relaxed) {
-        if stops.try_recv().is_ok() && report("stop", gripper.stop()).is_err() {
-            break;
+        if stops.try_recv().is_ok() {
+            let stopped = shared
+                .stop_call
+                .during(RobotCall::GripperStop, || gripper.stop());
+            if report("stop", stopped).is_err() {
+                break;
+            }
         }
         match gripper.read_once() {
             Ok(s) => shared.store(s.width, s.is_grasped),

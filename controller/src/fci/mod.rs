@@ -24,6 +24,7 @@
 //!   (`robot_impl/mod.rs`): the configured scheduling is put back after every connect.
 
 mod callback_link;
+pub mod connection_cut;
 mod control;
 mod gripper;
 pub mod recovery;

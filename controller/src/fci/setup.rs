@@ -5,6 +5,7 @@
 //! one (a tool beyond the hand) plus the object in the hand, sent again whenever that changes.
 
 use crate::model::Payload;
+use crate::runtime::{CallSlot, RobotCall};
 use franka::{FciVersion, FrankaResult, RealtimeConfig, Robot, RobotOptions, VersionPolicy};
 use igrasp_config::{ControllerConfig, FciConfig};
 use nalgebra::{Rotation3, Vector3};
@@ -82,27 +83,40 @@ pub fn connect(config: &FciConfig) -> FrankaResult<Robot> {
 }
 
 /// Sets the robot's collision reflex, internal joint impedance and load from `config`, with
-/// `held` in the hand.
+/// `held` in the hand; each call named in `slot` while it waits for the robot.
 pub fn set_up(
     robot: &Robot,
     config: &ControllerConfig,
     held: Option<&Payload>,
+    slot: &CallSlot,
 ) -> FrankaResult<()> {
     let fci = &config.fci;
     let torque = fci.reflex_torque_nm;
     let wrench = fci.reflex_wrench;
     // The same threshold for contact (lower) and reflex (upper), while accelerating or not.
-    robot.set_collision_behavior(
-        torque, torque, torque, torque, wrench, wrench, wrench, wrench,
-    )?;
-    robot.set_joint_impedance(fci.internal_stiffness_nm_per_rad)?;
-    send_load(robot, fci, held)
+    slot.during(RobotCall::SetCollisionBehavior, || {
+        robot.set_collision_behavior(
+            torque, torque, torque, torque, wrench, wrench, wrench, wrench,
+        )
+    })?;
+    slot.during(RobotCall::SetJointImpedance, || {
+        robot.set_joint_impedance(fci.internal_stiffness_nm_per_rad)
+    })?;
+    send_load(robot, fci, held, slot)
 }
 
-/// Tells the robot the configured load plus `held`. Refused while a motion runs.
-pub fn send_load(robot: &Robot, fci: &FciConfig, held: Option<&Payload>) -> FrankaResult<()> {
+/// Tells the robot the configured load plus `held` (named `set_load` in `slot`). Refused
+/// while a motion runs.
+pub fn send_load(
+    robot: &Robot,
+    fci: &FciConfig,
+    held: Option<&Payload>,
+    slot: &CallSlot,
+) -> FrankaResult<()> {
     let load = RobotLoad::of(fci, held);
-    robot.set_load(load.mass_kg, load.com_in_flange_m, load.inertia)
+    slot.during(RobotCall::SetLoad, || {
+        robot.set_load(load.mass_kg, load.com_in_flange_m, load.inertia)
+    })
 }
 
 /// The inertia of a load known by its mass only, taken as a solid sphere of 5 cm radius

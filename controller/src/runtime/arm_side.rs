@@ -2,10 +2,13 @@
 //! requests go to the fake arm's services (shm backend) or to the threads that own the robot's
 //! and the hand's connections (fci backend).
 
+use super::liveness::{CallSlot, Line};
+use crate::fci::connection_cut::{GRIPPER_PORT, ROBOT_PORT, cut_connections_to, peers_of};
 use crate::fci::{FciGripper, HandShared};
 use igrasp_config::{Config, ControllerBackend};
 use shm_types::ipc::{Ipc, IpcError, Publisher};
 use shm_types::{ArmRecovery, GripperCommand};
+use std::net::SocketAddr;
 use std::sync::Arc;
 use std::time::Duration;
 
@@ -23,6 +26,12 @@ pub enum ArmSide {
     Fci {
         /// The hand's client.
         gripper: FciGripper,
+        /// The hand's state and its threads' calls.
+        hand: Arc<HandShared>,
+        /// Where the robot's command connection goes.
+        robot_peers: Vec<SocketAddr>,
+        /// Where the hand's command connection goes.
+        gripper_peers: Vec<SocketAddr>,
     },
 }
 
@@ -36,12 +45,25 @@ impl ArmSide {
             },
             ControllerBackend::Fci => {
                 let fci = &config.controller.fci;
+                let robot_peers = peers_of(&fci.robot_address, ROBOT_PORT);
+                let gripper_peers = peers_of(&fci.gripper_address, GRIPPER_PORT);
+                for (what, address, peers) in [
+                    ("robot", &fci.robot_address, &robot_peers),
+                    ("gripper", &fci.gripper_address, &gripper_peers),
+                ] {
+                    if peers.is_empty() {
+                        tracing::warn!(%address, "the {what}'s address does not resolve: a call that hangs cannot be cut");
+                    }
+                }
                 ArmSide::Fci {
                     gripper: FciGripper::spawn(
                         fci.gripper_address.clone(),
                         Arc::clone(hand),
                         Duration::from_millis(u64::from(fci.reconnect_period_ms)),
                     ),
+                    hand: Arc::clone(hand),
+                    robot_peers,
+                    gripper_peers,
                 }
             }
         })
@@ -57,6 +79,32 @@ impl ArmSide {
                 .send(command)
                 .then_some(())
                 .ok_or_else(|| "the gripper's queue is full".to_owned()),
+        }
+    }
+
+    /// The hand's threads' blocking calls (none over shared memory).
+    pub fn hand_calls(&self) -> Vec<&CallSlot> {
+        match self {
+            ArmSide::Shm { .. } => Vec::new(),
+            ArmSide::Fci { hand, .. } => vec![&hand.command_call, &hand.stop_call],
+        }
+    }
+
+    /// Whether the hand reports its state (always, over shared memory: the fake arm's hand).
+    pub fn hand_heard(&self) -> bool {
+        match self {
+            ArmSide::Shm { .. } => true,
+            ArmSide::Fci { hand, .. } => hand.reading().heard,
+        }
+    }
+
+    /// Drops `line`'s connection (over FCI): a call blocked on it fails at once. Returns the
+    /// connections cut (none over shared memory).
+    pub fn cut(&self, line: Line) -> usize {
+        match (self, line) {
+            (ArmSide::Shm { .. }, _) => 0,
+            (ArmSide::Fci { robot_peers, .. }, Line::Arm) => cut_connections_to(robot_peers),
+            (ArmSide::Fci { gripper_peers, .. }, Line::Hand) => cut_connections_to(gripper_peers),
         }
     }
 

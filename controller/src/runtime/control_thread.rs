@@ -5,6 +5,8 @@
 //! only system calls are the IPC's (and iceoryx2 0.10 allocates one handle per loaned sample,
 //! which no 0.10 API avoids: `tests/tests/allocation.rs` pins that to exactly one per command).
 
+use super::event_handover::EventHandover;
+use super::liveness::Liveness;
 use crate::state_machine::{Command, ControlStateMachine, Event, Events, Motion, Snapshot};
 use heapless::spsc::{Consumer, Producer, Queue};
 use shm_types::{ArmState, LatencyReport, Rejection, TorqueCommand, monotonic_now_ns};
@@ -17,8 +19,9 @@ pub const EVENT_QUEUE: usize = 128;
 pub const SNAPSHOT_QUEUE: usize = 8;
 /// Capacity of the queue of motions to free off the control path.
 pub const RETIRED_QUEUE: usize = 8;
-/// A snapshot every this many cycles (and on every cycle with events).
-pub const SNAPSHOT_EVERY: u64 = 10;
+/// A snapshot at least this often, whether states come or not (and on every poll with events),
+/// ns: the io side shows the control thread's own report, never an old one restamped.
+pub const SNAPSHOT_PERIOD_NS: u64 = 10_000_000;
 /// How long a recovery may wait for a healthy arm, ns. Then it is refused: whoever asked
 /// hears, and an arm healthy much later (recovered from the robot's own panel, say) is never
 /// taken over on a request long past. Five times what a Panda's automatic error recovery and
@@ -39,8 +42,10 @@ pub trait ArmLink {
     fn send(&mut self, command: TorqueCommand) -> Result<(), Self::Error>;
 }
 
-/// The four queues between the threads, allocated once.
+/// The four queues between the threads, allocated once, and the control thread's liveness.
 pub struct Queues {
+    /// The control thread's beat and blocking call.
+    pub liveness: Liveness,
     /// Commands to the control thread.
     pub commands: Queue<Command, COMMAND_QUEUE>,
     /// Events from it.
@@ -55,6 +60,7 @@ impl Queues {
     /// Empty queues, on the heap (they are a few tens of kB).
     pub fn new() -> Box<Self> {
         Box::new(Self {
+            liveness: Liveness::default(),
             commands: Queue::new(),
             events: Queue::new(),
             snapshots: Queue::new(),
@@ -68,14 +74,17 @@ impl Queues {
         let (event_tx, event_rx) = self.events.split();
         let (snapshot_tx, snapshot_rx) = self.snapshots.split();
         let (retired_tx, retired_rx) = self.retired.split();
+        let liveness = &self.liveness;
         (
             RtEnds {
+                liveness,
                 commands: command_rx,
-                events: event_tx,
+                events: EventHandover::new(event_tx),
                 snapshots: snapshot_tx,
                 retired: retired_tx,
             },
             IoEnds {
+                liveness,
                 commands: command_tx,
                 events: event_rx,
                 snapshots: snapshot_rx,
@@ -87,14 +96,17 @@ impl Queues {
 
 /// The control thread's ends of the queues.
 pub struct RtEnds<'q> {
+    liveness: &'q Liveness,
     commands: Consumer<'q, Command>,
-    events: Producer<'q, Event>,
+    events: EventHandover<'q>,
     snapshots: Producer<'q, Snapshot>,
     retired: Producer<'q, Motion>,
 }
 
 /// The non-real-time thread's ends of the queues.
 pub struct IoEnds<'q> {
+    /// The control thread's beat and blocking call.
+    pub liveness: &'q Liveness,
     /// Commands to the control thread.
     pub commands: Producer<'q, Command>,
     /// Events from it.
@@ -110,25 +122,13 @@ pub struct IoEnds<'q> {
 pub struct ControlCounters {
     /// States answered.
     pub cycles: u64,
-    /// Events that found the queue full (never expected; counted, not blocked on).
+    /// Events dropped for a full queue (never expected; counted, not blocked on): ordinary
+    /// ones, and vital ones beyond the backlog ([`super::event_handover`]).
     pub events_dropped: u64,
     /// Snapshots that found the queue full.
     pub snapshots_dropped: u64,
     /// Motions freed on this thread because their queue was full.
     pub freed_here: u64,
-}
-
-/// Hands `events` to the other thread; a full queue drops (and counts) them rather than block.
-fn enqueue_events(
-    queue: &mut Producer<'_, Event>,
-    counters: &mut ControlCounters,
-    events: &[Event],
-) {
-    for e in events {
-        if queue.enqueue(*e).is_err() {
-            counters.events_dropped += 1;
-        }
-    }
 }
 
 /// The control thread's state.
@@ -150,6 +150,8 @@ pub struct ControlThread<'q> {
     recovery_requested: bool,
     /// When the recovery the state machine waits for was asked, host ns.
     recovery_asked_ns: Option<u64>,
+    /// When the last snapshot was taken, host ns.
+    last_snapshot_ns: u64,
 }
 
 impl<'q> ControlThread<'q> {
@@ -167,12 +169,16 @@ impl<'q> ControlThread<'q> {
             compute: LatencyReport::new("compute"),
             recovery_requested: false,
             recovery_asked_ns: None,
+            last_snapshot_ns: 0,
         }
     }
 
     /// One poll at host time `now_ns`: true when a state was answered. Allocation-free apart
     /// from the link's own sends.
     pub fn poll<L: ArmLink>(&mut self, link: &mut L, now_ns: u64) -> Result<bool, L::Error> {
+        self.ends.liveness.beat(now_ns);
+        // Vital events held back by a full queue go first.
+        self.emit(&[]);
         while let Some(command) = self.ends.commands.dequeue() {
             let asked_ns = match command {
                 Command::Recover { asked_ns, .. } => Some(asked_ns),
@@ -184,6 +190,10 @@ impl<'q> ControlThread<'q> {
                 self.recovery_asked_ns = asked_ns;
             }
             self.emit(&events);
+        }
+        if !self.machine.recovery_pending() {
+            // Cancelled by a stop behind it: no backend carries it out.
+            self.recovery_requested = false;
         }
         // Before the state: one that comes after a long block (a connect) is too late.
         self.expire_recovery(now_ns);
@@ -215,24 +225,24 @@ impl<'q> ControlThread<'q> {
                 // The external-torque estimate only matters from the next cycle on: after the send.
                 self.machine.observe_into(&state, &mut self.events);
                 self.counters.cycles += 1;
-                let with_events = !self.events.is_empty();
-                enqueue_events(&mut self.ends.events, &mut self.counters, &self.events);
-                if with_events || self.counters.cycles.is_multiple_of(SNAPSHOT_EVERY) {
+                // The snapshot first: the other thread, seeing an event, finds the state after it.
+                if !self.events.is_empty() {
                     self.snapshot();
                 }
+                self.ends.events.send(&self.events);
                 true
             }
             None => {
                 if let Some(last) = self.last_state_ns {
                     let events = self.machine.on_silence(now_ns.saturating_sub(last));
-                    if !events.is_empty() {
-                        self.emit(&events);
-                        self.snapshot();
-                    }
+                    self.emit(&events);
                 }
                 false
             }
         };
+        if now_ns.saturating_sub(self.last_snapshot_ns) >= SNAPSHOT_PERIOD_NS {
+            self.snapshot();
+        }
         self.hand_back_retired();
         Ok(answered)
     }
@@ -249,13 +259,20 @@ impl<'q> ControlThread<'q> {
         }
     }
 
+    /// Hands `events` on, after a snapshot of the state they leave (when there are any).
     fn emit(&mut self, events: &[Event]) {
-        enqueue_events(&mut self.ends.events, &mut self.counters, events);
+        if !events.is_empty() {
+            self.snapshot();
+        }
+        self.ends.events.send(events);
     }
 
     fn snapshot(&mut self) {
+        let taken_ns = monotonic_now_ns();
+        self.last_snapshot_ns = taken_ns;
         let snapshot = Snapshot {
             rejected_states: self.rejected_seen,
+            taken_ns,
             ..self.machine.snapshot()
         };
         if self.ends.snapshots.enqueue(snapshot).is_err() {
@@ -293,18 +310,10 @@ impl<'q> ControlThread<'q> {
     /// Whether the state machine asked the arm to recover since the last call: the very moment
     /// it did, on this thread (a backend that owns the robot's connection carries it out here,
     /// with no other thread in between to delay it past a later fault). The request's
-    /// [`RECOVERY_TIMEOUT_NS`] still counts from its arrival (see [`Self::recovery_ran`]).
+    /// [`RECOVERY_TIMEOUT_NS`] still counts from its arrival, however long the robot's own
+    /// recovery takes (that call has a deadline of its own, within it).
     pub fn take_recovery_request(&mut self) -> bool {
         core::mem::take(&mut self.recovery_requested)
-    }
-
-    /// The robot's own recovery, carried out for the request taken, has run: the arm gets
-    /// [`RECOVERY_TIMEOUT_NS`] anew from now to become healthy, so a slow recovery by the robot
-    /// is not refused once it is done. Nothing when no recovery is pending.
-    pub fn recovery_ran(&mut self) {
-        if self.recovery_asked_ns.is_some() {
-            self.recovery_asked_ns = Some(monotonic_now_ns());
-        }
     }
 
     /// The arm cannot carry out the recovery asked for (`why`, told whoever asked): see
@@ -315,9 +324,23 @@ impl<'q> ControlThread<'q> {
         self.recovery_asked_ns = None;
         let events = self.machine.recovery_impossible(why);
         self.emit(&events);
-        if !events.is_empty() {
-            self.snapshot();
-        }
+    }
+
+    /// The control thread's beat and blocking call, as the other thread sees them.
+    pub fn liveness(&self) -> &'q Liveness {
+        self.ends.liveness
+    }
+
+    /// The robot did not answer `call` within its deadline (its connection was cut): the
+    /// fault, latched as [`ControlStateMachine::raise_found`] does.
+    pub fn robot_not_answering(&mut self, call: super::RobotCall) {
+        let mut f =
+            crate::state_machine::FaultRecord::plain(shm_types::FaultCode::RobotNotAnswering);
+        f.limit = call.deadline_ns() as f64 * 1e-6;
+        f.call = Some(call);
+        let mut events = Events::new();
+        self.machine.raise_found(f, &mut events);
+        self.emit(&events);
     }
 
     /// See [`ControlStateMachine::rebase`].
@@ -342,7 +365,10 @@ impl<'q> ControlThread<'q> {
 
     /// Counters so far.
     pub fn counters(&self) -> ControlCounters {
-        self.counters
+        ControlCounters {
+            events_dropped: self.ends.events.dropped(),
+            ..self.counters
+        }
     }
 
     /// The latency series (state published -> command sent; state received -> command sent).
@@ -352,7 +378,7 @@ impl<'q> ControlThread<'q> {
 
     /// Ends the thread: its counters and latency series.
     pub fn finish(self) -> (ControlCounters, LatencyReport, LatencyReport) {
-        (self.counters, self.reaction, self.compute)
+        (self.counters(), self.reaction, self.compute)
     }
 }
 

@@ -3,6 +3,7 @@
 
 use super::*;
 use crate::model::READY_Q;
+use crate::runtime::{VITAL_BACKLOG, VITAL_EVENT_SLOTS};
 use crate::state_machine::Refusal;
 use igrasp_config::Config;
 use igrasp_config::hardware::CONTROL_PERIOD_NS;
@@ -38,18 +39,8 @@ impl ArmLink for SilentArm {
 
 #[test]
 fn a_recovery_that_finds_no_healthy_arm_within_5_s_of_its_request_is_refused_and_withdrawn() {
-    let config = Config::defaults().unwrap();
     let mut queues = Queues::new();
-    let (rt, mut io) = queues.split();
-    let mut thread = ControlThread::new(ControlStateMachine::new(&config).unwrap(), rt);
-    let mut arm = SilentArm {
-        state: ArmState {
-            q: READY_Q,
-            control_command_success_rate: 1.0,
-            ..Default::default()
-        },
-        alive: true,
-    };
+    let (mut thread, mut io, mut arm) = thread_at_ready(&mut queues);
     // The host clock, as the real loop passes it (the silence is measured against it).
     let ms = 1_000_000;
     let mut now = monotonic_now_ns();
@@ -107,6 +98,70 @@ fn a_recovery_that_finds_no_healthy_arm_within_5_s_of_its_request_is_refused_and
     poll(&mut thread, &mut arm, &mut now, ms);
     assert_eq!(thread.machine().mode(), ControllerMode::Holding);
     assert!(!drain(&mut io).contains(&refused(9)));
+}
+
+#[test]
+fn a_stop_answer_and_a_fault_reach_the_other_thread_however_full_the_event_queue_is() {
+    let mut queues = Queues::new();
+    let (mut thread, mut io, mut arm) = thread_at_ready(&mut queues);
+    let ms = 1_000_000;
+    let mut now = monotonic_now_ns();
+    // The other thread reads nothing: resumes answered one by one fill the queue and the
+    // backlog of answers.
+    for request_id in 0..2 * (EVENT_QUEUE + VITAL_BACKLOG) as u64 {
+        if io.commands.enqueue(Command::Resume { request_id }).is_err() {
+            poll(&mut thread, &mut arm, &mut now, ms);
+        }
+    }
+    assert!(thread.counters().events_dropped > 0, "the queue is full");
+    // Stops and faults, many more than the slots kept for them.
+    for _ in 0..2 * VITAL_EVENT_SLOTS {
+        io.commands.enqueue(Command::Stop).unwrap();
+        poll(&mut thread, &mut arm, &mut now, ms);
+    }
+    arm.state.error_flags = shm_types::error_flags::COLLISION;
+    poll(&mut thread, &mut arm, &mut now, ms);
+    assert_eq!(thread.machine().mode(), ControllerMode::Fault);
+    let mut seen = drain(&mut io);
+    // What was held back follows at the next polls.
+    for _ in 0..2 * VITAL_EVENT_SLOTS {
+        poll(&mut thread, &mut arm, &mut now, ms);
+        seen.extend(drain(&mut io));
+    }
+    let stops = seen
+        .iter()
+        .filter(|e| matches!(e, Event::Stopped { .. }))
+        .count();
+    assert!(stops >= 1, "no stop answered among {} events", seen.len());
+    let faults: Vec<_> = seen
+        .iter()
+        .filter(|e| matches!(e, Event::Faulted { .. }))
+        .collect();
+    assert_eq!(faults.len(), 1, "among {} events", seen.len());
+    // The last of the stops is answered after every stop sent.
+    let last_stop = seen
+        .iter()
+        .rposition(|e| matches!(e, Event::Stopped { .. }));
+    let last_resume = seen
+        .iter()
+        .rposition(|e| matches!(e, Event::Resumed { .. }));
+    assert!(last_stop > last_resume, "{last_stop:?} {last_resume:?}");
+}
+
+/// A control thread on `queues` with the default configuration, and an arm at the ready pose.
+fn thread_at_ready(queues: &mut Queues) -> (ControlThread<'_>, IoEnds<'_>, SilentArm) {
+    let config = Config::defaults().unwrap();
+    let (rt, io) = queues.split();
+    let thread = ControlThread::new(ControlStateMachine::new(&config).unwrap(), rt);
+    let arm = SilentArm {
+        state: ArmState {
+            q: READY_Q,
+            control_command_success_rate: 1.0,
+            ..Default::default()
+        },
+        alive: true,
+    };
+    (thread, io, arm)
 }
 
 /// One poll, `after_ns` after the last on the host clock `now`.

@@ -4,9 +4,10 @@
 //!
 //! Rules: a motion is planned only from the configuration the controller holds at rest, so it
 //! starts exactly where the arm is; a request that arrives while a motion runs first stops it
-//! (jerk-bounded) and is planned from where the arm came to rest; a stop cancels every queued
-//! and in-flight plan (a plan that comes back from an older epoch is discarded) and is reported
-//! done only at rest; in a fault every motion request is refused until a recovery.
+//! (jerk-bounded) and is planned from where the arm came to rest; an operator's stop cancels every
+//! queued and in-flight plan (a plan that comes back from an older epoch is discarded) and every
+//! pending recovery, is reported done only at rest, and stays in force: every motion request is
+//! refused until a resume; in a fault every motion request is refused until a recovery.
 
 use crate::model::DOF;
 use crate::motion::GRASP_EPSILON_M;
@@ -55,6 +56,12 @@ pub struct Dispatcher {
     running: Option<u64>,
     /// A stop was sent and rest not yet reported.
     stopping: bool,
+    /// The operator's stop in force (until the control thread reports a resume).
+    stopped_by: Option<u64>,
+    /// Resumes waiting for the control thread, each with the stops sent before it.
+    pending_resumes: Vec<(u64, u64)>,
+    /// Stops sent to the control thread so far.
+    stops_sent: u64,
     /// Stops waiting for rest.
     pending_stops: Vec<u64>,
     /// Recoveries waiting for the arm.
@@ -76,6 +83,9 @@ pub struct Dispatcher {
     next_recovery_id: u64,
     /// Every load identified in the hand since start, for the report.
     loads: Vec<IdentifiedLoad>,
+    /// The motion this side answered when it latched a fault of its own (not answered again
+    /// when the control thread reports it aborted).
+    answered_by_io: Option<u64>,
 }
 
 /// A load identified in the hand after a grasp's lift.
@@ -102,6 +112,9 @@ fn refusal_detail(why: Refusal) -> String {
         }
         Refusal::Busy => "another motion is running; stop it first".to_owned(),
         Refusal::NoArm => "no arm state yet".to_owned(),
+        Refusal::Stopped => {
+            "an operator's stop is in force: resume first (igrasp arm resume)".to_owned()
+        }
         Refusal::StaleRecovery => {
             "a newer fault was raised after this recovery was asked: look at it and recover again"
                 .to_owned()
@@ -207,6 +220,11 @@ impl Dispatcher {
         &self.loads
     }
 
+    /// The operator's stop in force, if any (until a resume).
+    pub fn stopped_by(&self) -> Option<u64> {
+        self.stopped_by
+    }
+
     /// The configuration held at rest, if known.
     pub fn hold_q(&self) -> Option<[f64; DOF]> {
         self.hold_q
@@ -303,6 +321,12 @@ impl Dispatcher {
                 }));
                 return out;
             }
+            Ok(MotionKind::Resume) => {
+                self.remember(id, trail);
+                self.pending_resumes.push((id, self.stops_sent));
+                out.push(Output::Control(Command::Resume { request_id: id }));
+                return out;
+            }
             Ok(_) => {}
             Err(e) => {
                 out.push(status(
@@ -322,6 +346,14 @@ impl Dispatcher {
             out.push(self.fail(id, FailureReason::ControllerFault, &detail));
             return out;
         }
+        if let Some(stop) = self.stopped_by {
+            let detail = format!(
+                "stopped by stop {stop}: {}",
+                refusal_detail(Refusal::Stopped)
+            );
+            out.push(self.fail(id, FailureReason::Stopped, &detail));
+            return out;
+        }
         let Some(from_q) = self.hold_q else {
             out.push(self.fail(id, FailureReason::ControllerFault, "no arm state yet"));
             return out;
@@ -334,7 +366,7 @@ impl Dispatcher {
             if busy && !self.stopping {
                 self.preempting_for = Some(id);
                 self.stopping = true;
-                out.push(Output::Control(Command::Stop));
+                out.push(Output::Control(Command::Preempt));
             }
             return out;
         }
@@ -353,13 +385,15 @@ impl Dispatcher {
         let mut out = Vec::new();
         self.remember(id, trail);
         self.cancel_queued(
-            FailureReason::Preempted,
+            FailureReason::Stopped,
             &format!("cancelled by stop {id}"),
             &mut out,
         );
         self.preempting_for = None;
         self.pending_stops.push(id);
         self.stopping = true;
+        self.stopped_by = Some(id);
+        self.stops_sent += 1;
         out.push(Output::Control(Command::Stop));
         out
     }
@@ -387,7 +421,11 @@ impl Dispatcher {
     }
 
     fn plan_waiting(&mut self, out: &mut Vec<Output>) {
-        if self.running.is_some() || self.stopping || self.fault.is_some() {
+        if self.running.is_some()
+            || self.stopping
+            || self.fault.is_some()
+            || self.stopped_by.is_some()
+        {
             return;
         }
         let (Some(request), Some(from_q)) = (self.waiting.take(), self.hold_q) else {
@@ -453,6 +491,11 @@ impl Dispatcher {
             } => {
                 self.running = None;
                 self.hold_q = Some(at);
+                if self.answered_by_io == Some(request_id) {
+                    // Answered already, when this side latched its own fault.
+                    self.answered_by_io = None;
+                    return out;
+                }
                 let (state, reason, detail) = describe(&outcome);
                 let trail = self.take_trail(request_id);
                 out.push(status(request_id, state, reason, &detail, trail));
@@ -471,11 +514,19 @@ impl Dispatcher {
             }
             Event::Preempted { request_id } => {
                 self.running = None;
-                let detail = match self.preempting_for.take() {
-                    Some(by) => format!("superseded by request {by}"),
-                    None => "stopped".to_owned(),
+                if self.answered_by_io == Some(request_id) {
+                    self.answered_by_io = None;
+                    return out;
+                }
+                let (reason, detail) = match (self.preempting_for.take(), self.stopped_by) {
+                    (_, Some(stop)) => (FailureReason::Stopped, format!("stopped by stop {stop}")),
+                    (Some(by), None) => (
+                        FailureReason::Preempted,
+                        format!("superseded by request {by}"),
+                    ),
+                    (None, None) => (FailureReason::Preempted, "stopped".to_owned()),
                 };
-                out.push(self.fail(request_id, FailureReason::Preempted, &detail));
+                out.push(self.fail(request_id, reason, &detail));
             }
             Event::Stopped {
                 stop_s,
@@ -515,6 +566,29 @@ impl Dispatcher {
                     out.push(self.fail(id, FailureReason::ControllerFault, &detail));
                 }
             }
+            Event::Refused {
+                request_id,
+                why: Refusal::Stopped,
+            } if self.pending_recoveries.contains(&request_id) => {
+                // A recovery pending when the operator stopped: cancelled with it.
+                let detail = match self.stopped_by {
+                    Some(stop) => format!("cancelled by stop {stop}: recover again"),
+                    None => "cancelled by a stop: recover again".to_owned(),
+                };
+                for id in self.answered_recoveries(request_id) {
+                    out.push(self.fail(id, FailureReason::Stopped, &detail));
+                }
+            }
+            Event::Refused {
+                request_id,
+                why: why @ Refusal::InFault(_),
+            } if self.pending_recoveries.contains(&request_id) => {
+                // A new fault while it waited: it recovers nothing of what holds the arm now.
+                let detail = format!("a new fault while recovering: {}", refusal_detail(why));
+                for id in self.answered_recoveries(request_id) {
+                    out.push(self.fail(id, FailureReason::ControllerFault, &detail));
+                }
+            }
             Event::Refused { request_id, why } => match (why, self.starting.take(), self.hold_q) {
                 (Refusal::StartMismatch { .. }, Some((request, epoch)), Some(from_q))
                     if request.request_id == request_id
@@ -531,6 +605,7 @@ impl Dispatcher {
                 (other, _, _) => {
                     let reason = match other {
                         Refusal::InFault(_) => FailureReason::ControllerFault,
+                        Refusal::Stopped => FailureReason::Stopped,
                         _ => FailureReason::Rejected,
                     };
                     if other == Refusal::StaleRecovery {
@@ -539,12 +614,16 @@ impl Dispatcher {
                     out.push(self.fail(request_id, reason, &refusal_detail(other)));
                 }
             },
-            Event::Faulted { fault, aborted } => {
-                self.faults_seen += 1;
+            Event::Faulted {
+                fault,
+                aborted,
+                raised,
+            } => {
+                self.faults_seen = self.faults_seen.max(raised);
                 self.fault = Some(fault);
                 self.running = None;
                 let detail = format!("controller fault: {fault}");
-                if let Some(id) = aborted {
+                if let Some(id) = aborted.filter(|id| self.answered_by_io.take() != Some(*id)) {
                     out.push(self.fail(id, FailureReason::ControllerFault, &detail));
                 }
                 self.cancel_queued(FailureReason::ControllerFault, &detail, &mut out);
@@ -571,6 +650,36 @@ impl Dispatcher {
                     ));
                 }
             }
+            Event::Resumed { request_id, .. } => {
+                // Every resume asked up to this one is answered by it.
+                let k = self
+                    .pending_resumes
+                    .iter()
+                    .position(|&(r, _)| r == request_id)
+                    .map_or(0, |k| k + 1);
+                let answered: Vec<_> = self.pending_resumes.drain(..k).collect();
+                // A stop sent after the resume holds again (the control thread latched it after
+                // the resume); the held configuration is the stop's rest, known from Stopped.
+                let overtaken = answered.last().is_some_and(|&(_, s)| s != self.stops_sent);
+                let done = match (overtaken, self.stopped_by) {
+                    (true, Some(stop)) => format!("resumed, then stopped again by stop {stop}"),
+                    _ => {
+                        self.stopped_by = None;
+                        "resumed: motions are accepted again".to_owned()
+                    }
+                };
+                for (id, _) in answered {
+                    let trail = self.take_trail(id);
+                    out.push(status(
+                        id,
+                        MotionState::Done,
+                        FailureReason::None,
+                        &done,
+                        trail,
+                    ));
+                }
+                out.push(Output::PublishState);
+            }
             Event::ModeChanged { .. } => out.push(Output::PublishState),
             // Telling the arm of a load is the control thread's; here it is only recorded.
             Event::LoadIdentified {
@@ -588,6 +697,31 @@ impl Dispatcher {
             Event::LoadReleased { .. } => {}
         }
         out
+    }
+
+    /// A fault found on this side (the control thread stalled, a call to the robot past its
+    /// deadline): latched here at once, so every motion is refused and the running one is
+    /// answered even while the control thread cannot hear; handed to the control thread, which
+    /// latches it when it runs again. The fault shown is the first one latched.
+    pub fn on_io_fault(&mut self, fault: FaultRecord) -> Vec<Output> {
+        let mut out = Vec::new();
+        if self.fault.is_none() {
+            self.fault = Some(fault);
+            let detail = format!("controller fault: {fault}");
+            if let Some(id) = self.running.take() {
+                self.answered_by_io = Some(id);
+                out.push(self.fail(id, FailureReason::ControllerFault, &detail));
+            }
+            self.cancel_queued(FailureReason::ControllerFault, &detail, &mut out);
+            out.push(Output::PublishState);
+        }
+        out.push(Output::Control(Command::Fault(fault)));
+        out
+    }
+
+    /// The fault latched on this side, if any (the control thread's, once it has reported one).
+    pub fn fault(&self) -> Option<FaultRecord> {
+        self.fault
     }
 
     /// A snapshot of the control thread: the held configuration while holding at rest.
@@ -657,7 +791,7 @@ mod tests {
         });
         assert_eq!(
             statuses(&out),
-            [(1, Some(MotionState::Failed), Some(FailureReason::Preempted))]
+            [(1, Some(MotionState::Failed), Some(FailureReason::Stopped))]
         );
         assert!(matches!(out.last(), Some(Output::Control(Command::Stop))));
         // The plan comes back from the cancelled epoch: never started.
@@ -681,7 +815,7 @@ mod tests {
         d.on_event(&Event::Started { request_id: 1 });
         let out = d.on_request(&request(3, MotionKind::GoHome));
         assert!(
-            matches!(out.as_slice(), [Output::Control(Command::Stop)]),
+            matches!(out.as_slice(), [Output::Control(Command::Preempt)]),
             "{out:?}"
         );
         let out = d.on_event(&Event::Preempted { request_id: 1 });
@@ -728,12 +862,140 @@ mod tests {
         assert!(d.on_event(&Event::Stopping { rest }).is_empty());
     }
 
+    fn stop(d: &mut Dispatcher, request_id: u64) -> Vec<Output> {
+        d.on_stop(&StopRequest {
+            request_id,
+            ..Default::default()
+        })
+    }
+
+    #[test]
+    fn a_stop_stays_in_force_until_a_resume_and_drops_what_came_before_it() {
+        let mut d = holding();
+        d.on_request(&request(1, MotionKind::GoHome));
+        d.on_plan(d.epoch(), Ok(motion(1)));
+        d.on_event(&Event::Started { request_id: 1 });
+        // A request preempting the motion is waiting for the rest when the operator stops.
+        d.on_request(&request(2, MotionKind::PointAt));
+        let out = stop(&mut d, 3);
+        assert_eq!(
+            statuses(&out),
+            [(2, Some(MotionState::Failed), Some(FailureReason::Stopped))]
+        );
+        let out = d.on_event(&Event::Preempted { request_id: 1 });
+        assert_eq!(
+            statuses(&out),
+            [(1, Some(MotionState::Failed), Some(FailureReason::Stopped))]
+        );
+        // Sent while the stop brakes, and after it: refused by name, never planned.
+        let refused = (Some(MotionState::Failed), Some(FailureReason::Stopped));
+        let out = d.on_request(&request(4, MotionKind::PointAt));
+        assert_eq!(statuses(&out), [(4, refused.0, refused.1)]);
+        let Some(Output::Status(s)) = out.first() else {
+            panic!("{out:?}")
+        };
+        assert_eq!(
+            s.detail.as_str(),
+            "stopped by stop 3: an operator's stop is in force: resume first (igrasp arm resume)"
+        );
+        let out = d.on_event(&Event::Stopped {
+            stop_s: 0.2,
+            at: READY_Q,
+            settled: true,
+        });
+        assert_eq!(
+            statuses(&out),
+            [(3, Some(MotionState::Done), Some(FailureReason::None))]
+        );
+        assert!(
+            !out.iter().any(|o| matches!(o, Output::Plan { .. })),
+            "{out:?}"
+        );
+        let out = d.on_request(&request(5, MotionKind::GoHome));
+        assert_eq!(statuses(&out), [(5, refused.0, refused.1)]);
+        // A resume is the control thread's to answer; until then the stop holds.
+        let out = d.on_request(&request(6, MotionKind::Resume));
+        assert!(
+            matches!(
+                out.as_slice(),
+                [Output::Control(Command::Resume { request_id: 6 })]
+            ),
+            "{out:?}"
+        );
+        assert_eq!(d.stopped_by(), Some(3));
+        let out = d.on_event(&Event::Resumed {
+            request_id: 6,
+            at: READY_Q,
+        });
+        assert_eq!(
+            statuses(&out),
+            [(6, Some(MotionState::Done), Some(FailureReason::None))]
+        );
+        assert!(matches!(
+            d.on_request(&request(7, MotionKind::GoHome)).as_slice(),
+            [Output::Plan { .. }]
+        ));
+    }
+
+    #[test]
+    fn a_stop_sent_after_a_resume_holds_once_the_resume_is_answered() {
+        let mut d = holding();
+        stop(&mut d, 1);
+        d.on_event(&Event::Stopped {
+            stop_s: 0.0,
+            at: READY_Q,
+            settled: true,
+        });
+        d.on_request(&request(2, MotionKind::Resume));
+        // The operator stops again before the control thread answered the resume.
+        stop(&mut d, 3);
+        let out = d.on_event(&Event::Resumed {
+            request_id: 2,
+            at: READY_Q,
+        });
+        let Some(Output::Status(s)) = out.first() else {
+            panic!("{out:?}")
+        };
+        assert_eq!(s.detail.as_str(), "resumed, then stopped again by stop 3");
+        assert_eq!(d.stopped_by(), Some(3));
+        let refused = d.on_request(&request(4, MotionKind::GoHome));
+        assert_eq!(
+            statuses(&refused),
+            [(4, Some(MotionState::Failed), Some(FailureReason::Stopped))]
+        );
+    }
+
+    #[test]
+    fn a_recovery_cancelled_by_a_stop_is_answered_as_stopped() {
+        let mut d = holding();
+        d.on_event(&Event::Faulted {
+            fault: FaultRecord::plain(shm_types::FaultCode::ArmReflex),
+            aborted: None,
+            raised: 1,
+        });
+        d.on_request(&request(1, MotionKind::Recover));
+        stop(&mut d, 2);
+        let out = d.on_event(&Event::Refused {
+            request_id: 1,
+            why: Refusal::Stopped,
+        });
+        assert_eq!(
+            statuses(&out),
+            [(1, Some(MotionState::Failed), Some(FailureReason::Stopped))]
+        );
+        let Some(Output::Status(s)) = out.first() else {
+            panic!("{out:?}")
+        };
+        assert_eq!(s.detail.as_str(), "cancelled by stop 2: recover again");
+    }
+
     #[test]
     fn in_a_fault_motions_are_refused_and_every_recovery_is_answered() {
         let mut d = holding();
         d.on_event(&Event::Faulted {
             fault: FaultRecord::plain(shm_types::FaultCode::ArmLost),
             aborted: None,
+            raised: 1,
         });
         let out = d.on_request(&request(1, MotionKind::PointAt));
         assert_eq!(
@@ -764,6 +1026,7 @@ mod tests {
         d.on_event(&Event::Faulted {
             fault: FaultRecord::plain(shm_types::FaultCode::ArmReflex),
             aborted: None,
+            raised: 1,
         });
         d.on_request(&request(2, MotionKind::Recover));
         d.on_request(&request(3, MotionKind::Recover));

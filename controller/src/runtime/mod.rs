@@ -6,14 +6,18 @@
 mod arm_side;
 mod control_thread;
 mod dispatcher;
+pub mod event_handover;
+pub mod liveness;
 mod report;
 mod shm_link;
 
 pub use arm_side::ArmSide;
 pub use control_thread::{
     ArmLink, COMMAND_QUEUE, ControlCounters, ControlThread, EVENT_QUEUE, IoEnds, Queues,
-    RETIRED_QUEUE, RtEnds, SNAPSHOT_EVERY, SNAPSHOT_QUEUE,
+    RETIRED_QUEUE, RtEnds, SNAPSHOT_PERIOD_NS, SNAPSHOT_QUEUE,
 };
 pub use dispatcher::{Dispatcher, IdentifiedLoad, Output, TRAIL_CAPACITY, describe};
+pub use event_handover::{EventHandover, VITAL_BACKLOG, VITAL_EVENT_SLOTS};
+pub use liveness::{Alarm, CallSlot, Line, Liveness, Overdue, RobotCall, Verdict, Watchdog};
 pub use report::{controller_state, log_event};
 pub use shm_link::{ControlReport, ControlThreadError, ShmArm, run_control_thread};

@@ -2,15 +2,26 @@
 //! snapshot.
 
 use crate::model::ArmChain;
-use crate::state_machine::{Event, Snapshot};
-use shm_types::{ControllerState, FaultCode, Text, monotonic_now_ns};
+use crate::state_machine::{Event, FaultRecord, Snapshot};
+use shm_types::{ControllerMode, ControllerState, FaultCode, Text, monotonic_now_ns};
 
-/// The wire form of `snapshot`, with the TCP from `chain`'s forward kinematics.
-pub fn controller_state(snapshot: &Snapshot, chain: &ArmChain) -> ControllerState {
+/// The wire form of `snapshot`, with the TCP from `chain`'s forward kinematics; a fault the io
+/// side latched (`io_fault`) that the snapshot does not show yet is shown (its control thread
+/// may not be heard at all).
+pub fn controller_state(
+    snapshot: &Snapshot,
+    chain: &ArmChain,
+    io_fault: Option<FaultRecord>,
+) -> ControllerState {
     let tcp = chain.forward(&snapshot.q).tcp.translation.vector;
-    let fault = snapshot.fault;
+    let fault = snapshot.fault.or(io_fault);
+    let mode = match (snapshot.fault, fault) {
+        (None, Some(_)) => ControllerMode::Fault,
+        _ => snapshot.mode,
+    };
     ControllerState {
         stamp_ns: monotonic_now_ns(),
+        control_stamp_ns: snapshot.taken_ns,
         arm_seq: snapshot.arm_seq,
         request_id: snapshot.request_id,
         q_rad: snapshot.q,
@@ -21,10 +32,11 @@ pub fn controller_state(snapshot: &Snapshot, chain: &ArmChain) -> ControllerStat
         lost_states: snapshot.lost_states,
         rejected_states: snapshot.rejected_states,
         arm_error_flags: snapshot.arm_flags,
-        mode: snapshot.mode as u8,
+        mode: mode as u8,
         fault: fault.map_or(FaultCode::None, |f| f.code) as u8,
         fault_joint: fault.map_or(0, |f| f.joint),
         grasped: u8::from(snapshot.grasped),
+        stopped: u8::from(snapshot.stopped),
         detail: Text::new(&fault.map_or_else(String::new, |f| f.to_string())),
         ..Default::default()
     }
@@ -33,7 +45,7 @@ pub fn controller_state(snapshot: &Snapshot, chain: &ArmChain) -> ControllerStat
 /// Logs what the control thread did (on the non-real-time thread).
 pub fn log_event(event: &Event) {
     match event {
-        Event::Faulted { fault, aborted } => {
+        Event::Faulted { fault, aborted, .. } => {
             tracing::error!(aborted = ?aborted, code = fault.code.name(), "fault: {fault}")
         }
         Event::ModeChanged { mode } => tracing::info!(mode = mode.name(), "mode"),
@@ -47,6 +59,7 @@ pub fn log_event(event: &Event) {
             expected_m,
         } => tracing::warn!(request = request_id, width_m, expected_m, "grasp missed"),
         Event::Recovered { request_id, .. } => tracing::info!(request = request_id, "recovered"),
+        Event::Resumed { request_id, .. } => tracing::info!(request = request_id, "resumed"),
         Event::LoadIdentified {
             request_id,
             mass_kg,

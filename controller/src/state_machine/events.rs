@@ -4,6 +4,7 @@
 
 use crate::model::DOF;
 use crate::motion::Task;
+use crate::robot_call::RobotCall;
 use shm_types::{ControllerMode, FaultCode, GripperAction, LatencyTrail, Rejection};
 
 /// A planned motion ready to run.
@@ -22,9 +23,22 @@ pub struct Motion {
 pub enum Command {
     /// Run `motion`; accepted only while holding at the configuration it starts from.
     Start(Motion),
-    /// Stop: cancel the running motion and decelerate to rest. (Which requests asked for it is
+    /// An operator's stop: cancel the running motion, the motion queued behind a preemption
+    /// and a pending recovery, decelerate to rest and stay there: every [`Command::Start`] is
+    /// refused ([`Refusal::Stopped`]) until [`Command::Resume`]. (Which requests asked for it is
     /// the non-real-time side's bookkeeping: every stop pending at [`Event::Stopped`] is done.)
     Stop,
+    /// Make way for the next request: cancel the running motion and decelerate to rest, where a
+    /// motion planned from that rest may be started at once. Latches nothing.
+    Preempt,
+    /// Leave an operator's stop: motions are accepted again. Answered by [`Event::Resumed`].
+    Resume {
+        /// The resume request.
+        request_id: u64,
+    },
+    /// A fault the other thread found (the control thread stalled, the robot not answering a
+    /// call): latched like any other, the arm left to the robot (it was not commanded).
+    Fault(FaultRecord),
     /// Leave a latched fault: the one counted `faults_seen`-th, as the asker knew it (a newer
     /// fault is not cleared by an older request).
     Recover {
@@ -53,6 +67,9 @@ pub struct FaultRecord {
     pub arm_flags: u32,
     /// The validation failure, for [`FaultCode::InvalidState`].
     pub rejection: Option<Rejection>,
+    /// The call to the robot or the hand that got no answer, for
+    /// [`FaultCode::RobotNotAnswering`].
+    pub call: Option<RobotCall>,
 }
 
 impl FaultRecord {
@@ -65,6 +82,7 @@ impl FaultRecord {
             limit: 0.0,
             arm_flags: 0,
             rejection: None,
+            call: None,
         }
     }
 }
@@ -119,6 +137,18 @@ impl core::fmt::Display for FaultRecord {
                 "the robot received {:.2} of the last 100 commands in time (minimum {}): the \
                  controller is starved (a real-time kernel and priority keep it on time)",
                 self.value, self.limit
+            ),
+            FaultCode::ControlThreadStalled => write!(
+                f,
+                "the control thread reported nothing for {:.1} ms (limit {} ms): it hangs; the \
+                 robot's connection was dropped",
+                self.value, self.limit
+            ),
+            FaultCode::RobotNotAnswering => write!(
+                f,
+                "robot_not_answering: {}: no answer within {:.0} ms; the connection was dropped",
+                self.call.map_or("a call", RobotCall::name),
+                self.limit
             ),
         }
     }
@@ -188,6 +218,9 @@ pub enum Refusal {
     NoArm,
     /// A recovery asked before the latest fault was raised.
     StaleRecovery,
+    /// An operator's stop is in force (a motion waits for a resume), or cancelled this
+    /// recovery.
+    Stopped,
     /// The arm cannot carry out the recovery now (its user stop is pressed, say): the fault
     /// stays latched until a recovery asked for once it can.
     RecoveryImpossible {
@@ -294,6 +327,8 @@ pub enum Event {
         fault: FaultRecord,
         /// The motion cut short, if any.
         aborted: Option<u64>,
+        /// Faults raised since start, this one included (what a recovery must have seen).
+        raised: u64,
     },
     /// Ask the arm to clear its latched reflex.
     RecoverArm {
@@ -305,6 +340,13 @@ pub enum Event {
         /// The recovery request.
         request_id: u64,
         /// The configuration held now, rad (the measured one after a fault).
+        at: [f64; DOF],
+    },
+    /// An operator's stop no longer holds (or none did): motions are accepted again from `at`.
+    Resumed {
+        /// The resume request.
+        request_id: u64,
+        /// The configuration held now, rad.
         at: [f64; DOF],
     },
     /// The mode changed.
@@ -324,6 +366,11 @@ pub struct Snapshot {
     pub mode: ControllerMode,
     /// The latched fault, if any.
     pub fault: Option<FaultRecord>,
+    /// Whether an operator's stop is in force (until a resume; also under a fault).
+    pub stopped: bool,
+    /// When the control thread took this snapshot, CLOCK_MONOTONIC ns (0 from the state
+    /// machine itself: the control thread stamps it).
+    pub taken_ns: u64,
     /// The running or stopping request, 0 when none.
     pub request_id: u64,
     /// Newest arm state's sequence number.
@@ -344,4 +391,26 @@ pub struct Snapshot {
     pub lost_states: u64,
     /// States rejected by validation (filled in by the control thread, which owns the gate).
     pub rejected_states: u64,
+}
+
+impl Snapshot {
+    /// What is shown of a control thread never heard from: idle, no arm, taken at time 0.
+    pub fn unheard() -> Self {
+        Self {
+            mode: ControllerMode::Idle,
+            fault: None,
+            stopped: false,
+            taken_ns: 0,
+            request_id: 0,
+            arm_seq: 0,
+            q: [0.0; DOF],
+            q_desired: [0.0; DOF],
+            at_rest: true,
+            gripper_width_m: 0.0,
+            grasped: false,
+            arm_flags: 0,
+            lost_states: 0,
+            rejected_states: 0,
+        }
+    }
 }

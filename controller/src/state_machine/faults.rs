@@ -5,6 +5,7 @@ use super::events::{Event, Events, FaultRecord, Refusal};
 use super::{ControlStateMachine, Setpoint, gripper_stop, largest};
 use crate::model::DOF;
 use crate::motion::StopProfile;
+use crate::robot_call::RobotCall;
 use igrasp_config::hardware::COMMAND_SUCCESS_WINDOW;
 use shm_types::{ArmState, ControllerMode, FaultCode, Rejection};
 
@@ -44,22 +45,27 @@ impl ControlStateMachine {
         };
         self.law.reset();
         self.observer.reset();
+        // Commands that do not reach the arm cannot brake it: the robot's own stop does.
+        let uncommanded = match fault.code {
+            FaultCode::ArmLost | FaultCode::CommandLoss | FaultCode::ControlThreadStalled => true,
+            // A hand that does not answer leaves the arm's link healthy: it brakes.
+            FaultCode::RobotNotAnswering => !fault.call.is_some_and(RobotCall::to_hand),
+            _ => false,
+        };
         self.setpoint = match state {
-            Some(s)
-                if s.error_flags == 0
-                    && !matches!(fault.code, FaultCode::ArmLost | FaultCode::CommandLoss) =>
-            {
+            Some(s) if s.error_flags == 0 && !uncommanded => {
                 // Brake from where the arm is and how it moves; an implausible state (the stop
                 // would exceed the limits) is held where it is instead.
                 let stop = &self.limits.stop;
                 let a0: [f64; DOF] =
                     core::array::from_fn(|i| self.measured_ddq[i].clamp(-stop.ddq[i], stop.ddq[i]));
                 let profile = StopProfile::plan(&s.q, &s.dq, &a0, stop);
-                Some(if profile.within_limits() {
-                    Setpoint::Stop { profile, t_s: 0.0 }
+                if profile.within_limits() {
+                    Some(Setpoint::Stop { profile, t_s: 0.0 })
                 } else {
-                    Setpoint::Hold(s.q)
-                })
+                    self.hold_compliant_after_contact();
+                    Some(Setpoint::Hold(s.q))
+                }
             }
             _ => None,
         };
@@ -68,9 +74,16 @@ impl ControlStateMachine {
             // keeps holding it (a Franka Hand's stop would release the grasp).
             let _ = events.push(gripper_stop(request_id));
         }
-        let _ = events.push(Event::Faulted { fault, aborted });
-        if state.is_none() {
-            // The arm cannot be heard: whether it is at rest is unknown.
+        let raised = self.faults_raised;
+        let _ = events.push(Event::Faulted {
+            fault,
+            aborted,
+            raised,
+        });
+        let cut = uncommanded && fault.code != FaultCode::CommandLoss;
+        if state.is_none() || cut {
+            // The arm cannot be heard (or its connection was cut): whether it is at rest is
+            // unknown.
             self.end_stop(self.desired.q, false, events);
         }
         self.set_mode(ControllerMode::Fault, events);
@@ -171,6 +184,7 @@ impl ControlStateMachine {
         self.fault = None;
         self.commanded_in_a_row = 0;
         self.law.reset();
+        self.law.set_compliance(1.0);
         self.observer.reset();
         // The arm may have restarted: this state is the new baseline.
         self.continuity.reset();
@@ -180,6 +194,6 @@ impl ControlStateMachine {
             request_id,
             at: state.q,
         });
-        self.set_mode(ControllerMode::Holding, events);
+        self.set_mode(self.held_mode(), events);
     }
 }

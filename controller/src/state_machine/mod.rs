@@ -6,11 +6,18 @@
 //!
 //! ```text
 //!   Idle ──first state──▶ Holding ──Start──▶ Moving ──done──▶ Holding
-//!                            ▲                 │ Stop
-//!                            │                 ▼
-//!                            └────at rest──── Stopping
-//!   any ──fault──▶ Fault (latched) ──Recover, arm healthy──▶ Holding
+//!                          ▲   ▲                 │ Preempt, Stop
+//!                          │   │                 ▼
+//!                          │   └──at rest──── Stopping ──at rest, after a Stop──▶ Stopped
+//!                          └──────────────────────────────Resume─────────────────────┘
+//!   any ──fault──▶ Fault (latched) ──Recover, arm healthy──▶ Holding (Stopped under a Stop)
 //! ```
+//!
+//! An operator's [`Command::Stop`] latches: the arm is brought to rest and held there, the
+//! motion queued behind a preemption and a pending recovery are cancelled, and every
+//! [`Command::Start`] is refused until [`Command::Resume`], also across a fault and its
+//! recovery. A [`Command::Preempt`] (the dispatcher making way for the next request) latches
+//! nothing.
 //!
 //! Faults: an arm error flag; the state sequence or clock going backwards (arm restarted) or
 //! jumping by more than tolerated; no state for the configured time-out; an invalid state; a
@@ -38,12 +45,16 @@ pub use held_load::{
     HeldLoad, LOAD_TAKE_TIMEOUT_S, LoadChange, LoadEstimate, MAX_LOAD_KG, MAX_RESIDUAL_NM,
     MAX_WEIGHING_VELOCITY_RAD_PER_S, MIN_LOAD_KG, Weighing, identify,
 };
-pub use running::{OPEN_TIMEOUT_S, SETTLE_TIMEOUT_S, SETTLE_TOLERANCE_RAD, TARE_ATTEMPTS};
+pub use running::{
+    FINGER_MOTION_M, FINGERS_STILL_S, OPEN_TIMEOUT_S, SETTLE_TIMEOUT_S, SETTLE_TOLERANCE_RAD,
+    TARE_ATTEMPTS,
+};
 
-/// While the fingers close on an object (and the grasp is checked) the external-torque
-/// thresholds of the shoulder and elbow joints (1 to 4) are this many times the configured
-/// ones, at most [`GRASP_CONTACT_TORQUE_CAP`] of the joint's torque limit: the hand pushes the
-/// object and feels the reaction. A TCP a few millimetres off a can's axis turns part of the
+/// While the fingers close on an object, seen moving, the external-torque thresholds of the
+/// shoulder and elbow joints (1 to 4) are this many times the configured ones, at most
+/// [`GRASP_CONTACT_TORQUE_CAP`] of the joint's torque limit: the hand pushes the object and
+/// feels the reaction. They are the configured ones again once the fingers have stopped
+/// ([`running::FINGERS_STILL_S`]), and while the grasp is checked. A TCP a few millimetres off a can's axis turns part of the
 /// grasp force into a push on the hand (38 Nm were seen at joint 2 on the rapier arm with no
 /// other contact). The fake arm's own collision reflex likewise leaves fingers closing on an
 /// object out. The wrist joints (5 to 7, rated 12 Nm) keep their thresholds, and outside this
@@ -90,6 +101,8 @@ pub struct MachineLimits {
     pub min_command_success_rate: f64,
     /// Limits of every stop (the robot's, unscaled).
     pub stop: JointLimits,
+    /// Fraction of the stiffness the arm is held with after a contact fault, in (0, 1].
+    pub contact_hold_fraction: f64,
 }
 
 impl MachineLimits {
@@ -112,6 +125,7 @@ impl MachineLimits {
             arm_lost_ns: u64::from(c.arm_lost_timeout_ms) * 1_000_000,
             min_command_success_rate: c.min_command_success_rate,
             stop: JointLimits::from_config(&config.robot, 1.0),
+            contact_hold_fraction: c.contact_hold_stiffness_fraction,
         }
     }
 }
@@ -144,6 +158,8 @@ pub struct ControlStateMachine {
     still_cycles: u32,
     /// A motion planned from where the running stop comes to rest, started when it gets there.
     queued: Option<Motion>,
+    /// An operator's stop is in force: motions are refused until a resume.
+    stop_latched: bool,
     /// Faults raised since start (a recovery names the count it saw).
     faults_raised: u64,
     /// Commands produced in a row (for consecutive states, none withheld, none computed outside
@@ -218,6 +234,7 @@ impl ControlStateMachine {
             stop_deadline_s: 0.0,
             still_cycles: 0,
             queued: None,
+            stop_latched: false,
             faults_raised: 0,
             commanded_in_a_row: 0,
             continuity: StateContinuity::new(),
@@ -273,6 +290,27 @@ impl ControlStateMachine {
         self.fault
     }
 
+    /// The fraction of the configured stiffness the arm is held with (below 1 in the
+    /// compliant hold after a contact fault).
+    pub fn stiffness_fraction(&self) -> f64 {
+        self.law.compliance()
+    }
+
+    /// Whether an operator's stop is in force (until [`Command::Resume`]).
+    pub fn stop_latched(&self) -> bool {
+        self.stop_latched
+    }
+
+    /// The mode of a healthy machine holding at rest: [`ControllerMode::Stopped`] while an
+    /// operator's stop is in force.
+    fn held_mode(&self) -> ControllerMode {
+        if self.stop_latched {
+            ControllerMode::Stopped
+        } else {
+            ControllerMode::Holding
+        }
+    }
+
     /// Whether the machine has something to command (a hold, a plan or a stop): false before
     /// the first state and once a fault has left the arm to its brakes.
     pub fn has_setpoint(&self) -> bool {
@@ -314,6 +352,8 @@ impl ControlStateMachine {
         Snapshot {
             mode: self.mode,
             fault: self.fault,
+            stopped: self.stop_latched,
+            taken_ns: 0,
             request_id: self.running().unwrap_or(0),
             arm_seq: last.seq,
             q: last.q,
@@ -360,7 +400,25 @@ impl ControlStateMachine {
         let mut events = Events::new();
         match command {
             Command::Start(motion) => self.start(motion, &mut events),
-            Command::Stop => self.stop(&mut events),
+            Command::Stop => {
+                self.stop_latched = true;
+                if let Some(request_id) = self.recovering.take() {
+                    // Nothing the operator asked before the stop runs after it.
+                    let why = Refusal::Stopped;
+                    let _ = events.push(Event::Refused { request_id, why });
+                }
+                self.stop(&mut events);
+            }
+            Command::Preempt => self.stop(&mut events),
+            Command::Fault(fault) => self.raise_found(fault, &mut events),
+            Command::Resume { request_id } => {
+                self.stop_latched = false;
+                if self.mode == ControllerMode::Stopped {
+                    self.set_mode(ControllerMode::Holding, &mut events);
+                }
+                let at = self.desired.q;
+                let _ = events.push(Event::Resumed { request_id, at });
+            }
             Command::Recover {
                 request_id,
                 faults_seen,
@@ -385,6 +443,22 @@ impl ControlStateMachine {
         events
     }
 
+    /// A fault found outside the control step (the control thread stalled, the robot not
+    /// answering a call): latched like any other; one found while a recovery is pending is the
+    /// one latched from then on, and that recovery is refused (what it was to recover from is
+    /// not what holds the arm now). Allocation-free.
+    pub fn raise_found(&mut self, fault: FaultRecord, events: &mut Events) {
+        if self.fault.is_some()
+            && let Some(request_id) = self.recovering.take()
+        {
+            let why = Refusal::InFault(fault.code);
+            let _ = events.push(Event::Refused { request_id, why });
+            self.fault = None;
+        }
+        let last = self.last;
+        self.raise(fault, last.as_ref(), events);
+    }
+
     /// Whether a recovery waits for a healthy state.
     pub fn recovery_pending(&self) -> bool {
         self.recovering.is_some()
@@ -405,6 +479,7 @@ impl ControlStateMachine {
         let request_id = motion.request_id;
         let refusal = match (&self.setpoint, self.fault) {
             (_, Some(f)) => Some(Refusal::InFault(f.code)),
+            _ if self.stop_latched => Some(Refusal::Stopped),
             (None, None) => Some(Refusal::NoArm),
             (Some(Setpoint::Plan(_)), None) => Some(Refusal::Busy),
             (Some(Setpoint::Stop { profile, .. }), None) => {
@@ -541,7 +616,7 @@ impl ControlStateMachine {
         if self.setpoint.is_none() && self.fault.is_none() {
             // The first state (or the first after a recovery): hold where the arm is.
             self.setpoint = Some(Setpoint::Hold(state.q));
-            self.set_mode(ControllerMode::Holding, events);
+            self.set_mode(self.held_mode(), events);
         }
         let dt_s = dt_ns as f64 * 1e-9;
         let desired = self.advance(dt_s, state, events);
@@ -633,6 +708,17 @@ impl ControlStateMachine {
         }
     }
 
+    /// Under a contact fault, once braked, the arm is held compliant: a person it touched can
+    /// push it away (see [`MachineLimits::contact_hold_fraction`]).
+    fn hold_compliant_after_contact(&mut self) {
+        if self
+            .fault
+            .is_some_and(|f| f.code == FaultCode::ExternalTorque)
+        {
+            self.law.set_compliance(self.limits.contact_hold_fraction);
+        }
+    }
+
     /// The desired state after `dt_s` more robot time; `None` when not commanding.
     fn advance(&mut self, dt_s: f64, state: &ArmState, events: &mut Events) -> Option<JointSample> {
         let sample = match self.setpoint.as_mut()? {
@@ -682,8 +768,9 @@ impl ControlStateMachine {
                         }
                         _ => {
                             self.setpoint = Some(Setpoint::Hold(at));
+                            self.hold_compliant_after_contact();
                             if self.fault.is_none() {
-                                self.set_mode(ControllerMode::Holding, events);
+                                self.set_mode(self.held_mode(), events);
                             }
                         }
                     }

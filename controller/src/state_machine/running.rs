@@ -33,6 +33,11 @@ pub const OPEN_TIMEOUT_S: f64 = 3.0;
 /// Weighings of the empty hand before a grasp gives up on the arm coming to rest.
 pub const TARE_ATTEMPTS: u32 = 3;
 
+/// The fingers count as moving while their measured width changed by more than this, m, ...
+pub const FINGER_MOTION_M: f64 = 2e-4;
+/// ... within this much robot time, s (a Franka Hand reports its width at about 60 Hz).
+pub const FINGERS_STILL_S: f64 = 0.05;
+
 /// What follows the end of a weighing.
 enum WeighEnd {
     /// The next segment.
@@ -69,6 +74,10 @@ pub(crate) struct Running {
     tare_attempts: u32,
     /// How long the plan has waited for the arm to take a new load, s.
     load_wait_s: f64,
+    /// The finger width last seen to change, m.
+    finger_width_m: f64,
+    /// Robot time since the fingers' width last changed, s.
+    fingers_still_s: f64,
 }
 
 /// What a running motion reads and changes beside the arm's state.
@@ -113,6 +122,8 @@ impl Running {
             tare_fastest_rad_per_s: 0.0,
             tare_attempts: 0,
             load_wait_s: 0.0,
+            finger_width_m: f64::NAN,
+            fingers_still_s: f64::INFINITY,
         }
     }
 
@@ -120,18 +131,30 @@ impl Running {
         self.motion.request_id
     }
 
-    /// Whether the fingers are closing on the object or the grasp is being checked: the hand
-    /// then pushes on the object and feels its reaction.
+    /// Whether the fingers are closing on the object, seen moving (their width changed within
+    /// [`FINGERS_STILL_S`]): the hand then pushes on the object and feels its reaction. Once
+    /// they stop, and while the grasp is checked, a push is a push.
     pub(crate) fn closing_on_object(&self) -> bool {
-        matches!(
+        let closing = matches!(
             self.motion.task.segments().get(self.segment),
-            Some(
-                Segment::Gripper {
-                    command: GripperMove::Grasp { .. },
-                    ..
-                } | Segment::CheckGrasp { .. }
-            )
-        )
+            Some(Segment::Gripper {
+                command: GripperMove::Grasp { .. },
+                ..
+            })
+        );
+        closing && self.fingers_still_s < FINGERS_STILL_S
+    }
+
+    /// Follows the measured finger width over `dt_s` of robot time.
+    fn watch_fingers(&mut self, dt_s: f64, width_m: f64) {
+        if (width_m - self.finger_width_m).abs() > FINGER_MOTION_M {
+            self.finger_width_m = width_m;
+            self.fingers_still_s = 0.0;
+        } else if self.finger_width_m.is_nan() {
+            self.finger_width_m = width_m;
+        } else {
+            self.fingers_still_s += dt_s;
+        }
     }
 
     /// Whether the fingers are still opening or closing for this motion: a stop then stops them
@@ -150,6 +173,7 @@ impl Running {
         mut cx: Context<'_>,
         events: &mut Events,
     ) -> (JointSample, Option<Outcome>) {
+        self.watch_fingers(dt_s, arm.gripper_width_m);
         let mut remaining = dt_s;
         loop {
             let Some(segment) = self.motion.task.segments().get(self.segment) else {

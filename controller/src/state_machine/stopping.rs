@@ -50,6 +50,9 @@ impl ControlStateMachine {
             }
             Some(hold @ Setpoint::Hold(_)) => {
                 self.setpoint = Some(hold);
+                if self.fault.is_none() {
+                    self.set_mode(self.held_mode(), events);
+                }
                 let at = self.desired.q;
                 let _ = events.push(Event::Stopped {
                     stop_s: 0.0,

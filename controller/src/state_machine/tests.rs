@@ -2,7 +2,8 @@
 
 use super::*;
 use crate::model::READY_Q;
-use crate::motion::{CartesianLimits, GRIPPER_TIME_S, JointLimits, TaskPlanner, pointing_down};
+use crate::motion::{CartesianLimits, JointLimits, TaskPlanner, pointing_down};
+use igrasp_config::hardware::GRIPPER_SPEED_M_PER_S;
 use proptest::prelude::*;
 use shm_types::{GripperAction, Rejection, error_flags};
 
@@ -266,18 +267,39 @@ fn stop_decelerates_to_rest_reports_it_and_a_new_plan_starts_from_there() {
     assert_eq!(
         events[0],
         Event::ModeChanged {
-            mode: ControllerMode::Holding
+            mode: ControllerMode::Stopped
         }
     );
     assert!(stop_s > 0.0 && stop_s < 1.0, "{stop_s}");
-    assert_eq!(m.mode(), ControllerMode::Holding);
+    assert_eq!(m.mode(), ControllerMode::Stopped);
     let rest = m.desired().q;
     assert_eq!(at, rest);
     assert!(m.desired().dq.iter().all(|v| *v == 0.0));
     // The stop travelled forward along the motion, not back.
     assert!(rest[0] > moving.q[0]);
+    // The stop stays in force: a plan from the rest is refused until a resume.
     let events = m.apply(Command::Start(move_to(5, &rest, &READY_Q)));
-    assert_eq!(events[0], Event::Started { request_id: 5 });
+    assert_eq!(
+        events.as_slice(),
+        [Event::Refused {
+            request_id: 5,
+            why: Refusal::Stopped
+        }]
+    );
+    assert_eq!(
+        m.apply(Command::Resume { request_id: 6 }).as_slice(),
+        [
+            Event::ModeChanged {
+                mode: ControllerMode::Holding
+            },
+            Event::Resumed {
+                request_id: 6,
+                at: rest
+            }
+        ]
+    );
+    let events = m.apply(Command::Start(move_to(7, &rest, &READY_Q)));
+    assert_eq!(events[0], Event::Started { request_id: 7 });
 }
 
 #[test]
@@ -285,13 +307,18 @@ fn stop_while_holding_is_done_at_once() {
     let (mut m, _) = holding_at_ready();
     assert_eq!(
         m.apply(Command::Stop).as_slice(),
-        [Event::Stopped {
-            stop_s: 0.0,
-            at: READY_Q,
-            settled: true
-        }]
+        [
+            Event::ModeChanged {
+                mode: ControllerMode::Stopped
+            },
+            Event::Stopped {
+                stop_s: 0.0,
+                at: READY_Q,
+                settled: true
+            }
+        ]
     );
-    assert_eq!(m.mode(), ControllerMode::Holding);
+    assert_eq!(m.mode(), ControllerMode::Stopped);
 }
 
 #[test]
@@ -306,7 +333,7 @@ fn an_arm_reflex_latches_stops_commanding_and_only_recovery_clears_it() {
     assert!(matches!(
         events.as_slice(),
         [
-            Event::Faulted { fault, aborted: Some(6) },
+            Event::Faulted { fault, aborted: Some(6), raised: 1 },
             Event::ModeChanged { mode: ControllerMode::Fault }
         ] if fault.code == FaultCode::ArmReflex && fault.arm_flags == error_flags::COLLISION
     ));
@@ -368,7 +395,7 @@ fn too_few_commands_received_is_a_fault_once_the_robot_window_holds_only_ours() 
     assert!(matches!(
         events.as_slice(),
         [
-            Event::Faulted { fault, aborted: None },
+            Event::Faulted { fault, aborted: None, .. },
             Event::ModeChanged { mode: ControllerMode::Fault }
         ] if fault.code == FaultCode::CommandLoss && fault.value == 0.59 && fault.limit == 0.6
     ));
@@ -668,15 +695,26 @@ fn a_grasp_that_closes_on_nothing_retreats_and_is_reported_missed() {
     )));
 }
 
-/// Runs a grasp whose fingers close on the object (0.049 m, grasped) while `push_nm` more than
-/// the motion explains is measured on joint `joint` (0-based) for the first 300 cycles of the
-/// closing; returns every event until the motion finishes or faults.
-fn grasp_pushed_while_closing(joint: usize, push_nm: f64) -> Vec<Event> {
+/// When a test pushes on the hand during a grasp.
+#[derive(Debug, Clone, Copy)]
+enum Push {
+    /// While the fingers close, moving at the hand's 0.1 m/s.
+    WhileClosing,
+    /// 300 cycles from 100 cycles after the fingers stopped on the object.
+    OnceStopped,
+}
+
+/// Runs a grasp whose fingers close at the hand's speed on the object (0.049 m, grasped) while
+/// `push_nm` more than the motion explains is measured on joint `joint` (0-based) when `push`
+/// says; returns every event until the motion finishes or faults.
+fn grasp_pushed(joint: usize, push_nm: f64, push: Push) -> Vec<Event> {
     let (mut m, mut arm) = holding_at_ready();
     arm.state.gripper_width_m = 0.0;
     m.apply(Command::Start(grasp_motion(13)));
     let mut state = arm.state;
-    let mut closing_for: Option<u32> = None;
+    // Cycles since the fingers began closing, and since they stopped.
+    let (mut closing_for, mut stopped_for): (Option<u32>, Option<u32>) = (None, None);
+    let step_m = GRIPPER_SPEED_M_PER_S * 1e-3;
     let mut all = Vec::new();
     for _ in 0..30_000 {
         let (command, events) = m.process(&state);
@@ -685,13 +723,10 @@ fn grasp_pushed_while_closing(joint: usize, push_nm: f64) -> Vec<Event> {
                 action, width_m, ..
             } = e
             {
-                (arm.state.gripper_width_m, arm.state.grasped) = match action {
-                    GripperAction::Grasp => {
-                        closing_for = Some(0);
-                        (0.049, 1)
-                    }
-                    _ => (*width_m, 0),
-                };
+                match action {
+                    GripperAction::Grasp => closing_for = Some(0),
+                    _ => (arm.state.gripper_width_m, arm.state.grasped) = (*width_m, 0),
+                }
             }
         }
         let over = events
@@ -701,12 +736,26 @@ fn grasp_pushed_while_closing(joint: usize, push_nm: f64) -> Vec<Event> {
         if over {
             return all;
         }
-        state = arm.follow(&m, command.as_ref());
         if let Some(k) = closing_for.as_mut() {
             *k += 1;
-            if *k <= 300 {
-                state.tau_measured[joint] += push_nm;
+            let w = &mut arm.state.gripper_width_m;
+            if *w > 0.049 {
+                *w = (*w - step_m).max(0.049);
+            } else if stopped_for.is_none() {
+                arm.state.grasped = 1;
+                stopped_for = Some(0);
             }
+        }
+        if let Some(k) = stopped_for.as_mut() {
+            *k += 1;
+        }
+        state = arm.follow(&m, command.as_ref());
+        let pushing = match push {
+            Push::WhileClosing => closing_for.is_some() && stopped_for.is_none(),
+            Push::OnceStopped => stopped_for.is_some_and(|k| (100..400).contains(&k)),
+        };
+        if pushing {
+            state.tau_measured[joint] += push_nm;
         }
     }
     panic!("the grasp did not end in 30 s");
@@ -714,10 +763,9 @@ fn grasp_pushed_while_closing(joint: usize, push_nm: f64) -> Vec<Event> {
 
 #[test]
 fn while_the_fingers_close_the_shoulder_bears_the_squeeze_but_not_a_collision() {
-    const { assert!(GRIPPER_TIME_S > 0.3, "the push stays inside the closing") };
     // 30 Nm at joint 2: a collision at any other time (20 Nm), the reaction of an off-centre
     // squeeze while the fingers close (2.5 x 20 = 50 Nm).
-    let squeezed = grasp_pushed_while_closing(1, 30.0);
+    let squeezed = grasp_pushed(1, 30.0, Push::WhileClosing);
     assert!(faults(&squeezed).is_empty(), "{:?}", faults(&squeezed));
     assert!(squeezed.iter().any(|e| matches!(
         e,
@@ -727,11 +775,61 @@ fn while_the_fingers_close_the_shoulder_bears_the_squeeze_but_not_a_collision() 
         }
     )));
     // 60 Nm at joint 2 is beyond even the closing threshold.
-    let hit = grasp_pushed_while_closing(1, 60.0);
+    let hit = grasp_pushed(1, 60.0, Push::WhileClosing);
     assert_eq!(faults(&hit), [FaultCode::ExternalTorque]);
     // The wrist keeps its own threshold (14 Nm at joint 6) while the fingers close.
-    let wrist = grasp_pushed_while_closing(5, 20.0);
+    let wrist = grasp_pushed(5, 20.0, Push::WhileClosing);
     assert_eq!(faults(&wrist), [FaultCode::ExternalTorque]);
+}
+
+#[test]
+fn once_the_fingers_have_stopped_the_configured_thresholds_hold_again() {
+    // The same 30 Nm at joint 2 with the fingers still on the object: a push on the arm.
+    let pushed = grasp_pushed(1, 30.0, Push::OnceStopped);
+    assert_eq!(faults(&pushed), [FaultCode::ExternalTorque]);
+    // Within the configured 20 Nm it is nothing.
+    let light = grasp_pushed(1, 15.0, Push::OnceStopped);
+    assert!(faults(&light).is_empty(), "{:?}", faults(&light));
+}
+
+#[test]
+fn after_a_contact_fault_the_braked_arm_is_held_compliant_until_recovered() {
+    let (mut m, mut arm) = holding_at_ready();
+    m.apply(Command::Start(move_to(1, &READY_Q, &goal_from_ready())));
+    run(&mut m, &mut arm, 300);
+    // A push on the moving arm: a collision.
+    arm.holding = true;
+    arm.push_nm[0] = 30.0;
+    let mut cycles = 0;
+    while m.fault().is_none() && cycles < 200 {
+        run(&mut m, &mut arm, 1);
+        cycles += 1;
+    }
+    assert_eq!(m.fault().map(|f| f.code), Some(FaultCode::ExternalTorque));
+    let braking = m.desired().dq.iter().any(|v| *v != 0.0);
+    assert!(braking, "brakes from the motion");
+    assert_eq!(m.stiffness_fraction(), 1.0, "braking at full stiffness");
+    arm.push_nm[0] = 0.0;
+    run(&mut m, &mut arm, 2000);
+    assert!(m.desired().dq.iter().all(|v| *v == 0.0), "braked to rest");
+    let fraction = config().controller.contact_hold_stiffness_fraction;
+    assert_eq!(m.stiffness_fraction(), fraction);
+    m.apply(Command::Recover {
+        request_id: 2,
+        faults_seen: 1,
+        asked_ns: 0,
+    });
+    run(&mut m, &mut arm, 3);
+    assert_eq!(m.mode(), ControllerMode::Holding);
+    assert_eq!(m.stiffness_fraction(), 1.0, "a recovery restores the gains");
+    // Other faults keep the full stiffness.
+    let (mut m, mut arm) = holding_at_ready();
+    m.on_invalid_state(Rejection::NonFinite {
+        field: "arm.q",
+        index: 0,
+    });
+    run(&mut m, &mut arm, 2000);
+    assert_eq!(m.stiffness_fraction(), 1.0);
 }
 
 #[test]
@@ -1004,7 +1102,7 @@ fn a_motion_planned_from_the_rest_of_a_preemption_starts_there_without_a_pause()
     let (mut m, mut arm) = holding_at_ready();
     m.apply(Command::Start(move_to(1, &READY_Q, &goal_from_ready())));
     run(&mut m, &mut arm, 400);
-    let events = m.apply(Command::Stop);
+    let events = m.apply(Command::Preempt);
     let Some(rest) = events.iter().find_map(|e| match e {
         Event::Stopping { rest } => Some(*rest),
         _ => None,
@@ -1052,7 +1150,7 @@ fn a_stop_drops_a_motion_queued_behind_a_preemption() {
     let (mut m, mut arm) = holding_at_ready();
     m.apply(Command::Start(move_to(1, &READY_Q, &goal_from_ready())));
     run(&mut m, &mut arm, 400);
-    let rest = match m.apply(Command::Stop).first() {
+    let rest = match m.apply(Command::Preempt).first() {
         Some(Event::Stopping { rest }) => *rest,
         other => panic!("{other:?}"),
     };
@@ -1062,9 +1160,78 @@ fn a_stop_drops_a_motion_queued_behind_a_preemption() {
         events.contains(&Event::Preempted { request_id: 2 }),
         "{events:?}"
     );
+    // Planned from that rest, it would start there: the stop refuses it too.
+    let refused = m.apply(Command::Start(move_to(3, &rest, &READY_Q)));
+    assert_eq!(
+        refused.as_slice(),
+        [Event::Refused {
+            request_id: 3,
+            why: Refusal::Stopped
+        }]
+    );
     let events = run(&mut m, &mut arm, 2000);
-    assert!(!events.contains(&Event::Started { request_id: 2 }));
+    assert!(!events.iter().any(|e| matches!(e, Event::Started { .. })));
+    assert_eq!(m.mode(), ControllerMode::Stopped);
+    assert_eq!(m.desired().q, rest, "held where the stop came to rest");
+}
+
+#[test]
+fn a_stop_cancels_a_pending_recovery_and_holds_across_a_later_one() {
+    let (mut m, mut arm) = holding_at_ready();
+    m.apply(Command::Start(move_to(1, &READY_Q, &goal_from_ready())));
+    run(&mut m, &mut arm, 400);
+    m.on_invalid_state(Rejection::NonFinite {
+        field: "arm.q",
+        index: 0,
+    });
+    let asked = m.apply(Command::Recover {
+        request_id: 2,
+        faults_seen: 1,
+        asked_ns: 0,
+    });
+    assert_eq!(asked.as_slice(), [Event::RecoverArm { request_id: 2 }]);
+    let events = m.apply(Command::Stop);
+    assert_eq!(
+        events[0],
+        Event::Refused {
+            request_id: 2,
+            why: Refusal::Stopped
+        }
+    );
+    assert!(!m.recovery_pending());
+    // The fault brake ends and the arm is healthy: nothing recovers by itself.
+    let events = run(&mut m, &mut arm, 2000);
+    assert!(
+        !events.iter().any(|e| matches!(e, Event::Recovered { .. })),
+        "{events:?}"
+    );
+    assert_eq!(m.mode(), ControllerMode::Fault);
+    // A recovery asked after the stop clears the fault; the stop still holds.
+    m.apply(Command::Recover {
+        request_id: 3,
+        faults_seen: 1,
+        asked_ns: 0,
+    });
+    let events = run(&mut m, &mut arm, 3);
+    assert!(
+        events
+            .iter()
+            .any(|e| matches!(e, Event::Recovered { request_id: 3, .. }))
+    );
+    assert_eq!(m.mode(), ControllerMode::Stopped);
+    let at = m.desired().q;
+    let refused = m.apply(Command::Start(move_to(4, &at, &READY_Q)));
+    assert_eq!(
+        refused.as_slice(),
+        [Event::Refused {
+            request_id: 4,
+            why: Refusal::Stopped
+        }]
+    );
+    m.apply(Command::Resume { request_id: 5 });
     assert_eq!(m.mode(), ControllerMode::Holding);
+    let events = m.apply(Command::Start(move_to(6, &at, &READY_Q)));
+    assert_eq!(events.as_slice()[0], Event::Started { request_id: 6 });
 }
 
 #[test]
@@ -1072,7 +1239,7 @@ fn a_plan_from_elsewhere_than_the_rest_of_a_stop_is_refused_not_queued() {
     let (mut m, mut arm) = holding_at_ready();
     m.apply(Command::Start(move_to(1, &READY_Q, &goal_from_ready())));
     run(&mut m, &mut arm, 400);
-    m.apply(Command::Stop);
+    m.apply(Command::Preempt);
     let events = m.apply(Command::Start(move_to(2, &READY_Q, &goal_from_ready())));
     assert!(
         matches!(

@@ -38,6 +38,23 @@ pub struct GripperService {
     next_state_id: u32,
     /// Requests refused for their size or code.
     pub refused_messages: u64,
+    /// The request (by its code) from which the service answers nothing any more.
+    hang_at: Option<u32>,
+    /// The service hangs: it reads requests and answers none (its state stream goes on).
+    hung: bool,
+}
+
+/// The hand's request named `name` ("homing", "grasp", "gripper_move", "gripper_stop",
+/// "gripper_connect": as the controller names the calls), by its code.
+pub fn hand_request_named(name: &str) -> Option<u32> {
+    Some(match name {
+        "gripper_connect" => command::CONNECT,
+        "homing" => command::HOMING,
+        "grasp" => command::GRASP,
+        "gripper_move" => command::MOVE,
+        "gripper_stop" => command::STOP,
+        _ => return None,
+    })
 }
 
 impl GripperService {
@@ -52,7 +69,15 @@ impl GripperService {
             pending: None,
             next_state_id: 1,
             refused_messages: 0,
+            hang_at: None,
+            hung: false,
         })
+    }
+
+    /// From the request coded `code` on (see [`hand_request_named`]), the service answers no
+    /// request while the hand's states go on.
+    pub fn stop_answering_at(&mut self, code: Option<u32>) {
+        self.hang_at = code;
     }
 
     /// Serves what arrived; returns the commands for the hand, in order (at most a few).
@@ -65,6 +90,7 @@ impl GripperService {
         // A command finished since the last cycle is answered.
         if let Some((code, id)) = self.pending
             && !hand.is_busy()
+            && !self.hung
         {
             self.pending = None;
             let ok = hand.last_result().unwrap_or(true);
@@ -80,10 +106,20 @@ impl GripperService {
         }
         while let Some(s) = &mut self.session {
             match s.connection.next_request() {
-                Ok(Some(r)) => self.handle(r, out),
+                Ok(Some(r)) => {
+                    if self.hang_at == Some(r.command) && !self.hung {
+                        tracing::warn!(command = r.command, "the hand's server hangs");
+                        self.hung = true;
+                    }
+                    if !self.hung {
+                        self.handle(r, out);
+                    }
+                }
                 Ok(None) => break,
                 Err(e) => {
-                    if !matches!(e, FramingError::Closed) {
+                    if matches!(e, FramingError::Closed) {
+                        tracing::info!("the hand's client disconnected");
+                    } else {
                         self.refused_messages += 1;
                         tracing::warn!("dropping the gripper client: {e}");
                     }

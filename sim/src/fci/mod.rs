@@ -19,5 +19,5 @@ pub mod robot_service;
 pub mod run;
 pub mod wire_state;
 
-pub use robot_service::{RobotService, RobotSettings, ServiceCounters};
+pub use robot_service::{RobotHang, RobotService, RobotSettings, ServiceCounters};
 pub use run::{FciRobotRun, StateFaults, run};

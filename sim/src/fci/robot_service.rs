@@ -39,6 +39,58 @@ mod move_status {
     pub const EMERGENCY_ABORTED: u8 = 7;
 }
 
+/// Where a hanging server stops answering ([`RobotService::stop_answering_at`]).
+#[derive(Debug, Clone, Copy, PartialEq, Eq)]
+pub enum RobotHang {
+    /// At the client's Connect.
+    Connect,
+    /// At a Move (the motion never starts).
+    Move,
+    /// When a motion finishes (its Move is never answered its end).
+    FinishMotion,
+    /// At a StopMove.
+    StopMove,
+    /// At set_collision_behavior.
+    SetCollisionBehavior,
+    /// At set_joint_impedance.
+    SetJointImpedance,
+    /// At set_load.
+    SetLoad,
+    /// At an automatic error recovery.
+    AutomaticErrorRecovery,
+}
+
+impl RobotHang {
+    /// The hang named `name` (as the controller names the calls: "set_load").
+    pub fn named(name: &str) -> Option<Self> {
+        Some(match name {
+            "connect" => Self::Connect,
+            "move" => Self::Move,
+            "finish_motion" => Self::FinishMotion,
+            "stop_move" => Self::StopMove,
+            "set_collision_behavior" => Self::SetCollisionBehavior,
+            "set_joint_impedance" => Self::SetJointImpedance,
+            "set_load" => Self::SetLoad,
+            "automatic_error_recovery" => Self::AutomaticErrorRecovery,
+            _ => return None,
+        })
+    }
+
+    /// The request that hangs the server, if it is a request.
+    fn command(self) -> Option<u32> {
+        Some(match self {
+            Self::Connect => command::CONNECT,
+            Self::Move => command::MOVE,
+            Self::FinishMotion => return None,
+            Self::StopMove => command::STOP_MOVE,
+            Self::SetCollisionBehavior => command::SET_COLLISION_BEHAVIOR,
+            Self::SetJointImpedance => command::SET_JOINT_IMPEDANCE,
+            Self::SetLoad => command::SET_LOAD,
+            Self::AutomaticErrorRecovery => command::AUTOMATIC_ERROR_RECOVERY,
+        })
+    }
+}
+
 /// The setters' (and GetCartesianLimit's) v5 status: the command is not possible now.
 const SETTER_NOT_POSSIBLE: u8 = 1;
 
@@ -120,6 +172,10 @@ pub struct RobotService {
     loads_kg: Vec<f64>,
     /// Refuse every set_load after the first.
     refuse_loads: bool,
+    /// Where the server hangs, if it is to.
+    hang_at: Option<RobotHang>,
+    /// The server hangs: it reads requests and answers none (its state stream goes on).
+    hung: bool,
     counters: ServiceCounters,
     datagram: [u8; 512],
 }
@@ -141,6 +197,8 @@ impl RobotService {
             settings: RobotSettings::default(),
             loads_kg: Vec::new(),
             refuse_loads: false,
+            hang_at: None,
+            hung: false,
             counters: ServiceCounters::default(),
             datagram: [0; 512],
         })
@@ -196,6 +254,17 @@ impl RobotService {
         self.refuse_loads = refuse;
     }
 
+    /// From `hang` on, the server answers no request (of this client or any later one) while its
+    /// state stream goes on: a robot whose kernel keeps the connections but whose server hangs.
+    pub fn stop_answering_at(&mut self, hang: Option<RobotHang>) {
+        self.hang_at = hang;
+    }
+
+    /// Whether the server has hung.
+    pub fn hung(&self) -> bool {
+        self.hung
+    }
+
     /// Every load mass set since start, in order, kg.
     pub fn loads_kg(&self) -> &[f64] {
         &self.loads_kg
@@ -224,7 +293,16 @@ impl RobotService {
         }
         while let Some(session) = &mut self.session {
             match session.connection.next_request() {
-                Ok(Some(request)) => self.handle(request, &mut actions),
+                Ok(Some(request)) => {
+                    let hangs = self.hang_at.and_then(RobotHang::command) == Some(request.command);
+                    if hangs && !self.hung {
+                        tracing::warn!(command = request.command, "the server hangs");
+                        self.hung = true;
+                    }
+                    if !self.hung {
+                        self.handle(request, &mut actions);
+                    }
+                }
                 Ok(None) => break,
                 Err(e) => {
                     match e {
@@ -438,9 +516,15 @@ impl RobotService {
         }
     }
 
-    /// The client ended its motion: answer the Move with success.
+    /// The client ended its motion: answer the Move with success (a hung server answers
+    /// nothing).
     pub fn finish_motion(&mut self) {
-        self.end_motion(Some(move_status::SUCCESS));
+        if self.hang_at == Some(RobotHang::FinishMotion) && !self.hung {
+            tracing::warn!("the server hangs at the end of a motion");
+            self.hung = true;
+        }
+        let status = (!self.hung).then_some(move_status::SUCCESS);
+        self.end_motion(status);
     }
 
     /// The user stop is pressed (true) or released: a running motion is aborted, and the

@@ -44,6 +44,10 @@ pub struct FciConfig {
     pub load_com_in_flange_m: [f64; 3],
     /// Time between attempts to reach a robot that is not answering, ms.
     pub reconnect_period_ms: u32,
+    /// franka-rs's own torque-rate limiter (libfranka's `limit_rate`) on the commands sent;
+    /// the controller limits the rate itself in any case. Off only to test that it does: a
+    /// violation of its own then reaches the robot, which raises its torque-rate reflex.
+    pub rate_limiter: bool,
 }
 
 impl FciConfig {

@@ -164,6 +164,14 @@ mod tests {
             e.contains("`controller.max_grasp_force_n` = 100") && e.contains("70"),
             "{e}"
         );
+        let e = load_str("[workspace]\ncollision_margin_m = 0.004\n")
+            .unwrap_err()
+            .to_string();
+        assert!(
+            e.contains("`workspace.collision_margin_m`")
+                && e.contains("half of workspace.check_step_m"),
+            "{e}"
+        );
         let e = load_str("[controller]\ncontrol_stall_timeout_ms = 5\n")
             .unwrap_err()
             .to_string();

@@ -145,6 +145,9 @@ pub struct ControllerConfig {
     pub contact_hold_stiffness_fraction: f64,
     /// Cap on a request's `speed_fraction` (human-interaction speed), in (0, 1].
     pub max_speed_fraction: f64,
+    /// Objects seen longer ago than this plan nothing (`stale_scene`: a person may have
+    /// stepped in since), s, in (0, 60]. Before any grounding only the table is known.
+    pub max_scene_age_s: f64,
     /// Largest grasp force a request may ask for, N, in (0, the Franka Hand's continuous
     /// [`crate::hardware::GRIPPER_CONTINUOUS_FORCE_N`]]: a request above it is refused by
     /// name, never clamped.
@@ -237,6 +240,12 @@ impl ControllerConfig {
             1.0,
         )?;
         c.above(
+            "controller.max_scene_age_s",
+            self.max_scene_age_s,
+            0.0,
+            60.0,
+        )?;
+        c.above(
             "controller.max_grasp_force_n",
             self.max_grasp_force_n,
             0.0,
@@ -264,13 +273,14 @@ impl ControllerConfig {
 pub struct WorkspaceConfig {
     /// Height of the table top in the base frame, m; every link but the base stays above it.
     pub table_top_z_m: f64,
-    /// Lowest corner of the box the TCP must stay in, base frame, m.
+    /// Lowest corner of the box every link's shape (and the TCP) must stay in, base frame, m.
     pub box_min_m: [f64; 3],
     /// Highest corner of that box, base frame, m.
     pub box_max_m: [f64; 3],
     /// Padding added to every collision shape, m; covers the sweep between checked samples.
     pub collision_margin_m: f64,
-    /// Largest TCP travel between two checked samples of a motion, m.
+    /// Largest travel of any point of the arm between two checked samples of a motion, m (a
+    /// bound from each joint's step and reach); at most twice `collision_margin_m`.
     pub check_step_m: f64,
     /// Largest joint travel between two checked samples of a motion, rad.
     pub check_step_rad: f64,
@@ -308,7 +318,20 @@ impl WorkspaceConfig {
             0.1,
         )?;
         c.above("workspace.check_step_m", self.check_step_m, 0.0, 0.05)?;
-        c.above("workspace.check_step_rad", self.check_step_rad, 0.0, 0.1)
+        c.above("workspace.check_step_rad", self.check_step_rad, 0.0, 0.1)?;
+        // No point of the arm moves further than check_step_m between two checked samples: a
+        // padding of half of it on both sides covers the way between them.
+        c.holds(
+            "workspace.collision_margin_m",
+            self.collision_margin_m >= 0.5 * self.check_step_m,
+            || {
+                format!(
+                    "{} m is less than half of workspace.check_step_m ({} m), the largest sweep \
+                     between two checked samples: the padding would not cover it",
+                    self.collision_margin_m, self.check_step_m
+                )
+            },
+        )
     }
 }
 

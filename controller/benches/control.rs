@@ -67,7 +67,7 @@ fn control(c: &mut Criterion) {
         b.iter(|| checker.check(black_box(&READY_Q), &[]))
     });
     c.bench_function("collision_check_grasp_task", |b| {
-        b.iter(|| checker.check_task(black_box(&task), &[], None))
+        b.iter(|| checker.check_task(black_box(&task), &[], None, None))
     });
 }
 

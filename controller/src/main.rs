@@ -3,7 +3,6 @@
 //! the dispatcher and the planning thread, and publishes and logs what the control thread did.
 
 use clap::Parser;
-use controller::collision::Obstacle;
 use controller::fci::{HandShared, run_fci_control_thread};
 use controller::model::{ArmChain, panda};
 use controller::planning::{PlanFailure, Planning};
@@ -20,7 +19,7 @@ use shm_types::ipc::{Ipc, Publisher, Subscriber};
 use shm_types::process::{CommonArgs, Process, ProcessError, ReportArg, exit_with};
 use shm_types::{
     ControllerState, FailureReason, GroundingResult, MotionRequest, MotionState, MotionStatus,
-    StopRequest, monotonic_now_ns,
+    Pose, StopRequest, monotonic_now_ns,
 };
 use std::collections::VecDeque;
 use std::process::ExitCode;
@@ -89,6 +88,12 @@ fn other(e: impl std::fmt::Display) -> ProcessError {
 
 fn run(args: &Args) -> Result<(), ProcessError> {
     let mut p = Process::start("controller", &args.common)?;
+    if let Ok(us) = std::env::var(controller::runtime::PAD_COMPUTE_ENV) {
+        tracing::warn!(
+            "{} = {us}: every command is sent {us} us late (a test's slow controller)",
+            controller::runtime::PAD_COMPUTE_ENV
+        );
+    }
     args.override_config(&mut p.config);
     if p.config.controller.backend == ControllerBackend::Fci {
         controller::fci::audit_realtime(&p.config).map_err(other)?;
@@ -191,11 +196,14 @@ struct IoSide {
     chain: ArmChain,
     dispatcher: Dispatcher,
     backlog: VecDeque<Command>,
-    scene: Vec<Obstacle>,
     snapshot: Option<Snapshot>,
     last_state_ns: u64,
     planning_lost: bool,
     watchdog: Watchdog,
+    /// The camera's pose in the base frame, from this host's configuration.
+    camera_in_base: Pose,
+    /// Groundings refused for another camera pose.
+    refused_groundings: u64,
 }
 
 impl IoSide {
@@ -208,13 +216,20 @@ impl IoSide {
             state_out: ipc.publisher()?,
             arm,
             chain: panda().map_err(other)?,
-            dispatcher: Dispatcher::new(),
+            dispatcher: Dispatcher::with_scene_age(config.controller.max_scene_age_s),
             backlog: VecDeque::new(),
-            scene: Vec::new(),
             snapshot: None,
             last_state_ns: 0,
             planning_lost: false,
             watchdog: Watchdog::new(config.controller.control_stall_timeout_ms),
+            camera_in_base: {
+                let c = &config.camera.camera_in_base;
+                Pose {
+                    translation_m: c.translation_m,
+                    rotation_xyzw: c.rotation_xyzw,
+                }
+            },
+            refused_groundings: 0,
         })
     }
 
@@ -233,8 +248,12 @@ impl IoSide {
         planning: &Planning,
         outputs: &mut Vec<Output>,
     ) -> Result<(), ProcessError> {
-        // Requests, then stops: a stop cancels everything that arrived before it in this poll
-        // (and, conservatively, anything that arrived in the same poll).
+        // The scene first (a request is planned among the objects seen with it), then requests,
+        // then stops: a stop cancels everything that arrived before it in this poll (and,
+        // conservatively, anything that arrived in the same poll).
+        if let Some(g) = self.groundings.receive_latest()? {
+            self.see(&g);
+        }
         while let Some(r) = self.requests.receive()? {
             tracing::info!(request = r.request_id, kind = ?r.kind(), "motion requested");
             outputs.extend(self.dispatcher.on_request(&r));
@@ -242,18 +261,6 @@ impl IoSide {
         while let Some(s) = self.stops.receive()? {
             tracing::info!(request = s.request_id, "stop requested");
             outputs.extend(self.dispatcher.on_stop(&s));
-        }
-        if let Some(g) = self.groundings.receive_latest()? {
-            self.scene = g
-                .objects()
-                .iter()
-                .map(|o| Obstacle {
-                    id: o.id,
-                    centre_in_base_m: o.centroid_in_base_m,
-                    extent_m: o.extent_m,
-                    yaw_rad: o.yaw_rad,
-                })
-                .collect();
         }
         loop {
             match planning.poll() {
@@ -330,6 +337,21 @@ impl IoSide {
         cut
     }
 
+    /// A grounding's objects, for the dispatcher's scene; one placed with another camera
+    /// pose than this host's is refused (its objects are not where the arm would avoid them).
+    fn see(&mut self, g: &GroundingResult) {
+        match controller::runtime::scene::objects_of(g, &self.camera_in_base, monotonic_now_ns()) {
+            Ok((obstacles, seen_ns)) => self.dispatcher.on_grounding(obstacles, seen_ns),
+            Err(why) => {
+                self.refused_groundings += 1;
+                if self.refused_groundings.is_power_of_two() {
+                    let refused = self.refused_groundings;
+                    tracing::error!(refused, "grounding refused: {why}");
+                }
+            }
+        }
+    }
+
     /// What the control thread reported since the last poll.
     fn drain(&mut self, io: &mut IoEnds<'_>) -> Vec<Output> {
         let mut outputs = Vec::new();
@@ -369,10 +391,9 @@ impl IoSide {
                     request,
                     from_q,
                     epoch,
+                    world,
                 } => {
-                    // The planner lets a grasp's own object near the hand from the approach on.
-                    let obstacles = self.scene.clone();
-                    if let Err(e) = planning.submit(request, from_q, epoch, obstacles) {
+                    if let Err(e) = planning.submit(request, from_q, epoch, world) {
                         let refused = PlanFailure {
                             request_id: request.request_id,
                             reason: FailureReason::Rejected,

@@ -8,7 +8,7 @@
 //! collision-checked against the table, the arm itself, the scene's other objects and the
 //! workspace box.
 
-use crate::collision::{CollisionChecker, Contact, Obstacle};
+use crate::collision::{CollisionChecker, Contact, HeldObject, Obstacle};
 use crate::model::{ArmChain, DOF, IkConfig, ModelError, PANDA_URDF, panda};
 use crate::motion::{CartesianLimits, JointLimits, PlanError, Segment, Task, TaskPlanner};
 use crate::state_machine::Motion;
@@ -23,8 +23,21 @@ struct Job {
     request: MotionRequest,
     q: [f64; DOF],
     epoch: u64,
-    obstacles: Vec<Obstacle>,
+    world: PlanWorld,
 }
+
+/// What a plan keeps clear of: the scene's objects and the object in the hand.
+#[derive(Debug, Clone, Default, PartialEq)]
+pub struct PlanWorld {
+    /// The latest grounding's objects, base frame.
+    pub obstacles: Vec<Obstacle>,
+    /// The object in the hand, carried with it.
+    pub held: Option<HeldObject>,
+}
+
+/// Perception sees a held object in the hand: an obstacle whose centre lies within the held box
+/// (and 3 cm around it) is that object, no obstacle of its own.
+pub const HELD_MATCH_M: f64 = 0.03;
 
 /// A plan that could not be made.
 #[derive(Debug, Clone, PartialEq)]
@@ -101,17 +114,50 @@ impl MotionPlanner {
         q: &[f64; DOF],
         obstacles: &[Obstacle],
     ) -> Result<Motion, PlanFailure> {
+        let world = PlanWorld {
+            obstacles: obstacles.to_vec(),
+            held: None,
+        };
+        self.plan_in(request, q, &world)
+    }
+
+    /// [`MotionPlanner::plan`] in `world`: the object in the hand, carried until a grasp lets
+    /// go of it, is checked on every motion (what perception sees of it in the hand is no
+    /// obstacle).
+    pub fn plan_in(
+        &self,
+        request: &MotionRequest,
+        q: &[f64; DOF],
+        world: &PlanWorld,
+    ) -> Result<Motion, PlanFailure> {
+        let tcp = self.chain.forward(q).tcp;
+        let seen_in_hand = |o: &Obstacle| {
+            world.held.as_ref().is_some_and(|h| {
+                let centre = (tcp * h.in_tcp).translation.vector;
+                let reach = 0.5 * h.extent_m.iter().fold(0.0f64, |a, &b| a.max(b)) + HELD_MATCH_M;
+                o.id == h.id
+                    || (nalgebra::Vector3::from(o.centre_in_base_m) - centre).norm() < reach
+            })
+        };
+        let obstacles: Vec<Obstacle> = world
+            .obstacles
+            .iter()
+            .filter(|o| !seen_in_hand(o))
+            .copied()
+            .collect();
+        let obstacles = &obstacles[..];
+        let held = world.held.as_ref();
         let t = request.target_in_base;
         let [x, y, z, w] = t.rotation_xyzw;
         let pose = Isometry3::from_parts(
             Translation3::from(Vector3::from(t.translation_m)),
             UnitQuaternion::from_quaternion(Quaternion::new(w, x, y, z)),
         );
-        let mut candidates = vec![self.plan_pose(request, &pose, q, obstacles)];
+        let mut candidates = vec![self.plan_pose(request, &pose, q, obstacles, held)];
         if request.kind() == Ok(MotionKind::Grasp) {
             let turned =
                 pose * UnitQuaternion::from_axis_angle(&Vector3::z_axis(), std::f64::consts::PI);
-            candidates.push(self.plan_pose(request, &turned, q, obstacles));
+            candidates.push(self.plan_pose(request, &turned, q, obstacles, held));
         }
         let sweep = |m: &Motion| -> f64 {
             m.task
@@ -136,6 +182,7 @@ impl MotionPlanner {
         pose: &Isometry3<f64>,
         q: &[f64; DOF],
         obstacles: &[Obstacle],
+        held: Option<&HeldObject>,
     ) -> Result<Motion, PlanFailure> {
         let fail = |reason, detail: String| PlanFailure {
             request_id: request.request_id,
@@ -191,10 +238,12 @@ impl MotionPlanner {
         let task = self.cap_tcp_speed(task);
         let grasped = (request.kind() == Ok(MotionKind::Grasp)).then_some(request.object_id);
         self.checker
-            .check_task(&task, obstacles, grasped)
+            .check_task(&task, obstacles, grasped, held)
             .map_err(|(segment, contact)| {
                 let reason = match contact {
-                    Contact::Workspace { .. } => FailureReason::Workspace,
+                    Contact::Workspace { .. } | Contact::LinkOutside { .. } => {
+                        FailureReason::Workspace
+                    }
                     _ => FailureReason::Collision,
                 };
                 fail(reason, format!("segment {segment}: {contact}"))
@@ -273,7 +322,7 @@ impl Planning {
             .name("motion-planning".into())
             .spawn(move || {
                 for job in job_rx {
-                    let result = planner.plan(&job.request, &job.q, &job.obstacles);
+                    let result = planner.plan_in(&job.request, &job.q, &job.world);
                     if result_tx.send((job.epoch, result)).is_err() {
                         return;
                     }
@@ -288,13 +337,13 @@ impl Planning {
         request: MotionRequest,
         q: [f64; DOF],
         epoch: u64,
-        obstacles: Vec<Obstacle>,
+        world: PlanWorld,
     ) -> Result<(), PlanningUnavailable> {
         let job = Job {
             request,
             q,
             epoch,
-            obstacles,
+            world,
         };
         match self.jobs.try_send(job) {
             Ok(()) => Ok(()),

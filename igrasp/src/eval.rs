@@ -5,7 +5,9 @@
 
 use crate::arm_backend::ArmBackend;
 use crate::eval_configurations::{EvalConfiguration, EvalConfigurations, generate};
-use crate::eval_run::{TrialOptions, TrialOutcome, run_trial};
+use crate::eval_record::{self, TrialRecord};
+use crate::eval_run::{TrialOptions, run_trial};
+use crate::interrupt::Interrupt;
 use serde_json::{Value, json};
 use std::path::PathBuf;
 use std::time::Duration;
@@ -64,6 +66,14 @@ pub struct EvalArgs {
     /// Print one JSON object on the last line (the only output format).
     #[arg(long)]
     pub json: bool,
+    /// Append each trial's outcome to this file as one JSON line the moment it ends (a run
+    /// killed meanwhile keeps what it measured).
+    #[arg(long, value_name = "FILE.jsonl")]
+    pub out: Option<PathBuf>,
+    /// Run only the trials not yet in this file (written by --out); the summary counts those
+    /// in it too. Usually the same file as --out.
+    #[arg(long, value_name = "FILE.jsonl")]
+    pub resume: Option<PathBuf>,
 }
 
 /// Why an evaluation could not run.
@@ -81,6 +91,9 @@ pub enum EvalError {
     /// Configuration.
     #[error(transparent)]
     Config(#[from] igrasp_config::ConfigError),
+    /// The trial records of --out or --resume.
+    #[error(transparent)]
+    Records(#[from] crate::eval_record::RecordError),
 }
 
 /// The summary of one method over the configurations.
@@ -103,15 +116,15 @@ pub struct MethodSummary {
 }
 
 impl MethodSummary {
-    fn of(method: &str, outcomes: &[TrialOutcome]) -> Self {
-        let count = |f: fn(&TrialOutcome) -> bool| outcomes.iter().filter(|o| f(o)).count();
+    fn of(method: &str, records: &[&TrialRecord]) -> Self {
+        let count = |f: fn(&TrialRecord) -> bool| records.iter().filter(|o| f(o)).count();
         Self {
             method: method.to_owned(),
-            trials: outcomes.len(),
+            trials: records.len(),
             successes: count(|o| o.success),
             correct: count(|o| o.correct),
             grounding_correct: count(|o| o.grounding_correct),
-            questions: outcomes.iter().map(|o| u64::from(o.questions)).sum(),
+            questions: records.iter().map(|o| u64::from(o.questions)).sum(),
             unclean: count(|o| !o.clean_exits),
         }
     }
@@ -189,7 +202,12 @@ pub struct ProfileArgs {
 }
 
 /// Runs the profile: the markdown table and the JSON line.
-pub fn profile(args: &ProfileArgs, bin_dir: PathBuf) -> Result<(String, Value), EvalError> {
+/// A signal (`interrupt`) ends the episode under way, which counts for nothing, and the run.
+pub fn profile(
+    args: &ProfileArgs,
+    bin_dir: PathBuf,
+    interrupt: &Interrupt,
+) -> Result<(String, Value), EvalError> {
     let mut samples = Vec::new();
     let mut outcomes = Vec::new();
     for (k, c) in generated(args.config.as_deref(), args.episodes, args.seed)?
@@ -208,7 +226,22 @@ pub fn profile(args: &ProfileArgs, bin_dir: PathBuf) -> Result<(String, Value), 
             pictures: None,
             profile: true,
         };
-        let o = run_trial(c, &options, &format!("pf{}_{k}_", std::process::id()))?;
+        if interrupt.requested() {
+            break;
+        }
+        let o = run_trial(
+            c,
+            &options,
+            &format!("pf{}_{k}_", std::process::id()),
+            interrupt,
+        )?;
+        if o.interrupted {
+            eprintln!(
+                "[profile] episode {}: ended by a signal; not counted",
+                k + 1
+            );
+            break;
+        }
         eprintln!(
             "[profile] episode {}/{}: \"{}\": {} ({} samples); {}{}",
             k + 1,
@@ -230,7 +263,8 @@ pub fn profile(args: &ProfileArgs, bin_dir: PathBuf) -> Result<(String, Value), 
     }
     let (table, stages) = crate::latency_profile::summarise(&samples);
     let json = json!({
-        "episodes": args.episodes,
+        "episodes": outcomes.len(),
+        "interrupted": interrupt.name(),
         "successes": outcomes.iter().filter(|o| o.success).count(),
         "clock": if args.lockstep { "lockstep" } else { "realtime" },
         "stages": stages,
@@ -279,8 +313,13 @@ fn generated(
 }
 
 /// Runs the evaluation; prints progress to stderr as it goes. Returns the JSON line and the
-/// markdown table (for --all).
-pub fn run(args: &EvalArgs, bin_dir: PathBuf) -> Result<(Value, Option<String>), EvalError> {
+/// markdown table (for --all). A signal (`interrupt`) ends the trial under way, which counts for
+/// nothing, and the run: the summary is of the trials that completed (and says so).
+pub fn run(
+    args: &EvalArgs,
+    bin_dir: PathBuf,
+    interrupt: &Interrupt,
+) -> Result<(Value, Option<String>), EvalError> {
     if !(args.trial_timeout_s.is_finite() && args.trial_timeout_s > 0.0) {
         return Err(EvalError::Arguments(format!(
             "--trial-timeout-s {} must be a positive number",
@@ -293,11 +332,20 @@ pub fn run(args: &EvalArgs, bin_dir: PathBuf) -> Result<(Value, Option<String>),
     } else {
         vec![args.method.as_str()]
     };
-    let mut summaries = Vec::new();
-    let mut trials = Vec::new();
-    for method in &methods {
-        let mut outcomes = Vec::with_capacity(configurations.len());
+    let mut records: Vec<TrialRecord> = match &args.resume {
+        Some(file) => eval_record::read(file)?,
+        None => Vec::new(),
+    };
+    let done: std::collections::HashSet<_> = records.iter().map(TrialRecord::key).collect();
+    'methods: for method in &methods {
         for (k, c) in configurations.iter().enumerate() {
+            let key = ((*method).to_owned(), k, args.seed, c.scene_seed);
+            if done.contains(&key) {
+                continue;
+            }
+            if interrupt.requested() {
+                break 'methods;
+            }
             let log_dir = args
                 .log_dir
                 .as_ref()
@@ -323,7 +371,16 @@ pub fn run(args: &EvalArgs, bin_dir: PathBuf) -> Result<(Value, Option<String>),
                 profile: false,
             };
             let prefix = format!("ev{}_{k}_", std::process::id());
-            let o = run_trial(c, &options, &prefix)?;
+            let o = run_trial(c, &options, &prefix, interrupt)?;
+            if o.interrupted {
+                eprintln!(
+                    "[eval] {method} {}/{}: ended by {}; not counted",
+                    k + 1,
+                    configurations.len(),
+                    interrupt.name().unwrap_or("a signal")
+                );
+                break 'methods;
+            }
             eprintln!(
                 "[eval] {method} {}/{}: seed {} \"{}\" (target {}): {}, decided {}, target rose {:.3} m, {} questions, {:.1} s{}",
                 k + 1,
@@ -346,18 +403,27 @@ pub fn run(args: &EvalArgs, bin_dir: PathBuf) -> Result<(Value, Option<String>),
             if let Some(d) = &pictures {
                 eprintln!("[eval]   pictures in {}", d.display());
             }
-            trials.push(json!({
-                "method": method, "configuration": k, "scene_seed": c.scene_seed,
-                "query": c.query, "target": c.target_name, "success": o.success,
-                "correct": o.correct, "grounding_correct": o.grounding_correct,
-                "questions": o.questions, "grasped": o.grasped, "end": o.end,
-                "target_lift_m": o.target_lift_m, "clean_exits": o.clean_exits,
-                "failure": o.failure, "wall_s": o.wall_s, "verdict": o.verdict,
-            }));
-            outcomes.push(o);
+            let record = TrialRecord::of(method, k, args.seed, c, &o);
+            if let Some(file) = &args.out {
+                eval_record::append(file, &record)?;
+            }
+            records.push(record);
         }
-        summaries.push(MethodSummary::of(method, &outcomes));
     }
+    let of_method = |m: &str| -> Vec<&TrialRecord> {
+        let mut mine: Vec<_> = records
+            .iter()
+            .filter(|r| r.method == m && r.seed == args.seed)
+            .collect();
+        mine.sort_by_key(|r| r.configuration);
+        mine
+    };
+    let summaries: Vec<MethodSummary> = methods
+        .iter()
+        .map(|m| MethodSummary::of(m, &of_method(m)))
+        .collect();
+    let trials: Vec<&TrialRecord> = methods.iter().flat_map(|m| of_method(m)).collect();
+    let interrupted = interrupt.name();
     let clock = if args.realtime {
         "realtime"
     } else {
@@ -369,6 +435,7 @@ pub fn run(args: &EvalArgs, bin_dir: PathBuf) -> Result<(Value, Option<String>),
         json["backend"] = json!(args.backend.name());
         json["seed"] = json!(args.seed);
         json["trial_outcomes"] = json!(trials);
+        json["interrupted"] = json!(interrupted);
         return Ok((json, None));
     }
     let grounding = summaries
@@ -392,6 +459,7 @@ pub fn run(args: &EvalArgs, bin_dir: PathBuf) -> Result<(Value, Option<String>),
         "backend": args.backend.name(),
         "seed": args.seed,
         "trial_outcomes": trials,
+        "interrupted": interrupted,
     });
     Ok((json, Some(table)))
 }

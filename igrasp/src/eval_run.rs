@@ -6,6 +6,7 @@
 
 use crate::arm_backend::ArmBackend;
 use crate::eval_configurations::EvalConfiguration;
+use crate::interrupt::Interrupt;
 use crate::latency_profile::TrailCollector;
 use crate::profile::Profile;
 use crate::run_watch::RunWatch;
@@ -92,6 +93,8 @@ pub struct TrialOutcome {
     pub wall_s: f64,
     /// The latency trail, when profiled.
     pub trails: Vec<crate::latency_profile::TrailSample>,
+    /// A signal ended the trial before it ended by itself: it counts for nothing.
+    pub interrupted: bool,
 }
 
 /// Why a trial could not be run at all.
@@ -119,6 +122,7 @@ pub fn run_trial(
     configuration: &EvalConfiguration,
     options: &TrialOptions,
     prefix: &str,
+    interrupt: &Interrupt,
 ) -> Result<TrialOutcome, TrialError> {
     let mut config = Config::load_for_process(options.config_file.as_deref())?;
     config.ipc.prefix = prefix.to_owned();
@@ -170,7 +174,7 @@ pub fn run_trial(
             r
         });
         let payload_len = sim::frame_header(&config.camera).payload_len();
-        let watched = Ipc::open("igrasp_eval", &config.ipc)
+        let watched = Ipc::open_unsignalled("igrasp_eval", &config.ipc)
             .and_then(|ipc| {
                 let mut watch = RunWatch::open(&ipc, payload_len)?;
                 let mut trails = match options.profile {
@@ -180,7 +184,7 @@ pub fn run_trial(
                 watch.follow(
                     &ipc,
                     options.timeout,
-                    || !died.load(Ordering::Relaxed),
+                    || !died.load(Ordering::Relaxed) && !interrupt.requested(),
                     || trails.as_mut().map_or(Ok(()), TrailCollector::poll),
                 )?;
                 Ok((watch.seen, trails.map(|t| t.samples).unwrap_or_default()))
@@ -222,5 +226,6 @@ pub fn run_trial(
         failure,
         wall_s: started.elapsed().as_secs_f64(),
         trails,
+        interrupted: interrupt.requested(),
     })
 }

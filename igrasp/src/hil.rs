@@ -6,6 +6,7 @@
 
 use crate::arm_backend::ArmBackend;
 use crate::hil_driver::{DriveError, Driver};
+use crate::interrupt::Interrupt;
 use crate::profile::Profile;
 use crate::supervisor::{self, LaunchError, SupervisorConfig};
 use igrasp_config::{Config, IPC_PREFIX_ENV};
@@ -246,6 +247,7 @@ fn drive(
     scene: &Scene,
     options: &HilOptions,
     rng: &mut ChaCha8Rng,
+    interrupt: &Interrupt,
 ) -> Result<Driven, HilError> {
     let grasps = pick_grasps(scene, options.grasps, rng);
     let mut out = Driven {
@@ -258,8 +260,11 @@ fn drive(
         Some(p) => n >= p,
         None => robot_s(d) >= options.seconds,
     };
-    while !enough(driver, out.points) {
-        let (o, at_done, error) = driver.point(free_spot(scene, rng))?;
+    while !enough(driver, out.points) && !interrupt.requested() {
+        let (o, at_done, error) = match driver.point(free_spot(scene, rng)) {
+            Err(DriveError::Interrupted) => break,
+            other => other?,
+        };
         if o.refused() {
             // The controller's check found the way there blocked: try another spot.
             out.refused += 1;
@@ -281,8 +286,15 @@ fn drive(
     }
     // Last: a held object would hang below the hand into the table at the next pointing pose.
     for g in &grasps {
+        if interrupt.requested() {
+            break;
+        }
         let before = object_z(driver.poses()?.as_ref(), g.id);
-        let o = driver.execute(MotionKind::Grasp, g.tcp_in_base, g.width_m, u64::from(g.id))?;
+        let grasped = driver.execute(MotionKind::Grasp, g.tcp_in_base, g.width_m, u64::from(g.id));
+        let o = match grasped {
+            Err(DriveError::Interrupted) => break,
+            other => other?,
+        };
         let after = object_z(driver.poses()?.as_ref(), g.id);
         let lift = after.zip(before).map(|(a, b)| a - b);
         let ok = o.done() && lift.is_some_and(|l| l >= MIN_LIFT_M);
@@ -335,7 +347,9 @@ fn read_report(path: &Path) -> Result<Value, HilError> {
 }
 
 /// Runs the processes and the motions; the report is built from what each measured.
-pub fn run(options: &HilOptions) -> Result<HilReport, HilError> {
+/// A signal (`interrupt`) ends the run after the motion under way: the report is of what
+/// completed, and says so.
+pub fn run(options: &HilOptions, interrupt: &Interrupt) -> Result<HilReport, HilError> {
     let mut config = Config::load_for_process(options.config_file.as_deref())?;
     config.ipc.prefix = format!("hil{}_", std::process::id());
     let scene = load_scene(options)?;
@@ -399,11 +413,12 @@ pub fn run(options: &HilOptions) -> Result<HilReport, HilError> {
             died.store(true, Ordering::Relaxed);
             r
         });
-        let driven = Ipc::open("igrasp_hil", &config.ipc)
+        let driven = Ipc::open_unsignalled("igrasp_hil", &config.ipc)
             .map_err(HilError::from)
             .and_then(|ipc| {
-                let mut driver = Driver::connect(&ipc, &died, &scene)?;
-                drive(&mut driver, &scene, options, &mut rng)
+                let camera = perception_proc::configured_camera(&config);
+                let mut driver = Driver::connect(&ipc, &died, interrupt, &scene, camera)?;
+                drive(&mut driver, &scene, options, &mut rng, interrupt)
             });
         stop.store(true, Ordering::Relaxed);
         if let Some(h) = hog {
@@ -426,6 +441,7 @@ pub fn run(options: &HilOptions) -> Result<HilReport, HilError> {
     let mut grasps = driven.grasps;
     weigh_grasps(&mut grasps, &arm, &controller);
     let json = json!({
+        "interrupted": interrupt.name(),
         "cycles": arm["cycles"],
         "received": arm["received"],
         "lost_commands": arm["lost_commands"],

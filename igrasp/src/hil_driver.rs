@@ -2,6 +2,7 @@
 //! over its services, waits for their outcome, and measures what the arm did (TCP error at the
 //! pointing pose, how far a grasped object rose).
 
+use crate::interrupt::Interrupt;
 use controller::model::DOF;
 use controller::motion::POINT_HEIGHT_M;
 use shm_types::ipc::{Ipc, IpcError, Publisher, Subscriber};
@@ -38,6 +39,9 @@ pub enum DriveError {
     /// A process of the run died.
     #[error("a process of the run stopped")]
     ProcessDied,
+    /// A signal stopped the run (the processes may have had it too).
+    #[error("interrupted by a signal")]
+    Interrupted,
 }
 
 /// The outcome of one motion.
@@ -90,6 +94,10 @@ pub struct Driver<'a> {
     newest_poses: Option<ObjectPoses>,
     /// Set by the supervisor when a process dies.
     died: &'a AtomicBool,
+    /// The run's signals.
+    interrupt: &'a Interrupt,
+    /// The configured camera pose the obstacles are said to be placed with.
+    camera_in_base: Pose,
     next_id: u64,
 }
 
@@ -100,7 +108,9 @@ impl<'a> Driver<'a> {
     pub fn connect(
         ipc: &'a Ipc,
         died: &'a AtomicBool,
+        interrupt: &'a Interrupt,
         scene: &'a Scene,
+        camera_in_base: Pose,
     ) -> Result<Self, DriveError> {
         let mut d = Self {
             ipc,
@@ -114,6 +124,8 @@ impl<'a> Driver<'a> {
             newest: ControllerState::default(),
             newest_poses: None,
             died,
+            interrupt,
+            camera_in_base,
             next_id: monotonic_now_ns(),
         };
         let deadline = Instant::now() + READY_TIMEOUT;
@@ -137,7 +149,12 @@ impl<'a> Driver<'a> {
 
     /// Takes in what arrived, after waiting `wait` at most.
     fn pump(&mut self, wait: Duration) -> Result<(), DriveError> {
-        if self.died.load(Ordering::Relaxed) || !self.ipc.wait(wait) {
+        let died = self.died.load(Ordering::Relaxed) || !self.ipc.wait(wait);
+        // A Ctrl-C reaches the run's processes too: their end is the signal's, not a failure.
+        if died && self.interrupt.requested() {
+            return Err(DriveError::Interrupted);
+        }
+        if died {
             return Err(DriveError::ProcessDied);
         }
         while let Some(s) = self.states.receive()? {
@@ -177,7 +194,7 @@ impl<'a> Driver<'a> {
             Some(p) => p.objects().to_vec(),
             None => self.scene.placed(),
         };
-        let mut obstacles = truth_grounding(&self.scene.truth_at(&placed));
+        let mut obstacles = truth_grounding(&self.scene.truth_at(&placed), self.camera_in_base);
         // What the hand holds moves with it: not an obstacle to it. (A grasp opens the hand
         // first: the object falls, and the next plan sees it where it lands.)
         if let Some(held) = self.held.take() {

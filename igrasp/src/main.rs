@@ -232,19 +232,35 @@ fn eval(args: &igrasp::eval::EvalArgs) -> ExitCode {
     let Some(bin_dir) = binaries(args.bin_dir.clone()) else {
         return ExitCode::FAILURE;
     };
-    match igrasp::eval::run(args, bin_dir) {
+    let Some(interrupt) = interrupt() else {
+        return ExitCode::FAILURE;
+    };
+    match igrasp::eval::run(args, bin_dir, &interrupt) {
         Ok((json, table)) => {
             if let Some(t) = table {
                 print!("{t}");
             }
             println!("{json}");
-            ExitCode::SUCCESS
+            interrupted_or(&interrupt, ExitCode::SUCCESS)
         }
         Err(e) => {
             eprintln!("[igrasp] {e}");
-            ExitCode::from(2)
+            interrupted_or(&interrupt, ExitCode::from(2))
         }
     }
+}
+
+/// SIGINT and SIGTERM handled from now on (a long run stops between its steps), or None,
+/// said, when they cannot be.
+fn interrupt() -> Option<igrasp::interrupt::Interrupt> {
+    igrasp::interrupt::Interrupt::register()
+        .map_err(|e| eprintln!("[igrasp] cannot handle SIGINT and SIGTERM: {e}"))
+        .ok()
+}
+
+/// 130 or 143 when a signal stopped the run, else `code`.
+fn interrupted_or(interrupt: &igrasp::interrupt::Interrupt, code: ExitCode) -> ExitCode {
+    interrupt.exit_code().map_or(code, ExitCode::from)
 }
 
 fn main() -> ExitCode {
@@ -436,7 +452,10 @@ fn main() -> ExitCode {
                     return ExitCode::from(2);
                 }
             };
-            match igrasp::hil::run(&options) {
+            let Some(interrupt) = interrupt() else {
+                return ExitCode::FAILURE;
+            };
+            match igrasp::hil::run(&options, &interrupt) {
                 Ok(report) => {
                     if let Some(file) = &args.plot
                         && let Err(e) = igrasp::latency_plot::write_svg(file, &report.json)
@@ -444,11 +463,12 @@ fn main() -> ExitCode {
                         eprintln!("[igrasp] {}: {e}", file.display());
                         return ExitCode::FAILURE;
                     }
-                    print_report(&report.json, report.ok)
+                    let code = print_report(&report.json, report.ok);
+                    interrupted_or(&interrupt, code)
                 }
                 Err(e) => {
                     eprintln!("[igrasp] {e}");
-                    ExitCode::FAILURE
+                    interrupted_or(&interrupt, ExitCode::FAILURE)
                 }
             }
         }
@@ -457,15 +477,18 @@ fn main() -> ExitCode {
             let Some(bin_dir) = binaries(args.bin_dir.clone()) else {
                 return ExitCode::FAILURE;
             };
-            match igrasp::eval::profile(&args, bin_dir) {
+            let Some(interrupt) = interrupt() else {
+                return ExitCode::FAILURE;
+            };
+            match igrasp::eval::profile(&args, bin_dir, &interrupt) {
                 Ok((table, json)) => {
                     print!("{table}");
                     println!("{json}");
-                    ExitCode::SUCCESS
+                    interrupted_or(&interrupt, ExitCode::SUCCESS)
                 }
                 Err(e) => {
                     eprintln!("[igrasp] {e}");
-                    ExitCode::from(2)
+                    interrupted_or(&interrupt, ExitCode::from(2))
                 }
             }
         }

@@ -211,3 +211,74 @@ fn a_bad_configurations_file_is_refused_naming_the_entry() {
         "{err}"
     );
 }
+
+#[test]
+fn a_signalled_eval_ends_its_trial_reports_what_completed_and_resumes_from_its_record() {
+    let _one = igrasp_tests::harness::one_system_at_a_time();
+    let config = shared_machine_config();
+    let out = temp_file("trials.jsonl", "");
+    let (out_s, config_s) = (out.to_str().unwrap(), config.to_str().unwrap());
+    let args = [
+        "eval",
+        "--configs",
+        "3",
+        "--method",
+        "attr",
+        "--seed",
+        "1",
+        "--config",
+        config_s,
+        "--out",
+        out_s,
+        "--json",
+    ];
+    let lines = || {
+        std::fs::read_to_string(&out)
+            .unwrap_or_default()
+            .lines()
+            .count()
+    };
+    let mut run = igrasp_tests::harness::Spawned::start(
+        &igrasp_tests::harness::workspace_bin("igrasp"),
+        &args,
+        "unused_",
+    );
+    // Once the first trial is on record, SIGTERM: the one under way ends, uncounted.
+    let deadline = std::time::Instant::now() + Duration::from_secs(300);
+    while lines() == 0 && std::time::Instant::now() < deadline {
+        std::thread::sleep(Duration::from_millis(50));
+    }
+    assert_eq!(lines(), 1, "{}", run.log_text());
+    run.signal(libc::SIGTERM);
+    let status = run.wait_exit(Duration::from_secs(120));
+    let log = run.log_text();
+    assert_eq!(status.code(), Some(143), "{log}");
+    let json: serde_json::Value =
+        serde_json::from_str(log.lines().rev().find(|l| l.starts_with('{')).unwrap()).unwrap();
+    assert_eq!(json["interrupted"], "SIGTERM", "{json}");
+    let recorded = lines();
+    assert!(
+        (1..3).contains(&recorded),
+        "{recorded} trials recorded\n{log}"
+    );
+    assert_eq!(
+        json["trials"], recorded,
+        "the summary is of the trials on record: {json}"
+    );
+    // Progress lines only for the trials on record (one under way was ended, uncounted).
+    assert_eq!(
+        log.matches("[eval] attr ").count() - log.matches("not counted").count(),
+        recorded,
+        "{log}"
+    );
+    // Resumed, only the trials not on record run; the summary counts all three.
+    let mut resumed = args.to_vec();
+    resumed.extend(["--resume", out_s]);
+    let (code, json, log) =
+        igrasp_tests::harness::run_json("igrasp", &resumed, Duration::from_secs(600));
+    assert_eq!(code, Some(0), "{log}");
+    assert_eq!(json["trials"], 3, "{json}");
+    assert!(json["interrupted"].is_null(), "{json}");
+    assert_eq!(log.matches("[eval] attr ").count(), 3 - recorded, "{log}");
+    assert_eq!(lines(), 3);
+}

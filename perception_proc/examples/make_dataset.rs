@@ -47,7 +47,7 @@ fn main() -> Result<(), Box<dyn std::error::Error>> {
             Some(&mut truth),
         );
         let frame = FrameView::new(&header, &payload)?;
-        objectness.process(&frame);
+        objectness.process(&frame, &header.camera_in_base);
         let labels = objectness.labels();
         for cluster in objectness.clusters() {
             let mut votes = vec![0usize; scene.objects.len() + 1];

@@ -19,4 +19,4 @@ pub mod objectness;
 mod pipeline;
 pub mod plane;
 
-pub use pipeline::{Perception, StageTimes};
+pub use pipeline::{Perception, StageTimes, configured_camera};

@@ -32,7 +32,7 @@ fn run(args: &Args) -> Result<(), ProcessError> {
     let mut perception =
         Perception::from_config(&p.config).map_err(|e| ProcessError::Other(e.to_string()))?;
     let mut query = Query::default();
-    let (mut published, mut failed) = (0u64, 0u64);
+    let (mut published, mut failed, mut refused) = (0u64, 0u64, 0u64);
     p.ready();
 
     while p.ipc.wait(Duration::from_millis(2)) {
@@ -63,6 +63,14 @@ fn run(args: &Args) -> Result<(), ProcessError> {
             newest = f;
         }
         let Some(view) = newest.view() else { continue };
+        if let Some(why) = perception.refuses(view.header) {
+            // Placed with the wrong camera pose, its objects would mislead the arm.
+            refused += 1;
+            if refused.is_power_of_two() {
+                tracing::error!(refused, "frame refused: {why}");
+            }
+            continue;
+        }
         groundings.send_with(|g: &mut GroundingResult| {
             g.query_id = query.query_id;
             g.query_revision = query.revision;
@@ -82,6 +90,6 @@ fn run(args: &Args) -> Result<(), ProcessError> {
             }
         })?;
     }
-    tracing::info!(published, failed, frames = %frames.gate(), "stopped");
+    tracing::info!(published, failed, refused, frames = %frames.gate(), "stopped");
     Ok(())
 }

@@ -10,7 +10,9 @@ use crate::models::{ModelError, ModelSet};
 use crate::objectness::{Cluster, Objectness, ObjectnessConfig, axis_angle_rad};
 use igrasp_config::Config;
 use shm_types::vocabulary::{self, COLORS, N_COLORS};
-use shm_types::{FrameView, GraspStatus, GroundingResult, MAX_OBJECTS, ObjectGrounding, Pose};
+use shm_types::{
+    CameraFrameHeader, FrameView, GraspStatus, GroundingResult, MAX_OBJECTS, ObjectGrounding, Pose,
+};
 use std::time::Instant;
 
 /// How long each stage of the last frame took, ns.
@@ -63,6 +65,8 @@ pub struct Perception {
     frame: FrameEvidence,
     next_id: u64,
     times: StageTimes,
+    /// The camera's pose in the base frame, from the configuration (never from a frame).
+    camera_in_base: Pose,
 }
 
 impl Perception {
@@ -97,6 +101,7 @@ impl Perception {
             frame: FrameEvidence::default(),
             next_id: 1,
             times: StageTimes::default(),
+            camera_in_base: configured_camera(config),
         }
     }
 
@@ -124,8 +129,16 @@ impl Perception {
         self.times
     }
 
+    /// Why `header`'s frame is not to be perceived: its camera pose is not the configured one
+    /// (the extrinsics this host's configuration gives are the ones objects are placed with).
+    pub fn refuses(&self, header: &CameraFrameHeader) -> Option<String> {
+        Pose::extrinsics_mismatch(&header.camera_in_base, &self.camera_in_base)
+            .map(|why| format!("frame {}: {why}", header.seq))
+    }
+
     /// Perceives `frame` and grounds `query` on it into `out` (frame seq, image size, objects;
-    /// `out`'s query id and trail are the caller's). A frame with no table in it gives no objects.
+    /// `out`'s query id and trail are the caller's), placing the objects with the configured
+    /// camera pose. A frame with no table in it gives no objects.
     pub fn process(
         &mut self,
         frame: &FrameView<'_>,
@@ -133,7 +146,7 @@ impl Perception {
         out: &mut GroundingResult,
     ) -> Result<(), ModelError> {
         let t0 = Instant::now();
-        self.objectness.process(frame);
+        self.objectness.process(frame, &self.camera_in_base);
         let t1 = Instant::now();
         self.describe(frame)?;
         let t2 = Instant::now();
@@ -271,6 +284,7 @@ impl Perception {
 
     /// Scores the latest objects for `query` and writes them to `out`.
     fn ground(&mut self, query: &str, out: &mut GroundingResult) -> Result<(), ModelError> {
+        out.camera_in_base = self.camera_in_base;
         let mut q = ParsedQuery::parse(query);
         // "give me the orange": a colour word alone is the subject when a model knows it.
         if let Some(k) = q.target.noun_color
@@ -374,4 +388,13 @@ fn track(previous: &[ObjectGrounding], taken: &[ObjectGrounding], c: &Cluster) -
         .filter(|o| d(o) < TRACK_RADIUS_M && taken.iter().all(|t| t.id != o.id))
         .min_by(|a, b| d(a).total_cmp(&d(b)))
         .map(|o| o.id)
+}
+
+/// The camera's pose in the base frame that `config` gives.
+pub fn configured_camera(config: &Config) -> Pose {
+    let c = &config.camera.camera_in_base;
+    Pose {
+        translation_m: c.translation_m,
+        rotation_xyzw: c.rotation_xyzw,
+    }
 }

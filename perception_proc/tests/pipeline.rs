@@ -132,3 +132,31 @@ fn a_frame_without_depth_gives_no_objects_and_the_next_frame_is_served() {
     perception.reground(&long, &mut g).unwrap();
     assert_eq!(best(&g), nearest(&g, &scene, 3));
 }
+
+#[test]
+fn a_frame_whose_camera_pose_is_not_the_configured_one_is_refused_and_groundings_carry_it() {
+    let config = Config::defaults().unwrap();
+    let scene = Scene::default_scene().unwrap();
+    let (mut header, payload) = frame_of(&scene, &config, 1);
+    let perception = Perception::from_config(&config).unwrap();
+    assert_eq!(perception.refuses(&header), None);
+    // The camera said to be 2 cm off (a frame from another cell's camera, or a stale header).
+    header.camera_in_base.translation_m[0] += 0.02;
+    let why = perception.refuses(&header).expect("refused");
+    assert!(
+        why.contains("20.0 mm") && why.contains("[camera] camera_in_base"),
+        "{why}"
+    );
+    // What is perceived is placed with the configured pose, and says so.
+    let mut perception = perception;
+    let (header, _) = frame_of(&scene, &config, 1);
+    let frame = FrameView::new(&header, &payload).unwrap();
+    let mut g = GroundingResult::default();
+    perception
+        .process(&frame, "give me the apple", &mut g)
+        .unwrap();
+    assert_eq!(
+        g.camera_in_base,
+        perception_proc::configured_camera(&config)
+    );
+}

@@ -124,6 +124,9 @@ struct Session {
     last_grounding_ns: u64,
     revision: u32,
     grasp_attempts: u32,
+    /// The last motion sent (a pointing or a grasp), and whether it waits to be sent again.
+    motion: Option<MotionRequest>,
+    resend: bool,
 }
 
 /// The dialogue of one query at a time.
@@ -205,7 +208,7 @@ impl Dialogue {
                     );
                     self.next_action(step, now_ns)
                 }
-                _ => DialogueStep::default(),
+                _ => self.resend(now_ns),
             };
         }
         let ended = [self.finished_query, self.command_query].contains(&g.query_id);
@@ -226,6 +229,8 @@ impl Dialogue {
             last_grounding_ns: now_ns,
             revision: g.query_revision,
             grasp_attempts: 0,
+            motion: None,
+            resend: false,
         };
         let mut step = DialogueStep::default();
         push_event(
@@ -364,6 +369,18 @@ impl Dialogue {
         }
         let mut step = DialogueStep::default();
         let reason = status.reason().unwrap_or(FailureReason::None);
+        let ours = match s.waiting {
+            Waiting::Pointing { request_id, .. }
+            | Waiting::Grasp { request_id, .. }
+            | Waiting::Farewell { request_id, .. } => request_id == status.request_id,
+            _ => false,
+        };
+        if ours && reason == FailureReason::StaleScene {
+            // The controller waits for a fresh view of the table: so does the dialogue, and
+            // sends the motion again with the next grounding.
+            s.resend = true;
+            return step;
+        }
         match s.waiting {
             Waiting::Pointing {
                 request_id,
@@ -744,11 +761,49 @@ impl Dialogue {
                 self.next_request_id += 1;
             }
         }
+        if let Some(s) = self.session.as_mut() {
+            s.motion = step.motion;
+        }
+        step
+    }
+
+    /// The motion the controller refused for a scene too old, sent again now that a fresh
+    /// grounding has come, under a request id of its own.
+    fn resend(&mut self, now_ns: u64) -> DialogueStep {
+        let mut step = DialogueStep::default();
+        let Some(s) = self.session.as_mut() else {
+            return step;
+        };
+        let Some(mut motion) = s.motion.filter(|_| s.resend) else {
+            return step;
+        };
+        s.resend = false;
+        let request_id = self.next_request_id;
+        self.next_request_id += 1;
+        match &mut s.waiting {
+            Waiting::Pointing {
+                request_id: r,
+                since_ns,
+                ..
+            }
+            | Waiting::Grasp {
+                request_id: r,
+                since_ns,
+                ..
+            }
+            | Waiting::Farewell {
+                request_id: r,
+                since_ns,
+            } => (*r, *since_ns) = (request_id, now_ns),
+            _ => return step,
+        }
+        motion.request_id = request_id;
+        s.motion = Some(motion);
+        step.motion = Some(motion);
         step
     }
 }
 
-/// Asks `q` (for `action`) now and waits for its answer.
 /// What the robot says in the dialogue of `s`, asking nothing.
 fn inform(s: &Session, words: Text) -> DialogueQuestion {
     speech::question(
@@ -760,6 +815,7 @@ fn inform(s: &Session, words: Text) -> DialogueQuestion {
     )
 }
 
+/// Asks `q` (for `action`) now and waits for its answer.
 fn ask(step: &mut DialogueStep, s: &mut Session, q: DialogueQuestion, action: Action, now_ns: u64) {
     s.waiting = Waiting::Answer {
         question: q,

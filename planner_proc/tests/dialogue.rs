@@ -662,6 +662,25 @@ fn a_stop_or_another_request_while_pointing_ends_the_dialogue_and_nothing_moves(
 }
 
 #[test]
+fn a_motion_refused_for_a_stale_scene_is_sent_again_with_the_next_grounding() {
+    let (mut dialogue, step, g) = pointing_dialogue();
+    let point = step.motion.unwrap();
+    let step =
+        dialogue.on_motion_status(&failed(point.request_id, FailureReason::StaleScene), SECOND);
+    assert!(step.is_empty(), "it waits: {step:?}");
+    assert!(dialogue.is_running());
+    let again = dialogue.on_grounding(&g, 2 * SECOND).motion.unwrap();
+    assert_eq!(again.kind, MotionKind::PointAt as u8);
+    assert_ne!(again.request_id, point.request_id, "a request of its own");
+    assert_eq!(again.target_in_base, point.target_in_base);
+    // Sent once: the next grounding sends nothing more.
+    assert!(dialogue.on_grounding(&g, 3 * SECOND).motion.is_none());
+    // Done, the question that waited for the pointing is asked.
+    let asked = dialogue.on_motion_status(&done(again.request_id), 4 * SECOND);
+    assert_eq!(asked.question.unwrap().kind(), Ok(QuestionKind::AskPoint));
+}
+
+#[test]
 fn a_stop_during_the_farewell_pointing_sends_the_arm_nowhere() {
     let config = Config::defaults().unwrap();
     let mut g = two_candidates();

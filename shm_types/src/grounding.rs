@@ -138,7 +138,7 @@ impl ObjectGrounding {
 
 /// Grounding of one query on one frame.
 #[derive(Debug, Clone, Copy, PartialEq, ZeroCopySend)]
-#[type_name("igrasp.GroundingResult.v3")]
+#[type_name("igrasp.GroundingResult.v4")]
 #[repr(C)]
 pub struct GroundingResult {
     /// Sequence number of the camera frame grounded.
@@ -155,6 +155,9 @@ pub struct GroundingResult {
     pub objects: [ObjectGrounding; MAX_OBJECTS],
     /// Pipeline stamps.
     pub trail: LatencyTrail,
+    /// The camera's pose in the base frame the objects were placed with (the extrinsics of
+    /// the configuration perception runs with); a controller configured otherwise refuses it.
+    pub camera_in_base: Pose,
 }
 
 impl Default for GroundingResult {
@@ -167,6 +170,7 @@ impl Default for GroundingResult {
             query_revision: 0,
             objects: [ObjectGrounding::default(); MAX_OBJECTS],
             trail: LatencyTrail::default(),
+            camera_in_base: Pose::IDENTITY,
         }
     }
 }
@@ -211,7 +215,7 @@ impl Validate for GroundingResult {
         for (i, object) in self.objects().iter().enumerate() {
             object.check().map_err(|why| why.at_index(i))?;
         }
-        Ok(())
+        self.camera_in_base.check("grounding.camera_in_base")
     }
 }
 

@@ -88,6 +88,13 @@ impl Ipc {
         Self::open_with(name, config, true)
     }
 
+    /// A node that leaves SIGINT and SIGTERM to the process's own handling (a launcher's long
+    /// run stops between its trials, not with its first node): [`Ipc::wait`] then never
+    /// reports a termination request. Removes what dead nodes left behind, if configured.
+    pub fn open_unsignalled(name: &str, config: &IpcConfig) -> Result<Self, IpcError> {
+        Self::open_with(name, config, false)
+    }
+
     /// A second node of the process, for a thread of its own (iceoryx2's ports cannot move
     /// between threads): no signal handling (the process's first node has it) and no clean-up.
     pub fn open_for_thread(name: &str, config: &IpcConfig) -> Result<Self, IpcError> {
@@ -300,6 +307,9 @@ fn copy_out<T: Copy>(shared: &T) -> T {
     unsafe { core::ptr::read_volatile(shared) }
 }
 
+/// A sample copied out of shared memory, with the gate's verdict on it.
+pub type Judged<M> = (M, Result<(), Rejection>);
+
 /// Receives `M`: each sample is copied out of shared memory, the copy validated, and only
 /// valid copies handed out; rejected ones are counted (and logged unless [`Subscriber::quiet`]).
 pub struct Subscriber<M: Message> {
@@ -330,6 +340,24 @@ impl<M: Message> Subscriber<M> {
             }
         }
         Ok(None)
+    }
+
+    /// The next sample whatever its validity, with the gate's verdict on it (counted as
+    /// [`Subscriber::receive`] counts it): for monitors and tests that must see what the gate
+    /// refuses, never for a consumer that acts on the sample.
+    pub fn receive_judged(&mut self) -> Result<Option<Judged<M>>, IpcError> {
+        let Some(sample) = self
+            .port
+            .receive()
+            .map_err(|e| service_error(M::TOPIC, e))?
+        else {
+            return Ok(None);
+        };
+        let copy = copy_out(sample.payload());
+        drop(sample);
+        let verdict = copy.validate();
+        self.gate.check(verdict);
+        Ok(Some((copy, verdict)))
     }
 
     /// The newest valid sample, dropping older ones (for state streams where only the latest

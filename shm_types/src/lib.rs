@@ -46,7 +46,7 @@ pub use grounding::{GraspStatus, GroundingResult, MAX_OBJECTS, ObjectGrounding, 
 pub use latency::{LatencyTrail, Stage, monotonic_now_ns};
 pub use latency_report::LatencyReport;
 pub use motion::{FailureReason, MotionKind, MotionRequest, MotionState, MotionStatus};
-pub use pose::Pose;
+pub use pose::{EXTRINSICS_TOLERANCE_M, EXTRINSICS_TOLERANCE_RAD, Pose};
 pub use services::{Message, Topic};
 pub use text::{TEXT_CAPACITY, Text};
 pub use truth::{NO_COLOR, ObjectPoses, PlacedObject, SceneTruth, TrueObject};
@@ -67,7 +67,7 @@ assert_layout! {
     LatencyTrail: 64, 8;
     CameraFrameHeader: 184, 8;
     ObjectGrounding: 344, 8;
-    GroundingResult: 11_104, 8;
+    GroundingResult: 11_160, 8;
     Query: 336, 8;
     DialogueEvent: 1312, 8;
     DialogueQuestion: 360, 8;

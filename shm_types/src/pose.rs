@@ -23,7 +23,39 @@ impl Default for Pose {
     }
 }
 
+/// Two camera poses closer than this are the same extrinsics, m ...
+pub const EXTRINSICS_TOLERANCE_M: f64 = 1e-3;
+/// ... and this, rad.
+pub const EXTRINSICS_TOLERANCE_RAD: f64 = 1e-3;
+
 impl Pose {
+    /// How far `other` is from this pose: the distance between the origins, m, and the angle
+    /// of the rotation between them, rad.
+    pub fn offset_from(&self, other: &Pose) -> (f64, f64) {
+        let d = (0..3)
+            .map(|i| (self.translation_m[i] - other.translation_m[i]).powi(2))
+            .sum::<f64>()
+            .sqrt();
+        let dot: f64 = (0..4)
+            .map(|i| self.rotation_xyzw[i] * other.rotation_xyzw[i])
+            .sum();
+        (d, 2.0 * dot.abs().min(1.0).acos())
+    }
+
+    /// Why `seen` (a camera pose a frame or a grounding carries) is not the `configured`
+    /// extrinsics, beyond [`EXTRINSICS_TOLERANCE_M`] and [`EXTRINSICS_TOLERANCE_RAD`].
+    pub fn extrinsics_mismatch(seen: &Pose, configured: &Pose) -> Option<String> {
+        let (d, a) = seen.offset_from(configured);
+        (d > EXTRINSICS_TOLERANCE_M || a > EXTRINSICS_TOLERANCE_RAD).then(|| {
+            format!(
+                "its camera_in_base is {:.1} mm and {:.2} mrad from [camera] camera_in_base: \
+                 the camera is placed otherwise than this host's configuration says",
+                d * 1e3,
+                a * 1e3
+            )
+        })
+    }
+
     /// The identity pose.
     pub const IDENTITY: Self = Self {
         translation_m: [0.0; 3],

@@ -78,9 +78,14 @@ pub fn truth_grasp(object: &SceneObject, table_z_m: f64, margin_m: f64) -> Optio
 /// The world's objects (`truth`: where they are now, see [`crate::Scene::truth_at`]) as perception
 /// would report them to the controller (centroid, oriented extent, id), so the controller's
 /// collision check keeps motions clear of them when no perception runs; nothing else in it is
-/// meaningful. An object is taken as standing upright on its frame.
-pub fn truth_grounding(truth: &SceneTruth) -> GroundingResult {
-    let mut g = GroundingResult::default();
+/// meaningful. An object is taken as standing upright on its frame. `camera_in_base` is the
+/// configured camera pose the grounding says it was placed with (the controller refuses one
+/// placed with another).
+pub fn truth_grounding(truth: &SceneTruth, camera_in_base: Pose) -> GroundingResult {
+    let mut g = GroundingResult {
+        camera_in_base,
+        ..Default::default()
+    };
     for (slot, o) in g.objects.iter_mut().zip(truth.objects()) {
         let [sx, sy, h] = o.size_m;
         let (major, minor, yaw) = if sx >= sy {

@@ -121,12 +121,22 @@ pub struct Spawned {
 impl Spawned {
     /// Starts `program args` with `IGRASP_IPC_PREFIX=prefix`.
     pub fn start(program: &Path, args: &[&str], prefix: &str) -> Self {
-        Self::spawn(program, args, prefix, Stdio::null())
+        Self::spawn(program, args, prefix, Stdio::null(), &[])
+    }
+
+    /// [`Spawned::start`] with `env` set for the process (and its children).
+    pub fn start_with_env(
+        program: &Path,
+        args: &[&str],
+        prefix: &str,
+        env: &[(&str, &str)],
+    ) -> Self {
+        Self::spawn(program, args, prefix, Stdio::null(), env)
     }
 
     /// [`Spawned::start`] with a standard input to type into ([`Spawned::type_line`]).
     pub fn start_typed(program: &Path, args: &[&str], prefix: &str) -> Self {
-        Self::spawn(program, args, prefix, Stdio::piped())
+        Self::spawn(program, args, prefix, Stdio::piped(), &[])
     }
 
     /// Types `line` and Enter into the standard input of a [`Spawned::start_typed`] process.
@@ -137,10 +147,17 @@ impl Spawned {
         stdin.flush().expect("typing into the process");
     }
 
-    fn spawn(program: &Path, args: &[&str], prefix: &str, stdin: Stdio) -> Self {
+    fn spawn(
+        program: &Path,
+        args: &[&str],
+        prefix: &str,
+        stdin: Stdio,
+        env: &[(&str, &str)],
+    ) -> Self {
         let mut child = Command::new(program)
             .args(args)
             .env(IPC_PREFIX_ENV, prefix)
+            .envs(env.iter().copied())
             .stdin(stdin)
             .stdout(Stdio::piped())
             .stderr(Stdio::piped())

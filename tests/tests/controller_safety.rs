@@ -55,6 +55,11 @@ impl Rig {
 
     /// The controller's `fci` backend against `sim fci-robot` on free loopback ports.
     fn start_over_fci(tag: &str) -> Self {
+        Self::start_over_fci_configured(tag, &shared_machine_config())
+    }
+
+    /// [`Rig::start_over_fci`] with the configuration file `config`.
+    fn start_over_fci_configured(tag: &str, config: &std::path::Path) -> Self {
         let [robot, gripper] = free_ports();
         // Lockstep: these tests time no silence, and a host that starves the controller trips
         // the robot's communication reflex or the controller's state-gap fault instead (both
@@ -70,7 +75,7 @@ impl Rig {
         let robot = format!("127.0.0.1:{robot}");
         let gripper = format!("127.0.0.1:{gripper}");
         let controller = ["--backend", "fci", "--robot", &robot, "--gripper", &gripper];
-        Self::start_on(tag, Some(&arm), &controller)
+        Self::start_configured(tag, Some(&arm), &controller, config)
     }
 
     /// The fake arm started with `arm` (if any), and the controller with `controller`.
@@ -389,6 +394,24 @@ fn over_fci_a_stop_holds_the_arm_whatever_is_sent_until_a_resume() {
     stop_holds_until_resumed(Rig::start_over_fci("stop_holds_fci"), Phase::Closing);
 }
 
+/// Without franka-rs's rate limiter between them, the fake robot judges the controller's own
+/// torques: a rate beyond the robot's would raise its torque-rate reflex and fail the motions.
+#[test]
+fn over_fci_without_the_clients_rate_limiter_a_grasp_a_stop_and_a_resume_raise_no_reflex() {
+    let config = igrasp_tests::harness::temp_file(
+        "no_rate_limiter.toml",
+        &format!("{SHARED_MACHINE_CONTROLLER}[controller.fci]\nrate_limiter = false\n"),
+    );
+    let mut rig = Rig::start_over_fci_configured("no_limiter", &config);
+    rig.until_state("holding", holding);
+    let log = rig.log();
+    assert!(
+        log.contains("franka-rs's torque-rate limiter is off"),
+        "{log}"
+    );
+    stop_holds_until_resumed(rig, Phase::Closing);
+}
+
 fn stop_holds_until_resumed(mut rig: Rig, phase: Phase) {
     rig.until_state("holding", holding);
     rig.enter_phase(phase);
@@ -585,7 +608,8 @@ impl FakeStates {
     }
 
     /// Publishes `n` states 1 ms apart (as a state would be, `edit` applied to each), and returns
-    /// the commands that came back.
+    /// the commands that came back, every one as sent: not through the gate a consumer reads
+    /// through, which would drop a command that is not finite before the test could see it.
     fn run(&mut self, n: u64, edit: impl Fn(&mut ArmState)) -> Vec<TorqueCommand> {
         let mut commands = Vec::new();
         for _ in 0..n {
@@ -596,7 +620,7 @@ impl FakeStates {
             s.published_ns = shm_types::monotonic_now_ns();
             self.out.send(s).unwrap();
             std::thread::sleep(Duration::from_millis(1));
-            while let Some(c) = self.commands.receive().unwrap() {
+            while let Some((c, _verdict)) = self.commands.receive_judged().unwrap() {
                 commands.push(c);
             }
         }

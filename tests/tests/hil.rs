@@ -262,3 +262,27 @@ fn lossy_link(
     );
     (code, r, log)
 }
+
+#[test]
+fn a_hil_run_stopped_by_sigint_reports_the_motions_it_completed_and_exits_130() {
+    let _one = igrasp_tests::harness::one_system_at_a_time();
+    let mut run = igrasp_tests::harness::Spawned::start(
+        &igrasp_tests::harness::workspace_bin("igrasp"),
+        &["hil", "--json", "--points", "100000"],
+        "unused_",
+    );
+    std::thread::sleep(Duration::from_secs(8));
+    run.signal(libc::SIGINT);
+    let status = run.wait_exit(Duration::from_secs(60));
+    let log = run.log_text();
+    assert_eq!(status.code(), Some(130), "{log}");
+    let last = log
+        .lines()
+        .rev()
+        .find(|l| l.starts_with('{'))
+        .expect("a JSON line");
+    let json: Value = serde_json::from_str(last).unwrap();
+    assert_eq!(json["interrupted"], "SIGINT", "{json}");
+    let points = json["points"].as_u64().unwrap();
+    assert!((1..100_000).contains(&points), "{points} points\n{log}");
+}

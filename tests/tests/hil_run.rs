@@ -12,18 +12,33 @@
 //! would fault first, is off on a shared machine). So the test asserts what holds on any
 //! machine: every commanded cycle is counted received or lost; a run that passed moved every
 //! pointing motion home and lifted its object; a run that failed was starved (at least 10 of
-//! some 100 commands lost), had only the reflexes starvation causes, and the controller latched
-//! a fault for it. The figures are measured in the README's
+//! some 100 commands lost) while its controller computed on time (median under 100 us: a slow
+//! controller is no starved one, and a run whose commands are padded 1.5 ms is judged so), had
+//! only the reflexes starvation causes, and the controller latched a fault for it. The figures are measured in the README's
 //! performance table; the same motions, and a link that loses commands on purpose, are checked
 //! exactly on the lockstep clock (`hil.rs`).
 
-use igrasp_tests::harness::{run_json, shared_machine_config};
+use igrasp_tests::harness::{Spawned, shared_machine_config, workspace_bin};
 use serde_json::Value;
 use shm_types::error_flags::{COMMUNICATION_CONSTRAINTS, JOINT_VELOCITY_LIMIT};
 use std::time::Duration;
 
-/// `igrasp hil --json` on the real-time clock for `seconds` over `backend`, checked.
-fn run(backend: &str, seconds: u64) -> Value {
+/// What a real-time run came to.
+#[derive(Debug, PartialEq)]
+enum Judged {
+    /// Every motion done, no reflex.
+    Passed,
+    /// The machine starved an on-time controller, and the system failed safe.
+    Starved,
+}
+
+/// `igrasp hil --json` on the real-time clock for `seconds` over `backend` (with `env` set for
+/// its processes): its report, log and verdict ([`judge`]).
+fn run_judged(
+    backend: &str,
+    seconds: u64,
+    env: &[(&str, &str)],
+) -> (Value, String, Result<Judged, String>) {
     // The controller's arm-lost time-out raised for a shared machine (it may deschedule the
     // arm for longer than a real robot is ever silent); the arm's own rules are the robot's.
     let config = shared_machine_config();
@@ -42,53 +57,83 @@ fn run(backend: &str, seconds: u64) -> Value {
         "--config",
         config.to_str().unwrap(),
     ];
-    let (code, r, log) = run_json("igrasp", &args, Duration::from_secs(300));
+    let mut p = Spawned::start_with_env(&workspace_bin("igrasp"), &args, "unused_", env);
+    let code = p.wait_exit(Duration::from_secs(300)).code();
+    let log = p.log_text();
+    let last = log.lines().rev().find(|l| l.starts_with('{'));
+    let r: Value = serde_json::from_str(last.unwrap_or_else(|| panic!("no JSON:\n{log}"))).unwrap();
     assert_eq!(
         (&r["clock"], &r["backend"]),
         (&"realtime".into(), &backend.into()),
         "{r}\n{log}"
     );
-    // Every cycle the arm was commanded either applied its answer or counted it lost.
-    let rate = r["success_rate"].as_f64().unwrap();
-    let lost = r["lost_commands"].as_f64().unwrap();
-    let received = r["received"].as_f64().unwrap();
-    assert!(received > 0.0, "{r}");
-    assert!((rate - received / (received + lost)).abs() < 1e-9, "{r}");
-    let flags = r["arm_flags"].as_u64().unwrap() as u32;
-    if code == Some(0) {
-        assert_eq!((flags, r["reflexes"].as_u64()), (0, Some(0)), "{r}");
-        assert!(r["cycles"].as_u64().unwrap() >= seconds * 1000, "{r}");
-        assert_eq!(r["point_failures"].as_array().unwrap().len(), 0, "{r}");
-        assert!(r["points"].as_u64().unwrap() >= seconds / 6, "{r}");
-        assert_eq!(r["grasp_ok"], true, "{r}");
-    } else {
-        assert_failed_starved(&r, &log);
+    let verdict = judge(code, &r, &log, seconds);
+    (r, log, verdict)
+}
+
+/// The run checked: what holds on any machine, and a failure only when the machine starved a
+/// controller that was on time.
+fn run(backend: &str, seconds: u64) -> Value {
+    let (r, log, verdict) = run_judged(backend, seconds, &[]);
+    if let Err(why) = verdict {
+        panic!("{why}: {r}\n{log}");
     }
     r
 }
 
-/// A run that failed: the machine starved its controller, and the system failed safe.
-fn assert_failed_starved(r: &Value, log: &str) {
-    // A controller that computes in microseconds loses 10 commands of 100 only when the machine
-    // does not run it.
-    let worst = r["min_window_success_rate"].as_f64().unwrap();
-    assert!(
-        worst < 0.9,
-        "a run failed with its controller on time: {r}\n{log}"
-    );
+/// Passed or starved, or why neither.
+fn judge(code: Option<i32>, r: &Value, log: &str, seconds: u64) -> Result<Judged, String> {
+    // Every cycle the arm was commanded either applied its answer or counted it lost.
+    let rate = r["success_rate"].as_f64().unwrap();
+    let lost = r["lost_commands"].as_f64().unwrap();
+    let received = r["received"].as_f64().unwrap();
+    if received == 0.0 || (rate - received / (received + lost)).abs() > 1e-9 {
+        return Err("commands not all counted".into());
+    }
     let flags = r["arm_flags"].as_u64().unwrap() as u32;
-    assert_eq!(
-        flags & !(COMMUNICATION_CONSTRAINTS | JOINT_VELOCITY_LIMIT),
-        0,
-        "a reflex starvation does not cause: {r}\n{log}"
-    );
+    if code == Some(0) {
+        let ok = (flags, r["reflexes"].as_u64()) == (0, Some(0))
+            && r["cycles"].as_u64().unwrap() >= seconds * 1000
+            && r["point_failures"].as_array().unwrap().is_empty()
+            && r["points"].as_u64().unwrap() >= seconds / 6
+            && r["grasp_ok"] == true;
+        return if ok {
+            Ok(Judged::Passed)
+        } else {
+            Err("a run passed short".into())
+        };
+    }
+    failed_starved(r, log).map(|()| Judged::Starved)
+}
+
+/// A run that failed: the machine starved its controller (which computed on time), and the
+/// system failed safe; or why not.
+fn failed_starved(r: &Value, log: &str) -> Result<(), String> {
+    // A controller that computes in microseconds loses 10 commands of 100 only when the machine
+    // does not run it; one whose median cycle takes a tenth of the period is slow itself.
+    let median_us = r["compute_us_p50"].as_f64().unwrap();
+    if median_us > 100.0 {
+        return Err(format!(
+            "a slow controller, not a starved one: its median compute took {median_us} us"
+        ));
+    }
+    let worst = r["min_window_success_rate"].as_f64().unwrap();
+    if worst >= 0.9 {
+        return Err("a run failed with its controller on time".into());
+    }
+    let flags = r["arm_flags"].as_u64().unwrap() as u32;
+    if flags & !(COMMUNICATION_CONSTRAINTS | JOINT_VELOCITY_LIMIT) != 0 {
+        return Err("a reflex starvation does not cause".into());
+    }
     if flags & JOINT_VELOCITY_LIMIT != 0 {
         // Stale torques, not commanded ones: the arm was losing commands when it braked.
         let at = r["first_reflex"]["window_success_rate"].as_f64().unwrap();
-        assert!(at < 0.9, "a velocity reflex while commanded: {r}");
+        if at >= 0.9 {
+            return Err("a velocity reflex while commanded".into());
+        }
     }
-    if flags != 0 {
-        assert_eq!(r["reflexes"].as_u64(), Some(1), "{r}");
+    if flags != 0 && r["reflexes"].as_u64() != Some(1) {
+        return Err("more than one reflex".into());
     }
     // The controller latched a fault for it: the arm's reflex, or, over shared memory, its own
     // count of 21 states lost in a row when that comes first (then the arm may not reflex), or
@@ -100,11 +145,11 @@ fn assert_failed_starved(r: &Value, log: &str) {
                 && l.contains(&format!("code=\"{code}\""))
         })
     };
-    assert!(
-        latched("state_gap") || latched("arm_lost") || (flags != 0 && latched("arm_reflex")),
-        "a starved run failed without the fault starvation latches: {r}\n{log}"
-    );
+    if !(latched("state_gap") || latched("arm_lost") || (flags != 0 && latched("arm_reflex"))) {
+        return Err("a starved run failed without the fault starvation latches".into());
+    }
     eprintln!("the machine starved the controller: {r}");
+    Ok(())
 }
 
 #[test]
@@ -118,4 +163,13 @@ fn real_time_runs_over_both_backends_count_every_command_and_stay_safe() {
         (&1.into(), &0.into()),
         "{fci}"
     );
+}
+
+#[test]
+fn a_slow_controller_fails_the_judgement_that_excuses_a_starved_one() {
+    // Every command sent 1.5 ms after its state: lost on the robot's clock, whatever the host.
+    let pad = [(controller::runtime::PAD_COMPUTE_ENV, "1500")];
+    let (r, log, verdict) = run_judged("shm", 3, &pad);
+    let why = verdict.expect_err("a slow controller judged passed or starved");
+    assert!(why.contains("a slow controller"), "{why}: {r}\n{log}");
 }

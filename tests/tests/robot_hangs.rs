@@ -238,12 +238,20 @@ fn a_robot_that_stops_answering_its_automatic_error_recovery_is_a_fault_naming_i
 
 #[test]
 fn a_hand_that_stops_answering_is_a_fault_naming_the_call() {
-    // A grasp opens the fingers first.
-    let mut rig = Rig::start("gripper_move", &[]);
-    rig.state("holding", |s| s.mode() == Ok(ControllerMode::Holding));
-    rig.send(1, MotionKind::Grasp, [0.5, 0.0, 0.035]);
-    rig.not_answering("gripper_move");
-    let grasp = rig.final_status(1);
-    assert_eq!(grasp.state(), Ok(MotionState::Failed), "{grasp:?}");
-    rig.end("the hand's client disconnected");
+    // Connecting, and homing at the first connect: before any motion.
+    for call in ["gripper_connect", "homing"] {
+        let mut rig = Rig::start(call, &[]);
+        rig.not_answering(call);
+        rig.end("the hand's client disconnected");
+    }
+    // A grasp opens the fingers first, then closes them.
+    for call in ["gripper_move", "grasp"] {
+        let mut rig = Rig::start(call, &[]);
+        rig.state("holding", |s| s.mode() == Ok(ControllerMode::Holding));
+        rig.send(1, MotionKind::Grasp, [0.5, 0.0, 0.035]);
+        rig.not_answering(call);
+        let grasp = rig.final_status(1);
+        assert_eq!(grasp.state(), Ok(MotionState::Failed), "{call}: {grasp:?}");
+        rig.end("the hand's client disconnected");
+    }
 }

@@ -1,8 +1,10 @@
 //! Is a configuration, or a whole planned motion, free of collisions? Checked with parry3d
 //! distance queries between the arm's primitives (padded by the configured margin): the table
-//! top, the other bodies of the arm (not the neighbouring ones), and the objects of the scene;
-//! and the TCP against the workspace box. A motion is checked at samples no further apart than
-//! the configured step at the TCP and at every joint, which the padding covers.
+//! top, the other bodies of the arm (not the neighbouring ones), the objects of the scene and
+//! an object held in the hand; and every link's shape against the workspace box. A motion is
+//! checked at samples between which no point of the arm moves further than the configured
+//! step (a bound from the joint steps and each joint's reach, [`CollisionChecker::sweep_m`]),
+//! which a margin of at least half the step covers.
 
 use super::geometry::{LinkShape, link_shapes};
 use crate::model::{ArmChain, DOF, ModelError, READY_Q};
@@ -11,7 +13,7 @@ use igrasp_config::WorkspaceConfig;
 use nalgebra::Isometry3;
 use parry3d::math::{Pose, Rotation, Vector};
 use parry3d::query;
-use parry3d::shape::{Cuboid, SharedShape};
+use parry3d::shape::{Cuboid, Shape, SharedShape};
 
 /// An object to keep clear of: a box in the base frame, turned about the base z axis.
 #[derive(Debug, Clone, Copy, PartialEq)]
@@ -24,6 +26,53 @@ pub struct Obstacle {
     pub extent_m: [f64; 3],
     /// Rotation of the box about the base z axis, rad.
     pub yaw_rad: f64,
+}
+
+impl Obstacle {
+    /// The box's pose in the base frame.
+    pub fn pose_in_base(&self) -> Isometry3<f64> {
+        let c = self.centre_in_base_m;
+        Isometry3::new(
+            nalgebra::Vector3::new(c[0], c[1], c[2]),
+            nalgebra::Vector3::z() * self.yaw_rad,
+        )
+    }
+}
+
+/// An object in the hand, carried with the TCP: a box of perception's extent where it was when
+/// the fingers closed on it.
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct HeldObject {
+    /// Perception's id of the object when it was grasped.
+    pub id: u64,
+    /// The box's pose in the TCP frame.
+    pub in_tcp: Isometry3<f64>,
+    /// Its side lengths, m.
+    pub extent_m: [f64; 3],
+}
+
+impl HeldObject {
+    /// `object`, grasped with the TCP at `tcp_in_base` (base frame).
+    pub fn grasped(object: &Obstacle, tcp_in_base: &Isometry3<f64>) -> Self {
+        Self {
+            id: object.id,
+            in_tcp: tcp_in_base.inverse() * object.pose_in_base(),
+            extent_m: object.extent_m,
+        }
+    }
+}
+
+/// What a configuration is checked against beside the table and the arm itself.
+#[derive(Debug, Clone, Copy, Default)]
+pub struct Surroundings<'a> {
+    /// The scene's objects.
+    pub obstacles: &'a [Obstacle],
+    /// The object a grasp is for, from its approach on: the fingers must reach it and are not
+    /// checked against it; the rest of the arm is, the hand without the padding (the grasp
+    /// depth keeps its underside 9 mm off the object's top).
+    pub target: Option<u64>,
+    /// The object in the hand.
+    pub held: Option<&'a HeldObject>,
 }
 
 /// What a configuration runs into.
@@ -51,11 +100,25 @@ pub enum Contact {
         /// The object's id.
         object: u64,
     },
+    /// The object in the hand and something else.
+    #[error("the object in the hand (object {held}) collides with {what}")]
+    Held {
+        /// The held object's id.
+        held: u64,
+        /// What it runs into ("the table", "object 7", "panda_link3").
+        what: String,
+    },
     /// The TCP leaves the workspace box.
     #[error("the TCP at ({:.3}, {:.3}, {:.3}) m leaves the workspace box", .tcp_in_base_m[0], .tcp_in_base_m[1], .tcp_in_base_m[2])]
     Workspace {
         /// Where the TCP is, base frame, m.
         tcp_in_base_m: [f64; 3],
+    },
+    /// A link's shape leaves the workspace box.
+    #[error("{link} leaves the workspace box")]
+    LinkOutside {
+        /// The link.
+        link: String,
     },
 }
 
@@ -67,6 +130,9 @@ pub struct CollisionChecker {
     self_pairs: Vec<(usize, usize)>,
     table: (Pose, SharedShape),
     workspace: WorkspaceConfig,
+    /// Per joint, how far any point of the arm beyond it (shapes and TCP) can be from its axis,
+    /// m: a joint turning by d rad moves none of them further than this times d.
+    reach_m: [f64; DOF],
 }
 
 /// parry's pose of an nalgebra isometry (f64 -> f32).
@@ -79,6 +145,38 @@ fn to_pose(iso: &Isometry3<f64>) -> Pose {
     )
 }
 
+/// A box of side lengths `extent_m`, m.
+fn cuboid(extent_m: [f64; 3]) -> Cuboid {
+    let half = |v: f64| (v / 2.0).max(1e-4) as f32;
+    Cuboid::new(Vector::new(
+        half(extent_m[0]),
+        half(extent_m[1]),
+        half(extent_m[2]),
+    ))
+}
+
+/// For each joint, a bound on the distance of every point beyond it from its axis, m: the
+/// lengths of the chain's offsets from the joint on, plus the farthest shape or TCP point.
+fn reach_of(chain: &ArmChain, shapes: &[LinkShape]) -> [f64; DOF] {
+    let offset = |k: usize| chain.joints[k].origin.translation.vector.norm();
+    // Distance of the farthest point on body b (1-based) from its own frame's origin, m.
+    let mut farthest = [0.0f64; DOF + 1];
+    for s in shapes.iter().filter(|s| s.body >= 1) {
+        let sphere = s.shape.compute_local_bounding_sphere();
+        let r = s.in_body.translation.vector.norm()
+            + f64::from(sphere.center.length())
+            + f64::from(sphere.radius);
+        farthest[s.body] = farthest[s.body].max(r);
+    }
+    farthest[DOF] = farthest[DOF].max(chain.tcp.translation.vector.norm());
+    core::array::from_fn(|i| {
+        // Joint i moves bodies i+1.. (1-based); its axis passes through body i+1's origin.
+        (i + 1..=DOF)
+            .map(|b| (i + 1..b).map(offset).sum::<f64>() + farthest[b])
+            .fold(0.0, f64::max)
+    })
+}
+
 impl CollisionChecker {
     /// The checker of `chain`, whose URDF is `urdf`, in `workspace`.
     pub fn new(
@@ -87,6 +185,7 @@ impl CollisionChecker {
         workspace: &WorkspaceConfig,
     ) -> Result<Self, ModelError> {
         let shapes = link_shapes(urdf, chain)?;
+        let reach_m = reach_of(chain, &shapes);
         // Neighbouring bodies touch by construction; pairs that touch in the ready pose are
         // part of the arm's shape, not a collision (as MoveIt's "default" disabled pairs).
         let mut checker = Self {
@@ -98,6 +197,7 @@ impl CollisionChecker {
                 SharedShape::new(Cuboid::new(Vector::new(10.0, 10.0, 1.0))),
             ),
             workspace: workspace.clone(),
+            reach_m,
         };
         let ready = checker.poses(&READY_Q);
         for a in 0..checker.shapes.len() {
@@ -120,6 +220,14 @@ impl CollisionChecker {
         self.self_pairs
             .iter()
             .map(|&(a, b)| (self.shapes[a].link.as_str(), self.shapes[b].link.as_str()))
+    }
+
+    /// A bound on how far any point of the arm moves between configurations `a` and `b`
+    /// along the joint-space line between them, m (each joint's step times its reach).
+    pub fn sweep_m(&self, a: &[f64; DOF], b: &[f64; DOF]) -> f64 {
+        (0..DOF)
+            .map(|i| (b[i] - a[i]).abs() * self.reach_m[i])
+            .sum()
     }
 
     fn poses(&self, q: &[f64; DOF]) -> Vec<Pose> {
@@ -150,7 +258,17 @@ impl CollisionChecker {
 
     /// Checks one configuration against the table, itself, `obstacles` and the workspace.
     pub fn check(&self, q: &[f64; DOF], obstacles: &[Obstacle]) -> Result<(), Contact> {
-        let tcp = self.chain.forward(q).tcp.translation.vector;
+        let around = Surroundings {
+            obstacles,
+            ..Default::default()
+        };
+        self.check_in(q, &around)
+    }
+
+    /// Checks one configuration against the table, itself, `around` and the workspace.
+    pub fn check_in(&self, q: &[f64; DOF], around: &Surroundings<'_>) -> Result<(), Contact> {
+        let frames = self.chain.forward(q);
+        let tcp = frames.tcp.translation.vector;
         let (lo, hi) = (self.workspace.box_min_m, self.workspace.box_max_m);
         if (0..3).any(|i| tcp[i] < lo[i] || tcp[i] > hi[i]) {
             return Err(Contact::Workspace {
@@ -183,26 +301,74 @@ impl CollisionChecker {
                 });
             }
         }
-        for o in obstacles {
-            let c = o.centre_in_base_m;
-            let pose = Pose::from_parts(
-                Vector::new(c[0] as f32, c[1] as f32, c[2] as f32),
-                Rotation::from_rotation_z(o.yaw_rad as f32),
-            );
-            let e = o.extent_m;
-            let cuboid = Cuboid::new(Vector::new(
-                (e[0] / 2.0).max(1e-4) as f32,
-                (e[1] / 2.0).max(1e-4) as f32,
-                (e[2] / 2.0).max(1e-4) as f32,
-            ));
+        for o in around.obstacles {
+            let pose = to_pose(&o.pose_in_base());
+            let cuboid = cuboid(o.extent_m);
+            let target = around.target == Some(o.id);
             for (i, s) in self.shapes.iter().enumerate().filter(|(_, s)| s.body >= 1) {
+                // The fingers reach the object a grasp is for; the hand comes within the grasp
+                // depth of its top, unpadded.
+                if target && s.finger {
+                    continue;
+                }
+                // Unpadded: touching (or nearer than a tenth of a millimetre) is a collision.
+                let padding = if target { 1e-4 } else { margin };
                 let d = query::distance(&poses[i], s.shape.as_ref(), &pose, &cuboid);
-                if d.map_or(true, |d| d.distance < margin) {
+                if d.map_or(true, |d| d.distance < padding) {
                     return Err(Contact::Object {
                         link: s.link.clone(),
                         object: o.id,
                     });
                 }
+            }
+        }
+        if let Some(held) = around.held {
+            self.check_held(held, &frames.tcp, &poses, around.obstacles)?;
+        }
+        // Last: what runs into something is named by what it runs into.
+        for (i, s) in self.shapes.iter().enumerate() {
+            let aabb = s.shape.compute_aabb(&poses[i]);
+            let outside =
+                (0..3).any(|k| f64::from(aabb.mins[k]) < lo[k] || f64::from(aabb.maxs[k]) > hi[k]);
+            if outside {
+                return Err(Contact::LinkOutside {
+                    link: s.link.clone(),
+                });
+            }
+        }
+        Ok(())
+    }
+
+    /// The object in the hand against the table, the scene's other objects and the links
+    /// that do not carry it (those of the last body hold it).
+    fn check_held(
+        &self,
+        held: &HeldObject,
+        tcp: &Isometry3<f64>,
+        poses: &[Pose],
+        obstacles: &[Obstacle],
+    ) -> Result<(), Contact> {
+        let margin = self.workspace.collision_margin_m as f32;
+        let pose = to_pose(&(tcp * held.in_tcp));
+        let shape = cuboid(held.extent_m);
+        let hit = |what: String| Contact::Held {
+            held: held.id,
+            what,
+        };
+        let near = |p: &Pose, other: &dyn Shape| {
+            query::distance(&pose, &shape, p, other).map_or(true, |d| d.distance < margin)
+        };
+        if near(&self.table.0, self.table.1.as_ref()) {
+            return Err(hit("the table".into()));
+        }
+        for o in obstacles.iter().filter(|o| o.id != held.id) {
+            if near(&to_pose(&o.pose_in_base()), &cuboid(o.extent_m)) {
+                return Err(hit(format!("object {}", o.id)));
+            }
+        }
+        for (i, s) in self.shapes.iter().enumerate().filter(|(_, s)| s.body < DOF) {
+            if near(&poses[i], s.shape.as_ref()) {
+                return Err(hit(s.link.clone()));
             }
         }
         Ok(())
@@ -211,82 +377,74 @@ impl CollisionChecker {
     /// Checks every segment of `task`, at samples no further apart than the configured steps.
     /// Returns the first contact and the segment (0-based) it is in.
     ///
-    /// `grasped` names the obstacle a grasp is for: the hand must reach it, so it stops being an
-    /// obstacle from the approach (the task's first straight line) on, and only then; the moves
-    /// before must keep clear of it like of any other.
+    /// `grasped` names the obstacle a grasp is for: from the approach (the task's first
+    /// straight line) on, the fingers must reach it and are spared, the hand comes within the
+    /// grasp depth of it unpadded, and every other link keeps clear of it; the moves before
+    /// keep clear of it like of any other. `held` is the object in the hand, carried until the
+    /// task's first gripper action (which lets go of it).
     pub fn check_task(
         &self,
         task: &Task,
         obstacles: &[Obstacle],
         grasped: Option<u64>,
+        held: Option<&HeldObject>,
     ) -> Result<(), (usize, Contact)> {
-        let others: Vec<Obstacle> = obstacles
-            .iter()
-            .filter(|o| Some(o.id) != grasped)
-            .copied()
-            .collect();
+        let segments = task.segments();
         let approach = grasped
-            .and_then(|_| {
-                task.segments()
-                    .iter()
-                    .position(|s| matches!(s, Segment::Line(_)))
-            })
+            .and_then(|_| segments.iter().position(|s| matches!(s, Segment::Line(_))))
             .unwrap_or(usize::MAX);
-        let around = |k: usize| {
-            if k >= approach {
-                &others[..]
-            } else {
-                obstacles
-            }
+        let released = segments
+            .iter()
+            .position(|s| matches!(s, Segment::Gripper { .. }))
+            .unwrap_or(usize::MAX);
+        let around = |k: usize| Surroundings {
+            obstacles,
+            target: grasped.filter(|_| k >= approach),
+            held: held.filter(|_| k < released),
         };
         // Where each segment ends first: a goal outside the workspace is named as such, not as
         // whatever the way there runs into.
-        for (k, segment) in task.segments().iter().enumerate() {
-            self.check(&segment.goal(), around(k)).map_err(|c| (k, c))?;
+        for (k, segment) in segments.iter().enumerate() {
+            self.check_in(&segment.goal(), &around(k))
+                .map_err(|c| (k, c))?;
         }
-        for (k, segment) in task.segments().iter().enumerate() {
-            self.check_segment(segment, around(k)).map_err(|c| (k, c))?;
+        for (k, segment) in segments.iter().enumerate() {
+            self.check_segment(segment, &around(k))
+                .map_err(|c| (k, c))?;
         }
         Ok(())
     }
 
-    fn check_segment(&self, segment: &Segment, obstacles: &[Obstacle]) -> Result<(), Contact> {
+    fn check_segment(&self, segment: &Segment, around: &Surroundings<'_>) -> Result<(), Contact> {
+        let step_m = self.workspace.check_step_m;
+        let step_rad = self.workspace.check_step_rad;
         match segment {
             Segment::Joint(j) => {
                 let (start, goal) = (segment.start(), j.goal());
                 let widest = (0..DOF)
                     .map(|i| (goal[i] - start[i]).abs())
                     .fold(0.0, f64::max);
-                let n = (widest / self.workspace.check_step_rad).ceil().max(1.0) as usize;
-                let at = |s: f64| -> [f64; DOF] {
-                    core::array::from_fn(|i| start[i] + (goal[i] - start[i]) * s)
-                };
-                self.check(&start, obstacles)?;
+                let steps = (widest / step_rad).max(self.sweep_m(&start, &goal) / step_m);
+                let n = steps.ceil().max(1.0) as usize;
+                self.check_in(&start, around)?;
                 for k in 1..=n {
-                    self.check_between(
-                        &at((k - 1) as f64 / n as f64),
-                        (k - 1) as f64 / n as f64,
-                        k as f64 / n as f64,
-                        &at,
-                        obstacles,
-                        0,
-                    )?;
+                    let s = k as f64 / n as f64;
+                    let q: [f64; DOF] =
+                        core::array::from_fn(|i| start[i] + (goal[i] - start[i]) * s);
+                    self.check_in(&q, around)?;
                 }
                 Ok(())
             }
             Segment::Line(l) => {
                 let samples = l.samples();
                 let mut last = samples[0];
-                let mut last_tcp = self.chain.forward(&last).tcp.translation.vector;
-                self.check(&last, obstacles)?;
+                self.check_in(&last, around)?;
                 for (k, q) in samples.iter().enumerate().skip(1) {
-                    let tcp = self.chain.forward(q).tcp.translation.vector;
                     let joint_step = (0..DOF).map(|i| (q[i] - last[i]).abs()).fold(0.0, f64::max);
-                    let far = joint_step >= self.workspace.check_step_rad
-                        || (tcp - last_tcp).norm() >= self.workspace.check_step_m;
+                    let far = joint_step >= step_rad || self.sweep_m(&last, q) >= step_m;
                     if far || k == samples.len() - 1 {
-                        self.check(q, obstacles)?;
-                        (last, last_tcp) = (*q, tcp);
+                        self.check_in(q, around)?;
+                        last = *q;
                     }
                 }
                 Ok(())
@@ -294,31 +452,8 @@ impl CollisionChecker {
             Segment::Gripper { q, .. }
             | Segment::AwaitOpen { q, .. }
             | Segment::CheckGrasp { q, .. }
-            | Segment::Weigh { q, .. } => self.check(q, obstacles),
+            | Segment::Weigh { q, .. } => self.check_in(q, around),
         }
-    }
-
-    /// Checks the end of the interval (s0, s1] of a joint line, halving it while the TCP moves
-    /// more than the step across it.
-    fn check_between(
-        &self,
-        from: &[f64; DOF],
-        s0: f64,
-        s1: f64,
-        at: &dyn Fn(f64) -> [f64; DOF],
-        obstacles: &[Obstacle],
-        depth: u32,
-    ) -> Result<(), Contact> {
-        let to = at(s1);
-        let moved = (self.chain.forward(&to).tcp.translation.vector
-            - self.chain.forward(from).tcp.translation.vector)
-            .norm();
-        if moved > self.workspace.check_step_m && depth < 8 {
-            let mid = 0.5 * (s0 + s1);
-            self.check_between(from, s0, mid, at, obstacles, depth + 1)?;
-            return self.check_between(&at(mid), mid, s1, at, obstacles, depth + 1);
-        }
-        self.check(&to, obstacles)
     }
 }
 
@@ -398,5 +533,159 @@ mod tests {
             c.check(&READY_Q, &[box_under]),
             Err(Contact::Object { object: 7, .. })
         ));
+    }
+
+    #[test]
+    fn the_sweep_bound_bounds_how_far_every_point_of_the_arm_moves() {
+        use rand::{RngExt, SeedableRng};
+        let c = checker();
+        let chain = panda().unwrap();
+        let mut rng = rand_chacha::ChaCha8Rng::seed_from_u64(3);
+        let points = |q: &[f64; DOF]| -> Vec<nalgebra::Vector3<f64>> {
+            let f = chain.forward(q);
+            let mut p: Vec<_> = c
+                .shapes
+                .iter()
+                .filter(|s| s.body >= 1)
+                .map(|s| (f.links[s.body - 1] * s.in_body).translation.vector)
+                .collect();
+            p.push(f.tcp.translation.vector);
+            p
+        };
+        for _ in 0..500 {
+            let a: [f64; DOF] = core::array::from_fn(|i| {
+                let j = &chain.joints[i];
+                rng.random_range(j.lower..j.upper)
+            });
+            let b: [f64; DOF] = core::array::from_fn(|i| a[i] + rng.random_range(-0.05..0.05));
+            let moved = points(&a)
+                .iter()
+                .zip(points(&b))
+                .map(|(p, q)| (p - q).norm())
+                .fold(0.0, f64::max);
+            assert!(
+                moved <= c.sweep_m(&a, &b) + 1e-12,
+                "{moved} > {}",
+                c.sweep_m(&a, &b)
+            );
+        }
+        // The shoulder reaches the fingertips: about a metre.
+        assert!((0.9..1.5).contains(&c.reach_m[0]), "{:?}", c.reach_m);
+    }
+
+    #[test]
+    fn a_grasps_target_spares_the_fingers_only() {
+        let c = checker();
+        let tcp = panda().unwrap().forward(&READY_Q).tcp.translation.vector;
+        // An object between the open fingers, its top 9 mm under the hand: the fingers reach
+        // it, the hand keeps clear of it unpadded.
+        let target = Obstacle {
+            id: 5,
+            centre_in_base_m: [tcp.x, tcp.y, tcp.z - 0.014 - 0.03 + 0.06],
+            extent_m: [0.04, 0.04, 0.06],
+            yaw_rad: 0.0,
+        };
+        let _ = target;
+        let between = Obstacle {
+            id: 5,
+            centre_in_base_m: [tcp.x, tcp.y, tcp.z + 0.014 - 0.03],
+            extent_m: [0.04, 0.04, 0.06],
+            yaw_rad: 0.0,
+        };
+        let as_target = |o: Obstacle| {
+            let obstacles = [o];
+            let around = Surroundings {
+                obstacles: &obstacles,
+                target: Some(5),
+                held: None,
+            };
+            c.check_in(&READY_Q, &around)
+        };
+        assert_eq!(as_target(between), Ok(()));
+        assert!(
+            c.check(&READY_Q, &[between]).is_err(),
+            "any other object is padded"
+        );
+        // Pushed up into the palm: the hand body runs into it, target or not.
+        let into_the_hand = Obstacle {
+            centre_in_base_m: [tcp.x, tcp.y, tcp.z + 0.04],
+            ..between
+        };
+        assert!(
+            matches!(as_target(into_the_hand), Err(Contact::Object { ref link, object: 5 }) if !link.contains("finger")),
+            "{:?}",
+            as_target(into_the_hand)
+        );
+    }
+
+    #[test]
+    fn an_object_in_the_hand_is_checked_against_the_table_and_the_arm() {
+        let chain = panda().unwrap();
+        let tcp_z = chain.forward(&READY_Q).tcp.translation.vector.z;
+        // A box 0.1 m tall held with its top 14 mm under the TCP (which points down: +z): its
+        // bottom 86 mm under the TCP.
+        let held = HeldObject {
+            id: 9,
+            in_tcp: Isometry3::translation(0.0, 0.0, 0.05 - 0.014),
+            extent_m: [0.05, 0.05, 0.1],
+        };
+        let c = checker();
+        let holding = |q: &[f64; DOF], obstacles: &[Obstacle]| {
+            let around = Surroundings {
+                obstacles,
+                held: Some(&held),
+                ..Default::default()
+            };
+            c.check_in(q, &around)
+        };
+        assert_eq!(
+            holding(&READY_Q, &[]),
+            Ok(()),
+            "{tcp_z} m up, it hangs clear"
+        );
+        // The TCP 8 cm over the table, pointing down: the hand clears it, the box does not.
+        let mut low = chain.forward(&READY_Q).tcp;
+        low.translation.vector = nalgebra::Vector3::new(0.5, 0.0, 0.08);
+        let q = chain
+            .inverse(&low, &READY_Q, &READY_Q, &crate::model::IkConfig::default())
+            .unwrap()
+            .q;
+        assert_eq!(c.check(&q, &[]), Ok(()), "the arm alone is clear");
+        let hit = Contact::Held {
+            held: 9,
+            what: "the table".into(),
+        };
+        assert_eq!(holding(&q, &[]), Err(hit));
+        // Another object under it, and the object itself where perception last saw it (not an
+        // obstacle to itself: the planner leaves it out).
+        let tcp = chain.forward(&READY_Q).tcp.translation.vector;
+        let under = Obstacle {
+            id: 4,
+            centre_in_base_m: [tcp.x, tcp.y, tcp.z - 0.14],
+            extent_m: [0.1, 0.1, 0.1],
+            yaw_rad: 0.0,
+        };
+        assert_eq!(
+            holding(&READY_Q, &[under]),
+            Err(Contact::Held {
+                held: 9,
+                what: "object 4".into()
+            })
+        );
+    }
+
+    #[test]
+    fn every_link_must_stay_in_the_workspace_box_not_only_the_tcp() {
+        let mut workspace = Config::defaults().unwrap().workspace;
+        let chain = panda().unwrap();
+        let frames = chain.forward(&READY_Q);
+        // A box whose top is just above the TCP at the ready pose, under the elbow.
+        workspace.box_max_m[2] = frames.tcp.translation.vector.z + 0.01;
+        let c = CollisionChecker::new(&chain, PANDA_URDF, &workspace).unwrap();
+        assert!(
+            matches!(c.check(&READY_Q, &[]), Err(Contact::LinkOutside { .. })),
+            "{:?}",
+            c.check(&READY_Q, &[])
+        );
     }
 }

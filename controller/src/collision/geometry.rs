@@ -19,6 +19,8 @@ pub struct LinkShape {
     pub in_body: Isometry3<f64>,
     /// The shape, m.
     pub shape: SharedShape,
+    /// The link moves on a prismatic joint off the chain: a finger.
+    pub finger: bool,
 }
 
 impl core::fmt::Debug for LinkShape {
@@ -60,8 +62,8 @@ pub fn link_shapes(text: &str, chain: &ArmChain) -> Result<Vec<LinkShape>, Model
     let links: HashMap<&str, &urdf_rs::Link> =
         robot.links.iter().map(|l| (l.name.as_str(), l)).collect();
     let mut shapes = Vec::new();
-    let mut stack = vec![(root, 0usize, Isometry3::identity())];
-    while let Some((name, body, in_body)) = stack.pop() {
+    let mut stack = vec![(root, 0usize, Isometry3::identity(), false)];
+    while let Some((name, body, in_body, finger)) = stack.pop() {
         if let Some(link) = links.get(name) {
             for c in &link.collision {
                 let local = in_body * pose(&c.origin);
@@ -71,25 +73,29 @@ pub fn link_shapes(text: &str, chain: &ArmChain) -> Result<Vec<LinkShape>, Model
                     body,
                     in_body: local * axis_fix,
                     shape,
+                    finger,
                 });
             }
         }
         for j in children.get(name).into_iter().flatten() {
             let child = j.child.link.as_str();
             match body_of_joint.get(j.name.as_str()) {
-                Some(&b) => stack.push((child, b, Isometry3::identity())),
+                Some(&b) => stack.push((child, b, Isometry3::identity(), false)),
                 None => {
                     // Fixed, or movable but off the chain (a finger): fully open.
-                    let open = match j.joint_type {
-                        urdf_rs::JointType::Prismatic => Isometry3::from_parts(
+                    let prismatic = j.joint_type == urdf_rs::JointType::Prismatic;
+                    let open = if prismatic {
+                        Isometry3::from_parts(
                             Translation3::from(
                                 nalgebra::Vector3::from(j.axis.xyz.0) * j.limit.upper,
                             ),
                             UnitQuaternion::identity(),
-                        ),
-                        _ => Isometry3::identity(),
+                        )
+                    } else {
+                        Isometry3::identity()
                     };
-                    stack.push((child, body, in_body * pose(&j.origin) * open));
+                    let finger = finger || prismatic;
+                    stack.push((child, body, in_body * pose(&j.origin) * open, finger));
                 }
             }
         }

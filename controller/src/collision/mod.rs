@@ -4,5 +4,5 @@
 mod checker;
 mod geometry;
 
-pub use checker::{CollisionChecker, Contact, Obstacle};
+pub use checker::{CollisionChecker, Contact, HeldObject, Obstacle, Surroundings};
 pub use geometry::{LinkShape, link_shapes};

@@ -174,6 +174,11 @@ pub fn run_fci_control_thread(
             }
         }
         tracing::info!(address = %config.controller.fci.robot_address, "connected to the robot (FCI v5)");
+        if !config.controller.fci.rate_limiter {
+            tracing::warn!(
+                "franka-rs's torque-rate limiter is off: the robot judges the controller's own torques"
+            );
+        }
         // A robot in a reflex refuses the setters: they are tried again before each start.
         loop_.set_up_pending = true;
         match loop_.drive(&robot, &config.controller) {
@@ -448,7 +453,7 @@ impl FciLoop<'_, '_> {
                 |state, _period| {
                     step.torques(state, hand.reading(), running.load(Ordering::Relaxed))
                 },
-                true,
+                config.fci.rate_limiter,
                 MAX_CUTOFF_FREQUENCY,
             );
             slot.leave_at(monotonic_now_ns());

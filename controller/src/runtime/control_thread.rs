@@ -131,6 +131,11 @@ pub struct ControlCounters {
     pub freed_here: u64,
 }
 
+/// A test instrument: set to N, the control thread busy-waits N us after computing each command
+/// and before sending it, a slow controller for the tests that judge real-time runs to catch
+/// (`tests/tests/hil_run.rs`). Read once, when the thread is made; never set on a robot.
+pub const PAD_COMPUTE_ENV: &str = "IGRASP_TEST_PAD_COMPUTE_US";
+
 /// The control thread's state.
 pub struct ControlThread<'q> {
     machine: ControlStateMachine,
@@ -152,6 +157,8 @@ pub struct ControlThread<'q> {
     recovery_asked_ns: Option<u64>,
     /// When the last snapshot was taken, host ns.
     last_snapshot_ns: u64,
+    /// Busy-wait before each send, ns ([`PAD_COMPUTE_ENV`]; 0 but in tests).
+    pad_ns: u64,
 }
 
 impl<'q> ControlThread<'q> {
@@ -170,6 +177,10 @@ impl<'q> ControlThread<'q> {
             recovery_requested: false,
             recovery_asked_ns: None,
             last_snapshot_ns: 0,
+            pad_ns: std::env::var(PAD_COMPUTE_ENV)
+                .ok()
+                .and_then(|v| v.parse::<u64>().ok())
+                .map_or(0, |us| us.saturating_mul(1000)),
         }
     }
 
@@ -216,6 +227,9 @@ impl<'q> ControlThread<'q> {
                 self.events.clear();
                 let command = self.machine.command_into(&state, &mut self.events);
                 if let Some(mut command) = command {
+                    while self.pad_ns > 0 && monotonic_now_ns() < received_ns + self.pad_ns {
+                        core::hint::spin_loop();
+                    }
                     command.published_ns = monotonic_now_ns();
                     link.send(command)?;
                     self.reaction

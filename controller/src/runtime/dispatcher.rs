@@ -9,9 +9,11 @@
 //! pending recovery, is reported done only at rest, and stays in force: every motion request is
 //! refused until a resume; in a fault every motion request is refused until a recovery.
 
+use super::scene::Scene;
+use crate::collision::Obstacle;
 use crate::model::DOF;
 use crate::motion::GRASP_EPSILON_M;
-use crate::planning::PlanFailure;
+use crate::planning::{PlanFailure, PlanWorld};
 use crate::state_machine::{
     Command, Event, FaultRecord, LOAD_TAKE_TIMEOUT_S, Motion, Outcome, Refusal, Snapshot,
 };
@@ -30,7 +32,8 @@ pub enum Output {
     Status(MotionStatus),
     /// Publish a gripper command.
     Gripper(GripperCommand),
-    /// Plan `request` from `from_q` (rad) on the planning thread, tagged with `epoch`.
+    /// Plan `request` from `from_q` (rad) on the planning thread, tagged with `epoch`, in
+    /// `world`.
     Plan {
         /// The request.
         request: MotionRequest,
@@ -38,6 +41,8 @@ pub enum Output {
         from_q: [f64; DOF],
         /// The cancellation epoch it belongs to.
         epoch: u64,
+        /// What the plan keeps clear of.
+        world: PlanWorld,
     },
     /// Hand a command to the control thread.
     Control(Command),
@@ -83,6 +88,8 @@ pub struct Dispatcher {
     next_recovery_id: u64,
     /// Every load identified in the hand since start, for the report.
     loads: Vec<IdentifiedLoad>,
+    /// The objects around the arm and the one in the hand.
+    scene: Scene,
     /// The motion this side answered when it latched a fault of its own (not answered again
     /// when the control thread reports it aborted).
     answered_by_io: Option<u64>,
@@ -210,9 +217,17 @@ pub fn describe(outcome: &Outcome) -> (MotionState, FailureReason, String) {
 }
 
 impl Dispatcher {
-    /// A dispatcher that knows nothing yet.
+    /// A dispatcher that knows nothing yet, refusing plans in a scene older than 2 s.
     pub fn new() -> Self {
         Self::default()
+    }
+
+    /// A dispatcher that knows nothing yet, refusing plans in a scene older than `max_age_s`.
+    pub fn with_scene_age(max_age_s: f64) -> Self {
+        Self {
+            scene: Scene::new(max_age_s),
+            ..Self::default()
+        }
     }
 
     /// Every load identified in the hand since start.
@@ -262,14 +277,32 @@ impl Dispatcher {
             .map_or_else(LatencyTrail::default, |(_, t)| *t)
     }
 
-    /// Puts `request` on the planning thread, from `from_q` (rad), in the current epoch.
+    /// Puts `request` on the planning thread, from `from_q` (rad), in the current epoch and
+    /// the scene known now; refuses it (`stale_scene`) when that scene is too old.
     fn plan(&mut self, request: MotionRequest, from_q: [f64; DOF]) -> Output {
-        self.in_flight = Some(request);
-        Output::Plan {
-            request,
-            from_q,
-            epoch: self.epoch,
+        match self.scene.world_for(&request, monotonic_now_ns()) {
+            Ok(world) => {
+                self.in_flight = Some(request);
+                Output::Plan {
+                    request,
+                    from_q,
+                    epoch: self.epoch,
+                    world,
+                }
+            }
+            Err(why) => self.fail(request.request_id, FailureReason::StaleScene, &why),
         }
+    }
+
+    /// A grounding's objects, seen at `seen_ns` (CLOCK_MONOTONIC ns): what later plans keep
+    /// clear of.
+    pub fn on_grounding(&mut self, obstacles: Vec<Obstacle>, seen_ns: u64) {
+        self.scene.see(obstacles, seen_ns);
+    }
+
+    /// The object in the hand, if the controller knows of one.
+    pub fn held(&self) -> Option<&crate::collision::HeldObject> {
+        self.scene.held()
     }
 
     fn fail(&mut self, request_id: u64, reason: FailureReason, detail: &str) -> Output {
@@ -491,6 +524,7 @@ impl Dispatcher {
             } => {
                 self.running = None;
                 self.hold_q = Some(at);
+                self.scene.finished(request_id, &outcome);
                 if self.answered_by_io == Some(request_id) {
                     // Answered already, when this side latched its own fault.
                     self.answered_by_io = None;
@@ -726,6 +760,7 @@ impl Dispatcher {
 
     /// A snapshot of the control thread: the held configuration while holding at rest.
     pub fn on_snapshot(&mut self, snapshot: &Snapshot) {
+        self.scene.watch_hand(snapshot);
         if snapshot.mode == ControllerMode::Holding
             && snapshot.at_rest
             && self.running.is_none()
@@ -963,6 +998,52 @@ mod tests {
             statuses(&refused),
             [(4, Some(MotionState::Failed), Some(FailureReason::Stopped))]
         );
+    }
+
+    #[test]
+    fn a_scene_too_old_plans_nothing_and_a_grasp_that_closed_carries_its_object() {
+        let mut d = holding();
+        let can = Obstacle {
+            id: 7,
+            centre_in_base_m: [0.5, 0.0, 0.06],
+            extent_m: [0.066, 0.066, 0.12],
+            yaw_rad: 0.0,
+        };
+        // Seen 3 s ago: older than the 2 s allowed.
+        d.on_grounding(vec![can], monotonic_now_ns() - 3_000_000_000);
+        let out = d.on_request(&request(1, MotionKind::GoHome));
+        assert_eq!(
+            statuses(&out),
+            [(
+                1,
+                Some(MotionState::Failed),
+                Some(FailureReason::StaleScene)
+            )]
+        );
+        // Seen now: planned among its objects; the grasp's object is then in the hand.
+        d.on_grounding(vec![can], monotonic_now_ns());
+        let grasp = MotionRequest {
+            object_id: 7,
+            gripper_width_m: 0.066,
+            ..request(2, MotionKind::Grasp)
+        };
+        let out = d.on_request(&grasp);
+        let Some(Output::Plan { world, .. }) = out.first() else {
+            panic!("{out:?}")
+        };
+        assert_eq!((world.obstacles.len(), world.held), (1, None));
+        d.on_plan(d.epoch(), Ok(motion(2)));
+        d.on_event(&Event::Started { request_id: 2 });
+        d.on_event(&Event::Finished {
+            request_id: 2,
+            outcome: Outcome::Done,
+            at: READY_Q,
+        });
+        let out = d.on_request(&request(3, MotionKind::GoHome));
+        let Some(Output::Plan { world, .. }) = out.first() else {
+            panic!("{out:?}")
+        };
+        assert_eq!(world.held.map(|h| h.id), Some(7));
     }
 
     #[test]

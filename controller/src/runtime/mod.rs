@@ -9,12 +9,13 @@ mod dispatcher;
 pub mod event_handover;
 pub mod liveness;
 mod report;
+pub mod scene;
 mod shm_link;
 
 pub use arm_side::ArmSide;
 pub use control_thread::{
-    ArmLink, COMMAND_QUEUE, ControlCounters, ControlThread, EVENT_QUEUE, IoEnds, Queues,
-    RETIRED_QUEUE, RtEnds, SNAPSHOT_PERIOD_NS, SNAPSHOT_QUEUE,
+    ArmLink, COMMAND_QUEUE, ControlCounters, ControlThread, EVENT_QUEUE, IoEnds, PAD_COMPUTE_ENV,
+    Queues, RETIRED_QUEUE, RtEnds, SNAPSHOT_PERIOD_NS, SNAPSHOT_QUEUE,
 };
 pub use dispatcher::{Dispatcher, IdentifiedLoad, Output, TRAIL_CAPACITY, describe};
 pub use event_handover::{EventHandover, VITAL_BACKLOG, VITAL_EVENT_SLOTS};

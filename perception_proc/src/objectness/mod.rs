@@ -8,7 +8,7 @@ mod fragments;
 use crate::plane::{PlaneFit, TablePlane};
 use glam::DVec3;
 use igrasp_config::PerceptionConfig;
-use shm_types::{FrameView, PinholeCamera};
+use shm_types::{FrameView, PinholeCamera, Pose};
 
 /// Share of `min_height_m` down to which an object grows once started.
 const HYSTERESIS: f64 = 0.5;
@@ -153,8 +153,9 @@ impl Objectness {
         &self.clusters
     }
 
-    /// Finds the objects of `frame`; `[]` when no table plane is seen (all depth missing, say).
-    pub fn process(&mut self, frame: &FrameView<'_>) -> &[Cluster] {
+    /// Finds the objects of `frame` seen from `camera_in_base` (base frame); `[]` when no table
+    /// plane is seen (all depth missing, say).
+    pub fn process(&mut self, frame: &FrameView<'_>, camera_in_base: &Pose) -> &[Cluster] {
         let h = frame.header;
         let (w, ht) = (h.width as usize, h.height as usize);
         let n = w * ht;
@@ -163,7 +164,10 @@ impl Objectness {
         self.labels.clear();
         self.labels.resize(n, 0);
         self.clusters.clear();
-        let camera = PinholeCamera::of(h);
+        let camera = PinholeCamera {
+            intrinsics: h.intrinsics,
+            camera_in_base: *camera_in_base,
+        };
         let depth = frame.depth_bytes();
         self.samples.clear();
         // The ray through pixel (u, v) is x R e_x + y R e_y + R e_z with x, y the normalised

@@ -1,0 +1,264 @@
+//! What the controller knows of the world around the arm when it plans: the objects of the
+//! latest grounding, how old they are, and the object in the hand. A scene older than the
+//! configured `max_scene_age_s` plans nothing (`stale_scene`: a person may have stepped in
+//! since); before any grounding has come (no perception runs: an operator's `igrasp arm`, the
+//! hardware-in-the-loop driver's first request) only the table and the arm are known. An
+//! object is held from the end of the grasp that closed on it (its box, from perception's
+//! extent, where it was in the hand then) until the hand is seen open and empty.
+
+use crate::collision::{HeldObject, Obstacle};
+use crate::planning::PlanWorld;
+use crate::state_machine::{Outcome, Snapshot};
+use nalgebra::{Isometry3, Quaternion, Translation3, UnitQuaternion, Vector3};
+use shm_types::{GroundingResult, MotionKind, MotionRequest, Pose, Stage};
+
+/// The hand counts as having let go once it reports nothing held with its fingers this much
+/// wider than the object they closed on, m.
+pub const RELEASE_WIDTH_M: f64 = 0.005;
+
+/// Grasps whose objects are remembered until they end (more are never under way at once).
+const GRASPS_REMEMBERED: usize = 4;
+
+/// The scene a plan is made in.
+#[derive(Debug, Clone)]
+pub struct Scene {
+    obstacles: Vec<Obstacle>,
+    /// When the objects were seen, CLOCK_MONOTONIC ns (None: no grounding yet).
+    seen_ns: Option<u64>,
+    max_age_ns: u64,
+    /// Grasps planned and not ended: their request, the object each closes on in the hand.
+    grasps: heapless::Vec<(u64, HeldObject, f64), GRASPS_REMEMBERED>,
+    /// The object in the hand and the width it was grasped at, m.
+    held: Option<(HeldObject, f64)>,
+}
+
+impl Default for Scene {
+    /// The default configuration's 2 s.
+    fn default() -> Self {
+        Self::new(2.0)
+    }
+}
+
+impl Scene {
+    /// No objects yet; plans refused once the objects are older than `max_age_s`.
+    pub fn new(max_age_s: f64) -> Self {
+        Self {
+            obstacles: Vec::new(),
+            seen_ns: None,
+            max_age_ns: (max_age_s * 1e9) as u64,
+            grasps: heapless::Vec::new(),
+            held: None,
+        }
+    }
+
+    /// A grounding's objects, seen at `seen_ns` (CLOCK_MONOTONIC ns).
+    pub fn see(&mut self, obstacles: Vec<Obstacle>, seen_ns: u64) {
+        self.obstacles = obstacles;
+        self.seen_ns = Some(seen_ns);
+    }
+
+    /// The object in the hand, if any.
+    pub fn held(&self) -> Option<&HeldObject> {
+        self.held.as_ref().map(|(h, _)| h)
+    }
+
+    /// The world to plan `request` in at `now_ns`, or why not (the objects are too old). A
+    /// grasp's object is remembered, to be held if the grasp closes on it.
+    pub fn world_for(&mut self, request: &MotionRequest, now_ns: u64) -> Result<PlanWorld, String> {
+        if let Some(seen) = self.seen_ns {
+            let age_ns = now_ns.saturating_sub(seen);
+            if age_ns > self.max_age_ns {
+                return Err(format!(
+                    "the objects known are {:.1} s old ([controller] max_scene_age_s = {} s): \
+                     waiting for a fresh grounding",
+                    age_ns as f64 * 1e-9,
+                    self.max_age_ns as f64 * 1e-9
+                ));
+            }
+        }
+        if request.kind() == Ok(MotionKind::Grasp)
+            && let Some(object) = self.obstacles.iter().find(|o| o.id == request.object_id)
+        {
+            let grasped = HeldObject::grasped(object, &isometry(&request.target_in_base));
+            if self.grasps.is_full() {
+                self.grasps.remove(0);
+            }
+            let _ = self
+                .grasps
+                .push((request.request_id, grasped, request.gripper_width_m));
+        }
+        Ok(PlanWorld {
+            obstacles: self.obstacles.clone(),
+            held: self.held().copied(),
+        })
+    }
+
+    /// A motion ended with `outcome`: a grasp whose fingers closed on its object (done, or
+    /// holding where the weighing or the load stopped it) holds it from now on.
+    pub fn finished(&mut self, request_id: u64, outcome: &Outcome) {
+        let Some(k) = self.grasps.iter().position(|g| g.0 == request_id) else {
+            return;
+        };
+        let (_, object, width) = self.grasps.remove(k);
+        let holding = matches!(
+            outcome,
+            Outcome::Done | Outcome::LoadUnclear { .. } | Outcome::LoadNotTaken { .. }
+        );
+        if holding {
+            self.held = Some((object, width));
+        }
+    }
+
+    /// What the control thread shows: a hand open wider than the object and holding nothing
+    /// has let go of it.
+    pub fn watch_hand(&mut self, snapshot: &Snapshot) {
+        if let Some((_, width)) = self.held
+            && !snapshot.grasped
+            && snapshot.gripper_width_m > width + RELEASE_WIDTH_M
+        {
+            self.held = None;
+        }
+    }
+}
+
+/// The objects of `g` and when they were seen (when the camera captured them, if on this
+/// host's clock, else `now_ns`), or why `g` is refused: its objects were placed with another
+/// camera pose than `camera_in_base`, this host's configured one.
+pub fn objects_of(
+    g: &GroundingResult,
+    camera_in_base: &Pose,
+    now_ns: u64,
+) -> Result<(Vec<Obstacle>, u64), String> {
+    if let Some(why) = Pose::extrinsics_mismatch(&g.camera_in_base, camera_in_base) {
+        return Err(format!("grounding of frame {}: {why}", g.frame_seq));
+    }
+    const SAME_HOST_NS: u64 = 60_000_000_000;
+    let captured = g
+        .trail
+        .at(Stage::Captured)
+        .filter(|&c| c <= now_ns && now_ns - c < SAME_HOST_NS);
+    let obstacles = g
+        .objects()
+        .iter()
+        .map(|o| Obstacle {
+            id: o.id,
+            centre_in_base_m: o.centroid_in_base_m,
+            extent_m: o.extent_m,
+            yaw_rad: o.yaw_rad,
+        })
+        .collect();
+    Ok((obstacles, captured.unwrap_or(now_ns)))
+}
+
+/// A wire pose as an isometry.
+fn isometry(p: &Pose) -> Isometry3<f64> {
+    let [x, y, z, w] = p.rotation_xyzw;
+    Isometry3::from_parts(
+        Translation3::from(Vector3::from(p.translation_m)),
+        UnitQuaternion::from_quaternion(Quaternion::new(w, x, y, z)),
+    )
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    const S: u64 = 1_000_000_000;
+
+    fn can() -> Obstacle {
+        Obstacle {
+            id: 7,
+            centre_in_base_m: [0.5, 0.0, 0.06],
+            extent_m: [0.066, 0.066, 0.12],
+            yaw_rad: 0.0,
+        }
+    }
+
+    fn grasp(request_id: u64) -> MotionRequest {
+        MotionRequest {
+            request_id,
+            object_id: 7,
+            kind: MotionKind::Grasp as u8,
+            target_in_base: Pose {
+                translation_m: [0.5, 0.0, 0.106],
+                rotation_xyzw: [1.0, 0.0, 0.0, 0.0],
+            },
+            gripper_width_m: 0.066,
+            ..Default::default()
+        }
+    }
+
+    #[test]
+    fn a_grounding_placed_with_another_camera_pose_is_refused_by_name() {
+        let camera = Pose {
+            translation_m: [1.0, 0.0, 0.8],
+            rotation_xyzw: [0.0, 0.0, 0.0, 1.0],
+        };
+        let mut g = GroundingResult {
+            camera_in_base: camera,
+            n_objects: 1,
+            ..Default::default()
+        };
+        g.objects[0].id = 7;
+        let (objects, seen) = objects_of(&g, &camera, 5 * S).unwrap();
+        assert_eq!((objects.len(), objects[0].id, seen), (1, 7, 5 * S));
+        g.trail.stamps_ns[Stage::Captured as usize] = 4 * S;
+        assert_eq!(
+            objects_of(&g, &camera, 5 * S).unwrap().1,
+            4 * S,
+            "seen when captured"
+        );
+        g.camera_in_base.translation_m[2] += 0.005;
+        let why = objects_of(&g, &camera, 5 * S).unwrap_err();
+        assert!(
+            why.contains("5.0 mm") && why.contains("camera_in_base"),
+            "{why}"
+        );
+    }
+
+    #[test]
+    fn objects_older_than_the_limit_plan_nothing_and_none_yet_plan_without_them() {
+        let mut scene = Scene::new(2.0);
+        let home = MotionRequest {
+            kind: MotionKind::GoHome as u8,
+            ..Default::default()
+        };
+        assert_eq!(scene.world_for(&home, 100 * S).unwrap().obstacles, []);
+        scene.see(vec![can()], 100 * S);
+        assert_eq!(scene.world_for(&home, 102 * S).unwrap().obstacles, [can()]);
+        let why = scene.world_for(&home, 102 * S + 1).unwrap_err();
+        assert!(why.contains("max_scene_age_s = 2 s"), "{why}");
+    }
+
+    #[test]
+    fn a_grasp_that_closed_holds_its_object_until_the_hand_is_seen_open() {
+        let mut scene = Scene::new(2.0);
+        scene.see(vec![can()], 0);
+        scene.world_for(&grasp(3), 0).unwrap();
+        scene.finished(3, &Outcome::Done);
+        let held = *scene.held().unwrap();
+        assert_eq!(held.id, 7);
+        // The can's centre 4.6 cm below the TCP, which points down: +z of the TCP frame.
+        let centre = held.in_tcp.translation.vector;
+        assert!(
+            (centre - Vector3::new(0.0, 0.0, 0.046)).norm() < 1e-9,
+            "{centre}"
+        );
+        let mut hand = crate::state_machine::Snapshot::unheard();
+        (hand.grasped, hand.gripper_width_m) = (true, 0.066);
+        scene.watch_hand(&hand);
+        assert!(scene.held().is_some(), "still holding");
+        (hand.grasped, hand.gripper_width_m) = (false, 0.08);
+        scene.watch_hand(&hand);
+        assert!(scene.held().is_none(), "let go");
+        // A grasp that missed holds nothing.
+        scene.world_for(&grasp(4), 0).unwrap();
+        let missed = Outcome::GraspMissed {
+            width_m: 0.0,
+            expected_m: 0.066,
+            grasped: false,
+        };
+        scene.finished(4, &missed);
+        assert!(scene.held().is_none());
+    }
+}

@@ -46,7 +46,8 @@ pub struct FciConfig {
     pub reconnect_period_ms: u32,
     /// franka-rs's own torque-rate limiter (libfranka's `limit_rate`) on the commands sent;
     /// the controller limits the rate itself in any case. Off only to test that it does: a
-    /// violation of its own then reaches the robot, which raises its torque-rate reflex.
+    /// violation of its own then reaches the robot, which raises its torque-rate reflex. The
+    /// controller refuses it off unless `robot_address` is this host's loopback (the fake arm).
     pub rate_limiter: bool,
 }
 

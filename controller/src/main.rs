@@ -96,6 +96,8 @@ fn run(args: &Args) -> Result<(), ProcessError> {
     }
     args.override_config(&mut p.config);
     if p.config.controller.backend == ControllerBackend::Fci {
+        let pad = std::env::var(controller::runtime::PAD_COMPUTE_ENV).ok();
+        controller::fci::refuse_test_settings(&p.config, pad.as_deref()).map_err(other)?;
         controller::fci::audit_realtime(&p.config).map_err(other)?;
     }
     let hand = Arc::new(HandShared::default());
@@ -343,6 +345,7 @@ impl IoSide {
         match controller::runtime::scene::objects_of(g, &self.camera_in_base, monotonic_now_ns()) {
             Ok((obstacles, seen_ns)) => self.dispatcher.on_grounding(obstacles, seen_ns),
             Err(why) => {
+                self.dispatcher.on_refused_grounding(why.clone());
                 self.refused_groundings += 1;
                 if self.refused_groundings.is_power_of_two() {
                     let refused = self.refused_groundings;

@@ -36,8 +36,8 @@ pub struct PlanWorld {
 }
 
 /// Perception sees a held object in the hand: an obstacle whose centre lies within the held box
-/// (and 3 cm around it) is that object, no obstacle of its own.
-pub const HELD_MATCH_M: f64 = 0.03;
+/// grown by this on every side, m, is that object, no obstacle of its own.
+pub const HELD_MATCH_M: f64 = 0.01;
 
 /// A plan that could not be made.
 #[derive(Debug, Clone, PartialEq)]
@@ -133,10 +133,10 @@ impl MotionPlanner {
         let tcp = self.chain.forward(q).tcp;
         let seen_in_hand = |o: &Obstacle| {
             world.held.as_ref().is_some_and(|h| {
-                let centre = (tcp * h.in_tcp).translation.vector;
-                let reach = 0.5 * h.extent_m.iter().fold(0.0f64, |a, &b| a.max(b)) + HELD_MATCH_M;
-                o.id == h.id
-                    || (nalgebra::Vector3::from(o.centre_in_base_m) - centre).norm() < reach
+                let in_box = (tcp * h.in_tcp)
+                    .inverse_transform_point(&nalgebra::Point3::from(o.centre_in_base_m));
+                let inside = (0..3).all(|i| in_box[i].abs() <= 0.5 * h.extent_m[i] + HELD_MATCH_M);
+                o.id == h.id || inside
             })
         };
         let obstacles: Vec<Obstacle> = world

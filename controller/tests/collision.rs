@@ -80,3 +80,43 @@ fn every_link_shape_of_the_urdf_is_checked() {
         "the open finger sits beside the palm: {apart} m"
     );
 }
+
+#[test]
+fn only_what_lies_in_the_held_box_is_taken_for_the_object_in_the_hand() {
+    use controller::collision::{HeldObject, Obstacle};
+    use controller::planning::PlanWorld;
+    let config = Config::defaults().unwrap();
+    let planner = MotionPlanner::new(&config).unwrap();
+    let tcp = panda().unwrap().forward(&READY_Q).tcp;
+    // A box 0.1 m tall held 36 mm down the TCP's z axis (which points down).
+    let held = HeldObject {
+        id: 9,
+        in_tcp: nalgebra::Isometry3::translation(0.0, 0.0, 0.036),
+        extent_m: [0.05, 0.05, 0.1],
+    };
+    let centre = (tcp * held.in_tcp).translation.vector;
+    let seen = |id: u64, dx: f64| Obstacle {
+        id,
+        centre_in_base_m: [centre.x + dx, centre.y, centre.z],
+        extent_m: [0.1, 0.1, 0.1],
+        yaw_rad: 0.0,
+    };
+    let home = MotionRequest {
+        request_id: 1,
+        kind: MotionKind::GoHome as u8,
+        ..Default::default()
+    };
+    let plan = |obstacles: Vec<Obstacle>| {
+        let world = PlanWorld {
+            obstacles,
+            held: Some(held),
+        };
+        planner.plan_in(&home, &READY_Q, &world)
+    };
+    // Perception's view of the object in the hand, under another id: no obstacle.
+    assert!(plan(vec![seen(12, 0.0)]).is_ok());
+    // Another object 7 cm beside it, against its side, is one.
+    let refused = plan(vec![seen(13, 0.07)]).unwrap_err();
+    assert_eq!(refused.reason, FailureReason::Collision, "{refused:?}");
+    assert!(refused.detail.contains("object 13"), "{}", refused.detail);
+}

@@ -70,8 +70,8 @@ pub struct EvalArgs {
     /// killed meanwhile keeps what it measured).
     #[arg(long, value_name = "FILE.jsonl")]
     pub out: Option<PathBuf>,
-    /// Run only the trials not yet in this file (written by --out); the summary counts those
-    /// in it too. Usually the same file as --out.
+    /// Run only the trials not yet in this file (written by --out), appending the rest to it
+    /// unless --out names another; the summary counts the trials of this run's plan in it too.
     #[arg(long, value_name = "FILE.jsonl")]
     pub resume: Option<PathBuf>,
 }
@@ -336,11 +336,23 @@ pub fn run(
         Some(file) => eval_record::read(file)?,
         None => Vec::new(),
     };
+    // Records of other trials (another seed, configurations changed since) are not this run's.
+    let planned: std::collections::HashSet<_> = methods
+        .iter()
+        .flat_map(|m| {
+            let configurations = &configurations;
+            configurations
+                .iter()
+                .enumerate()
+                .map(move |(k, c)| eval_record::key_of(m, k, args.seed, c))
+        })
+        .collect();
+    records.retain(|r| planned.contains(&r.key()));
     let done: std::collections::HashSet<_> = records.iter().map(TrialRecord::key).collect();
+    let out = args.out.as_ref().or(args.resume.as_ref());
     'methods: for method in &methods {
         for (k, c) in configurations.iter().enumerate() {
-            let key = ((*method).to_owned(), k, args.seed, c.scene_seed);
-            if done.contains(&key) {
+            if done.contains(&eval_record::key_of(method, k, args.seed, c)) {
                 continue;
             }
             if interrupt.requested() {
@@ -404,17 +416,14 @@ pub fn run(
                 eprintln!("[eval]   pictures in {}", d.display());
             }
             let record = TrialRecord::of(method, k, args.seed, c, &o);
-            if let Some(file) = &args.out {
+            if let Some(file) = out {
                 eval_record::append(file, &record)?;
             }
             records.push(record);
         }
     }
     let of_method = |m: &str| -> Vec<&TrialRecord> {
-        let mut mine: Vec<_> = records
-            .iter()
-            .filter(|r| r.method == m && r.seed == args.seed)
-            .collect();
+        let mut mine: Vec<_> = records.iter().filter(|r| r.method == m).collect();
         mine.sort_by_key(|r| r.configuration);
         mine
     };

@@ -1,11 +1,12 @@
 //! One trial's outcome as a record: the JSON line `igrasp eval --out FILE.jsonl` appends (and
 //! flushes) the moment a trial ends, so a killed run keeps what it measured, and what
-//! `--resume FILE.jsonl` reads back to run only the trials not yet in it.
+//! `--resume FILE.jsonl` reads back to run only the trials not yet in it (a last line cut short
+//! by a run killed while writing it is cut off the file).
 
 use crate::eval_configurations::EvalConfiguration;
 use crate::eval_run::TrialOutcome;
 use serde::{Deserialize, Serialize};
-use std::io::{BufRead, Write};
+use std::io::Write;
 use std::path::{Path, PathBuf};
 
 /// What a trial came to, and which trial it was.
@@ -47,8 +48,8 @@ pub struct TrialRecord {
     pub verdict: String,
 }
 
-/// Which trial a record is of: method, configuration, run seed, scene seed.
-pub type TrialKey = (String, usize, u64, u64);
+/// Which trial a record is of: method, configuration, run seed, scene seed, query, target.
+pub type TrialKey = (String, usize, u64, u64, String, String);
 
 impl TrialRecord {
     /// The record of trial `configuration` (`c`) of `method`, which came to `o`.
@@ -82,13 +83,45 @@ impl TrialRecord {
 
     /// Which trial it is.
     pub fn key(&self) -> TrialKey {
-        (
-            self.method.clone(),
+        key(
+            &self.method,
             self.configuration,
             self.seed,
             self.scene_seed,
+            &self.query,
+            &self.target,
         )
     }
+}
+
+/// The key of trial `configuration` (`c`) of `method` in a run with `seed`.
+pub fn key_of(method: &str, configuration: usize, seed: u64, c: &EvalConfiguration) -> TrialKey {
+    key(
+        method,
+        configuration,
+        seed,
+        c.scene_seed,
+        &c.query,
+        &c.target_name,
+    )
+}
+
+fn key(
+    method: &str,
+    configuration: usize,
+    seed: u64,
+    scene_seed: u64,
+    query: &str,
+    target: &str,
+) -> TrialKey {
+    (
+        method.to_owned(),
+        configuration,
+        seed,
+        scene_seed,
+        query.to_owned(),
+        target.to_owned(),
+    )
 }
 
 /// Why records could not be read or written.
@@ -115,29 +148,49 @@ pub enum RecordError {
 }
 
 /// Every record of `file` (none if it does not exist yet); a line that is no record is an
-/// error naming it, never skipped.
+/// error naming it, never skipped, but for a last line without its newline that is no record:
+/// a run killed while writing it. That one is cut off the file, saying so, so that the next
+/// record appended starts a line of its own.
 pub fn read(file: &Path) -> Result<Vec<TrialRecord>, RecordError> {
     let io = |e: std::io::Error| RecordError::Io {
         file: file.to_owned(),
         what: e.to_string(),
     };
-    let text = match std::fs::File::open(file) {
-        Ok(f) => f,
+    let text = match std::fs::read_to_string(file) {
+        Ok(t) => t,
         Err(e) if e.kind() == std::io::ErrorKind::NotFound => return Ok(Vec::new()),
         Err(e) => return Err(io(e)),
     };
     let mut records = Vec::new();
-    for (k, line) in std::io::BufReader::new(text).lines().enumerate() {
-        let line = line.map_err(io)?;
+    let mut offset = 0;
+    for (k, line) in text.split_inclusive('\n').enumerate() {
+        let start = offset;
+        offset += line.len();
         if line.trim().is_empty() {
             continue;
         }
-        let record = serde_json::from_str(&line).map_err(|e| RecordError::Parse {
-            file: file.to_owned(),
-            line: k + 1,
-            what: e.to_string(),
-        })?;
-        records.push(record);
+        match serde_json::from_str(line) {
+            Ok(record) => records.push(record),
+            Err(_) if !line.ends_with('\n') => {
+                let f = std::fs::OpenOptions::new()
+                    .write(true)
+                    .open(file)
+                    .map_err(io)?;
+                f.set_len(start as u64).map_err(io)?;
+                eprintln!(
+                    "[eval] {}:{}: cut short by a run killed while writing it: dropped",
+                    file.display(),
+                    k + 1
+                );
+            }
+            Err(e) => {
+                return Err(RecordError::Parse {
+                    file: file.to_owned(),
+                    line: k + 1,
+                    what: e.to_string(),
+                });
+            }
+        }
     }
     Ok(records)
 }
@@ -206,6 +259,18 @@ mod tests {
         .unwrap();
         let e = read(&file).unwrap_err().to_string();
         assert!(e.contains(":2: not a trial record"), "{e}");
+        let _ = std::fs::remove_file(&file);
+    }
+
+    #[test]
+    fn a_last_line_cut_short_is_cut_off_and_the_next_record_starts_its_own_line() {
+        let file = std::env::temp_dir().join(format!("igrasp_torn_{}.jsonl", std::process::id()));
+        let whole = serde_json::to_string(&record(0)).unwrap();
+        let torn = &serde_json::to_string(&record(1)).unwrap()[..40];
+        std::fs::write(&file, format!("{whole}\n{torn}")).unwrap();
+        assert_eq!(read(&file).unwrap(), [record(0)]);
+        append(&file, &record(2)).unwrap();
+        assert_eq!(read(&file).unwrap(), [record(0), record(2)]);
         let _ = std::fs::remove_file(&file);
     }
 }

@@ -277,6 +277,9 @@ fn drive(
         }
         out.refused = 0;
         out.points += 1;
+        if out.points.is_power_of_two() {
+            eprintln!("[hil] {} points", out.points);
+        }
         if o.done() {
             out.point_error_m = out.point_error_m.max(error);
             out.point_error_at_done_m = out.point_error_at_done_m.max(at_done);

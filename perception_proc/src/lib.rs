@@ -12,6 +12,7 @@
 //! - [`grasp`]: top-down grasp poses checked against the neighbours and the table.
 
 pub mod features;
+pub mod frame_refusals;
 pub mod grasp;
 pub mod grounding;
 pub mod models;

@@ -4,6 +4,7 @@
 use clap::Parser;
 use core::time::Duration;
 use perception_proc::Perception;
+use perception_proc::frame_refusals::FrameRefusals;
 use shm_types::process::{CommonArgs, Process, ProcessError, exit_with};
 use shm_types::{GroundingResult, Query, Stage};
 use std::process::ExitCode;
@@ -32,7 +33,8 @@ fn run(args: &Args) -> Result<(), ProcessError> {
     let mut perception =
         Perception::from_config(&p.config).map_err(|e| ProcessError::Other(e.to_string()))?;
     let mut query = Query::default();
-    let (mut published, mut failed, mut refused) = (0u64, 0u64, 0u64);
+    let (mut published, mut failed) = (0u64, 0u64);
+    let mut refused = FrameRefusals::default();
     p.ready();
 
     while p.ipc.wait(Duration::from_millis(2)) {
@@ -65,12 +67,13 @@ fn run(args: &Args) -> Result<(), ProcessError> {
         let Some(view) = newest.view() else { continue };
         if let Some(why) = perception.refuses(view.header) {
             // Placed with the wrong camera pose, its objects would mislead the arm.
-            refused += 1;
-            if refused.is_power_of_two() {
-                tracing::error!(refused, "frame refused: {why}");
+            refused.refused(&why).map_err(ProcessError::Other)?;
+            if refused.total().is_power_of_two() {
+                tracing::error!(refused = refused.total(), "frame refused: {why}");
             }
             continue;
         }
+        refused.accepted();
         groundings.send_with(|g: &mut GroundingResult| {
             g.query_id = query.query_id;
             g.query_revision = query.revision;
@@ -90,6 +93,6 @@ fn run(args: &Args) -> Result<(), ProcessError> {
             }
         })?;
     }
-    tracing::info!(published, failed, refused, frames = %frames.gate(), "stopped");
+    tracing::info!(published, failed, refused = refused.total(), frames = %frames.gate(), "stopped");
     Ok(())
 }

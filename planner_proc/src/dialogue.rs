@@ -127,7 +127,12 @@ struct Session {
     /// The last motion sent (a pointing or a grasp), and whether it waits to be sent again.
     motion: Option<MotionRequest>,
     resend: bool,
+    /// How often the last motion has been sent again.
+    resends: u32,
 }
+
+/// A motion refused for a stale scene is sent again at most this often, then failed.
+pub const MAX_STALE_RESENDS: u32 = 2;
 
 /// The dialogue of one query at a time.
 pub struct Dialogue {
@@ -208,7 +213,7 @@ impl Dialogue {
                     );
                     self.next_action(step, now_ns)
                 }
-                _ => self.resend(now_ns),
+                _ => self.resend(),
             };
         }
         let ended = [self.finished_query, self.command_query].contains(&g.query_id);
@@ -231,6 +236,7 @@ impl Dialogue {
             grasp_attempts: 0,
             motion: None,
             resend: false,
+            resends: 0,
         };
         let mut step = DialogueStep::default();
         push_event(
@@ -375,9 +381,9 @@ impl Dialogue {
             | Waiting::Farewell { request_id, .. } => request_id == status.request_id,
             _ => false,
         };
-        if ours && reason == FailureReason::StaleScene {
+        if ours && reason == FailureReason::StaleScene && s.resends < MAX_STALE_RESENDS {
             // The controller waits for a fresh view of the table: so does the dialogue, and
-            // sends the motion again with the next grounding.
+            // sends the motion again with the next grounding (a few times: then it is said).
             s.resend = true;
             return step;
         }
@@ -398,8 +404,10 @@ impl Dialogue {
                     if reason == FailureReason::ControllerFault {
                         return self.give_up(step, words, now_ns, false);
                     }
-                    // Without the arm pointing, "this one" means nothing: describe it instead.
+                    // Without the arm pointing, "this one" means nothing: say why and describe
+                    // it instead.
                     if let Action::AskPoint(i) = action {
+                        step.said = Some(inform(s, words));
                         let q = describe_question(s, i, question.question_id, question.trail);
                         ask(&mut step, s, q, Action::Describe(i), now_ns);
                         return step;
@@ -763,13 +771,15 @@ impl Dialogue {
         }
         if let Some(s) = self.session.as_mut() {
             s.motion = step.motion;
+            s.resends = 0;
         }
         step
     }
 
     /// The motion the controller refused for a scene too old, sent again now that a fresh
-    /// grounding has come, under a request id of its own.
-    fn resend(&mut self, now_ns: u64) -> DialogueStep {
+    /// grounding has come, under a request id of its own (its time-out still counts from the
+    /// first sending).
+    fn resend(&mut self) -> DialogueStep {
         let mut step = DialogueStep::default();
         let Some(s) = self.session.as_mut() else {
             return step;
@@ -778,23 +788,13 @@ impl Dialogue {
             return step;
         };
         s.resend = false;
+        s.resends += 1;
         let request_id = self.next_request_id;
         self.next_request_id += 1;
         match &mut s.waiting {
-            Waiting::Pointing {
-                request_id: r,
-                since_ns,
-                ..
-            }
-            | Waiting::Grasp {
-                request_id: r,
-                since_ns,
-                ..
-            }
-            | Waiting::Farewell {
-                request_id: r,
-                since_ns,
-            } => (*r, *since_ns) = (request_id, now_ns),
+            Waiting::Pointing { request_id: r, .. }
+            | Waiting::Grasp { request_id: r, .. }
+            | Waiting::Farewell { request_id: r, .. } => *r = request_id,
             _ => return step,
         }
         motion.request_id = request_id;

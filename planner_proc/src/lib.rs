@@ -26,7 +26,7 @@ mod search;
 
 pub use attr_pomdp::{AttrPomdp, AttrQValues};
 pub use belief::Belief;
-pub use dialogue::{Dialogue, DialogueStep};
+pub use dialogue::{Dialogue, DialogueStep, MAX_STALE_RESENDS};
 pub use object_pomdp::{ObjectPomdp, ObjectQuestions};
 pub use policy::{History, Method, Policy, RandAsk, Reg};
 pub use prepared::PreparedEpisode;

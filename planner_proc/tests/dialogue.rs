@@ -681,6 +681,35 @@ fn a_motion_refused_for_a_stale_scene_is_sent_again_with_the_next_grounding() {
 }
 
 #[test]
+fn a_scene_that_stays_stale_is_said_after_a_few_resends() {
+    let (mut dialogue, step, g) = pointing_dialogue();
+    let mut point = step.motion.unwrap();
+    for k in 0..planner_proc::MAX_STALE_RESENDS as u64 {
+        let stale = failed(point.request_id, FailureReason::StaleScene);
+        assert!(
+            dialogue
+                .on_motion_status(&stale, (2 * k + 1) * SECOND)
+                .is_empty()
+        );
+        point = dialogue
+            .on_grounding(&g, (2 * k + 2) * SECOND)
+            .motion
+            .unwrap();
+    }
+    let stale = failed(point.request_id, FailureReason::StaleScene);
+    let step = dialogue.on_motion_status(&stale, 10 * SECOND);
+    assert!(step.motion.is_none(), "not sent again: {step:?}");
+    let said = step.said.unwrap();
+    assert!(
+        said.text.as_str().contains("too old"),
+        "{}",
+        said.text.as_str()
+    );
+    // Without the pointing, the object is described instead.
+    assert_eq!(step.question.unwrap().kind(), Ok(QuestionKind::AskDescribe));
+}
+
+#[test]
 fn a_stop_during_the_farewell_pointing_sends_the_arm_nowhere() {
     let config = Config::defaults().unwrap();
     let mut g = two_candidates();

@@ -36,10 +36,18 @@ impl Pose {
             .map(|i| (self.translation_m[i] - other.translation_m[i]).powi(2))
             .sum::<f64>()
             .sqrt();
+        let norm = |q: &[f64; 4]| q.iter().map(|c| c * c).sum::<f64>().sqrt();
         let dot: f64 = (0..4)
             .map(|i| self.rotation_xyzw[i] * other.rotation_xyzw[i])
-            .sum();
-        (d, 2.0 * dot.abs().min(1.0).acos())
+            .sum::<f64>()
+            / (norm(&self.rotation_xyzw) * norm(&other.rotation_xyzw));
+        // A zero quaternion (never valid on the wire) gives NaN: report it as far as can be.
+        let angle = if dot.is_finite() {
+            2.0 * dot.abs().min(1.0).acos()
+        } else {
+            std::f64::consts::PI
+        };
+        (d, angle)
     }
 
     /// Why `seen` (a camera pose a frame or a grounding carries) is not the `configured`
@@ -166,5 +174,20 @@ mod tests {
                 index: 1
             })
         );
+    }
+
+    #[test]
+    fn a_quaternion_a_reader_accepts_is_the_same_extrinsics_as_its_normalised_self() {
+        let mut seen = Pose::IDENTITY;
+        seen.rotation_xyzw[3] = 1.0 - 0.9 * UNIT_QUATERNION_TOLERANCE;
+        assert!(seen.check("seen").is_ok());
+        assert_eq!(Pose::extrinsics_mismatch(&seen, &Pose::IDENTITY), None);
+        let turned = Pose {
+            translation_m: [0.0; 3],
+            rotation_xyzw: [0.0, 0.0, (0.001f64).sin(), (0.001f64).cos()],
+        };
+        let (d, a) = turned.offset_from(&Pose::IDENTITY);
+        assert_eq!(d, 0.0);
+        assert!((a - 0.002).abs() < 1e-9, "{a}");
     }
 }

@@ -271,7 +271,7 @@ fn a_hil_run_stopped_by_sigint_reports_the_motions_it_completed_and_exits_130() 
         &["hil", "--json", "--points", "100000"],
         "unused_",
     );
-    std::thread::sleep(Duration::from_secs(8));
+    run.wait_for("[hil] 2 points", Duration::from_secs(120));
     run.signal(libc::SIGINT);
     let status = run.wait_exit(Duration::from_secs(60));
     let log = run.log_text();
@@ -284,5 +284,5 @@ fn a_hil_run_stopped_by_sigint_reports_the_motions_it_completed_and_exits_130() 
     let json: Value = serde_json::from_str(last).unwrap();
     assert_eq!(json["interrupted"], "SIGINT", "{json}");
     let points = json["points"].as_u64().unwrap();
-    assert!((1..100_000).contains(&points), "{points} points\n{log}");
+    assert!((2..100_000).contains(&points), "{points} points\n{log}");
 }

@@ -8,7 +8,7 @@
 
 use super::geometry::{LinkShape, link_shapes};
 use crate::model::{ArmChain, DOF, ModelError, READY_Q};
-use crate::motion::{Segment, Task};
+use crate::motion::{GripperMove, Segment, Task};
 use igrasp_config::WorkspaceConfig;
 use nalgebra::Isometry3;
 use parry3d::math::{Pose, Rotation, Vector};
@@ -67,12 +67,23 @@ impl HeldObject {
 pub struct Surroundings<'a> {
     /// The scene's objects.
     pub obstacles: &'a [Obstacle],
-    /// The object a grasp is for, from its approach on: the fingers must reach it and are not
-    /// checked against it; the rest of the arm is, the hand without the padding (the grasp
-    /// depth keeps its underside 9 mm off the object's top).
+    /// The object a grasp is for, from its approach until the fingers close: the fingers must
+    /// reach it and are not checked against it; the hand (the last body's other shapes) is,
+    /// without the padding (the grasp depth keeps its underside 9 mm off the object's top);
+    /// the rest of the arm is, padded.
     pub target: Option<u64>,
-    /// The object in the hand.
+    /// The object between the closed fingers and lifted off the table: it moves with the hand
+    /// and is no obstacle (nor is it checked: it starts on the table).
+    pub in_fingers: Option<u64>,
+    /// The object in the hand, carried with it (no obstacle to itself).
     pub held: Option<&'a HeldObject>,
+}
+
+impl Surroundings<'_> {
+    /// Whether obstacle `id` is in the hand, not where perception saw it.
+    fn carried(&self, id: u64) -> bool {
+        self.in_fingers == Some(id) || self.held.is_some_and(|h| h.id == id)
+    }
 }
 
 /// What a configuration runs into.
@@ -133,6 +144,8 @@ pub struct CollisionChecker {
     /// Per joint, how far any point of the arm beyond it (shapes and TCP) can be from its axis,
     /// m: a joint turning by d rad moves none of them further than this times d.
     reach_m: [f64; DOF],
+    /// Per joint, a bound on the distance of the last body's origin from its axis, m.
+    to_last_body_m: [f64; DOF],
 }
 
 /// parry's pose of an nalgebra isometry (f64 -> f32).
@@ -155,10 +168,20 @@ fn cuboid(extent_m: [f64; 3]) -> Cuboid {
     ))
 }
 
+/// The length of joint `k`'s offset from the body before it, m.
+fn offset_m(chain: &ArmChain, k: usize) -> f64 {
+    chain.joints[k].origin.translation.vector.norm()
+}
+
+/// For each joint, a bound on the distance of the last body's origin from its axis, m.
+fn to_last_body_of(chain: &ArmChain) -> [f64; DOF] {
+    core::array::from_fn(|i| (i + 1..DOF).map(|k| offset_m(chain, k)).sum())
+}
+
 /// For each joint, a bound on the distance of every point beyond it from its axis, m: the
 /// lengths of the chain's offsets from the joint on, plus the farthest shape or TCP point.
 fn reach_of(chain: &ArmChain, shapes: &[LinkShape]) -> [f64; DOF] {
-    let offset = |k: usize| chain.joints[k].origin.translation.vector.norm();
+    let offset = |k: usize| offset_m(chain, k);
     // Distance of the farthest point on body b (1-based) from its own frame's origin, m.
     let mut farthest = [0.0f64; DOF + 1];
     for s in shapes.iter().filter(|s| s.body >= 1) {
@@ -186,6 +209,7 @@ impl CollisionChecker {
     ) -> Result<Self, ModelError> {
         let shapes = link_shapes(urdf, chain)?;
         let reach_m = reach_of(chain, &shapes);
+        let to_last_body_m = to_last_body_of(chain);
         // Neighbouring bodies touch by construction; pairs that touch in the ready pose are
         // part of the arm's shape, not a collision (as MoveIt's "default" disabled pairs).
         let mut checker = Self {
@@ -198,6 +222,7 @@ impl CollisionChecker {
             ),
             workspace: workspace.clone(),
             reach_m,
+            to_last_body_m,
         };
         let ready = checker.poses(&READY_Q);
         for a in 0..checker.shapes.len() {
@@ -222,11 +247,22 @@ impl CollisionChecker {
             .map(|&(a, b)| (self.shapes[a].link.as_str(), self.shapes[b].link.as_str()))
     }
 
-    /// A bound on how far any point of the arm moves between configurations `a` and `b`
-    /// along the joint-space line between them, m (each joint's step times its reach).
-    pub fn sweep_m(&self, a: &[f64; DOF], b: &[f64; DOF]) -> f64 {
+    /// A bound on how far any point of the arm, and of `held` in its hand, moves between
+    /// configurations `a` and `b` along the joint-space line between them, m (each joint's
+    /// step times its reach).
+    pub fn sweep_m(&self, a: &[f64; DOF], b: &[f64; DOF], held: Option<&HeldObject>) -> f64 {
+        // The held box's farthest point from the last body's origin, m.
+        let held_m = held.map_or(0.0, |h| {
+            let half_diagonal = 0.5 * h.extent_m.iter().map(|e| e * e).sum::<f64>().sqrt();
+            self.chain.tcp.translation.vector.norm()
+                + h.in_tcp.translation.vector.norm()
+                + half_diagonal
+        });
         (0..DOF)
-            .map(|i| (b[i] - a[i]).abs() * self.reach_m[i])
+            .map(|i| {
+                let reach = self.reach_m[i].max(self.to_last_body_m[i] + held_m);
+                (b[i] - a[i]).abs() * reach
+            })
             .sum()
     }
 
@@ -301,7 +337,7 @@ impl CollisionChecker {
                 });
             }
         }
-        for o in around.obstacles {
+        for o in around.obstacles.iter().filter(|o| !around.carried(o.id)) {
             let pose = to_pose(&o.pose_in_base());
             let cuboid = cuboid(o.extent_m);
             let target = around.target == Some(o.id);
@@ -312,7 +348,8 @@ impl CollisionChecker {
                     continue;
                 }
                 // Unpadded: touching (or nearer than a tenth of a millimetre) is a collision.
-                let padding = if target { 1e-4 } else { margin };
+                let hand = s.body == DOF;
+                let padding = if target && hand { 1e-4 } else { margin };
                 let d = query::distance(&poses[i], s.shape.as_ref(), &pose, &cuboid);
                 if d.map_or(true, |d| d.distance < padding) {
                     return Err(Contact::Object {
@@ -378,10 +415,12 @@ impl CollisionChecker {
     /// Returns the first contact and the segment (0-based) it is in.
     ///
     /// `grasped` names the obstacle a grasp is for: from the approach (the task's first
-    /// straight line) on, the fingers must reach it and are spared, the hand comes within the
-    /// grasp depth of it unpadded, and every other link keeps clear of it; the moves before
-    /// keep clear of it like of any other. `held` is the object in the hand, carried until the
-    /// task's first gripper action (which lets go of it).
+    /// straight line) until the fingers close, the fingers must reach it and are spared, the
+    /// hand comes within the grasp depth of it unpadded, and every other link keeps clear of
+    /// it; the moves before keep clear of it like of any other. From the close to the end of
+    /// the lift (the next straight line) it is in the fingers; after the lift it is carried
+    /// where the close held it, and checked. `held` is the object in the hand, carried until
+    /// the task's first gripper action (which lets go of it).
     pub fn check_task(
         &self,
         task: &Task,
@@ -397,10 +436,43 @@ impl CollisionChecker {
             .iter()
             .position(|s| matches!(s, Segment::Gripper { .. }))
             .unwrap_or(usize::MAX);
+        let close = segments
+            .iter()
+            .position(|s| {
+                matches!(
+                    s,
+                    Segment::Gripper {
+                        command: GripperMove::Grasp { .. },
+                        ..
+                    }
+                )
+            })
+            .filter(|_| grasped.is_some())
+            .unwrap_or(usize::MAX);
+        let lifted = segments
+            .iter()
+            .enumerate()
+            .skip(close.saturating_add(1))
+            .find(|(_, s)| matches!(s, Segment::Line(_)))
+            .map_or(close, |(k, _)| k);
+        let carried = match (grasped, segments.get(close)) {
+            (Some(id), Some(Segment::Gripper { q, .. })) => obstacles
+                .iter()
+                .find(|o| o.id == id)
+                .map(|o| HeldObject::grasped(o, &self.chain.forward(q).tcp)),
+            _ => None,
+        };
         let around = |k: usize| Surroundings {
             obstacles,
-            target: grasped.filter(|_| k >= approach),
-            held: held.filter(|_| k < released),
+            target: grasped.filter(|_| k >= approach && k < close),
+            in_fingers: grasped.filter(|_| k >= close && k <= lifted),
+            held: if k < released {
+                held
+            } else if k > lifted {
+                carried.as_ref()
+            } else {
+                None
+            },
         };
         // Where each segment ends first: a goal outside the workspace is named as such, not as
         // whatever the way there runs into.
@@ -424,7 +496,8 @@ impl CollisionChecker {
                 let widest = (0..DOF)
                     .map(|i| (goal[i] - start[i]).abs())
                     .fold(0.0, f64::max);
-                let steps = (widest / step_rad).max(self.sweep_m(&start, &goal) / step_m);
+                let steps =
+                    (widest / step_rad).max(self.sweep_m(&start, &goal, around.held) / step_m);
                 let n = steps.ceil().max(1.0) as usize;
                 self.check_in(&start, around)?;
                 for k in 1..=n {
@@ -441,7 +514,8 @@ impl CollisionChecker {
                 self.check_in(&last, around)?;
                 for (k, q) in samples.iter().enumerate().skip(1) {
                     let joint_step = (0..DOF).map(|i| (q[i] - last[i]).abs()).fold(0.0, f64::max);
-                    let far = joint_step >= step_rad || self.sweep_m(&last, q) >= step_m;
+                    let far =
+                        joint_step >= step_rad || self.sweep_m(&last, q, around.held) >= step_m;
                     if far || k == samples.len() - 1 {
                         self.check_in(q, around)?;
                         last = *q;
@@ -564,10 +638,38 @@ mod tests {
                 .map(|(p, q)| (p - q).norm())
                 .fold(0.0, f64::max);
             assert!(
-                moved <= c.sweep_m(&a, &b) + 1e-12,
+                moved <= c.sweep_m(&a, &b, None) + 1e-12,
                 "{moved} > {}",
-                c.sweep_m(&a, &b)
+                c.sweep_m(&a, &b, None)
             );
+            let held = HeldObject {
+                id: 1,
+                // A long bar held near one end: it reaches further than the arm's own shapes.
+                in_tcp: Isometry3::new(
+                    nalgebra::Vector3::new(0.05, -0.02, 0.25),
+                    nalgebra::Vector3::new(0.3, 0.0, 0.2),
+                ),
+                extent_m: [0.6, 0.05, 0.12],
+            };
+            let corners = |q: &[f64; DOF]| -> Vec<nalgebra::Vector3<f64>> {
+                let box_in_base = chain.forward(q).tcp * held.in_tcp;
+                (0..8)
+                    .map(|k| {
+                        let sign = |bit: usize| if k & (1 << bit) == 0 { -0.5 } else { 0.5 };
+                        let e = held.extent_m;
+                        box_in_base
+                            * nalgebra::Point3::new(sign(0) * e[0], sign(1) * e[1], sign(2) * e[2])
+                    })
+                    .map(|p| p.coords)
+                    .collect()
+            };
+            let carried = corners(&a)
+                .iter()
+                .zip(corners(&b))
+                .map(|(p, q)| (p - q).norm())
+                .fold(0.0, f64::max);
+            let bound = c.sweep_m(&a, &b, Some(&held));
+            assert!(carried <= bound + 1e-12, "held: {carried} > {bound}");
         }
         // The shoulder reaches the fingertips: about a metre.
         assert!((0.9..1.5).contains(&c.reach_m[0]), "{:?}", c.reach_m);
@@ -579,13 +681,6 @@ mod tests {
         let tcp = panda().unwrap().forward(&READY_Q).tcp.translation.vector;
         // An object between the open fingers, its top 9 mm under the hand: the fingers reach
         // it, the hand keeps clear of it unpadded.
-        let target = Obstacle {
-            id: 5,
-            centre_in_base_m: [tcp.x, tcp.y, tcp.z - 0.014 - 0.03 + 0.06],
-            extent_m: [0.04, 0.04, 0.06],
-            yaw_rad: 0.0,
-        };
-        let _ = target;
         let between = Obstacle {
             id: 5,
             centre_in_base_m: [tcp.x, tcp.y, tcp.z + 0.014 - 0.03],
@@ -597,7 +692,7 @@ mod tests {
             let around = Surroundings {
                 obstacles: &obstacles,
                 target: Some(5),
-                held: None,
+                ..Default::default()
             };
             c.check_in(&READY_Q, &around)
         };
@@ -672,6 +767,56 @@ mod tests {
                 what: "object 4".into()
             })
         );
+    }
+
+    #[test]
+    fn a_grasped_object_is_carried_and_checked_after_the_lift() {
+        use crate::motion::{JointLimits, JointTrajectory};
+        let chain = panda().unwrap();
+        let c = checker();
+        let tcp = chain.forward(&READY_Q).tcp;
+        // A box 0.1 m tall between the fingers at the ready pose (the grasp closes there) ...
+        let object = Obstacle {
+            id: 9,
+            centre_in_base_m: (tcp.translation.vector + nalgebra::Vector3::new(0.0, 0.0, -0.036))
+                .into(),
+            extent_m: [0.05, 0.05, 0.1],
+            yaw_rad: 0.0,
+        };
+        // ... then carried down to 8 cm over the table, where the hand clears it and the box
+        // does not.
+        let mut low = tcp;
+        low.translation.vector = nalgebra::Vector3::new(0.5, 0.0, 0.08);
+        let q_low = chain
+            .inverse(&low, &READY_Q, &READY_Q, &crate::model::IkConfig::default())
+            .unwrap()
+            .q;
+        let limits = JointLimits::from_config(&Config::defaults().unwrap().robot, 1.0);
+        let task = Task::new(vec![
+            Segment::Gripper {
+                q: READY_Q,
+                command: GripperMove::Grasp {
+                    width_m: 0.05,
+                    force_n: 20.0,
+                },
+                duration_s: 0.5,
+            },
+            Segment::Joint(JointTrajectory::plan(&READY_Q, &q_low, &limits).unwrap()),
+        ]);
+        assert_eq!(c.check(&q_low, &[]), Ok(()), "the arm alone is clear");
+        assert_eq!(
+            c.check_task(&task, &[object], Some(9), None),
+            Err((
+                1,
+                Contact::Held {
+                    held: 9,
+                    what: "the table".into()
+                }
+            ))
+        );
+        // Where it stood is no obstacle once the fingers closed on it.
+        let before = Task::new(task.segments()[..1].to_vec());
+        assert_eq!(c.check_task(&before, &[object], Some(9), None), Ok(()));
     }
 
     #[test]

@@ -87,6 +87,34 @@ pub enum FciError {
     /// The Panda model did not load.
     #[error("arm model: {0}")]
     Model(#[from] ModelError),
+    /// A setting for testing against the fake arm, with a robot that may be real.
+    #[error("{0}: a test setting, refused for a robot that may be real")]
+    TestSetting(String),
+}
+
+/// Refuses what only tests against the fake arm may do (a test's slow controller; the client's
+/// rate limiter off) for a robot that is not on this host.
+pub fn refuse_test_settings(config: &Config, pad_compute: Option<&str>) -> Result<(), FciError> {
+    if let Some(us) = pad_compute {
+        return Err(FciError::TestSetting(format!(
+            "{} = {us} is set",
+            crate::runtime::PAD_COMPUTE_ENV
+        )));
+    }
+    let address = &config.controller.fci.robot_address;
+    let host = address
+        .rsplit_once(':')
+        .map_or(address.as_str(), |(h, _)| h);
+    let loopback = host == "localhost"
+        || host
+            .parse::<std::net::Ipv4Addr>()
+            .is_ok_and(|ip| ip.is_loopback());
+    if !config.controller.fci.rate_limiter && !loopback {
+        return Err(FciError::TestSetting(format!(
+            "[controller.fci] rate_limiter = false with robot_address {address:?}"
+        )));
+    }
+    Ok(())
 }
 
 /// Refuses a robot whose end effector (Desk's setting, `state.m_ee`) is not the Franka Hand.

@@ -67,3 +67,20 @@ fn a_recovery_does_not_complete_on_a_robot_recovering_under_another_controller()
     read(&mut step, &mut io, RobotMode::Idle);
     assert_eq!(step.thread().machine().mode(), ControllerMode::Holding);
 }
+
+#[test]
+fn test_settings_are_refused_for_a_robot_that_may_be_real() {
+    let mut config = Config::defaults().unwrap();
+    assert!(refuse_test_settings(&config, None).is_ok());
+    let why = refuse_test_settings(&config, Some("1500"))
+        .unwrap_err()
+        .to_string();
+    assert!(why.contains("IGRASP_TEST_PAD_COMPUTE_US = 1500"), "{why}");
+    config.controller.fci.rate_limiter = false;
+    let why = refuse_test_settings(&config, None).unwrap_err().to_string();
+    assert!(why.contains("rate_limiter = false"), "{why}");
+    for fake in ["127.0.0.1:40000", "localhost", "127.0.0.1"] {
+        config.controller.fci.robot_address = fake.into();
+        assert!(refuse_test_settings(&config, None).is_ok(), "{fake}");
+    }
+}

@@ -35,7 +35,7 @@ mod state_bridge;
 pub use callback_link::CallbackLink;
 pub use control::{
     CallbackStep, END_EFFECTOR_TOLERANCE_KG, FciError, LOAD_ECHO_TOLERANCE_KG, audit_realtime,
-    check_end_effector, run_fci_control_thread,
+    check_end_effector, refuse_test_settings, run_fci_control_thread,
 };
 pub use gripper::{FciGripper, HandShared};
 pub use setup::{

@@ -300,6 +300,11 @@ impl Dispatcher {
         self.scene.see(obstacles, seen_ns);
     }
 
+    /// A grounding refused, `why`: nothing is planned until a good one comes.
+    pub fn on_refused_grounding(&mut self, why: String) {
+        self.scene.refuse(why);
+    }
+
     /// The object in the hand, if the controller knows of one.
     pub fn held(&self) -> Option<&crate::collision::HeldObject> {
         self.scene.held()
@@ -548,6 +553,7 @@ impl Dispatcher {
             }
             Event::Preempted { request_id } => {
                 self.running = None;
+                self.scene.cut_short(request_id);
                 if self.answered_by_io == Some(request_id) {
                     self.answered_by_io = None;
                     return out;
@@ -656,6 +662,9 @@ impl Dispatcher {
                 self.faults_seen = self.faults_seen.max(raised);
                 self.fault = Some(fault);
                 self.running = None;
+                if let Some(id) = aborted {
+                    self.scene.cut_short(id);
+                }
                 let detail = format!("controller fault: {fault}");
                 if let Some(id) = aborted.filter(|id| self.answered_by_io.take() != Some(*id)) {
                     out.push(self.fail(id, FailureReason::ControllerFault, &detail));

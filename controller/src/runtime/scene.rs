@@ -2,9 +2,11 @@
 //! latest grounding, how old they are, and the object in the hand. A scene older than the
 //! configured `max_scene_age_s` plans nothing (`stale_scene`: a person may have stepped in
 //! since); before any grounding has come (no perception runs: an operator's `igrasp arm`, the
-//! hardware-in-the-loop driver's first request) only the table and the arm are known. An
-//! object is held from the end of the grasp that closed on it (its box, from perception's
-//! extent, where it was in the hand then) until the hand is seen open and empty.
+//! hardware-in-the-loop driver's first request) only the table and the arm are known; after a
+//! grounding refused (placed with another camera pose) nothing is planned until a good one
+//! comes. An object is held from the end of the grasp that closed on it (its box, from
+//! perception's extent, where it was in the hand then; a grasp cut short holds it if the hand
+//! then reports it grasped) until the hand is seen open and empty.
 
 use crate::collision::{HeldObject, Obstacle};
 use crate::planning::PlanWorld;
@@ -30,6 +32,11 @@ pub struct Scene {
     grasps: heapless::Vec<(u64, HeldObject, f64), GRASPS_REMEMBERED>,
     /// The object in the hand and the width it was grasped at, m.
     held: Option<(HeldObject, f64)>,
+    /// A grasp cut short (preempted, stopped, faulted): its object and width, m, held if the
+    /// hand reports it grasped before it is seen open.
+    cut_short: Option<(HeldObject, f64)>,
+    /// Why the latest grounding was refused, until a good one comes.
+    refused: Option<String>,
 }
 
 impl Default for Scene {
@@ -48,6 +55,8 @@ impl Scene {
             max_age_ns: (max_age_s * 1e9) as u64,
             grasps: heapless::Vec::new(),
             held: None,
+            cut_short: None,
+            refused: None,
         }
     }
 
@@ -55,6 +64,12 @@ impl Scene {
     pub fn see(&mut self, obstacles: Vec<Obstacle>, seen_ns: u64) {
         self.obstacles = obstacles;
         self.seen_ns = Some(seen_ns);
+        self.refused = None;
+    }
+
+    /// The latest grounding was refused, `why`: plans fail, naming it, until one is seen.
+    pub fn refuse(&mut self, why: String) {
+        self.refused = Some(why);
     }
 
     /// The object in the hand, if any.
@@ -62,9 +77,15 @@ impl Scene {
         self.held.as_ref().map(|(h, _)| h)
     }
 
-    /// The world to plan `request` in at `now_ns`, or why not (the objects are too old). A
-    /// grasp's object is remembered, to be held if the grasp closes on it.
+    /// The world to plan `request` in at `now_ns`, or why not (the objects are too old, or
+    /// the latest grounding was refused). A grasp's object is remembered, to be held if the
+    /// grasp closes on it.
     pub fn world_for(&mut self, request: &MotionRequest, now_ns: u64) -> Result<PlanWorld, String> {
+        if let Some(why) = &self.refused {
+            return Err(format!(
+                "the latest grounding was refused ({why}): waiting for one this host can place"
+            ));
+        }
         if let Some(seen) = self.seen_ns {
             let age_ns = now_ns.saturating_sub(seen);
             if age_ns > self.max_age_ns {
@@ -79,6 +100,8 @@ impl Scene {
         if request.kind() == Ok(MotionKind::Grasp)
             && let Some(object) = self.obstacles.iter().find(|o| o.id == request.object_id)
         {
+            // A new grasp opens the hand first: what a cut-short one may have held is let go.
+            self.cut_short = None;
             let grasped = HeldObject::grasped(object, &isometry(&request.target_in_base));
             if self.grasps.is_full() {
                 self.grasps.remove(0);
@@ -109,14 +132,30 @@ impl Scene {
         }
     }
 
+    /// A motion was cut short (preempted, stopped, faulted): a grasp's object is held if the
+    /// hand reports it grasped before it is seen open.
+    pub fn cut_short(&mut self, request_id: u64) {
+        if let Some(k) = self.grasps.iter().position(|g| g.0 == request_id) {
+            let (_, object, width) = self.grasps.remove(k);
+            self.cut_short = Some((object, width));
+        }
+    }
+
     /// What the control thread shows: a hand open wider than the object and holding nothing
-    /// has let go of it.
+    /// has let go of it; a grasp cut short whose hand reports an object grasped holds it.
     pub fn watch_hand(&mut self, snapshot: &Snapshot) {
-        if let Some((_, width)) = self.held
-            && !snapshot.grasped
-            && snapshot.gripper_width_m > width + RELEASE_WIDTH_M
-        {
+        let open =
+            |width: f64| !snapshot.grasped && snapshot.gripper_width_m > width + RELEASE_WIDTH_M;
+        if self.held.is_some_and(|(_, width)| open(width)) {
             self.held = None;
+        }
+        if let Some((object, width)) = self.cut_short {
+            if snapshot.grasped {
+                self.held = Some((object, width));
+                self.cut_short = None;
+            } else if open(width) {
+                self.cut_short = None;
+            }
         }
     }
 }
@@ -188,6 +227,28 @@ mod tests {
         }
     }
 
+    fn home() -> MotionRequest {
+        MotionRequest {
+            kind: MotionKind::GoHome as u8,
+            ..Default::default()
+        }
+    }
+
+    /// A scene that saw the can and planned grasp `request_id` of it.
+    fn grasping(request_id: u64) -> Scene {
+        let mut scene = Scene::new(2.0);
+        scene.see(vec![can()], 0);
+        scene.world_for(&grasp(request_id), 0).unwrap();
+        scene
+    }
+
+    /// What the hand shows: an object grasped or not, the fingers `width_m` apart.
+    fn hand(grasped: bool, width_m: f64) -> Snapshot {
+        let mut s = Snapshot::unheard();
+        (s.grasped, s.gripper_width_m) = (grasped, width_m);
+        s
+    }
+
     #[test]
     fn a_grounding_placed_with_another_camera_pose_is_refused_by_name() {
         let camera = Pose {
@@ -219,10 +280,7 @@ mod tests {
     #[test]
     fn objects_older_than_the_limit_plan_nothing_and_none_yet_plan_without_them() {
         let mut scene = Scene::new(2.0);
-        let home = MotionRequest {
-            kind: MotionKind::GoHome as u8,
-            ..Default::default()
-        };
+        let home = home();
         assert_eq!(scene.world_for(&home, 100 * S).unwrap().obstacles, []);
         scene.see(vec![can()], 100 * S);
         assert_eq!(scene.world_for(&home, 102 * S).unwrap().obstacles, [can()]);
@@ -232,9 +290,7 @@ mod tests {
 
     #[test]
     fn a_grasp_that_closed_holds_its_object_until_the_hand_is_seen_open() {
-        let mut scene = Scene::new(2.0);
-        scene.see(vec![can()], 0);
-        scene.world_for(&grasp(3), 0).unwrap();
+        let mut scene = grasping(3);
         scene.finished(3, &Outcome::Done);
         let held = *scene.held().unwrap();
         assert_eq!(held.id, 7);
@@ -244,12 +300,9 @@ mod tests {
             (centre - Vector3::new(0.0, 0.0, 0.046)).norm() < 1e-9,
             "{centre}"
         );
-        let mut hand = crate::state_machine::Snapshot::unheard();
-        (hand.grasped, hand.gripper_width_m) = (true, 0.066);
-        scene.watch_hand(&hand);
+        scene.watch_hand(&hand(true, 0.066));
         assert!(scene.held().is_some(), "still holding");
-        (hand.grasped, hand.gripper_width_m) = (false, 0.08);
-        scene.watch_hand(&hand);
+        scene.watch_hand(&hand(false, 0.08));
         assert!(scene.held().is_none(), "let go");
         // A grasp that missed holds nothing.
         scene.world_for(&grasp(4), 0).unwrap();
@@ -260,5 +313,37 @@ mod tests {
         };
         scene.finished(4, &missed);
         assert!(scene.held().is_none());
+    }
+
+    #[test]
+    fn a_grasp_cut_short_holds_its_object_once_the_hand_reports_it_grasped() {
+        let mut scene = grasping(3);
+        scene.cut_short(3);
+        scene.watch_hand(&hand(false, 0.07));
+        assert!(scene.held().is_none(), "still closing");
+        scene.watch_hand(&hand(true, 0.066));
+        assert_eq!(
+            scene.held().map(|h| h.id),
+            Some(7),
+            "closed on it after the stop"
+        );
+        // One cut short with the hand opening holds nothing, even if a later grasp closes.
+        let mut scene = grasping(4);
+        scene.cut_short(4);
+        scene.watch_hand(&hand(false, 0.08));
+        scene.watch_hand(&hand(true, 0.08));
+        assert!(scene.held().is_none());
+    }
+
+    #[test]
+    fn after_a_refused_grounding_nothing_is_planned_until_a_good_one() {
+        let mut scene = Scene::new(2.0);
+        let home = home();
+        scene.see(vec![can()], 0);
+        scene.refuse("grounding of frame 8: its camera_in_base is 5.0 mm off".into());
+        let why = scene.world_for(&home, 0).unwrap_err();
+        assert!(why.contains("refused") && why.contains("frame 8"), "{why}");
+        scene.see(vec![can()], S);
+        assert_eq!(scene.world_for(&home, S).unwrap().obstacles, [can()]);
     }
 }

@@ -332,10 +332,16 @@ pub fn run(
     } else {
         vec![args.method.as_str()]
     };
+    let out = args.out.as_ref().or(args.resume.as_ref());
     let mut records: Vec<TrialRecord> = match &args.resume {
-        Some(file) => eval_record::read(file)?,
+        // Repaired only if this run appends to it: another run may be writing any other.
+        Some(file) => eval_record::read(file, Some(file) == out)?,
         None => Vec::new(),
     };
+    if let Some(file) = out.filter(|&f| Some(f) != args.resume.as_ref()) {
+        // Appended to: its last line is made whole first.
+        eval_record::read(file, true)?;
+    }
     // Records of other trials (another seed, configurations changed since) are not this run's.
     let planned: std::collections::HashSet<_> = methods
         .iter()
@@ -349,7 +355,6 @@ pub fn run(
         .collect();
     records.retain(|r| planned.contains(&r.key()));
     let done: std::collections::HashSet<_> = records.iter().map(TrialRecord::key).collect();
-    let out = args.out.as_ref().or(args.resume.as_ref());
     'methods: for method in &methods {
         for (k, c) in configurations.iter().enumerate() {
             if done.contains(&eval_record::key_of(method, k, args.seed, c)) {

@@ -149,39 +149,52 @@ pub enum RecordError {
 
 /// Every record of `file` (none if it does not exist yet); a line that is no record is an
 /// error naming it, never skipped, but for a last line without its newline that is no record:
-/// a run killed while writing it. That one is cut off the file, saying so, so that the next
-/// record appended starts a line of its own.
-pub fn read(file: &Path) -> Result<Vec<TrialRecord>, RecordError> {
+/// a run killed while writing it, dropped, saying so. With `repair` (the file is appended to
+/// next) that line is cut off the file, and a last record without its newline gets one, so
+/// the next record starts a line of its own.
+pub fn read(file: &Path, repair: bool) -> Result<Vec<TrialRecord>, RecordError> {
     let io = |e: std::io::Error| RecordError::Io {
         file: file.to_owned(),
         what: e.to_string(),
     };
-    let text = match std::fs::read_to_string(file) {
-        Ok(t) => t,
+    let bytes = match std::fs::read(file) {
+        Ok(b) => b,
         Err(e) if e.kind() == std::io::ErrorKind::NotFound => return Ok(Vec::new()),
         Err(e) => return Err(io(e)),
     };
     let mut records = Vec::new();
     let mut offset = 0;
-    for (k, line) in text.split_inclusive('\n').enumerate() {
+    for (k, line) in bytes.split_inclusive(|&b| b == b'\n').enumerate() {
         let start = offset;
         offset += line.len();
-        if line.trim().is_empty() {
+        if line.trim_ascii().is_empty() {
             continue;
         }
-        match serde_json::from_str(line) {
-            Ok(record) => records.push(record),
-            Err(_) if !line.ends_with('\n') => {
-                let f = std::fs::OpenOptions::new()
-                    .write(true)
-                    .open(file)
-                    .map_err(io)?;
-                f.set_len(start as u64).map_err(io)?;
+        let whole = line.ends_with(b"\n");
+        match serde_json::from_slice(line) {
+            Ok(record) => {
+                records.push(record);
+                if !whole && repair {
+                    let mut f = std::fs::OpenOptions::new()
+                        .append(true)
+                        .open(file)
+                        .map_err(io)?;
+                    f.write_all(b"\n").map_err(io)?;
+                }
+            }
+            Err(_) if !whole => {
                 eprintln!(
                     "[eval] {}:{}: cut short by a run killed while writing it: dropped",
                     file.display(),
                     k + 1
                 );
+                if repair {
+                    let f = std::fs::OpenOptions::new()
+                        .write(true)
+                        .open(file)
+                        .map_err(io)?;
+                    f.set_len(start as u64).map_err(io)?;
+                }
             }
             Err(e) => {
                 return Err(RecordError::Parse {
@@ -195,7 +208,7 @@ pub fn read(file: &Path) -> Result<Vec<TrialRecord>, RecordError> {
     Ok(records)
 }
 
-/// Appends `record` to `file` as one line and flushes it to the disk.
+/// Appends `record` to `file` as one line (in one write) and flushes it to the disk.
 pub fn append(file: &Path, record: &TrialRecord) -> Result<(), RecordError> {
     let io = |e: std::io::Error| RecordError::Io {
         file: file.to_owned(),
@@ -206,11 +219,12 @@ pub fn append(file: &Path, record: &TrialRecord) -> Result<(), RecordError> {
         .append(true)
         .open(file)
         .map_err(io)?;
-    let line = serde_json::to_string(record).map_err(|e| RecordError::Io {
+    let mut line = serde_json::to_string(record).map_err(|e| RecordError::Io {
         file: file.to_owned(),
         what: e.to_string(),
     })?;
-    writeln!(f, "{line}").map_err(io)?;
+    line.push('\n');
+    f.write_all(line.as_bytes()).map_err(io)?;
     f.sync_data().map_err(io)
 }
 
@@ -245,10 +259,10 @@ mod tests {
         let file =
             std::env::temp_dir().join(format!("igrasp_records_{}.jsonl", std::process::id()));
         let _ = std::fs::remove_file(&file);
-        assert_eq!(read(&file).unwrap(), [], "no file yet: no records");
+        assert_eq!(read(&file, false).unwrap(), [], "no file yet: no records");
         append(&file, &record(0)).unwrap();
         append(&file, &record(1)).unwrap();
-        assert_eq!(read(&file).unwrap(), [record(0), record(1)]);
+        assert_eq!(read(&file, false).unwrap(), [record(0), record(1)]);
         std::fs::write(
             &file,
             format!(
@@ -257,7 +271,7 @@ mod tests {
             ),
         )
         .unwrap();
-        let e = read(&file).unwrap_err().to_string();
+        let e = read(&file, false).unwrap_err().to_string();
         assert!(e.contains(":2: not a trial record"), "{e}");
         let _ = std::fs::remove_file(&file);
     }
@@ -267,10 +281,20 @@ mod tests {
         let file = std::env::temp_dir().join(format!("igrasp_torn_{}.jsonl", std::process::id()));
         let whole = serde_json::to_string(&record(0)).unwrap();
         let torn = &serde_json::to_string(&record(1)).unwrap()[..40];
-        std::fs::write(&file, format!("{whole}\n{torn}")).unwrap();
-        assert_eq!(read(&file).unwrap(), [record(0)]);
+        let text = format!("{whole}\n{torn}");
+        std::fs::write(&file, &text).unwrap();
+        // Read only: the torn line is dropped, the file left as it is.
+        assert_eq!(read(&file, false).unwrap(), [record(0)]);
+        assert_eq!(std::fs::read_to_string(&file).unwrap(), text);
+        assert_eq!(read(&file, true).unwrap(), [record(0)]);
         append(&file, &record(2)).unwrap();
-        assert_eq!(read(&file).unwrap(), [record(0), record(2)]);
+        assert_eq!(read(&file, false).unwrap(), [record(0), record(2)]);
+        // Killed between a record and its newline: the record counts and the next one starts
+        // a line of its own.
+        std::fs::write(&file, &whole).unwrap();
+        assert_eq!(read(&file, true).unwrap(), [record(0)]);
+        append(&file, &record(1)).unwrap();
+        assert_eq!(read(&file, false).unwrap(), [record(0), record(1)]);
         let _ = std::fs::remove_file(&file);
     }
 }

@@ -419,12 +419,12 @@ impl Dialogue {
             Waiting::Farewell { request_id, .. } if request_id == status.request_id => {
                 // Home only after a pointing that ended by itself: never after a fault, a
                 // stop or someone else's request.
-                let interrupted = speech::interrupted_words(reason);
-                if reason != FailureReason::ControllerFault && interrupted.is_none() {
+                if let Some(words) = speech::interrupted_words(reason) {
+                    return self.give_up(step, words, now_ns, false);
+                }
+                if reason != FailureReason::ControllerFault {
                     step.motion = Some(speech::go_home(self.next_request_id, s.trail));
                     self.next_request_id += 1;
-                } else if let Some(words) = interrupted {
-                    step.said = Some(inform(s, words));
                 }
                 self.end();
                 step

@@ -33,6 +33,11 @@ impl System {
     /// The demo's six processes on the default scene, the planner started with `planner_args`,
     /// the user with `user_args`.
     fn start(tag: &str, planner_args: &[&str], user_args: &[&str]) -> Self {
+        Self::start_on(tag, None, planner_args, user_args)
+    }
+
+    /// [`System::start`] on the scene of file `scene` (the default one if None).
+    fn start_on(tag: &str, scene: Option<&str>, planner_args: &[&str], user_args: &[&str]) -> Self {
         let prefix = unique_prefix(tag);
         let file = temp_file(
             "dialogue_faults.toml",
@@ -64,6 +69,9 @@ impl System {
         ] {
             let mut args = args;
             args.extend(["--config", &file]);
+            if let (Some(scene), "arm" | "camera") = (scene, name) {
+                args.extend(["--scene", scene]);
+            }
             let mut p = Spawned::start(&workspace_bin(binary), &args, &prefix);
             p.wait_ready();
             processes.push((name, p));
@@ -125,6 +133,44 @@ impl System {
                 .all(|(q, h)| (q - h).abs() < HOME_TOLERANCE_RAD);
             (there && s.mode() == Ok(ControllerMode::Holding)).then_some(s)
         })
+    }
+
+    /// Once the planner's pointing moves the arm, an operator's stop: the dialogue's GaveUp.
+    fn stop_while_pointing(&mut self) -> DialogueEvent {
+        let point = self.requested(MotionKind::PointAt);
+        self.controller("the arm pointing", |s| {
+            s.request_id == point.request_id && s.mode() == Ok(ControllerMode::Moving)
+        });
+        self.stops
+            .send(StopRequest {
+                request_id: 1 << 40,
+                ..Default::default()
+            })
+            .unwrap();
+        self.event(DialogueEventKind::GaveUp)
+    }
+
+    /// From half a second after the arm came to rest under a stop, for `robot_ms` of robot
+    /// time: it moves less than 1 mrad, stays stopped, and the planner asks for no motion.
+    fn stays_stopped(&mut self, robot_ms: u64) {
+        let at_rest = self.controller("the arm stopped", |s| {
+            s.mode() == Ok(ControllerMode::Stopped)
+        });
+        let from = self.controller("half a second later", |s| s.arm_seq > at_rest.arm_seq + 500);
+        let mut last = from;
+        while last.arm_seq < from.arm_seq + robot_ms {
+            last = self.controller("robot time going on", |s| s.arm_seq > last.arm_seq);
+            let moved = (0..7)
+                .map(|i| (last.q_rad[i] - from.q_rad[i]).abs())
+                .fold(0.0, f64::max);
+            assert!(moved < 1e-3, "the arm moved {moved} rad after the stop");
+            assert_eq!(last.mode(), Ok(ControllerMode::Stopped), "{last:?}");
+        }
+        let sent: Vec<_> = std::iter::from_fn(|| self.motions.receive().unwrap()).collect();
+        assert!(
+            sent.is_empty(),
+            "the planner moved the arm after the stop: {sent:?}"
+        );
     }
 
     /// Waits for the newest controller state that `done` accepts.
@@ -267,18 +313,7 @@ fn a_stop_while_the_robot_points_ends_the_dialogue_and_the_arm_stays_until_a_res
         &["--method", "fetch"],
         &["--answer-delay-s", "0.2"],
     );
-    let point = system.requested(MotionKind::PointAt);
-    system.controller("the arm pointing", |s| {
-        s.request_id == point.request_id && s.mode() == Ok(ControllerMode::Moving)
-    });
-    system
-        .stops
-        .send(StopRequest {
-            request_id: 1 << 40,
-            ..Default::default()
-        })
-        .unwrap();
-    let gave_up = system.event(DialogueEventKind::GaveUp);
+    let gave_up = system.stop_while_pointing();
     assert!(
         gave_up
             .text
@@ -287,23 +322,8 @@ fn a_stop_while_the_robot_points_ends_the_dialogue_and_the_arm_stays_until_a_res
         "{:?}",
         system.texts()
     );
-    // Three seconds of robot time from half a second after rest: the arm stays where it is,
-    // and the planner asks for no motion.
-    let at_rest = system.controller("the arm stopped", |s| {
-        s.mode() == Ok(ControllerMode::Stopped)
-    });
-    let from = system.controller("half a second later", |s| s.arm_seq > at_rest.arm_seq + 500);
-    let mut last = from;
-    while last.arm_seq < from.arm_seq + 3000 {
-        last = system.controller("robot time going on", |s| s.arm_seq > last.arm_seq);
-        let moved = (0..7)
-            .map(|i| (last.q_rad[i] - from.q_rad[i]).abs())
-            .fold(0.0, f64::max);
-        assert!(moved < 1e-3, "the arm moved {moved} rad after the stop");
-        assert_eq!(last.mode(), Ok(ControllerMode::Stopped), "{last:?}");
-    }
-    let planned = std::iter::from_fn(|| system.motions.receive().unwrap()).count();
-    assert_eq!(planned, 0, "the planner moved the arm after the stop");
+    // The arm stays where it is, and the planner asks for no motion.
+    system.stays_stopped(3000);
     // The person says resume: the planner leaves the stop, and starts no dialogue for the word.
     let queries = system.ipc.publisher::<shm_types::Query>().unwrap();
     queries
@@ -323,5 +343,30 @@ fn a_stop_while_the_robot_points_ends_the_dialogue_and_the_arm_stays_until_a_res
             .any(|e| e.kind() == Ok(DialogueEventKind::Started)),
         "a dialogue started for the word resume"
     );
+    system.stop();
+}
+
+#[test]
+fn a_stop_during_the_farewell_pointing_leaves_the_arm_there_and_sends_it_nowhere() {
+    let _one = igrasp_tests::harness::one_system_at_a_time();
+    // A bowl wider than the gripper opens: the robot points at it, says so, then would go home.
+    let scene = temp_file(
+        "farewell_bowl.toml",
+        "query = \"give me the bowl\"\ntarget = 0\n\n\
+         [table]\nmin_m = [0.25, -0.45]\nmax_m = [0.85, 0.45]\ntop_z_m = 0.0\n\
+         rgb = [150, 111, 80]\n\n\
+         [[objects]]\nkind = \"bowl\"\nposition_m = [0.55, 0.1]\n",
+    );
+    let scene = scene.display().to_string();
+    let mut system = System::start_on("farewell", Some(&scene), &[], &[]);
+    system.event(DialogueEventKind::Declined);
+    let gave_up = system.stop_while_pointing();
+    assert!(
+        gave_up.text.as_str().contains("someone pressed stop"),
+        "{:?}",
+        system.texts()
+    );
+    // The arm stays where it is, and the planner sends it nowhere (no home).
+    system.stays_stopped(5000);
     system.stop();
 }

@@ -75,15 +75,9 @@ pub struct Surroundings<'a> {
     /// The object between the closed fingers and lifted off the table: it moves with the hand
     /// and is no obstacle (nor is it checked: it starts on the table).
     pub in_fingers: Option<u64>,
-    /// The object in the hand, carried with it (no obstacle to itself).
+    /// The object in the hand, carried with it (no obstacle to itself; the arm still keeps
+    /// clear of where an obstacle of its id stands: a missed grasp left it there).
     pub held: Option<&'a HeldObject>,
-}
-
-impl Surroundings<'_> {
-    /// Whether obstacle `id` is in the hand, not where perception saw it.
-    fn carried(&self, id: u64) -> bool {
-        self.in_fingers == Some(id) || self.held.is_some_and(|h| h.id == id)
-    }
 }
 
 /// What a configuration runs into.
@@ -337,7 +331,11 @@ impl CollisionChecker {
                 });
             }
         }
-        for o in around.obstacles.iter().filter(|o| !around.carried(o.id)) {
+        for o in around
+            .obstacles
+            .iter()
+            .filter(|o| around.in_fingers != Some(o.id))
+        {
             let pose = to_pose(&o.pose_in_base());
             let cuboid = cuboid(o.extent_m);
             let target = around.target == Some(o.id);
@@ -419,8 +417,9 @@ impl CollisionChecker {
     /// hand comes within the grasp depth of it unpadded, and every other link keeps clear of
     /// it; the moves before keep clear of it like of any other. From the close to the end of
     /// the lift (the next straight line) it is in the fingers; after the lift it is carried
-    /// where the close held it, and checked. `held` is the object in the hand, carried until
-    /// the task's first gripper action (which lets go of it).
+    /// where the close held it, and checked, while the arm keeps clear of where it stood (a
+    /// missed grasp retreats and leaves it there). `held` is the object in the hand, carried
+    /// until the task's first gripper action (which lets go of it).
     pub fn check_task(
         &self,
         task: &Task,
@@ -775,7 +774,7 @@ mod tests {
         let chain = panda().unwrap();
         let c = checker();
         let tcp = chain.forward(&READY_Q).tcp;
-        // A box 0.1 m tall between the fingers at the ready pose (the grasp closes there) ...
+        // A box 0.1 m tall between the fingers in the ready pose (the grasp closes there) ...
         let object = Obstacle {
             id: 9,
             centre_in_base_m: (tcp.translation.vector + nalgebra::Vector3::new(0.0, 0.0, -0.036))
@@ -786,7 +785,7 @@ mod tests {
         // ... then carried down to 8 cm over the table, where the hand clears it and the box
         // does not.
         let mut low = tcp;
-        low.translation.vector = nalgebra::Vector3::new(0.5, 0.0, 0.08);
+        low.translation.vector = nalgebra::Vector3::new(0.6, 0.0, 0.08);
         let q_low = chain
             .inverse(&low, &READY_Q, &READY_Q, &crate::model::IkConfig::default())
             .unwrap()
@@ -814,9 +813,34 @@ mod tests {
                 }
             ))
         );
-        // Where it stood is no obstacle once the fingers closed on it.
+        // Where it stood is no obstacle while the fingers hold it ...
         let before = Task::new(task.segments()[..1].to_vec());
         assert_eq!(c.check_task(&before, &[object], Some(9), None), Ok(()));
+        // ... but after the lift the arm keeps clear of it there (a missed grasp left it): one
+        // wider than the open fingers is in the way of the hand coming back.
+        let wide = Obstacle {
+            extent_m: [0.1, 0.1, 0.1],
+            ..object
+        };
+        let mut back = task.segments()[..1].to_vec();
+        back[0] = Segment::Gripper {
+            q: q_low,
+            command: GripperMove::Grasp {
+                width_m: 0.05,
+                force_n: 20.0,
+            },
+            duration_s: 0.5,
+        };
+        back.push(Segment::Joint(
+            JointTrajectory::plan(&q_low, &READY_Q, &limits).unwrap(),
+        ));
+        assert!(
+            matches!(
+                c.check_task(&Task::new(back), &[wide], Some(9), None),
+                Err((1, Contact::Object { object: 9, .. }))
+            ),
+            "back into where it stood"
+        );
     }
 
     #[test]

@@ -18,8 +18,9 @@ use crate::state_machine::{
     Command, Event, FaultRecord, LOAD_TAKE_TIMEOUT_S, Motion, Outcome, Refusal, Snapshot,
 };
 use shm_types::{
-    ArmRecovery, ControllerMode, FailureReason, GripperCommand, LatencyTrail, MotionKind,
-    MotionRequest, MotionState, MotionStatus, Stage, StopRequest, Text, monotonic_now_ns,
+    ArmRecovery, ControllerMode, FailureReason, GripperAction, GripperCommand, LatencyTrail,
+    MotionKind, MotionRequest, MotionState, MotionStatus, Stage, StopRequest, Text,
+    monotonic_now_ns,
 };
 
 /// Requests whose latency trails are remembered at once (the oldest is forgotten beyond).
@@ -59,6 +60,8 @@ pub struct Dispatcher {
     hold_q: Option<[f64; DOF]>,
     fault: Option<FaultRecord>,
     running: Option<u64>,
+    /// Whether the latest snapshot's hand reported an object grasped.
+    hand_grasped: bool,
     /// A stop was sent and rest not yet reported.
     stopping: bool,
     /// The operator's stop in force (until the control thread reports a resume).
@@ -489,11 +492,14 @@ impl Dispatcher {
                 ));
             }
             Event::Gripper {
+                request_id,
                 action,
                 width_m,
                 force_n,
-                ..
             } => {
+                if action == GripperAction::Grasp {
+                    self.scene.closing(request_id);
+                }
                 self.next_gripper_id += 1;
                 out.push(Output::Gripper(GripperCommand {
                     command_id: self.next_gripper_id,
@@ -529,7 +535,7 @@ impl Dispatcher {
             } => {
                 self.running = None;
                 self.hold_q = Some(at);
-                self.scene.finished(request_id, &outcome);
+                self.scene.finished(request_id, &outcome, self.hand_grasped);
                 if self.answered_by_io == Some(request_id) {
                     // Answered already, when this side latched its own fault.
                     self.answered_by_io = None;
@@ -541,6 +547,10 @@ impl Dispatcher {
                 self.plan_waiting(&mut out);
             }
             Event::Stopping { rest } => {
+                // What the hand may hold now is in the scene the next plan is made in.
+                if let Some(id) = self.running {
+                    self.scene.cut_short(id, self.hand_grasped);
+                }
                 // A preemption (no operator stop pending): plan the next request from where the
                 // arm comes to rest now, so it starts there without a pause.
                 if self.preempting_for.is_some()
@@ -553,7 +563,7 @@ impl Dispatcher {
             }
             Event::Preempted { request_id } => {
                 self.running = None;
-                self.scene.cut_short(request_id);
+                self.scene.cut_short(request_id, self.hand_grasped);
                 if self.answered_by_io == Some(request_id) {
                     self.answered_by_io = None;
                     return out;
@@ -663,7 +673,7 @@ impl Dispatcher {
                 self.fault = Some(fault);
                 self.running = None;
                 if let Some(id) = aborted {
-                    self.scene.cut_short(id);
+                    self.scene.cut_short(id, self.hand_grasped);
                 }
                 let detail = format!("controller fault: {fault}");
                 if let Some(id) = aborted.filter(|id| self.answered_by_io.take() != Some(*id)) {
@@ -769,6 +779,7 @@ impl Dispatcher {
 
     /// A snapshot of the control thread: the held configuration while holding at rest.
     pub fn on_snapshot(&mut self, snapshot: &Snapshot) {
+        self.hand_grasped = snapshot.grasped;
         self.scene.watch_hand(snapshot);
         if snapshot.mode == ControllerMode::Holding
             && snapshot.at_rest
@@ -1009,17 +1020,23 @@ mod tests {
         );
     }
 
+    /// Request `request_id`: a grasp of the can.
+    fn grasp_of_can(request_id: u64) -> MotionRequest {
+        MotionRequest {
+            object_id: 7,
+            gripper_width_m: 0.066,
+            ..request(request_id, MotionKind::Grasp)
+        }
+    }
+
     #[test]
     fn a_scene_too_old_plans_nothing_and_a_grasp_that_closed_carries_its_object() {
         let mut d = holding();
-        let can = Obstacle {
-            id: 7,
-            centre_in_base_m: [0.5, 0.0, 0.06],
-            extent_m: [0.066, 0.066, 0.12],
-            yaw_rad: 0.0,
-        };
         // Seen 3 s ago: older than the 2 s allowed.
-        d.on_grounding(vec![can], monotonic_now_ns() - 3_000_000_000);
+        d.on_grounding(
+            vec![super::super::scene::tests::CAN],
+            monotonic_now_ns() - 3_000_000_000,
+        );
         let out = d.on_request(&request(1, MotionKind::GoHome));
         assert_eq!(
             statuses(&out),
@@ -1030,12 +1047,8 @@ mod tests {
             )]
         );
         // Seen now: planned among its objects; the grasp's object is then in the hand.
-        d.on_grounding(vec![can], monotonic_now_ns());
-        let grasp = MotionRequest {
-            object_id: 7,
-            gripper_width_m: 0.066,
-            ..request(2, MotionKind::Grasp)
-        };
+        d.on_grounding(vec![super::super::scene::tests::CAN], monotonic_now_ns());
+        let grasp = grasp_of_can(2);
         let out = d.on_request(&grasp);
         let Some(Output::Plan { world, .. }) = out.first() else {
             panic!("{out:?}")
@@ -1053,6 +1066,31 @@ mod tests {
             panic!("{out:?}")
         };
         assert_eq!(world.held.map(|h| h.id), Some(7));
+    }
+
+    #[test]
+    fn a_request_preempting_a_grasp_that_closed_is_planned_with_the_object_in_the_hand() {
+        let mut d = holding();
+        d.on_grounding(vec![super::super::scene::tests::CAN], monotonic_now_ns());
+        d.on_request(&grasp_of_can(1));
+        d.on_plan(d.epoch(), Ok(motion(1)));
+        d.on_event(&Event::Started { request_id: 1 });
+        d.on_event(&Event::Gripper {
+            request_id: 1,
+            action: GripperAction::Grasp,
+            width_m: 0.066,
+            force_n: 20.0,
+        });
+        let mut hand = Snapshot::unheard();
+        (hand.grasped, hand.gripper_width_m) = (true, 0.066);
+        d.on_snapshot(&hand);
+        // Taken over mid-lift: home is planned the moment the stop begins, holding the can.
+        d.on_request(&request(2, MotionKind::GoHome));
+        let out = d.on_event(&Event::Stopping { rest: READY_Q });
+        let Some(Output::Plan { request, world, .. }) = out.first() else {
+            panic!("{out:?}")
+        };
+        assert_eq!((request.request_id, world.held.map(|h| h.id)), (2, Some(7)));
     }
 
     #[test]

@@ -5,12 +5,14 @@
 //! hardware-in-the-loop driver's first request) only the table and the arm are known; after a
 //! grounding refused (placed with another camera pose) nothing is planned until a good one
 //! comes. An object is held from the end of the grasp that closed on it (its box, from
-//! perception's extent, where it was in the hand then; a grasp cut short holds it if the hand
-//! then reports it grasped) until the hand is seen open and empty.
+//! perception's extent, where it was in the hand then) until the hand is seen open and empty;
+//! a grasp that ended otherwise after its fingers began to close (cut short, or not reached)
+//! holds it once the hand reports an object grasped.
 
 use crate::collision::{HeldObject, Obstacle};
 use crate::planning::PlanWorld;
 use crate::state_machine::{Outcome, Snapshot};
+use igrasp_config::hardware::GRIPPER_MAX_WIDTH_M;
 use nalgebra::{Isometry3, Quaternion, Translation3, UnitQuaternion, Vector3};
 use shm_types::{GroundingResult, MotionKind, MotionRequest, Pose, Stage};
 
@@ -21,6 +23,18 @@ pub const RELEASE_WIDTH_M: f64 = 0.005;
 /// Grasps whose objects are remembered until they end (more are never under way at once).
 const GRASPS_REMEMBERED: usize = 4;
 
+/// A grasp planned and not ended.
+#[derive(Debug, Clone, Copy)]
+struct PlannedGrasp {
+    request_id: u64,
+    /// The object it closes on, in the hand.
+    object: HeldObject,
+    /// The object's width across the fingers, m.
+    width_m: f64,
+    /// Whether its fingers began to close.
+    closing: bool,
+}
+
 /// The scene a plan is made in.
 #[derive(Debug, Clone)]
 pub struct Scene {
@@ -28,13 +42,13 @@ pub struct Scene {
     /// When the objects were seen, CLOCK_MONOTONIC ns (None: no grounding yet).
     seen_ns: Option<u64>,
     max_age_ns: u64,
-    /// Grasps planned and not ended: their request, the object each closes on in the hand.
-    grasps: heapless::Vec<(u64, HeldObject, f64), GRASPS_REMEMBERED>,
+    /// Grasps planned and not ended.
+    grasps: heapless::Vec<PlannedGrasp, GRASPS_REMEMBERED>,
     /// The object in the hand and the width it was grasped at, m.
     held: Option<(HeldObject, f64)>,
-    /// A grasp cut short (preempted, stopped, faulted): its object and width, m, held if the
-    /// hand reports it grasped before it is seen open.
-    cut_short: Option<(HeldObject, f64)>,
+    /// A grasp that ended after its fingers began to close, without holding for sure: its
+    /// object and width, m, held if the hand reports an object grasped before it is seen open.
+    unsure: Option<(HeldObject, f64)>,
     /// Why the latest grounding was refused, until a good one comes.
     refused: Option<String>,
 }
@@ -55,7 +69,7 @@ impl Scene {
             max_age_ns: (max_age_s * 1e9) as u64,
             grasps: heapless::Vec::new(),
             held: None,
-            cut_short: None,
+            unsure: None,
             refused: None,
         }
     }
@@ -100,15 +114,17 @@ impl Scene {
         if request.kind() == Ok(MotionKind::Grasp)
             && let Some(object) = self.obstacles.iter().find(|o| o.id == request.object_id)
         {
-            // A new grasp opens the hand first: what a cut-short one may have held is let go.
-            self.cut_short = None;
-            let grasped = HeldObject::grasped(object, &isometry(&request.target_in_base));
+            // A new grasp opens the hand first: what an earlier one may have held is let go.
+            self.unsure = None;
             if self.grasps.is_full() {
                 self.grasps.remove(0);
             }
-            let _ = self
-                .grasps
-                .push((request.request_id, grasped, request.gripper_width_m));
+            let _ = self.grasps.push(PlannedGrasp {
+                request_id: request.request_id,
+                object: HeldObject::grasped(object, &isometry(&request.target_in_base)),
+                width_m: request.gripper_width_m,
+                closing: false,
+            });
         }
         Ok(PlanWorld {
             obstacles: self.obstacles.clone(),
@@ -116,45 +132,75 @@ impl Scene {
         })
     }
 
-    /// A motion ended with `outcome`: a grasp whose fingers closed on its object (done, or
-    /// holding where the weighing or the load stopped it) holds it from now on.
-    pub fn finished(&mut self, request_id: u64, outcome: &Outcome) {
-        let Some(k) = self.grasps.iter().position(|g| g.0 == request_id) else {
-            return;
-        };
-        let (_, object, width) = self.grasps.remove(k);
-        let holding = matches!(
-            outcome,
-            Outcome::Done | Outcome::LoadUnclear { .. } | Outcome::LoadNotTaken { .. }
-        );
-        if holding {
-            self.held = Some((object, width));
+    /// The fingers of grasp `request_id` begin to close.
+    pub fn closing(&mut self, request_id: u64) {
+        if let Some(g) = self.grasps.iter_mut().find(|g| g.request_id == request_id) {
+            g.closing = true;
         }
     }
 
-    /// A motion was cut short (preempted, stopped, faulted): a grasp's object is held if the
-    /// hand reports it grasped before it is seen open.
-    pub fn cut_short(&mut self, request_id: u64) {
-        if let Some(k) = self.grasps.iter().position(|g| g.0 == request_id) {
-            let (_, object, width) = self.grasps.remove(k);
-            self.cut_short = Some((object, width));
+    /// A motion ended with `outcome`, the hand reporting an object grasped or not
+    /// (`hand_grasped`): a grasp whose fingers closed on its object (done, or holding where the
+    /// weighing or the load stopped it) holds it from now on; one that missed holds nothing.
+    pub fn finished(&mut self, request_id: u64, outcome: &Outcome, hand_grasped: bool) {
+        let Some(g) = self.take(request_id) else {
+            return;
+        };
+        match outcome {
+            Outcome::Done | Outcome::LoadUnclear { .. } | Outcome::LoadNotTaken { .. } => {
+                self.held = Some((g.object, g.width_m));
+            }
+            Outcome::GraspMissed { .. } => {}
+            _ => self.ended_unsure(g, hand_grasped),
+        }
+    }
+
+    /// A motion was cut short (preempted, stopped, faulted), the hand reporting an object
+    /// grasped or not (`hand_grasped`): a grasp whose fingers began to close holds its object
+    /// if the hand reports one grasped, now or before it is seen open.
+    pub fn cut_short(&mut self, request_id: u64, hand_grasped: bool) {
+        if let Some(g) = self.take(request_id) {
+            self.ended_unsure(g, hand_grasped);
+        }
+    }
+
+    fn take(&mut self, request_id: u64) -> Option<PlannedGrasp> {
+        let k = self
+            .grasps
+            .iter()
+            .position(|g| g.request_id == request_id)?;
+        Some(self.grasps.remove(k))
+    }
+
+    fn ended_unsure(&mut self, g: PlannedGrasp, hand_grasped: bool) {
+        if !g.closing {
+            return;
+        }
+        if hand_grasped {
+            self.held = Some((g.object, g.width_m));
+        } else {
+            self.unsure = Some((g.object, g.width_m));
         }
     }
 
     /// What the control thread shows: a hand open wider than the object and holding nothing
-    /// has let go of it; a grasp cut short whose hand reports an object grasped holds it.
+    /// has let go of it; after a grasp that ended unsure, a hand that reports an object
+    /// grasped holds it.
     pub fn watch_hand(&mut self, snapshot: &Snapshot) {
-        let open =
-            |width: f64| !snapshot.grasped && snapshot.gripper_width_m > width + RELEASE_WIDTH_M;
+        // Wider than the object by RELEASE_WIDTH_M, or as wide as the hand opens.
+        let open = |width: f64| {
+            let let_go = (width + RELEASE_WIDTH_M).min(GRIPPER_MAX_WIDTH_M - 0.5 * RELEASE_WIDTH_M);
+            !snapshot.grasped && snapshot.gripper_width_m > let_go
+        };
         if self.held.is_some_and(|(_, width)| open(width)) {
             self.held = None;
         }
-        if let Some((object, width)) = self.cut_short {
+        if let Some((object, width)) = self.unsure {
             if snapshot.grasped {
                 self.held = Some((object, width));
-                self.cut_short = None;
+                self.unsure = None;
             } else if open(width) {
-                self.cut_short = None;
+                self.unsure = None;
             }
         }
     }
@@ -199,18 +245,21 @@ fn isometry(p: &Pose) -> Isometry3<f64> {
 }
 
 #[cfg(test)]
-mod tests {
+pub(super) mod tests {
     use super::*;
 
     const S: u64 = 1_000_000_000;
 
+    /// A coke can standing on the table, base frame (id 7).
+    pub(crate) const CAN: Obstacle = Obstacle {
+        id: 7,
+        centre_in_base_m: [0.5, 0.0, 0.06],
+        extent_m: [0.066, 0.066, 0.12],
+        yaw_rad: 0.0,
+    };
+
     fn can() -> Obstacle {
-        Obstacle {
-            id: 7,
-            centre_in_base_m: [0.5, 0.0, 0.06],
-            extent_m: [0.066, 0.066, 0.12],
-            yaw_rad: 0.0,
-        }
+        CAN
     }
 
     fn grasp(request_id: u64) -> MotionRequest {
@@ -291,7 +340,8 @@ mod tests {
     #[test]
     fn a_grasp_that_closed_holds_its_object_until_the_hand_is_seen_open() {
         let mut scene = grasping(3);
-        scene.finished(3, &Outcome::Done);
+        scene.closing(3);
+        scene.finished(3, &Outcome::Done, true);
         let held = *scene.held().unwrap();
         assert_eq!(held.id, 7);
         // The can's centre 4.6 cm below the TCP, which points down: +z of the TCP frame.
@@ -311,14 +361,16 @@ mod tests {
             expected_m: 0.066,
             grasped: false,
         };
-        scene.finished(4, &missed);
+        scene.closing(4);
+        scene.finished(4, &missed, true);
         assert!(scene.held().is_none());
     }
 
     #[test]
     fn a_grasp_cut_short_holds_its_object_once_the_hand_reports_it_grasped() {
         let mut scene = grasping(3);
-        scene.cut_short(3);
+        scene.closing(3);
+        scene.cut_short(3, false);
         scene.watch_hand(&hand(false, 0.07));
         assert!(scene.held().is_none(), "still closing");
         scene.watch_hand(&hand(true, 0.066));
@@ -327,11 +379,38 @@ mod tests {
             Some(7),
             "closed on it after the stop"
         );
+        // Reported grasped when it was cut short: held for the very next plan.
+        let mut scene = grasping(5);
+        scene.closing(5);
+        scene.cut_short(5, true);
+        assert_eq!(scene.held().map(|h| h.id), Some(7));
         // One cut short with the hand opening holds nothing, even if a later grasp closes.
         let mut scene = grasping(4);
-        scene.cut_short(4);
+        scene.closing(4);
+        scene.cut_short(4, false);
         scene.watch_hand(&hand(false, 0.08));
         scene.watch_hand(&hand(true, 0.08));
+        assert!(scene.held().is_none());
+        // One cut short before its fingers began to close holds nothing, whatever the hand
+        // (perhaps still holding something else) reports.
+        let mut scene = grasping(6);
+        scene.cut_short(6, true);
+        scene.watch_hand(&hand(true, 0.05));
+        assert!(scene.held().is_none());
+    }
+
+    #[test]
+    fn a_hand_open_as_wide_as_it_goes_has_let_go_of_an_object_nearly_as_wide() {
+        let mut scene = Scene::new(2.0);
+        let mut wide = can();
+        wide.extent_m[0] = 0.078;
+        scene.see(vec![wide], 0);
+        let mut request = grasp(3);
+        request.gripper_width_m = 0.078;
+        scene.world_for(&request, 0).unwrap();
+        scene.closing(3);
+        scene.finished(3, &Outcome::Done, true);
+        scene.watch_hand(&hand(false, 0.0795));
         assert!(scene.held().is_none());
     }
 

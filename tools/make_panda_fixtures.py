@@ -1,7 +1,7 @@
 #!/usr/bin/env python3
 """Reference kinematics and dynamics of config/panda.urdf from Pinocchio, for the Rust tests.
 
-Writes controller/tests/fixtures/panda_pinocchio.json: 200 random configurations inside the joint
+Writes robot_model/tests/fixtures/panda_pinocchio.json: 200 random configurations inside the joint
 limits (seeded), each with q, dq, ddq and, from Pinocchio: the TCP pose (4x4, row-major), the
 geometric Jacobian of the TCP (LOCAL_WORLD_ALIGNED: base-frame axes at the TCP origin, linear
 rows first), gravity torques, RNEA torques at (q, dq, ddq), the Coriolis/centrifugal vector
@@ -20,7 +20,7 @@ import pinocchio as pin
 
 ROOT = pathlib.Path(__file__).resolve().parent.parent
 URDF = ROOT / "config" / "panda.urdf"
-OUT = ROOT / "controller" / "tests" / "fixtures" / "panda_pinocchio.json"
+OUT = ROOT / "robot_model" / "tests" / "fixtures" / "panda_pinocchio.json"
 N_CONFIGS = 200
 SEED = 20261212
 

@@ -5,7 +5,7 @@ use crate::check::{Checker, Interval};
 use crate::error::ConfigError;
 use serde::{Deserialize, Serialize};
 
-pub use crate::hardware::N_JOINTS;
+pub use robot_model::DOF as N_JOINTS;
 
 /// The arm the controller drives.
 #[derive(Debug, Clone, Copy, PartialEq, Eq, Serialize, Deserialize)]

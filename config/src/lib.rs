@@ -8,7 +8,6 @@
 mod check;
 mod error;
 mod fci;
-pub mod hardware;
 mod sections;
 
 pub use error::ConfigError;

@@ -4,8 +4,8 @@ use crate::check::{Checker, Interval};
 use crate::error::ConfigError;
 use serde::{Deserialize, Serialize};
 
-pub use crate::hardware::N_JOINTS;
-use crate::hardware::PANDA;
+pub use robot_model::DOF as N_JOINTS;
+use robot_model::PANDA;
 
 /// Robot limits and poses (REFERENCE.md section 3).
 #[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
@@ -32,7 +32,7 @@ pub struct RobotConfig {
 impl RobotConfig {
     fn check(&self, c: &Checker) -> Result<(), ConfigError> {
         for i in 0..N_JOINTS {
-            let (lower, upper) = (PANDA.q_min_rad[i], PANDA.q_max_rad[i]);
+            let (lower, upper) = (PANDA.limits.q_min_rad[i], PANDA.limits.q_max_rad[i]);
             c.range(
                 &format!("robot.q_min_rad[{i}]"),
                 self.q_min_rad[i],
@@ -66,26 +66,31 @@ impl RobotConfig {
             c,
             "robot.dq_max_rad_per_s",
             &self.dq_max_rad_per_s,
-            &PANDA.dq_max_rad_per_s,
+            &PANDA.limits.dq_max_rad_per_s,
         )?;
         tightens(
             c,
             "robot.ddq_max_rad_per_s2",
             &self.ddq_max_rad_per_s2,
-            &PANDA.ddq_max_rad_per_s2,
+            &PANDA.limits.ddq_max_rad_per_s2,
         )?;
         tightens(
             c,
             "robot.jerk_max_rad_per_s3",
             &self.jerk_max_rad_per_s3,
-            &PANDA.jerk_max_rad_per_s3,
+            &PANDA.limits.jerk_max_rad_per_s3,
         )?;
-        tightens(c, "robot.tau_max_nm", &self.tau_max_nm, &PANDA.tau_max_nm)?;
+        tightens(
+            c,
+            "robot.tau_max_nm",
+            &self.tau_max_nm,
+            &PANDA.limits.tau_max_nm,
+        )?;
         tightens(
             c,
             "robot.torque_rate_max_nm_per_s",
             &[self.torque_rate_max_nm_per_s],
-            &[PANDA.torque_rate_max_nm_per_s],
+            &[PANDA.limits.torque_rate_max_nm_per_s],
         )
     }
 }
@@ -108,7 +113,7 @@ fn tightens(c: &Checker, key: &str, values: &[f64], hardware: &[f64]) -> Result<
 }
 
 /// The 1 kHz joint-impedance controller. Its period is the robot's
-/// ([`crate::hardware::CONTROL_PERIOD_NS`]), not a setting.
+/// (`robot_model::PANDA.interface.control_period_ns`), not a setting.
 #[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
 #[serde(deny_unknown_fields)]
 pub struct ControllerConfig {
@@ -122,7 +127,7 @@ pub struct ControllerConfig {
     /// are counted. At most the robot's own tolerance, 20.
     pub max_lost_commands: u32,
     /// No arm state for this long is a fault (arm lost), ms; at most
-    /// [`crate::hardware::MAX_ARM_LOST_TIMEOUT_MS`].
+    /// `robot_model::PANDA.interface.max_arm_lost_timeout_ms`.
     pub arm_lost_timeout_ms: u32,
     /// Fewest of the last 100 commands the robot must have received in time, as a fraction
     /// (its `control_command_success_rate`); below it the controller faults and stops
@@ -149,7 +154,7 @@ pub struct ControllerConfig {
     /// stepped in since), s, in (0, 60]. Before any grounding only the table is known.
     pub max_scene_age_s: f64,
     /// Largest grasp force a request may ask for, N, in (0, the Franka Hand's continuous
-    /// [`crate::hardware::GRIPPER_CONTINUOUS_FORCE_N`]]: a request above it is refused by
+    /// `robot_model::PANDA.hand.continuous_force_n`]: a request above it is refused by
     /// name, never clamped.
     pub max_grasp_force_n: f64,
     /// Cap on the TCP's speed along any planned motion, m/s.
@@ -193,13 +198,13 @@ impl ControllerConfig {
             "controller.max_lost_commands",
             self.max_lost_commands,
             1,
-            crate::hardware::MAX_LOST_COMMANDS,
+            robot_model::PANDA.interface.max_lost_commands,
         )?;
         c.range(
             "controller.arm_lost_timeout_ms",
             self.arm_lost_timeout_ms,
             2,
-            crate::hardware::MAX_ARM_LOST_TIMEOUT_MS,
+            robot_model::PANDA.interface.max_arm_lost_timeout_ms,
         )?;
         c.range(
             "controller.min_command_success_rate",
@@ -224,7 +229,7 @@ impl ControllerConfig {
                 self.external_torque_threshold_nm[i],
                 0.0,
                 // An external torque may exceed what the motor can apply; twice that is absurd.
-                2.0 * PANDA.tau_max_nm[i],
+                2.0 * PANDA.limits.tau_max_nm[i],
             )?;
         }
         c.above(
@@ -249,7 +254,7 @@ impl ControllerConfig {
             "controller.max_grasp_force_n",
             self.max_grasp_force_n,
             0.0,
-            crate::hardware::GRIPPER_CONTINUOUS_FORCE_N,
+            robot_model::PANDA.hand.continuous_force_n,
         )?;
         c.above(
             "controller.max_tcp_speed_m_per_s",

@@ -5,12 +5,12 @@
 //!
 //! `cargo bench -p controller --bench control`
 
-use controller::model::{ArmDynamics, DOF, READY_Q, panda};
 use controller::motion::{JointLimits, StopProfile};
 use controller::planning::MotionPlanner;
 use controller::{Command, ControlStateMachine};
 use criterion::{Criterion, criterion_group, criterion_main};
 use igrasp_config::Config;
+use robot_model::{ArmDynamics, DOF, PANDA};
 use shm_types::{ArmState, MotionKind, MotionRequest, Pose};
 use std::hint::black_box;
 
@@ -28,16 +28,16 @@ fn control(c: &mut Criterion) {
         kind: MotionKind::Grasp as u8,
         ..Default::default()
     };
-    let motion = planner.plan(&grasp, &READY_Q, &[]).expect("plan");
+    let motion = planner.plan(&grasp, &PANDA.ready_q_rad, &[]).expect("plan");
     let task = motion.task.clone();
 
     // A cycle while the grasp runs: the arm follows the desired state exactly.
-    let model = ArmDynamics::new(panda().expect("panda"));
+    let model = ArmDynamics::new(PANDA.chain().expect("panda"));
     let mut machine = ControlStateMachine::new(&config).expect("machine");
     let mut state = ArmState {
         seq: 1,
         robot_time_ns: 1_000_000,
-        q: READY_Q,
+        q: PANDA.ready_q_rad,
         control_command_success_rate: 1.0,
         ..Default::default()
     };
@@ -59,12 +59,19 @@ fn control(c: &mut Criterion) {
     let v0: [f64; DOF] = core::array::from_fn(|i| 0.4 * limits.dq[i]);
     let a0: [f64; DOF] = core::array::from_fn(|i| -0.3 * limits.ddq[i]);
     c.bench_function("stop_profile_plan", |b| {
-        b.iter(|| StopProfile::plan(black_box(&READY_Q), black_box(&v0), black_box(&a0), &limits))
+        b.iter(|| {
+            StopProfile::plan(
+                black_box(&PANDA.ready_q_rad),
+                black_box(&v0),
+                black_box(&a0),
+                &limits,
+            )
+        })
     });
 
     let checker = planner.checker();
     c.bench_function("collision_check_configuration", |b| {
-        b.iter(|| checker.check(black_box(&READY_Q), &[]))
+        b.iter(|| checker.check(black_box(&PANDA.ready_q_rad), &[]))
     });
     c.bench_function("collision_check_grasp_task", |b| {
         b.iter(|| checker.check_task(black_box(&task), &[], None, None))

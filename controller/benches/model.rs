@@ -3,15 +3,15 @@
 //!
 //! `cargo bench -p controller --bench model`
 
-use controller::model::{ArmDynamics, DOF, IkConfig, panda};
 use controller::motion::{JointLimits, JointTrajectory};
 use criterion::{Criterion, criterion_group, criterion_main};
 use igrasp_config::Config;
+use robot_model::{ArmDynamics, DOF, IkConfig, PANDA};
 use std::hint::black_box;
 
 fn model(c: &mut Criterion) {
     let config = Config::defaults().expect("defaults");
-    let dynamics = ArmDynamics::new(panda().expect("panda"));
+    let dynamics = ArmDynamics::new(PANDA.chain().expect("panda"));
     let chain = dynamics.chain().clone();
     let q: [f64; DOF] = [0.1, -0.6, 0.2, -2.1, 0.1, 1.6, 0.7];
     let dq: [f64; DOF] = [0.2, -0.1, 0.3, 0.1, -0.2, 0.4, 0.1];

@@ -9,7 +9,7 @@
 //! is not finite is refused and never enters the filter state.
 
 use igrasp_config::Config;
-use igrasp_config::hardware::CONTROL_PERIOD_NS;
+use robot_model::PANDA;
 use shm_types::N_JOINTS;
 
 /// A torque the law refused to produce.
@@ -68,7 +68,7 @@ impl JointImpedance {
 
     /// Largest torque change allowed over `dt_ns` of robot time, Nm.
     pub fn max_step_nm(&self, dt_ns: u64) -> f64 {
-        self.rate_max_nm_per_s * dt_ns.min(CONTROL_PERIOD_NS) as f64 * 1e-9
+        self.rate_max_nm_per_s * dt_ns.min(PANDA.interface.control_period_ns) as f64 * 1e-9
     }
 
     /// Torque limits, Nm.
@@ -120,14 +120,14 @@ impl JointImpedance {
 }
 
 fn period_s() -> f64 {
-    CONTROL_PERIOD_NS as f64 * 1e-9
+    PANDA.interface.control_period_ns as f64 * 1e-9
 }
 
 #[cfg(test)]
 mod tests {
     use super::*;
 
-    const DT: u64 = CONTROL_PERIOD_NS;
+    const DT: u64 = PANDA.interface.control_period_ns;
 
     fn law() -> JointImpedance {
         JointImpedance::new(&Config::defaults().unwrap())

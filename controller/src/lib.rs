@@ -7,16 +7,14 @@
 //! (hold target, motion requests).
 //!
 //! Motion requests (point at, grasp, go home) are planned on a thread of their own
-//! ([`planning`]) with the Panda model ([`model`]) and the motion generators ([`motion`]); the
+//! ([`planning`]) with the robot model ([`robot_model`]) and the motion generators ([`motion`]); the
 //! loop only samples finished plans.
 
 pub mod collision;
 pub mod fci;
 mod joint_impedance;
-pub mod model;
 pub mod motion;
 pub mod planning;
-pub mod realtime;
 pub mod realtime_audit;
 pub mod robot_call;
 pub mod runtime;

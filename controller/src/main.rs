@@ -4,7 +4,6 @@
 
 use clap::Parser;
 use controller::fci::{HandShared, run_fci_control_thread};
-use controller::model::{ArmChain, panda};
 use controller::planning::{PlanFailure, Planning};
 use controller::runtime::{
     ArmSide, Dispatcher, IoEnds, Line, Liveness, Output, Queues, Watchdog, controller_state,
@@ -15,8 +14,9 @@ use controller::{Command, ControlStateMachine};
 use core::sync::atomic::{AtomicBool, Ordering};
 use core::time::Duration;
 use igrasp_config::ControllerBackend;
-use shm_types::ipc::{Ipc, Publisher, Subscriber};
-use shm_types::process::{CommonArgs, Process, ProcessError, ReportArg, exit_with};
+use node::ipc::{Ipc, Publisher, Subscriber};
+use node::process::{CommonArgs, Process, ProcessError, ReportArg, exit_with};
+use robot_model::{ArmChain, PANDA};
 use shm_types::{
     ControllerState, FailureReason, GroundingResult, MotionRequest, MotionState, MotionStatus,
     Pose, StopRequest, monotonic_now_ns,
@@ -69,7 +69,7 @@ const EXIT_STOP_ID: u64 = u64::MAX;
 /// How long an exiting controller waits for the arm to come to rest.
 const EXIT_STOP_TIMEOUT: Duration = Duration::from_millis(1000);
 /// How long after it is told to end the controller waits for its control thread; with its
-/// log written out ([`shm_types::process::LOG_FLUSH_TIMEOUT`]) the process is gone within 2 s,
+/// log written out ([`node::process::LOG_FLUSH_TIMEOUT`]) the process is gone within 2 s,
 /// whatever its threads do, naming what hung.
 const EXIT_TIMEOUT: Duration = Duration::from_millis(1700);
 /// What of [`EXIT_TIMEOUT`] is left for the control thread once its connection is cut.
@@ -151,7 +151,7 @@ fn run(args: &Args) -> Result<(), ProcessError> {
             tracing::error!(
                 "the control thread did not end within {EXIT_TIMEOUT:?}: {why}; exiting"
             );
-            shm_types::process::flush_logs();
+            node::process::flush_logs();
             std::process::exit(1);
         }
         let report = control
@@ -217,7 +217,7 @@ impl IoSide {
             statuses: ipc.publisher()?,
             state_out: ipc.publisher()?,
             arm,
-            chain: panda().map_err(other)?,
+            chain: PANDA.chain().map_err(other)?,
             dispatcher: Dispatcher::with_scene_age(config.controller.max_scene_age_s),
             backlog: VecDeque::new(),
             snapshot: None,

@@ -9,13 +9,12 @@
 //! workspace box.
 
 use crate::collision::{CollisionChecker, Contact, HeldObject, Obstacle};
-use crate::model::{ArmChain, DOF, IkConfig, ModelError, PANDA_URDF, panda};
 use crate::motion::{CartesianLimits, JointLimits, PlanError, Segment, Task, TaskPlanner};
 use crate::state_machine::Motion;
 use crossbeam_channel::{Receiver, Sender, TryRecvError, TrySendError, bounded};
 use igrasp_config::Config;
-use igrasp_config::hardware::CONTROL_PERIOD_NS;
 use nalgebra::{Isometry3, Quaternion, Translation3, UnitQuaternion, Vector3};
+use robot_model::{ArmChain, DOF, IkConfig, ModelError, PANDA};
 use shm_types::{FailureReason, MotionKind, MotionRequest};
 
 /// Work for the planning thread.
@@ -88,8 +87,8 @@ const SPEED_SAMPLES: usize = 64;
 impl MotionPlanner {
     /// The project's Panda in the configured workspace.
     pub fn new(config: &Config) -> Result<Self, ModelError> {
-        let chain = panda()?;
-        let checker = CollisionChecker::new(&chain, PANDA_URDF, &config.workspace)?;
+        let chain = PANDA.chain()?;
+        let checker = CollisionChecker::new(&chain, PANDA.urdf, &config.workspace)?;
         Ok(Self {
             chain,
             checker,
@@ -208,7 +207,7 @@ impl MotionPlanner {
             joints: JointLimits::from_config(&self.config.robot, fraction),
             cartesian,
             home: self.config.robot.home_q_rad,
-            dt_s: CONTROL_PERIOD_NS as f64 * 1e-9,
+            dt_s: PANDA.interface.control_period_ns as f64 * 1e-9,
             ik: IkConfig::default(),
         };
         let t = request.target_in_base;

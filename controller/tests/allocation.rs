@@ -1,10 +1,10 @@
 //! The model and the motion samplers allocate nothing per call (counts, not times).
 
-use controller::model::{ArmDynamics, DOF, IkConfig, panda};
 use controller::motion::{CartesianLimits, JointLimits, TaskPlanner, pointing_down};
 use igrasp_config::Config;
 use igrasp_tests::counting_allocator::{CountingAllocator, allocations};
 use nalgebra::Vector3;
+use robot_model::{ArmDynamics, DOF, IkConfig, PANDA};
 
 #[global_allocator]
 static GLOBAL: CountingAllocator = CountingAllocator;
@@ -12,7 +12,7 @@ static GLOBAL: CountingAllocator = CountingAllocator;
 #[test]
 fn model_calls_and_trajectory_samples_allocate_nothing() {
     let config = Config::defaults().unwrap();
-    let dynamics = ArmDynamics::new(panda().unwrap());
+    let dynamics = ArmDynamics::new(PANDA.chain().unwrap());
     let chain = dynamics.chain().clone();
     let planner = TaskPlanner {
         chain: &chain,

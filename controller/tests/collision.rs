@@ -2,16 +2,16 @@
 //! run, naming the links; the URDF's shapes are the ones checked.
 
 use controller::collision::{CollisionChecker, Contact};
-use controller::model::{DOF, PANDA_URDF, READY_Q, panda};
 use controller::planning::MotionPlanner;
 use igrasp_config::Config;
 use rand::{RngExt, SeedableRng};
+use robot_model::{DOF, PANDA};
 use shm_types::{FailureReason, MotionKind, MotionRequest};
 
 /// A configuration within the joint limits where two links of the arm overlap, the first of a
 /// fixed pseudo-random sequence (the same on every run).
 fn self_colliding(checker: &CollisionChecker) -> ([f64; DOF], Contact) {
-    let chain = panda().unwrap();
+    let chain = PANDA.chain().unwrap();
     let mut rng = rand_chacha::ChaCha8Rng::seed_from_u64(7);
     for _ in 0..20_000 {
         let q: [f64; DOF] = core::array::from_fn(|i| {
@@ -28,7 +28,8 @@ fn self_colliding(checker: &CollisionChecker) -> ([f64; DOF], Contact) {
 #[test]
 fn a_motion_out_of_a_self_collision_is_refused_naming_the_links() {
     let config = Config::defaults().unwrap();
-    let checker = CollisionChecker::new(&panda().unwrap(), PANDA_URDF, &config.workspace).unwrap();
+    let checker =
+        CollisionChecker::new(&PANDA.chain().unwrap(), PANDA.urdf, &config.workspace).unwrap();
     let (q, contact) = self_colliding(&checker);
     let Contact::SelfCollision { a, b } = &contact else {
         unreachable!()
@@ -48,13 +49,13 @@ fn a_motion_out_of_a_self_collision_is_refused_naming_the_links() {
         refused.detail
     );
     // From the ready pose the same request is fine.
-    assert!(planner.plan(&home, &READY_Q, &[]).is_ok());
+    assert!(planner.plan(&home, &PANDA.ready_q_rad, &[]).is_ok());
 }
 
 #[test]
 fn every_link_shape_of_the_urdf_is_checked() {
-    let chain = panda().unwrap();
-    let shapes = controller::collision::link_shapes(PANDA_URDF, &chain).unwrap();
+    let chain = PANDA.chain().unwrap();
+    let shapes = controller::collision::link_shapes(PANDA.urdf, &chain).unwrap();
     let links: Vec<_> = shapes.iter().map(|s| s.link.as_str()).collect();
     for link in [
         "panda_link0",
@@ -87,7 +88,7 @@ fn only_what_lies_in_the_held_box_is_taken_for_the_object_in_the_hand() {
     use controller::planning::PlanWorld;
     let config = Config::defaults().unwrap();
     let planner = MotionPlanner::new(&config).unwrap();
-    let tcp = panda().unwrap().forward(&READY_Q).tcp;
+    let tcp = PANDA.chain().unwrap().forward(&PANDA.ready_q_rad).tcp;
     // A box 0.1 m tall held 36 mm down the TCP's z axis (which points down).
     let held = HeldObject {
         id: 9,
@@ -111,7 +112,7 @@ fn only_what_lies_in_the_held_box_is_taken_for_the_object_in_the_hand() {
             obstacles,
             held: Some(held),
         };
-        planner.plan_in(&home, &READY_Q, &world)
+        planner.plan_in(&home, &PANDA.ready_q_rad, &world)
     };
     // Perception's view of the object in the hand, under another id: no obstacle.
     assert!(plan(vec![seen(12, 0.0)]).is_ok());

@@ -1,15 +1,15 @@
 //! Pointing and grasping tasks on the Panda: where the TCP goes, and that every sample stays
 //! within the joint limits.
 
-use controller::model::{DOF, IkConfig, panda};
 use controller::motion::{
     CartesianLimits, GripperMove, JointLimits, LIFT_M, POINT_HEIGHT_M, PRE_GRASP_M, Segment, Task,
     TaskPlanner, WeighedHand, pointing_down,
 };
 use igrasp_config::Config;
 use nalgebra::{Isometry3, UnitQuaternion, Vector3};
+use robot_model::{DOF, IkConfig, PANDA};
 
-fn planner(chain: &controller::model::ArmChain, fraction: f64) -> TaskPlanner<'_> {
+fn planner(chain: &robot_model::ArmChain, fraction: f64) -> TaskPlanner<'_> {
     let robot = Config::defaults().unwrap().robot;
     TaskPlanner {
         chain,
@@ -62,7 +62,7 @@ fn within_limits(task: &Task, limits: &JointLimits) {
 
 #[test]
 fn point_at_holds_the_tcp_above_the_object_pointing_down() {
-    let chain = panda().unwrap();
+    let chain = PANDA.chain().unwrap();
     let p = planner(&chain, 0.3);
     let home = p.home;
     let centre = Vector3::new(0.55, 0.15, 0.035);
@@ -76,7 +76,7 @@ fn point_at_holds_the_tcp_above_the_object_pointing_down() {
 
 #[test]
 fn grasp_approaches_in_a_straight_line_closes_lifts_and_goes_home() {
-    let chain = panda().unwrap();
+    let chain = PANDA.chain().unwrap();
     let p = planner(&chain, 0.3);
     let home = p.home;
     let yaw = UnitQuaternion::from_axis_angle(&Vector3::z_axis(), 0.4);
@@ -156,7 +156,7 @@ fn grasp_approaches_in_a_straight_line_closes_lifts_and_goes_home() {
 
 #[test]
 fn an_unreachable_grasp_is_refused() {
-    let chain = panda().unwrap();
+    let chain = PANDA.chain().unwrap();
     let p = planner(&chain, 0.3);
     let far = pointing_down(Vector3::new(1.6, 0.0, 0.1));
     assert!(

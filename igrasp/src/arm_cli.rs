@@ -2,11 +2,11 @@
 //! before a dialogue runs, talking to a running controller over its services (same
 //! configuration and `IGRASP_IPC_PREFIX`). Every command prints one JSON object as its last line.
 
-use controller::model::{DOF, panda};
 use controller::motion::POINT_HEIGHT_M;
 use controller::state_machine::REST_VELOCITY_RAD_PER_S;
+use node::ipc::{Ipc, IpcError, Subscriber};
+use robot_model::{DOF, PANDA};
 use serde_json::{Value, json};
-use shm_types::ipc::{Ipc, IpcError, Subscriber};
 use shm_types::{
     ControllerMode, ControllerState, FaultCode, MotionKind, MotionRequest, MotionState,
     MotionStatus, Pose, StopRequest, monotonic_now_ns,
@@ -62,7 +62,7 @@ pub enum ArmCliError {
     StopNotReceived(u64),
     /// The arm model did not load.
     #[error("arm model: {0}")]
-    Model(String),
+    Model(#[from] robot_model::ModelError),
 }
 
 /// The result: the JSON to print and whether the request ended done.
@@ -235,7 +235,7 @@ pub fn run(
         report["fault"] = fault_value(&after);
         report["stopped"] = Value::from(after.stopped == 1);
     } else {
-        let chain = panda().map_err(|e| ArmCliError::Model(e.to_string()))?;
+        let chain = PANDA.chain()?;
         let goal = match target {
             Some([x, y, z]) => [x, y, z + POINT_HEIGHT_M],
             None => chain.forward(home_q).tcp.translation.vector.into(),
@@ -295,20 +295,6 @@ fn stop(ipc: &Ipc, stall_ns: u64) -> Result<ArmReport, ArmCliError> {
         }),
         ok: done,
     })
-}
-
-/// Parses "x,y,z" (m).
-pub fn parse_point(text: &str) -> Result<[f64; 3], String> {
-    let values: Result<Vec<f64>, _> = text.split(',').map(|s| s.trim().parse::<f64>()).collect();
-    let values = values.map_err(|e| format!("--at {text:?}: {e}"))?;
-    let p: [f64; 3] = values
-        .as_slice()
-        .try_into()
-        .map_err(|_| format!("--at needs x,y,z in metres, got {} values", values.len()))?;
-    if p.iter().any(|v| !v.is_finite()) {
-        return Err(format!("--at {text:?}: not finite"));
-    }
-    Ok(p)
 }
 
 #[cfg(test)]

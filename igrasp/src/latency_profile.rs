@@ -3,7 +3,7 @@
 //! motion start -> done, and the 1 kHz loop's jitter. p50 / p99 / max per stage, and the raw
 //! trail as CSV (`episode,stage,latency_ns`).
 
-use shm_types::ipc::{Ipc, IpcError, Subscriber};
+use node::ipc::{Ipc, IpcError, Subscriber};
 use shm_types::{
     ArmState, DialogueEvent, DialogueEventKind, DialogueQuestion, GroundingResult, MotionRequest,
     MotionState, MotionStatus, Stage,

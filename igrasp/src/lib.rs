@@ -1,31 +1,35 @@
 //! # igrasp
 //!
-//! The launcher and command line of the igrasp system: `igrasp run --profile demo` starts the
-//! processes of a profile ([`Profile`]), prefixes their logs with their names, stops them all on
-//! Ctrl-C, and when one dies stops the rest and exits non-zero naming it ([`supervisor`]);
-//! `igrasp arm ...` checks and moves the arm through a running controller ([`arm_cli`]).
+//! The launcher and command line of the igrasp system. Each subcommand is a module of [`cmd`]
+//! (its arguments and what it does), ending in an [`Outcome`] or a [`CliError`] whose exit
+//! status [`cli_error`] chooses. What they do lives beside them:
+//!
+//! - [`supervisor`] starts a [`Profile`]'s processes, prefixes their logs and stops them all;
+//!   [`run_config`] is what every run shares about their configuration and judgement.
+//! - [`watch`] watches a running system from outside (what it saw, [`watch::seen`]) for the
+//!   verdict, the pictures and the evaluation; [`terminal_user`] is a person at the terminal.
+//! - [`eval`] runs Table III trials through the real processes, [`hil`] the
+//!   hardware-in-the-loop check, [`arm_cli`] the operator's commands to a running controller.
 
+pub mod arguments;
 pub mod arm_backend;
 pub mod arm_cli;
+pub mod cli_error;
+pub mod cmd;
 pub mod episode_play;
 pub mod eval;
-pub mod eval_configurations;
-pub mod eval_record;
-pub mod eval_run;
 pub mod hil;
-pub mod hil_driver;
 pub mod interrupt;
 pub mod latency_plot;
 pub mod latency_profile;
 pub mod model_report;
 pub mod perception_eval;
 pub mod profile;
-pub mod run_pictures;
-#[cfg(feature = "rerun")]
-pub mod run_recording;
-pub mod run_watch;
+pub mod run_config;
 pub mod supervisor;
 pub mod terminal_user;
+pub mod watch;
 
+pub use cli_error::{CliError, Outcome};
 pub use profile::{ProcessSpec, Profile};
 pub use supervisor::{LaunchError, ProcessExit, RunReport, SupervisorConfig};

@@ -11,7 +11,7 @@ use std::sync::atomic::{AtomicBool, Ordering};
 use std::sync::{Arc, Mutex};
 use std::time::{Duration, Instant};
 
-/// The log line a process prints once its services are open (see `shm_types::process`).
+/// The log line a process prints once its services are open (see `node::process`).
 pub const READY_MARKER: &str = ": ready process=";
 
 /// How a run is supervised.

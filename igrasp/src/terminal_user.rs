@@ -3,7 +3,7 @@
 //! The planner parses them; nothing here interprets what is typed.
 
 use crossbeam_channel::{Receiver, unbounded};
-use shm_types::ipc::{Ipc, IpcError};
+use node::ipc::{Ipc, IpcError};
 use shm_types::{
     DialogueAnswer, DialogueEvent, DialogueEventKind, DialogueQuestion, Query, QuestionKind, Stage,
     Text,

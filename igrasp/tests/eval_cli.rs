@@ -3,7 +3,7 @@
 //! targets, every method makes its row of the table, a profile has every stage and its raw
 //! trail, and a bad configurations file is refused naming what is wrong.
 
-use igrasp::eval_configurations::{EvalConfigurations, generate};
+use igrasp::eval::configurations::{EvalConfigurations, generate};
 use igrasp_tests::harness::{run_json, shared_machine_config, temp_file};
 use std::path::Path;
 use std::time::Duration;

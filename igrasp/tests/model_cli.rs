@@ -62,7 +62,9 @@ fn bad_input_is_named() {
     let out = run(&["model", "--q", "0,1", "--json"]);
     assert!(String::from_utf8_lossy(&out.stderr).contains("needs 7 comma-separated angles, got 2"));
     let file = std::env::temp_dir().join(format!("igrasp_six_{}.urdf", std::process::id()));
-    let six = controller::model::PANDA_URDF.replacen("type=\"revolute\"", "type=\"fixed\"", 1);
+    let six = robot_model::PANDA
+        .urdf
+        .replacen("type=\"revolute\"", "type=\"fixed\"", 1);
     std::fs::write(&file, six).unwrap();
     let out = run(&[
         "model",

@@ -3,9 +3,9 @@
 
 use clap::Parser;
 use core::time::Duration;
+use node::process::{CommonArgs, Process, ProcessError, exit_with};
 use perception_proc::Perception;
 use perception_proc::frame_refusals::FrameRefusals;
-use shm_types::process::{CommonArgs, Process, ProcessError, exit_with};
 use shm_types::{GroundingResult, Query, Stage};
 use std::process::ExitCode;
 

@@ -2,12 +2,13 @@
 
 use clap::Parser;
 use core::time::Duration;
+use node::LatencyReport;
+use node::ipc::{IpcError, Publisher};
+use node::process::{CommonArgs, Process, ProcessError, exit_with};
 use planner_proc::{Dialogue, DialogueStep, Method, SceneSummary};
-use shm_types::ipc::{IpcError, Publisher};
-use shm_types::process::{CommonArgs, Process, ProcessError, exit_with};
 use shm_types::{
-    DialogueAnswer, DialogueEvent, DialogueQuestion, GroundingResult, LatencyReport, MotionRequest,
-    MotionStatus, Query, Stage, monotonic_now_ns,
+    DialogueAnswer, DialogueEvent, DialogueQuestion, GroundingResult, MotionRequest, MotionStatus,
+    Query, Stage, monotonic_now_ns,
 };
 use std::process::ExitCode;
 

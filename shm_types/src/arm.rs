@@ -6,7 +6,6 @@
 use crate::validate::{Rejection, Validate, finite, within};
 use crate::wire_code::WireCode;
 use iceoryx2::prelude::ZeroCopySend;
-use igrasp_config::hardware::PANDA;
 
 /// Joints of the Panda arm.
 pub const N_JOINTS: usize = 7;
@@ -120,6 +119,31 @@ pub struct ArmState {
     pub reserved: [u8; 3],
 }
 
+/// The physical range of the joints of every arm the system drives, per joint 1..7: the
+/// envelope a measured [`ArmState`] is checked against (with the margins below). Each robot's
+/// description (`robot_model`) is tested to lie within it; a robot with wider joints widens it.
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct JointEnvelope {
+    /// Lower joint position limits, rad.
+    pub q_min_rad: [f64; N_JOINTS],
+    /// Upper joint position limits, rad.
+    pub q_max_rad: [f64; N_JOINTS],
+    /// Joint velocity limits (magnitude), rad/s.
+    pub dq_max_rad_per_s: [f64; N_JOINTS],
+    /// Joint torque limits (magnitude), Nm.
+    pub tau_max_nm: [f64; N_JOINTS],
+}
+
+/// The envelope of the supported arms: the Panda (FER) as Franka documents it.
+pub const ARM_ENVELOPE: JointEnvelope = JointEnvelope {
+    q_min_rad: [
+        -2.8973, -1.7628, -2.8973, -3.0718, -2.8973, -0.0175, -2.8973,
+    ],
+    q_max_rad: [2.8973, 1.7628, 2.8973, -0.0698, 2.8973, 3.7525, 2.8973],
+    dq_max_rad_per_s: [2.175, 2.175, 2.175, 2.175, 2.61, 2.61, 2.61],
+    tau_max_nm: [87.0, 87.0, 87.0, 87.0, 12.0, 12.0, 12.0],
+};
+
 /// How far a measured joint may lie outside its hardware limits before the state is refused, rad.
 pub const JOINT_LIMIT_MARGIN_RAD: f64 = 0.1;
 /// Largest measured |dq| accepted, as a multiple of the hardware velocity limit.
@@ -142,12 +166,12 @@ fn bounded(
 }
 
 impl Validate for ArmState {
-    /// Besides finiteness, the state must be physically plausible for a Panda: positions within
-    /// the hardware limits plus [`JOINT_LIMIT_MARGIN_RAD`], velocities within
+    /// Besides finiteness, the state must be physically plausible: positions within
+    /// [`ARM_ENVELOPE`] plus [`JOINT_LIMIT_MARGIN_RAD`], velocities within
     /// [`VELOCITY_MARGIN`] times theirs, torques within [`TORQUE_MARGIN`] times theirs. A huge
     /// but finite value would otherwise overflow the dynamics downstream.
     fn validate(&self) -> Result<(), Rejection> {
-        let hw = &PANDA;
+        let hw = &ARM_ENVELOPE;
         for i in 0..N_JOINTS {
             within(
                 "arm.q",

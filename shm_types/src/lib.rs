@@ -12,7 +12,7 @@
 //! Units are SI (m, rad, Nm, s); stamps are CLOCK_MONOTONIC nanoseconds on the robot PC. Frames
 //! are named in field names: `_in_base` is the robot base frame, `_px` the colour image.
 //!
-//! [`ipc`] opens the services of [`Topic`] with the QoS of the configuration.
+//! [`Topic`] names the service each payload travels on; the `node` crate opens them.
 
 pub mod arm;
 pub mod camera;
@@ -20,14 +20,9 @@ pub mod controller;
 pub mod dialogue;
 pub mod dialogue_event;
 pub mod grounding;
-pub mod ipc;
 pub mod latency;
-pub mod latency_report;
-pub mod log_queue;
 pub mod motion;
-pub mod pacer;
 pub mod pose;
-pub mod process;
 pub mod services;
 pub mod text;
 pub mod truth;
@@ -36,7 +31,8 @@ pub mod vocabulary;
 pub mod wire_code;
 
 pub use arm::{
-    ArmState, GRASP_UNHEARD, GripperAction, GripperCommand, N_JOINTS, TorqueCommand, error_flags,
+    ARM_ENVELOPE, ArmState, GRASP_UNHEARD, GripperAction, GripperCommand, JointEnvelope, N_JOINTS,
+    TorqueCommand, error_flags,
 };
 pub use camera::{CameraFrameHeader, FrameView, Intrinsics, PinholeCamera, frame_payload_len};
 pub use controller::{ArmRecovery, ControllerMode, ControllerState, FaultCode, StopRequest};
@@ -44,7 +40,6 @@ pub use dialogue::{AnswerKind, DialogueAnswer, DialogueQuestion, NO_OBJECT, Quer
 pub use dialogue_event::{DialogueEvent, DialogueEventKind};
 pub use grounding::{GraspStatus, GroundingResult, MAX_OBJECTS, ObjectGrounding, axis_angle_rad};
 pub use latency::{LatencyTrail, Stage, monotonic_now_ns};
-pub use latency_report::LatencyReport;
 pub use motion::{FailureReason, MotionKind, MotionRequest, MotionState, MotionStatus};
 pub use pose::{EXTRINSICS_TOLERANCE_M, EXTRINSICS_TOLERANCE_RAD, Pose};
 pub use services::{Message, Topic};

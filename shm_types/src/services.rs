@@ -5,7 +5,6 @@ use crate::{
     DialogueQuestion, GripperCommand, GroundingResult, MotionRequest, MotionStatus, ObjectPoses,
     Query, SceneTruth, StopRequest, TorqueCommand,
 };
-use igrasp_config::{QosTable, ServiceQos};
 
 /// A publish-subscribe service of the system.
 #[derive(Debug, Clone, Copy, PartialEq, Eq, Hash)]
@@ -87,28 +86,6 @@ impl Topic {
         }
     }
 
-    /// This topic's QoS in the configuration.
-    pub fn qos(self, table: &QosTable) -> &ServiceQos {
-        match self {
-            Topic::CameraFrames => &table.camera_frames,
-            Topic::Grounding => &table.grounding,
-            Topic::Query => &table.query,
-            Topic::Question => &table.question,
-            Topic::Answer => &table.answer,
-            Topic::MotionRequest => &table.motion_request,
-            Topic::MotionStatus => &table.motion_status,
-            Topic::ArmState => &table.arm_state,
-            Topic::TorqueCommand => &table.torque_command,
-            Topic::GripperCommand => &table.gripper_command,
-            Topic::MotionStop => &table.motion_stop,
-            Topic::ControllerState => &table.controller_state,
-            Topic::ArmRecovery => &table.arm_recovery,
-            Topic::SceneTruth => &table.scene_truth,
-            Topic::ObjectPoses => &table.object_poses,
-            Topic::DialogueEvent => &table.dialogue_event,
-        }
-    }
-
     /// Whether the service must never drop a sample: its subscribers' buffers do not overflow,
     /// and a publisher facing a full buffer waits (bounded) and then fails the send.
     pub const fn is_lossless(self) -> bool {
@@ -156,26 +133,10 @@ mod tests {
     use super::*;
 
     #[test]
-    fn names_are_unique_and_every_topic_has_qos() {
+    fn service_names_are_unique() {
         let mut names: Vec<_> = Topic::ALL.iter().map(|t| t.service_name()).collect();
         names.sort_unstable();
         names.dedup();
         assert_eq!(names.len(), Topic::ALL.len());
-        let config = igrasp_config::Config::defaults().unwrap();
-        let qos: Vec<_> = Topic::ALL
-            .iter()
-            .map(|t| t.qos(&config.ipc.qos) as *const _)
-            .collect();
-        let entries: Vec<_> = config
-            .ipc
-            .qos
-            .entries()
-            .iter()
-            .map(|(_, q)| *q as *const _)
-            .collect();
-        assert_eq!(
-            qos, entries,
-            "Topic::ALL and QosTable::entries must list the same services in one order"
-        );
     }
 }

@@ -4,16 +4,16 @@
 //!
 //! `cargo bench -p sim --bench rapier_arm`
 
-use controller::model::{PANDA_URDF, READY_Q};
 use criterion::{Criterion, criterion_group, criterion_main};
 use igrasp_config::{ArmEngineKind, Config};
+use robot_model::PANDA;
 use shm_types::TorqueCommand;
 use sim::rapier_arm::RapierArm;
 use sim::{FakeArm, Scene};
 use std::hint::black_box;
 
 fn step(c: &mut Criterion) {
-    let mut arm = RapierArm::new(PANDA_URDF, &READY_Q).expect("arm");
+    let mut arm = RapierArm::new(PANDA.urdf, &PANDA.ready_q_rad).expect("arm");
     let tau = [0.5, -0.3, 0.2, 0.4, -0.1, 0.05, 0.02];
     c.bench_function("rapier_arm/step", |b| {
         b.iter(|| {
@@ -32,7 +32,7 @@ fn fake_arm_cycle(c: &mut Criterion) {
     ] {
         let mut config = Config::defaults().expect("config");
         config.sim.arm_engine = engine;
-        let mut arm = FakeArm::new(&config, PANDA_URDF, &scene).expect("arm");
+        let mut arm = FakeArm::new(&config, PANDA.urdf, &scene).expect("arm");
         let mut state = arm.state();
         c.bench_function(name, |b| {
             b.iter(|| {

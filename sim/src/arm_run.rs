@@ -13,12 +13,13 @@ use crate::fake_arm::{ArmMode, FakeArm};
 use crate::rapier_scene::ObjectPose;
 use core::time::Duration;
 use igrasp_config::ArmClock;
-use igrasp_config::hardware::CONTROL_PERIOD_NS;
-use shm_types::ipc::{Publisher, Subscriber};
-use shm_types::pacer::{Pacer, set_timer_slack_ns, sleep_until_ns};
-use shm_types::process::{Process, ProcessError};
+use node::LatencyReport;
+use node::ipc::{Publisher, Subscriber};
+use node::pacer::{Pacer, set_timer_slack_ns, sleep_until_ns};
+use node::process::{Process, ProcessError};
+use robot_model::PANDA;
 use shm_types::{
-    ArmRecovery, ArmState, GripperCommand, LatencyReport, ObjectPoses, PlacedObject, TorqueCommand,
+    ArmRecovery, ArmState, GripperCommand, ObjectPoses, PlacedObject, TorqueCommand,
     grounding::MAX_OBJECTS, monotonic_now_ns,
 };
 
@@ -86,7 +87,7 @@ pub fn run(
     };
     set_timer_slack_ns(1_000);
     let mut run = ArmRun::new("state->command at the arm", clock);
-    let mut pacer = Pacer::new(CONTROL_PERIOD_NS);
+    let mut pacer = Pacer::new(PANDA.interface.control_period_ns);
     let mut poses = Vec::with_capacity(MAX_OBJECTS);
     let mut state = arm.state();
     let mut flags = 0;
@@ -146,7 +147,7 @@ pub(crate) fn await_answer<C, E>(
         // From the call, not from the pacer: the time the arm itself spent stepping or
         // descheduled is not taken from the controller's.
         (ArmClock::Lockstep, true) => monotonic_now_ns() + LOCKSTEP_PATIENCE_NS,
-        (ArmClock::Lockstep, false) => monotonic_now_ns() + CONTROL_PERIOD_NS,
+        (ArmClock::Lockstep, false) => monotonic_now_ns() + PANDA.interface.control_period_ns,
     };
     loop {
         while let Some(c) = receive()? {
@@ -269,7 +270,7 @@ mod tests {
     /// (the arm's own step), with the commands that `answers` yields poll by poll.
     fn wait_on(clock: ArmClock, commanded: bool, late_ns: u64, answers: &[Option<u64>]) -> Waited {
         let mut run = ArmRun::new("test", clock);
-        let mut pacer = Pacer::new(CONTROL_PERIOD_NS);
+        let mut pacer = Pacer::new(PANDA.interface.control_period_ns);
         pacer.restart();
         sleep_until_ns(monotonic_now_ns() + late_ns);
         let start = monotonic_now_ns();
@@ -322,7 +323,7 @@ mod tests {
         let w = wait_on(ArmClock::Lockstep, false, 0, &[]);
         assert_eq!(w.got, None);
         assert!(
-            w.polls <= CONTROL_PERIOD_NS / POLL_NS + 2,
+            w.polls <= PANDA.interface.control_period_ns / POLL_NS + 2,
             "{} polls",
             w.polls
         );

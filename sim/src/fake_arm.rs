@@ -7,7 +7,7 @@
 //! beyond [`COLLISION_FORCE_N`] (the hand pushed into the table), and more than 20 consecutive
 //! lost commands each raise their flag, brake the arm, and stay latched until an explicit
 //! [`FakeArm::recover`] (libfranka's automatic error recovery). It enforces the hardware limits
-//! of [`igrasp_config::hardware::PANDA`], never a configured value. Its sequence number and
+//! of [`robot_model::PANDA`], never a configured value. Its sequence number and
 //! clock start from 0 with the arm and never go back.
 //!
 //! The physics is an [`ArmEngine`]: rapier3d by default; the gripper is a [`FrankaHand`].
@@ -18,11 +18,8 @@ use crate::model_arm::{GraspableObject, ModelArm};
 use crate::rapier_arm::{RapierArm, RapierArmError};
 use crate::rapier_scene::ObjectPose;
 use crate::scene::Scene;
-use controller::model::{ArmDynamics, ModelError, friction, panda};
-use igrasp_config::hardware::{
-    COMMAND_SUCCESS_WINDOW, CONTROL_PERIOD_NS, GRIPPER_MAX_WIDTH_M, MAX_LOST_COMMANDS, PANDA,
-};
 use igrasp_config::{ArmEngineKind, Config};
+use robot_model::{ArmDynamics, ModelError, PANDA, friction};
 use shm_types::{ArmState, GripperCommand, N_JOINTS, TorqueCommand, error_flags};
 
 /// External force on the arm beyond which the collision reflex trips, N (the Panda's default
@@ -75,7 +72,7 @@ pub struct FakeArm {
     /// A motion started and its first command has not arrived: the cycles until it does
     /// count as lost (see [`FakeArm::start_motion`]).
     awaiting_first_command: bool,
-    received: [bool; COMMAND_SUCCESS_WINDOW],
+    received: [bool; PANDA.interface.command_success_window],
     flags: u32,
     counters: ArmCounters,
     /// What tripped the last reflex (contacts, or the joint beyond its limit), for the log.
@@ -84,7 +81,7 @@ pub struct FakeArm {
     drops: CommandDrops,
     /// Pushes on the TCP, and the kinematics that turns them into joint torques.
     pushes: Vec<TcpPush>,
-    push_chain: Option<Box<controller::model::ArmChain>>,
+    push_chain: Option<Box<robot_model::ArmChain>>,
     /// The cycle of the first command ever applied.
     first_command_seq: Option<u64>,
 }
@@ -99,14 +96,21 @@ pub struct CommandDrops {
     pub every: u64,
 }
 
+/// A drop pattern that drops more commands than its period has (as a command line names it).
+#[derive(Debug, Clone, Copy, PartialEq, Eq, thiserror::Error)]
+#[error("--drop-commands {run} is more than --drop-every {every}")]
+pub struct DropPatternError {
+    /// Commands dropped a period.
+    pub run: u64,
+    /// The period, commands.
+    pub every: u64,
+}
+
 impl CommandDrops {
-    /// `run` commands dropped of every `every`, or why that is no pattern (as a command line
-    /// names it).
-    pub fn new(run: u64, every: u64) -> Result<Self, String> {
+    /// `run` commands dropped of every `every`.
+    pub fn new(run: u64, every: u64) -> Result<Self, DropPatternError> {
         if run > every {
-            return Err(format!(
-                "--drop-commands {run} is more than --drop-every {every}"
-            ));
+            return Err(DropPatternError { run, every });
         }
         Ok(Self { run, every })
     }
@@ -210,7 +214,7 @@ impl FakeArm {
                 ArmEngine::Rapier(Box::new(RapierArm::new(urdf, &q0)?.with_scene(scene)))
             }
             ArmEngineKind::Model => ArmEngine::Model(Box::new(
-                ModelArm::new(ArmDynamics::new(panda()?), q0)
+                ModelArm::new(ArmDynamics::new(PANDA.chain()?), q0)
                     .with_objects(scene.graspable_objects())
                     .with_table(f64::from(scene.table.top_z_m)),
             )),
@@ -221,7 +225,7 @@ impl FakeArm {
     /// An idle arm at the configured home pose on the model engine, with `objects` and no
     /// table: deterministic and allocation-free, for in-process tests of the control thread.
     pub fn model(config: &Config, objects: Vec<GraspableObject>) -> Result<Self, FakeArmError> {
-        let arm = ModelArm::new(ArmDynamics::new(panda()?), config.robot.home_q_rad);
+        let arm = ModelArm::new(ArmDynamics::new(PANDA.chain()?), config.robot.home_q_rad);
         Ok(Self::with_engine(ArmEngine::Model(Box::new(
             arm.with_objects(objects),
         ))))
@@ -240,7 +244,7 @@ impl FakeArm {
             mode: ArmMode::Idle,
             lost_in_a_row: 0,
             awaiting_first_command: false,
-            received: [true; COMMAND_SUCCESS_WINDOW],
+            received: [true; PANDA.interface.command_success_window],
             flags: 0,
             counters: ArmCounters {
                 min_success_rate_permille: 1000,
@@ -257,7 +261,7 @@ impl FakeArm {
     /// Pushes the TCP as `pushes` say (see [`TcpPush`]).
     pub fn with_pushes(mut self, pushes: Vec<TcpPush>) -> Result<Self, FakeArmError> {
         if !pushes.is_empty() {
-            self.push_chain = Some(Box::new(panda()?));
+            self.push_chain = Some(Box::new(PANDA.chain()?));
         }
         self.pushes = pushes;
         Ok(self)
@@ -342,7 +346,7 @@ impl FakeArm {
     /// A motion started (over FCI, the robot accepted a Move): as on a Panda, it expects a
     /// command every cycle from now on, the first one included, so a client that never
     /// commands it (it left, or hangs, after its Move) meets the communication reflex after
-    /// `MAX_LOST_COMMANDS` + 1 cycles instead of leaving the motion running for ever. Once
+    /// `PANDA.interface.max_lost_commands` + 1 cycles instead of leaving the motion running for ever. Once
     /// per motion: a second call before its first command does not restart the count.
     pub fn start_motion(&mut self) {
         if self.mode == ArmMode::Idle && !self.awaiting_first_command {
@@ -363,7 +367,7 @@ impl FakeArm {
     pub fn state(&self) -> ArmState {
         ArmState {
             seq: self.seq,
-            robot_time_ns: self.seq * CONTROL_PERIOD_NS,
+            robot_time_ns: self.seq * PANDA.interface.control_period_ns,
             published_ns: 0,
             q: self.engine.q(),
             dq: self.engine.dq(),
@@ -371,7 +375,7 @@ impl FakeArm {
             tau_commanded: self.tau,
             gripper_width_m: self.engine.finger_width_m(),
             control_command_success_rate: self.received_in_window() as f64
-                / COMMAND_SUCCESS_WINDOW as f64,
+                / PANDA.interface.command_success_window as f64,
             error_flags: self.flags,
             grasped: u8::from(self.hand.is_grasped()),
             reserved: [0; 3],
@@ -393,7 +397,7 @@ impl FakeArm {
             (ArmMode::Controlled, Some(c)) => self.apply(c),
             (ArmMode::Controlled, None) => self.lose(),
         }
-        let dt_s = CONTROL_PERIOD_NS as f64 * 1e-9;
+        let dt_s = PANDA.interface.control_period_ns as f64 * 1e-9;
         self.hand.step(&mut self.engine, dt_s);
         if self.mode == ArmMode::Controlled {
             let f = friction::torques(&self.engine.dq());
@@ -448,10 +452,11 @@ impl FakeArm {
         self.counters.received += 1;
         self.lost_in_a_row = 0;
         self.record(true);
-        let max_step = PANDA.torque_rate_max_nm_per_s * CONTROL_PERIOD_NS as f64 * 1e-9;
+        let max_step =
+            PANDA.limits.torque_rate_max_nm_per_s * PANDA.interface.control_period_ns as f64 * 1e-9;
         for i in 0..N_JOINTS {
             let tau = command.tau[i];
-            if !tau.is_finite() || tau.abs() > PANDA.tau_max_nm[i] + 1e-9 {
+            if !tau.is_finite() || tau.abs() > PANDA.limits.tau_max_nm[i] + 1e-9 {
                 return self.brake(error_flags::TORQUE_LIMIT);
             }
             if (tau - self.tau[i]).abs() > max_step + 1e-9 {
@@ -473,29 +478,29 @@ impl FakeArm {
     fn miss(&mut self) {
         self.counters.lost += 1;
         self.lost_in_a_row += 1;
-        if self.lost_in_a_row > MAX_LOST_COMMANDS {
+        if self.lost_in_a_row > PANDA.interface.max_lost_commands {
             self.brake(error_flags::COMMUNICATION_CONSTRAINTS);
         }
     }
 
-    /// Commands of the last [`COMMAND_SUCCESS_WINDOW`] cycles that arrived in time.
+    /// Commands of the last `PANDA.interface.command_success_window` cycles that arrived in time.
     fn received_in_window(&self) -> usize {
         self.received.iter().filter(|r| **r).count()
     }
 
     /// The published `control_command_success_rate`, per mille.
     fn success_rate_permille(&self) -> u64 {
-        (self.received_in_window() * 1000 / COMMAND_SUCCESS_WINDOW) as u64
+        (self.received_in_window() * 1000 / PANDA.interface.command_success_window) as u64
     }
 
     fn record(&mut self, received: bool) {
-        self.received[(self.seq as usize) % COMMAND_SUCCESS_WINDOW] = received;
+        self.received[(self.seq as usize) % PANDA.interface.command_success_window] = received;
     }
 
     fn check_reflexes(&mut self) {
         // Open fingers pushed by an object are a collision (landing on it, sweeping it); fingers
         // that have closed on one feel its reaction, which is not.
-        let open = self.engine.finger_width_m() >= GRIPPER_MAX_WIDTH_M - OPEN_FINGERS_M;
+        let open = self.engine.finger_width_m() >= PANDA.hand.max_width_m - OPEN_FINGERS_M;
         let fingers = open && !self.hand.is_closing_on_something();
         let force = self.engine.collision_force_n(fingers);
         if force > COLLISION_FORCE_N {
@@ -508,8 +513,8 @@ impl FakeArm {
         let (q, dq) = (self.engine.q(), self.engine.dq());
         for i in 0..N_JOINTS {
             let (min, max) = (
-                PANDA.q_min_rad[i] + LIMIT_REFLEX_MARGIN_RAD,
-                PANDA.q_max_rad[i] - LIMIT_REFLEX_MARGIN_RAD,
+                PANDA.limits.q_min_rad[i] + LIMIT_REFLEX_MARGIN_RAD,
+                PANDA.limits.q_max_rad[i] - LIMIT_REFLEX_MARGIN_RAD,
             );
             // At the limit and pushing further in: a recovered arm can still move back out.
             if (q[i] < min && dq[i] <= 0.0) || (q[i] > max && dq[i] >= 0.0) {
@@ -517,18 +522,19 @@ impl FakeArm {
                     "joint {} at {:.4} rad, limits [{}, {}]",
                     i + 1,
                     q[i],
-                    PANDA.q_min_rad[i],
-                    PANDA.q_max_rad[i]
+                    PANDA.limits.q_min_rad[i],
+                    PANDA.limits.q_max_rad[i]
                 ));
-                self.engine.clamp_q(&PANDA.q_min_rad, &PANDA.q_max_rad);
+                self.engine
+                    .clamp_q(&PANDA.limits.q_min_rad, &PANDA.limits.q_max_rad);
                 return self.brake(error_flags::JOINT_POSITION_LIMIT);
             }
-            if dq[i].abs() > PANDA.dq_max_rad_per_s[i] {
+            if dq[i].abs() > PANDA.limits.dq_max_rad_per_s[i] {
                 self.reflex_detail = Some(format!(
                     "joint {} at {:.3} rad/s, limit {}",
                     i + 1,
                     dq[i],
-                    PANDA.dq_max_rad_per_s[i]
+                    PANDA.limits.dq_max_rad_per_s[i]
                 ));
                 return self.brake(error_flags::JOINT_VELOCITY_LIMIT);
             }
@@ -539,15 +545,15 @@ impl FakeArm {
 #[cfg(test)]
 mod tests {
     use super::*;
-    use controller::model::PANDA_URDF;
+    use robot_model::PANDA;
 
     /// Both engines, at home, with the default scene's table and objects.
     fn arms() -> [FakeArm; 2] {
         let mut config = Config::defaults().unwrap();
         let scene = Scene::default_scene().unwrap();
-        let rapier = FakeArm::new(&config, PANDA_URDF, &scene).unwrap();
+        let rapier = FakeArm::new(&config, PANDA.urdf, &scene).unwrap();
         config.sim.arm_engine = ArmEngineKind::Model;
-        let model = FakeArm::new(&config, PANDA_URDF, &scene).unwrap();
+        let model = FakeArm::new(&config, PANDA.urdf, &scene).unwrap();
         assert_eq!(
             (rapier.engine().name(), model.engine().name()),
             ("rapier", "model")
@@ -625,7 +631,7 @@ mod tests {
         let mut a = arm();
         a.step(None);
         a.start_motion();
-        for i in 0..MAX_LOST_COMMANDS {
+        for i in 0..PANDA.interface.max_lost_commands {
             a.step(None);
             assert_eq!(a.mode(), ArmMode::Idle);
             if i == 10 {
@@ -635,7 +641,10 @@ mod tests {
         let s = a.step(None);
         assert_eq!(a.mode(), ArmMode::Braked);
         assert_eq!(s.error_flags, error_flags::COMMUNICATION_CONSTRAINTS);
-        assert_eq!(a.counters().lost, u64::from(MAX_LOST_COMMANDS) + 1);
+        assert_eq!(
+            a.counters().lost,
+            u64::from(PANDA.interface.max_lost_commands) + 1
+        );
         assert_eq!(
             s.control_command_success_rate, 1.0,
             "no motion under way to rate"
@@ -646,14 +655,14 @@ mod tests {
         a.recover();
         a.step(None);
         a.start_motion();
-        for _ in 0..MAX_LOST_COMMANDS {
+        for _ in 0..PANDA.interface.max_lost_commands {
             a.step(None);
         }
         let s = a.state();
         a.step(Some(&answer(&s, [0.0; N_JOINTS])));
         assert_eq!(a.mode(), ArmMode::Controlled);
         a.release();
-        for _ in 0..2 * MAX_LOST_COMMANDS {
+        for _ in 0..2 * PANDA.interface.max_lost_commands {
             a.step(None);
         }
         assert_eq!((a.mode(), a.flags()), (ArmMode::Idle, 0));
@@ -668,7 +677,7 @@ mod tests {
         assert!((0..10).all(|s| !CommandDrops::default().drops(s)));
         assert_eq!(CommandDrops::new(2, 5), Ok(d));
         assert_eq!(
-            CommandDrops::new(5, 3),
+            CommandDrops::new(5, 3).map_err(|e| e.to_string()),
             Err("--drop-commands 5 is more than --drop-every 3".into())
         );
     }
@@ -727,7 +736,7 @@ mod tests {
             0
         );
         assert_eq!(a.mode(), ArmMode::Braked);
-        assert!(s.q[3] <= PANDA.q_max_rad[3] + 1e-12);
+        assert!(s.q[3] <= PANDA.limits.q_max_rad[3] + 1e-12);
     }
 
     #[test]
@@ -756,11 +765,20 @@ mod tests {
             a = pushed.step(Some(&answer(&a, [0.0; N_JOINTS])));
             b = still.step(Some(&answer(&b, [0.0; N_JOINTS])));
         }
-        let tcp_y = |s: &ArmState| panda().unwrap().forward(&s.q).tcp.translation.vector.y;
+        let tcp_y = |s: &ArmState| {
+            PANDA
+                .chain()
+                .unwrap()
+                .forward(&s.q)
+                .tcp
+                .translation
+                .vector
+                .y
+        };
         assert!(tcp_y(&a) - tcp_y(&b) > 1e-3, "pushed along +y");
         assert_eq!(b.q, config.robot.home_q_rad, "the other arm stays");
         // Joint 1 bears the push (its lever is the TCP's reach) but measures only friction.
-        let chain = panda().unwrap();
+        let chain = PANDA.chain().unwrap();
         let jac = chain.jacobian(&chain.forward(&a.q));
         let push_nm = jac[(1, 0)] * 20.0;
         assert!(push_nm.abs() > 3.0, "{push_nm}");
@@ -774,14 +792,21 @@ mod tests {
     #[test]
     fn a_tcp_pushed_into_the_table_is_a_collision_reflex() {
         let home = Config::defaults().unwrap().robot.home_q_rad;
-        let tcp_z = panda().unwrap().forward(&home).tcp.translation.vector.z;
+        let tcp_z = PANDA
+            .chain()
+            .unwrap()
+            .forward(&home)
+            .tcp
+            .translation
+            .vector
+            .z;
         // A table 2 cm below the TCP at home, in each engine.
         let table = tcp_z - 0.02;
         let rapier =
-            RapierArm::new(PANDA_URDF, &home)
+            RapierArm::new(PANDA.urdf, &home)
                 .unwrap()
                 .with_table(table, [0.2, -0.6], [0.9, 0.6]);
-        let model = ModelArm::new(ArmDynamics::new(panda().unwrap()), home).with_table(table);
+        let model = ModelArm::new(ArmDynamics::new(PANDA.chain().unwrap()), home).with_table(table);
         for engine in [
             ArmEngine::Rapier(Box::new(rapier)),
             ArmEngine::Model(Box::new(model)),
@@ -832,7 +857,7 @@ mod tests {
         assert_eq!(s.error_flags, error_flags::JOINT_VELOCITY_LIMIT);
         assert_eq!(a.mode(), ArmMode::Braked);
         let detail = a.reflex_detail().expect("the joint's detail");
-        let limit = PANDA.dq_max_rad_per_s[6];
+        let limit = PANDA.limits.dq_max_rad_per_s[6];
         assert!(detail.starts_with("joint 7 at "), "{detail}");
         assert!(
             detail.ends_with(&format!("rad/s, limit {limit}")),
@@ -848,7 +873,7 @@ mod tests {
     #[test]
     fn a_carried_load_adds_to_the_motion_but_not_to_the_commanded_torque() {
         let mut a = FakeArm::model(&Config::defaults().unwrap(), vec![]).unwrap();
-        let model = ArmDynamics::new(panda().unwrap());
+        let model = ArmDynamics::new(PANDA.chain().unwrap());
         let tau = [0.8, -0.5, 0.3, 0.9, 0.2, -0.4, 0.1];
         let carried = [0.0, 1.5, 0.0, -0.7, 0.0, 0.2, 0.0];
         a.carry(carried);
@@ -871,7 +896,7 @@ mod tests {
     #[test]
     fn the_link_torque_is_what_the_motion_needs_in_the_model_engine() {
         let mut a = FakeArm::model(&Config::defaults().unwrap(), vec![]).unwrap();
-        let model = ArmDynamics::new(panda().unwrap());
+        let model = ArmDynamics::new(PANDA.chain().unwrap());
         let s0 = a.step(None);
         let s1 = a.step(Some(&answer(&s0, [0.8, -0.5, 0.3, 0.9, 0.2, -0.4, 0.1])));
         let s2 = a.step(Some(&answer(&s1, [0.8, -0.5, 0.3, 0.9, 0.2, -0.4, 0.1])));
@@ -885,7 +910,7 @@ mod tests {
     #[test]
     fn a_grasp_closes_on_the_object_under_the_tcp_or_on_nothing() {
         let config = Config::defaults().unwrap();
-        let tcp = panda().unwrap().forward(&config.robot.home_q_rad).tcp;
+        let tcp = PANDA.chain().unwrap().forward(&config.robot.home_q_rad).tcp;
         let t = tcp.translation.vector;
         // At home the fingers close along base y: a box 6 cm deep in y, then the same box turned
         // a quarter, then a cylinder 5 cm across.

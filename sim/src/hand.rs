@@ -2,7 +2,7 @@
 //! and `homing`, with the real grasp rule (the fingers stop within
 //! (width - eps_inner, width + eps_outer)) and `is_grasped` held only while that stays true.
 
-use igrasp_config::hardware::GRIPPER_MAX_WIDTH_M;
+use robot_model::PANDA;
 use shm_types::{GripperAction, GripperCommand};
 
 /// Two fingers that can be driven: the engine's servos, or a kinematic stand-in.
@@ -84,7 +84,7 @@ impl FrankaHand {
             DEFAULT_SPEED_M_PER_S
         };
         let width = if c.width_m.is_finite() {
-            c.width_m.clamp(0.0, GRIPPER_MAX_WIDTH_M)
+            c.width_m.clamp(0.0, PANDA.hand.max_width_m)
         } else {
             width_now_m
         };
@@ -95,7 +95,7 @@ impl FrankaHand {
                 speed_m_per_s: speed,
             },
             Ok(GripperAction::Homing) => Task::Moving {
-                goal_m: GRIPPER_MAX_WIDTH_M,
+                goal_m: PANDA.hand.max_width_m,
                 speed_m_per_s: DEFAULT_SPEED_M_PER_S,
             },
             Ok(GripperAction::Grasp) => Task::Grasping {
@@ -323,7 +323,7 @@ mod tests {
             f.width_m,
         );
         run(&mut hand, &mut f, 1000);
-        assert!((f.width_m - GRIPPER_MAX_WIDTH_M).abs() < ARRIVED_M);
+        assert!((f.width_m - PANDA.hand.max_width_m).abs() < ARRIVED_M);
         assert_eq!(hand.last_result(), Some(true));
     }
 }

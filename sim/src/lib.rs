@@ -40,8 +40,8 @@ pub mod user;
 pub use arm_engine::ArmEngine;
 pub use catalog::{Catalog, CatalogEntry, CatalogError};
 pub use fake_arm::{
-    ArmCounters, ArmMode, COLLISION_FORCE_N, CommandDrops, FakeArm, FakeArmError, ReflexRecord,
-    TcpPush,
+    ArmCounters, ArmMode, COLLISION_FORCE_N, CommandDrops, DropPatternError, FakeArm, FakeArmError,
+    ReflexRecord, TcpPush,
 };
 pub use file_error::FileError;
 pub use hand::FrankaHand;

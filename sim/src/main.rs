@@ -3,7 +3,7 @@
 use clap::{Parser, Subcommand};
 use core::time::Duration;
 use igrasp_config::ArmClock;
-use shm_types::process::{CommonArgs, Process, ProcessError, ReportArg, exit_with};
+use node::process::{CommonArgs, Process, ProcessError, ReportArg, exit_with};
 use shm_types::{
     COLORS, CameraFrameHeader, DialogueAnswer, DialogueQuestion, GroundingResult, MotionKind,
     MotionRequest, ObjectPoses, PinholeCamera, PlacedObject, Query, QuestionKind, SceneTruth,
@@ -286,18 +286,18 @@ fn start_arm(
     let urdf = match &options.urdf {
         Some(file) => std::fs::read_to_string(file)
             .map_err(|e| ProcessError::Other(format!("{}: {e}", file.display())))?,
-        None => controller::model::PANDA_URDF.to_string(),
+        None => robot_model::PANDA.urdf.to_string(),
     };
     if let Some(cpu) = options.cpu {
-        controller::realtime::pin_to_cpu(cpu)
+        node::realtime::pin_to_cpu(cpu)
             .map_err(|e| ProcessError::Other(format!("--cpu {cpu}: {e}")))?;
     }
     if let Some(p) = options.realtime_priority {
-        controller::realtime::set_fifo_priority(p)
+        node::realtime::set_fifo_priority(p)
             .map_err(|e| ProcessError::Other(format!("--realtime-priority {p}: {e}")))?;
     }
     let drops = sim::CommandDrops::new(options.drop_commands, options.drop_every)
-        .map_err(ProcessError::Other)?;
+        .map_err(|e| ProcessError::Other(e.to_string()))?;
     let pushes = options
         .push
         .iter()
@@ -373,7 +373,7 @@ fn run_camera(common: &CommonArgs, scene: &Scene, noisy: bool) -> Result<(), Pro
 }
 
 fn publish_frame(
-    frames: &shm_types::ipc::FramePublisher,
+    frames: &node::ipc::FramePublisher,
     template: CameraFrameHeader,
     seq: u64,
     image: &[u8],

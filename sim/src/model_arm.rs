@@ -1,4 +1,4 @@
-//! The fake arm's second engine: the controller's own rigid-body model (`controller::model`)
+//! The fake arm's second engine: the rigid-body model of the robot's description (`robot_model`)
 //! integrated with the identified friction, and kinematic fingers that stop on the object
 //! under the TCP. It is not an independent check of the model (the rapier engine is); it is
 //! deterministic, allocation-free and needs no world, which in-process tests of the control
@@ -8,9 +8,8 @@
 //! drive `M(q) ddq = tau - c(q, dq) - tau_f(dq)`.
 
 use crate::hand::FingerDrive;
-use controller::model::{ArmDynamics, DOF, friction};
-use igrasp_config::hardware::GRIPPER_MAX_WIDTH_M;
 use nalgebra::SVector;
+use robot_model::{ArmDynamics, DOF, PANDA, friction};
 
 /// Something the fake gripper can close on: a box or an elliptic cylinder standing on the
 /// table, turned about the base z axis.
@@ -84,7 +83,7 @@ impl ModelArm {
             model,
             q: q0,
             dq: [0.0; DOF],
-            width_m: GRIPPER_MAX_WIDTH_M,
+            width_m: PANDA.hand.max_width_m,
             objects: Vec::new(),
             table_top_z_m: None,
         }
@@ -151,7 +150,10 @@ impl ModelArm {
         self.objects
             .iter()
             .find(|o| o.holds([t.x, t.y, t.z], GRASP_CAPTURE_M))
-            .map(|o| o.width_along([across.x, across.y]).min(GRIPPER_MAX_WIDTH_M))
+            .map(|o| {
+                o.width_along([across.x, across.y])
+                    .min(PANDA.hand.max_width_m)
+            })
     }
 }
 
@@ -166,7 +168,7 @@ impl FingerDrive for ModelArm {
         {
             w = w.max(object);
         }
-        self.width_m = w.clamp(0.0, GRIPPER_MAX_WIDTH_M);
+        self.width_m = w.clamp(0.0, PANDA.hand.max_width_m);
     }
 
     fn finger_width_m(&self) -> f64 {
@@ -201,11 +203,11 @@ fn step(
 #[cfg(test)]
 mod tests {
     use super::*;
-    use controller::model::panda;
+    use robot_model::PANDA;
 
     #[test]
     fn a_torque_on_one_joint_accelerates_by_the_inverse_mass_matrix() {
-        let model = ArmDynamics::new(panda().unwrap());
+        let model = ArmDynamics::new(PANDA.chain().unwrap());
         let q0 = [0.0, -0.78, 0.0, -2.36, 0.0, 1.57, 0.78];
         let (mut q, mut dq) = (q0, [0.0; DOF]);
         let mut tau = [0.0; DOF];

@@ -15,9 +15,9 @@
 //! The table and the scene's objects share the world ([`crate::rapier_scene`]). rapier is f32:
 //! states and torques cross this boundary as f64.
 
-use igrasp_config::hardware::GRIPPER_MAX_WIDTH_M;
 use rapier3d::prelude::*;
 use rapier3d_urdf::{UrdfLoaderOptions, UrdfMultibodyOptions, UrdfRobot};
+use robot_model::PANDA;
 use shm_types::N_JOINTS;
 
 /// Why the arm could not be built.
@@ -229,7 +229,7 @@ impl RapierArm {
         for &f in &self.fingers {
             if let Some(link) = mb.link(f) {
                 displacement[link.assembly_id()] =
-                    (GRIPPER_MAX_WIDTH_M / 2.0) as f32 - link.joint.coords()[0];
+                    (PANDA.hand.max_width_m / 2.0) as f32 - link.joint.coords()[0];
             }
         }
         mb.apply_displacements(&displacement);
@@ -280,7 +280,7 @@ impl RapierArm {
             .filter_map(|&f| mb.link(f))
             .map(|l| f64::from(l.joint.coords()[0]))
             .sum::<f64>()
-            .clamp(0.0, GRIPPER_MAX_WIDTH_M)
+            .clamp(0.0, PANDA.hand.max_width_m)
     }
 
     /// Joint positions, rad.
@@ -313,7 +313,7 @@ impl RapierArm {
     /// for one step of [`STEP_S`].
     pub fn step(&mut self, tau: &[f64; N_JOINTS]) {
         self.set_brakes(false);
-        let f = controller::model::friction::torques(&self.dq());
+        let f = robot_model::friction::torques(&self.dq());
         let tau: [f64; N_JOINTS] = core::array::from_fn(|i| tau[i] - f[i]);
         self.apply_and_step(&tau);
     }

@@ -3,7 +3,7 @@
 //! URDF shows.
 
 use controller::JointImpedance;
-use controller::model::{ArmChain, ArmDynamics, DEFAULT_TCP_LINK, PANDA_URDF, READY_Q};
+use robot_model::{ArmChain, ArmDynamics, PANDA};
 use sim::rapier_arm::{RapierArm, STEP_S};
 
 const DDQ: [f64; 7] = [1.0, -0.6, 0.8, 1.2, -1.0, 0.7, 1.5];
@@ -15,7 +15,7 @@ const TOLERANCE: f64 = 0.005;
 /// torques of `model` and the one asked for.
 fn worst_error(model: &ArmDynamics, q: &[f64; 7]) -> f64 {
     let tau = model.mass_matrix(q) * nalgebra::SVector::<f64, 7>::from(DDQ);
-    let mut arm = RapierArm::new(PANDA_URDF, q).unwrap();
+    let mut arm = RapierArm::new(PANDA.urdf, q).unwrap();
     arm.step(&tau.into());
     let dq = arm.dq();
     let norm = DDQ.iter().map(|a| a * a).sum::<f64>().sqrt();
@@ -26,25 +26,25 @@ fn worst_error(model: &ArmDynamics, q: &[f64; 7]) -> f64 {
 
 #[test]
 fn zero_torque_holds_the_arm_where_it_is() {
-    let mut arm = RapierArm::new(PANDA_URDF, &READY_Q).unwrap();
+    let mut arm = RapierArm::new(PANDA.urdf, &PANDA.ready_q_rad).unwrap();
     for _ in 0..500 {
         arm.step(&[0.0; 7]);
     }
     let q = arm.q();
     for j in 0..7 {
         assert!(
-            (q[j] - READY_Q[j]).abs() < 1e-4,
+            (q[j] - PANDA.ready_q_rad[j]).abs() < 1e-4,
             "joint {j}: {} vs {}",
             q[j],
-            READY_Q[j]
+            PANDA.ready_q_rad[j]
         );
     }
 }
 
 #[test]
 fn the_models_mass_matrix_moves_the_engines_arm_as_predicted() {
-    let model = ArmDynamics::new(ArmChain::from_urdf_str(PANDA_URDF, DEFAULT_TCP_LINK).unwrap());
-    let mut q = READY_Q;
+    let model = ArmDynamics::new(ArmChain::from_urdf_str(PANDA.urdf, PANDA.tcp_link).unwrap());
+    let mut q = PANDA.ready_q_rad;
     q[0] += 0.3;
     q[2] -= 0.4;
     q[4] += 0.5;
@@ -53,13 +53,13 @@ fn the_models_mass_matrix_moves_the_engines_arm_as_predicted() {
     // Agreement to 1e-4 of the acceleration's size here; the tolerance leaves room for f32.
     assert!(ours < TOLERANCE, "{ours}");
     // The same check with link 4's mass 20 % heavier in the model's URDF fails it.
-    let heavier = PANDA_URDF.replacen(
+    let heavier = PANDA.urdf.replacen(
         r#"<mass value="3.587895"/>"#,
         r#"<mass value="4.305474"/>"#,
         1,
     );
-    assert_ne!(heavier, PANDA_URDF, "link 4's mass is in the URDF");
-    let wrong = ArmDynamics::new(ArmChain::from_urdf_str(&heavier, DEFAULT_TCP_LINK).unwrap());
+    assert_ne!(heavier, PANDA.urdf, "link 4's mass is in the URDF");
+    let wrong = ArmDynamics::new(ArmChain::from_urdf_str(&heavier, PANDA.tcp_link).unwrap());
     let off = worst_error(&wrong, &q);
     println!("link 4 20 % heavier: {off:.4}");
     assert!(off > TOLERANCE, "{off}");
@@ -67,10 +67,9 @@ fn the_models_mass_matrix_moves_the_engines_arm_as_predicted() {
 
 #[test]
 fn the_table_carries_no_load_at_rest_and_pushes_back_on_a_hand_driven_into_it() {
-    let mut arm =
-        RapierArm::new(PANDA_URDF, &READY_Q)
-            .unwrap()
-            .with_table(0.0, [0.25, -0.45], [0.85, 0.45]);
+    let mut arm = RapierArm::new(PANDA.urdf, &PANDA.ready_q_rad)
+        .unwrap()
+        .with_table(0.0, [0.25, -0.45], [0.85, 0.45]);
     // The base links stand on the table top: they must not count as touching it.
     for _ in 0..20 {
         arm.step(&[0.0; 7]);
@@ -88,14 +87,15 @@ fn the_table_carries_no_load_at_rest_and_pushes_back_on_a_hand_driven_into_it() 
 
 #[test]
 fn the_fingers_close_on_a_box_by_contact_or_on_nothing() {
-    let tcp = controller::model::panda()
+    let tcp = robot_model::PANDA
+        .chain()
         .unwrap()
-        .forward(&READY_Q)
+        .forward(&PANDA.ready_q_rad)
         .tcp
         .translation
         .vector;
     for (object, want) in [(Some(0.05), 0.05), (None, 0.0)] {
-        let mut arm = RapierArm::new(PANDA_URDF, &READY_Q).unwrap();
+        let mut arm = RapierArm::new(PANDA.urdf, &PANDA.ready_q_rad).unwrap();
         // Open first, then place the box between the finger pads, below the hand body.
         for _ in 0..600 {
             arm.command_fingers(0.08, 0.2, 70.0);
@@ -148,16 +148,15 @@ fn impedance_step(
 
 #[test]
 fn a_box_on_the_table_lifts_with_the_hand_by_friction() {
-    let chain = controller::model::panda().unwrap();
-    let tcp = chain.forward(&READY_Q).tcp;
+    let chain = robot_model::PANDA.chain().unwrap();
+    let tcp = chain.forward(&PANDA.ready_q_rad).tcp;
     let t = tcp.translation.vector;
     // The table 3 cm below the TCP; a 5 cm wide, 4 cm tall box standing on it between the
     // open fingers, its top below the hand's body.
     let table_z = t.z - 0.03;
-    let mut arm =
-        RapierArm::new(PANDA_URDF, &READY_Q)
-            .unwrap()
-            .with_table(table_z, [0.2, -0.5], [0.9, 0.5]);
+    let mut arm = RapierArm::new(PANDA.urdf, &PANDA.ready_q_rad)
+        .unwrap()
+        .with_table(table_z, [0.2, -0.5], [0.9, 0.5]);
     for _ in 0..600 {
         arm.command_fingers(0.08, 0.2, 70.0);
         arm.step(&[0.0; 7]);
@@ -166,24 +165,27 @@ fn a_box_on_the_table_lifts_with_the_hand_by_friction() {
     let mut law = JointImpedance::new(&igrasp_config::Config::defaults().unwrap());
     let mut last = [0.0; 7];
     for _ in 0..200 {
-        impedance_step(&mut law, &mut arm, &READY_Q, &mut last);
+        impedance_step(&mut law, &mut arm, &PANDA.ready_q_rad, &mut last);
     }
     let rest = arm.body_position_m(body).unwrap();
     for _ in 0..800 {
         arm.command_fingers(0.0, 0.1, 40.0);
-        impedance_step(&mut law, &mut arm, &READY_Q, &mut last);
+        impedance_step(&mut law, &mut arm, &PANDA.ready_q_rad, &mut last);
     }
     let width = arm.finger_width_m();
     assert!((width - 0.05).abs() < 0.002, "{width}");
     // Lift 0.15 m straight up over 1.5 s, then hold 0.5 s.
-    let config = controller::model::IkConfig::default();
-    let mut q_d = READY_Q;
+    let config = robot_model::IkConfig::default();
+    let mut q_d = PANDA.ready_q_rad;
     for k in 0..2000 {
         let s = (f64::from(k) / 1500.0).min(1.0);
         let mut goal = tcp;
         goal.translation.vector.z += 0.15 * s * s * (3.0 - 2.0 * s);
         if k % 10 == 0 {
-            q_d = chain.inverse(&goal, &q_d, &READY_Q, &config).unwrap().q;
+            q_d = chain
+                .inverse(&goal, &q_d, &PANDA.ready_q_rad, &config)
+                .unwrap()
+                .q;
         }
         arm.command_fingers(0.0, 0.1, 40.0);
         impedance_step(&mut law, &mut arm, &q_d, &mut last);
@@ -201,9 +203,9 @@ fn a_box_on_the_table_lifts_with_the_hand_by_friction() {
 
 #[test]
 fn the_open_hand_at_a_truth_grasp_touches_nothing_but_what_it_will_close_on() {
-    let chain = controller::model::panda().unwrap();
+    let chain = robot_model::PANDA.chain().unwrap();
     let catalog = sim::Catalog::builtin().unwrap();
-    let config = controller::model::IkConfig::default();
+    let config = robot_model::IkConfig::default();
     let mut checked = 0;
     for seed in 0..4 {
         let scene = sim::Scene::generate(&catalog, &sim::SceneLayout::default(), seed);
@@ -217,11 +219,13 @@ fn the_open_hand_at_a_truth_grasp_touches_nothing_but_what_it_will_close_on() {
                 nalgebra::UnitQuaternion::from_quaternion(nalgebra::Quaternion::new(w, x, y, z)),
             );
             // Yaws the wrist cannot reach are the controller's to refuse.
-            let Ok(solution) = chain.inverse(&pose, &READY_Q, &READY_Q, &config) else {
+            let Ok(solution) =
+                chain.inverse(&pose, &PANDA.ready_q_rad, &PANDA.ready_q_rad, &config)
+            else {
                 continue;
             };
             let q = solution.q;
-            let mut arm = RapierArm::new(PANDA_URDF, &q).unwrap().with_scene(&scene);
+            let mut arm = RapierArm::new(PANDA.urdf, &q).unwrap().with_scene(&scene);
             arm.step_braked();
             let f = arm.contact_forces();
             println!("seed {seed} {}: {}", o.entry.name, arm.describe_contacts());
@@ -242,7 +246,7 @@ fn seeded_scenes_stand_still_on_the_table() {
     let catalog = sim::Catalog::builtin().unwrap();
     for seed in 0..12 {
         let scene = sim::Scene::generate(&catalog, &sim::SceneLayout::default(), seed);
-        let mut arm = RapierArm::new(PANDA_URDF, &READY_Q)
+        let mut arm = RapierArm::new(PANDA.urdf, &PANDA.ready_q_rad)
             .unwrap()
             .with_scene(&scene);
         let start: Vec<_> = arm.object_poses().collect();
@@ -270,7 +274,7 @@ fn seeded_scenes_stand_still_on_the_table() {
 /// measured motion needs (q, dq, and ddq from the engine's velocities) and what the engine was
 /// given (torque minus the joints' friction), relative to the RMS torque.
 fn rnea_mismatch(model: &ArmDynamics) -> f64 {
-    let mut arm = RapierArm::new(PANDA_URDF, &READY_Q).unwrap();
+    let mut arm = RapierArm::new(PANDA.urdf, &PANDA.ready_q_rad).unwrap();
     let mut law = JointImpedance::new(&igrasp_config::Config::defaults().unwrap());
     let mut last = [0.0; 7];
     let dt = f64::from(STEP_S);
@@ -278,7 +282,7 @@ fn rnea_mismatch(model: &ArmDynamics) -> f64 {
     for k in 0..2000 {
         let t = f64::from(k) * dt;
         let q_d: [f64; 7] = core::array::from_fn(|i| {
-            READY_Q[i]
+            PANDA.ready_q_rad[i]
                 + 0.3 * (std::f64::consts::TAU * 0.8 * t + i as f64).sin() * (t / 0.5).min(1.0)
         });
         let (q, dq) = (arm.q(), arm.dq());
@@ -292,7 +296,7 @@ fn rnea_mismatch(model: &ArmDynamics) -> f64 {
             continue; // the start-up ramp
         }
         let predicted = model.rnea(&q, &dq, &ddq, false);
-        let f = controller::model::friction::torques(&dq);
+        let f = robot_model::friction::torques(&dq);
         for i in 0..7 {
             let applied = tau[i] - f[i];
             err2 += (predicted[i] - applied).powi(2);
@@ -304,14 +308,14 @@ fn rnea_mismatch(model: &ArmDynamics) -> f64 {
 
 #[test]
 fn the_models_inverse_dynamics_explain_what_the_engine_needed() {
-    let model = ArmDynamics::new(ArmChain::from_urdf_str(PANDA_URDF, DEFAULT_TCP_LINK).unwrap());
+    let model = ArmDynamics::new(ArmChain::from_urdf_str(PANDA.urdf, PANDA.tcp_link).unwrap());
     let ours = rnea_mismatch(&model);
-    let heavier = PANDA_URDF.replacen(
+    let heavier = PANDA.urdf.replacen(
         r#"<mass value="3.587895"/>"#,
         r#"<mass value="4.305474"/>"#,
         1,
     );
-    let wrong = ArmDynamics::new(ArmChain::from_urdf_str(&heavier, DEFAULT_TCP_LINK).unwrap());
+    let wrong = ArmDynamics::new(ArmChain::from_urdf_str(&heavier, PANDA.tcp_link).unwrap());
     let off = rnea_mismatch(&wrong);
     println!("RNEA vs engine, RMS relative: our model {ours:.4}, link 4 20 % heavier {off:.4}");
     assert!(ours < RNEA_TOLERANCE, "{ours}");

@@ -75,13 +75,13 @@ pub fn unique_prefix(tag: &str) -> String {
 
 /// Polls `f` every millisecond (waiting on `ipc`) until it gives a value; panics naming `what`
 /// after 30 s.
-pub fn eventually<T>(ipc: &shm_types::ipc::Ipc, what: &str, f: impl FnMut() -> Option<T>) -> T {
+pub fn eventually<T>(ipc: &node::ipc::Ipc, what: &str, f: impl FnMut() -> Option<T>) -> T {
     poll_for(ipc, f).unwrap_or_else(|| panic!("no {what} within 30 s"))
 }
 
 /// Polls `f` every millisecond (waiting on `ipc`) until it gives a value, for at most 30 s:
 /// [`eventually`] for a caller that explains a time-out itself.
-pub fn poll_for<T>(ipc: &shm_types::ipc::Ipc, mut f: impl FnMut() -> Option<T>) -> Option<T> {
+pub fn poll_for<T>(ipc: &node::ipc::Ipc, mut f: impl FnMut() -> Option<T>) -> Option<T> {
     let deadline = Instant::now() + Duration::from_secs(30);
     loop {
         if let Some(v) = f() {

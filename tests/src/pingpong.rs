@@ -8,7 +8,7 @@ use iceoryx2::port::publisher::Publisher;
 use iceoryx2::port::subscriber::Subscriber;
 use iceoryx2::prelude::*;
 use igrasp_config::Config;
-use shm_types::ipc::{Ipc, Service};
+use node::ipc::{Ipc, Service};
 use std::time::Instant;
 
 /// Size of a pong and of a small ping, bytes.

@@ -12,10 +12,10 @@ use controller::planning::MotionPlanner;
 use controller::runtime::{ArmLink, ControlThread, Dispatcher, Output, Queues, ShmArm};
 use controller::{Command, ControlStateMachine, Event};
 use igrasp_config::Config;
-use igrasp_config::hardware::CONTROL_PERIOD_NS;
 use igrasp_tests::counting_allocator::{CountingAllocator, allocations, frees};
 use igrasp_tests::harness::unique_prefix;
-use shm_types::ipc::Ipc;
+use node::ipc::Ipc;
+use robot_model::PANDA;
 use shm_types::{ArmState, MotionKind, MotionRequest, Pose, Rejection, TorqueCommand};
 use sim::{FakeArm, GraspableObject};
 
@@ -48,7 +48,8 @@ impl ArmLink for InProcessArm {
 }
 
 fn grasp_request(config: &Config) -> MotionRequest {
-    let tcp = controller::model::panda()
+    let tcp = robot_model::PANDA
+        .chain()
         .unwrap()
         .forward(&config.robot.home_q_rad)
         .tcp;
@@ -93,7 +94,9 @@ where
     let mut seen = Vec::new();
     for k in 0..cycles {
         let (a, f) = (allocations(), frees());
-        thread.poll(link, k * CONTROL_PERIOD_NS).unwrap();
+        thread
+            .poll(link, k * PANDA.interface.control_period_ns)
+            .unwrap();
         allocated += allocations() - a;
         freed += frees() - f;
         let mut outputs = Vec::new();
@@ -227,7 +230,9 @@ fn over_shared_memory_each_cycle_allocates_only_its_iceoryx2_loan() {
         state.published_ns = shm_types::monotonic_now_ns();
         state_tx.send(state).unwrap();
         let (a, f) = (allocations(), frees());
-        thread.poll(link, k * CONTROL_PERIOD_NS).unwrap();
+        thread
+            .poll(link, k * PANDA.interface.control_period_ns)
+            .unwrap();
         let counts = (allocations() - a, frees() - f);
         let command = torque_rx.receive_latest().unwrap();
         state = arm.step(command.as_ref());

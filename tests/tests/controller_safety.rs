@@ -10,7 +10,7 @@ use igrasp_tests::harness::{
     retry_when_starved, shared_machine_config, starved, starved_if_lost_time, unique_prefix,
     workspace_bin,
 };
-use shm_types::ipc::{Ipc, Publisher, Subscriber};
+use node::ipc::{Ipc, Publisher, Subscriber};
 use shm_types::{
     ArmState, ControllerMode, ControllerState, FailureReason, FaultCode, MotionKind, MotionRequest,
     MotionState, MotionStatus, StopRequest, TorqueCommand, error_flags,
@@ -335,7 +335,7 @@ impl Rig {
 
     /// Starts the motion of `phase` and returns once the arm is in that phase.
     fn enter_phase(&mut self, phase: Phase) {
-        let chain = controller::model::panda().unwrap();
+        let chain = robot_model::PANDA.chain().unwrap();
         let tcp_z = move |s: &ArmState| chain.forward(&s.q).tcp.translation.vector.z;
         match phase {
             Phase::Pointing => {
@@ -544,7 +544,7 @@ fn stalled_controller() {
         .flat_map(|s| s.tau_commanded)
         .fold(0.0f64, |m, t| m.max(t.abs()));
     assert_eq!(peak_tau, 0.0, "a braked arm applies nothing");
-    let chain = controller::model::panda().unwrap();
+    let chain = robot_model::PANDA.chain().unwrap();
     let tcp = |q: &[f64; 7]| chain.forward(q).tcp.translation.vector;
     let start = tcp(&resumed.last().unwrap().q);
     let travel = after
@@ -748,7 +748,8 @@ fn a_request_during_a_motion_preempts_it_through_a_stop_and_runs() {
 
 /// The TCP's position at `q`, base frame, m.
 fn tcp_at(q: &[f64; 7]) -> nalgebra::Vector3<f64> {
-    controller::model::panda()
+    robot_model::PANDA
+        .chain()
         .unwrap()
         .forward(q)
         .tcp

@@ -7,7 +7,7 @@ use igrasp_config::Config;
 use igrasp_tests::harness::{
     SHARED_MACHINE_CONTROLLER, Spawned, eventually, temp_file, unique_prefix, workspace_bin,
 };
-use shm_types::ipc::{Ipc, Publisher, Subscriber};
+use node::ipc::{Ipc, Publisher, Subscriber};
 use shm_types::{
     ControllerMode, ControllerState, DialogueAnswer, DialogueEvent, DialogueEventKind, MotionKind,
     MotionRequest, StopRequest, Text,

@@ -152,7 +152,7 @@ fn a_client_that_stops_answering_trips_the_communication_reflex_after_20_lost_cy
     );
     let mut c = igrasp_config::Config::load(&config).unwrap();
     c.ipc.prefix = prefix.clone();
-    let ipc = shm_types::ipc::Ipc::open("fci_silent_test", &c.ipc).unwrap();
+    let ipc = node::ipc::Ipc::open("fci_silent_test", &c.ipc).unwrap();
     let mut states = ipc.subscriber::<shm_types::ArmState>().unwrap();
     let mut received = ipc.subscriber::<shm_types::TorqueCommand>().unwrap();
     // Lockstep: the robot counts a command lost only after waiting 250 ms for it, so a host that

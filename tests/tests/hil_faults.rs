@@ -23,7 +23,7 @@ use igrasp_tests::harness::{
     STARVED_ATTEMPTS, Spawned, controller_lost_time, describe, eventually, free_ports, poll_for,
     retry_when_starved, starved, starved_if_lost_time, temp_file, unique_prefix, workspace_bin,
 };
-use shm_types::ipc::{Ipc, Publisher, Subscriber};
+use node::ipc::{Ipc, Publisher, Subscriber};
 use shm_types::{
     ArmState, ControllerMode, ControllerState, FailureReason, FaultCode, MotionKind, MotionRequest,
     MotionState, MotionStatus, Pose, TorqueCommand, error_flags,

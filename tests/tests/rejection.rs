@@ -4,7 +4,7 @@
 use igrasp_config::Config;
 use igrasp_tests::fixtures;
 use igrasp_tests::harness::unique_prefix;
-use shm_types::ipc::Ipc;
+use node::ipc::Ipc;
 use shm_types::{
     ArmState, DialogueQuestion, GroundingResult, MAX_OBJECTS, Message, Query, Rejection,
     TEXT_CAPACITY,

@@ -3,8 +3,8 @@
 
 use igrasp_config::Config;
 use igrasp_tests::harness::{Spawned, eventually, unique_prefix, workspace_bin};
+use node::ipc::{Ipc, Subscriber};
 use shm_types::ArmState;
-use shm_types::ipc::{Ipc, Subscriber};
 use std::time::Duration;
 
 /// Receives arm states until one with `seq < below` arrives (from a freshly started arm).

@@ -8,7 +8,7 @@ use igrasp_tests::harness::{
     Spawned, eventually, free_ports, one_system_at_a_time, shared_machine_config, unique_prefix,
     workspace_bin,
 };
-use shm_types::ipc::{Ipc, Publisher, Subscriber};
+use node::ipc::{Ipc, Publisher, Subscriber};
 use shm_types::{
     ControllerMode, ControllerState, FaultCode, MotionKind, MotionRequest, MotionState,
     MotionStatus,

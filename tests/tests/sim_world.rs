@@ -4,7 +4,7 @@
 
 use igrasp_config::Config;
 use igrasp_tests::harness::{Spawned, eventually, unique_prefix, workspace_bin};
-use shm_types::ipc::Ipc;
+use node::ipc::Ipc;
 use shm_types::{GroundingResult, ObjectPoses, Query, SceneTruth, Text};
 use sim::{Catalog, Renderer, Scene, SceneLayout, SensorNoise};
 use std::time::Duration;

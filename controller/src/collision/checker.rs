@@ -7,13 +7,13 @@
 //! which a margin of at least half the step covers.
 
 use super::geometry::{LinkShape, link_shapes};
-use crate::model::{ArmChain, DOF, ModelError, READY_Q};
 use crate::motion::{GripperMove, Segment, Task};
 use igrasp_config::WorkspaceConfig;
 use nalgebra::Isometry3;
 use parry3d::math::{Pose, Rotation, Vector};
 use parry3d::query;
 use parry3d::shape::{Cuboid, Shape, SharedShape};
+use robot_model::{ArmChain, DOF, ModelError, PANDA};
 
 /// An object to keep clear of: a box in the base frame, turned about the base z axis.
 #[derive(Debug, Clone, Copy, PartialEq)]
@@ -218,7 +218,7 @@ impl CollisionChecker {
             reach_m,
             to_last_body_m,
         };
-        let ready = checker.poses(&READY_Q);
+        let ready = checker.poses(&PANDA.ready_q_rad);
         for a in 0..checker.shapes.len() {
             for b in a + 1..checker.shapes.len() {
                 let (ba, bb) = (checker.shapes[a].body, checker.shapes[b].body);
@@ -533,13 +533,13 @@ impl CollisionChecker {
 #[cfg(test)]
 mod tests {
     use super::*;
-    use crate::model::{PANDA_URDF, panda};
     use igrasp_config::Config;
+    use robot_model::PANDA;
 
     fn checker() -> CollisionChecker {
         CollisionChecker::new(
-            &panda().unwrap(),
-            PANDA_URDF,
+            &PANDA.chain().unwrap(),
+            PANDA.urdf,
             &Config::defaults().unwrap().workspace,
         )
         .unwrap()
@@ -548,7 +548,7 @@ mod tests {
     #[test]
     fn the_ready_pose_is_free_and_far_links_are_checked_against_each_other() {
         let c = checker();
-        assert_eq!(c.check(&READY_Q, &[]), Ok(()));
+        assert_eq!(c.check(&PANDA.ready_q_rad, &[]), Ok(()));
         let pairs: Vec<_> = c.self_pairs().collect();
         assert!(pairs.contains(&("panda_link1", "panda_hand")), "{pairs:?}");
         assert!(pairs.len() > 10, "{pairs:?}");
@@ -557,7 +557,7 @@ mod tests {
     #[test]
     fn a_hand_below_the_table_top_is_a_table_collision() {
         let c = checker();
-        let mut q = READY_Q;
+        let mut q = PANDA.ready_q_rad;
         q[1] = 1.2; // shoulder forward and down: the hand goes into the table
         assert!(
             matches!(c.check(&q, &[]), Err(Contact::Table { .. })),
@@ -583,7 +583,13 @@ mod tests {
     #[test]
     fn an_object_under_the_hand_is_a_collision_with_its_id() {
         let c = checker();
-        let tcp = panda().unwrap().forward(&READY_Q).tcp.translation.vector;
+        let tcp = PANDA
+            .chain()
+            .unwrap()
+            .forward(&PANDA.ready_q_rad)
+            .tcp
+            .translation
+            .vector;
         // An object 6 cm wide fits between the open fingers; a 20 cm one does not.
         let mut box_under = Obstacle {
             id: 7,
@@ -591,19 +597,19 @@ mod tests {
             extent_m: [0.06, 0.06, 0.06],
             yaw_rad: 0.0,
         };
-        assert_eq!(c.check(&READY_Q, &[box_under]), Ok(()));
+        assert_eq!(c.check(&PANDA.ready_q_rad, &[box_under]), Ok(()));
         // A long thin object fits between the fingers along one direction only: its yaw counts.
         let mut thin = Obstacle {
             extent_m: [0.2, 0.03, 0.06],
             ..box_under
         };
-        let along = c.check(&READY_Q, &[thin]).is_ok();
+        let along = c.check(&PANDA.ready_q_rad, &[thin]).is_ok();
         thin.yaw_rad = std::f64::consts::FRAC_PI_2;
-        let across = c.check(&READY_Q, &[thin]).is_ok();
+        let across = c.check(&PANDA.ready_q_rad, &[thin]).is_ok();
         assert!(along != across, "along {along}, across {across}");
         box_under.extent_m = [0.2, 0.2, 0.06];
         assert!(matches!(
-            c.check(&READY_Q, &[box_under]),
+            c.check(&PANDA.ready_q_rad, &[box_under]),
             Err(Contact::Object { object: 7, .. })
         ));
     }
@@ -612,7 +618,7 @@ mod tests {
     fn the_sweep_bound_bounds_how_far_every_point_of_the_arm_moves() {
         use rand::{RngExt, SeedableRng};
         let c = checker();
-        let chain = panda().unwrap();
+        let chain = PANDA.chain().unwrap();
         let mut rng = rand_chacha::ChaCha8Rng::seed_from_u64(3);
         let points = |q: &[f64; DOF]| -> Vec<nalgebra::Vector3<f64>> {
             let f = chain.forward(q);
@@ -677,7 +683,13 @@ mod tests {
     #[test]
     fn a_grasps_target_spares_the_fingers_only() {
         let c = checker();
-        let tcp = panda().unwrap().forward(&READY_Q).tcp.translation.vector;
+        let tcp = PANDA
+            .chain()
+            .unwrap()
+            .forward(&PANDA.ready_q_rad)
+            .tcp
+            .translation
+            .vector;
         // An object between the open fingers, its top 9 mm under the hand: the fingers reach
         // it, the hand keeps clear of it unpadded.
         let between = Obstacle {
@@ -693,11 +705,11 @@ mod tests {
                 target: Some(5),
                 ..Default::default()
             };
-            c.check_in(&READY_Q, &around)
+            c.check_in(&PANDA.ready_q_rad, &around)
         };
         assert_eq!(as_target(between), Ok(()));
         assert!(
-            c.check(&READY_Q, &[between]).is_err(),
+            c.check(&PANDA.ready_q_rad, &[between]).is_err(),
             "any other object is padded"
         );
         // Pushed up into the palm: the hand body runs into it, target or not.
@@ -714,8 +726,8 @@ mod tests {
 
     #[test]
     fn an_object_in_the_hand_is_checked_against_the_table_and_the_arm() {
-        let chain = panda().unwrap();
-        let tcp_z = chain.forward(&READY_Q).tcp.translation.vector.z;
+        let chain = PANDA.chain().unwrap();
+        let tcp_z = chain.forward(&PANDA.ready_q_rad).tcp.translation.vector.z;
         // A box 0.1 m tall held with its top 14 mm under the TCP (which points down: +z): its
         // bottom 86 mm under the TCP.
         let held = HeldObject {
@@ -733,15 +745,20 @@ mod tests {
             c.check_in(q, &around)
         };
         assert_eq!(
-            holding(&READY_Q, &[]),
+            holding(&PANDA.ready_q_rad, &[]),
             Ok(()),
             "{tcp_z} m up, it hangs clear"
         );
         // The TCP 8 cm over the table, pointing down: the hand clears it, the box does not.
-        let mut low = chain.forward(&READY_Q).tcp;
+        let mut low = chain.forward(&PANDA.ready_q_rad).tcp;
         low.translation.vector = nalgebra::Vector3::new(0.5, 0.0, 0.08);
         let q = chain
-            .inverse(&low, &READY_Q, &READY_Q, &crate::model::IkConfig::default())
+            .inverse(
+                &low,
+                &PANDA.ready_q_rad,
+                &PANDA.ready_q_rad,
+                &robot_model::IkConfig::default(),
+            )
             .unwrap()
             .q;
         assert_eq!(c.check(&q, &[]), Ok(()), "the arm alone is clear");
@@ -752,7 +769,7 @@ mod tests {
         assert_eq!(holding(&q, &[]), Err(hit));
         // Another object under it, and the object itself where perception last saw it (not an
         // obstacle to itself: the planner leaves it out).
-        let tcp = chain.forward(&READY_Q).tcp.translation.vector;
+        let tcp = chain.forward(&PANDA.ready_q_rad).tcp.translation.vector;
         let under = Obstacle {
             id: 4,
             centre_in_base_m: [tcp.x, tcp.y, tcp.z - 0.14],
@@ -760,7 +777,7 @@ mod tests {
             yaw_rad: 0.0,
         };
         assert_eq!(
-            holding(&READY_Q, &[under]),
+            holding(&PANDA.ready_q_rad, &[under]),
             Err(Contact::Held {
                 held: 9,
                 what: "object 4".into()
@@ -771,9 +788,9 @@ mod tests {
     #[test]
     fn a_grasped_object_is_carried_and_checked_after_the_lift() {
         use crate::motion::{JointLimits, JointTrajectory};
-        let chain = panda().unwrap();
+        let chain = PANDA.chain().unwrap();
         let c = checker();
-        let tcp = chain.forward(&READY_Q).tcp;
+        let tcp = chain.forward(&PANDA.ready_q_rad).tcp;
         // A box 0.1 m tall between the fingers in the ready pose (the grasp closes there) ...
         let object = Obstacle {
             id: 9,
@@ -787,20 +804,25 @@ mod tests {
         let mut low = tcp;
         low.translation.vector = nalgebra::Vector3::new(0.6, 0.0, 0.08);
         let q_low = chain
-            .inverse(&low, &READY_Q, &READY_Q, &crate::model::IkConfig::default())
+            .inverse(
+                &low,
+                &PANDA.ready_q_rad,
+                &PANDA.ready_q_rad,
+                &robot_model::IkConfig::default(),
+            )
             .unwrap()
             .q;
         let limits = JointLimits::from_config(&Config::defaults().unwrap().robot, 1.0);
         let task = Task::new(vec![
             Segment::Gripper {
-                q: READY_Q,
+                q: PANDA.ready_q_rad,
                 command: GripperMove::Grasp {
                     width_m: 0.05,
                     force_n: 20.0,
                 },
                 duration_s: 0.5,
             },
-            Segment::Joint(JointTrajectory::plan(&READY_Q, &q_low, &limits).unwrap()),
+            Segment::Joint(JointTrajectory::plan(&PANDA.ready_q_rad, &q_low, &limits).unwrap()),
         ]);
         assert_eq!(c.check(&q_low, &[]), Ok(()), "the arm alone is clear");
         assert_eq!(
@@ -832,7 +854,7 @@ mod tests {
             duration_s: 0.5,
         };
         back.push(Segment::Joint(
-            JointTrajectory::plan(&q_low, &READY_Q, &limits).unwrap(),
+            JointTrajectory::plan(&q_low, &PANDA.ready_q_rad, &limits).unwrap(),
         ));
         assert!(
             matches!(
@@ -846,15 +868,18 @@ mod tests {
     #[test]
     fn every_link_must_stay_in_the_workspace_box_not_only_the_tcp() {
         let mut workspace = Config::defaults().unwrap().workspace;
-        let chain = panda().unwrap();
-        let frames = chain.forward(&READY_Q);
+        let chain = PANDA.chain().unwrap();
+        let frames = chain.forward(&PANDA.ready_q_rad);
         // A box whose top is just above the TCP at the ready pose, under the elbow.
         workspace.box_max_m[2] = frames.tcp.translation.vector.z + 0.01;
-        let c = CollisionChecker::new(&chain, PANDA_URDF, &workspace).unwrap();
+        let c = CollisionChecker::new(&chain, PANDA.urdf, &workspace).unwrap();
         assert!(
-            matches!(c.check(&READY_Q, &[]), Err(Contact::LinkOutside { .. })),
+            matches!(
+                c.check(&PANDA.ready_q_rad, &[]),
+                Err(Contact::LinkOutside { .. })
+            ),
             "{:?}",
-            c.check(&READY_Q, &[])
+            c.check(&PANDA.ready_q_rad, &[])
         );
     }
 }

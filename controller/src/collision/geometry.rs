@@ -3,9 +3,9 @@
 //! moves with joint i. Fixed joints are folded in; movable joints off the chain (the fingers)
 //! are taken fully open, so the envelope covers every opening.
 
-use crate::model::{ArmChain, DOF, ModelError, urdf_pose as pose};
 use nalgebra::{Isometry3, Translation3, UnitQuaternion};
 use parry3d::shape::{Ball, Cuboid, Cylinder, SharedShape};
+use robot_model::{ArmChain, DOF, ModelError, urdf_pose as pose};
 use std::collections::HashMap;
 
 /// One collision primitive.

@@ -18,10 +18,8 @@ use super::callback_link::CallbackLink;
 use super::gripper::HandShared;
 use super::recovery::RecoveryStep;
 use super::robot_errors::RobotErrorNames;
-use super::setup::{RobotLoad, connect, flange_load, send_load, set_up};
+use super::setup::{RobotLoad, connect, send_load, set_up};
 use super::state_bridge::{HandReading, arm_state_of};
-use crate::model::{ArmDynamics, ModelError, panda};
-use crate::realtime::{self, RealtimeError};
 use crate::realtime_audit::{RealtimeAudit, set_ordinary_scheduler};
 use crate::runtime::{ControlReport, ControlThread, RobotCall, RtEnds};
 use crate::state_machine::{
@@ -29,8 +27,9 @@ use crate::state_machine::{
 };
 use core::sync::atomic::{AtomicBool, Ordering};
 use franka::{FrankaError, FrankaResult, MAX_CUTOFF_FREQUENCY, Robot, RobotMode, Torques};
-use igrasp_config::hardware::FRANKA_HAND_MASS_KG;
 use igrasp_config::{Config, ControllerConfig, FciConfig};
+use node::realtime::{self, RealtimeError};
+use robot_model::{ArmDynamics, ModelError, PANDA};
 use shm_types::{error_flags, monotonic_now_ns};
 use std::time::{Duration, Instant};
 
@@ -119,7 +118,7 @@ pub fn refuse_test_settings(config: &Config, pad_compute: Option<&str>) -> Resul
 
 /// Refuses a robot whose end effector (Desk's setting, `state.m_ee`) is not the Franka Hand.
 pub fn check_end_effector(state: &franka::RobotState) -> Result<(), FciError> {
-    let expected_kg = FRANKA_HAND_MASS_KG;
+    let expected_kg = PANDA.hand.mass_kg;
     if (state.m_ee - expected_kg).abs() <= END_EFFECTOR_TOLERANCE_KG {
         return Ok(());
     }
@@ -278,8 +277,12 @@ impl<'q> CallbackStep<'q> {
         ends: RtEnds<'q>,
         fci: &FciConfig,
     ) -> Result<Self, ModelError> {
-        let mut model = ArmDynamics::new(panda()?);
-        model.set_payload(flange_load(fci.load_mass_kg, fci.load_com_in_flange_m));
+        let mut model = ArmDynamics::new(PANDA.chain()?);
+        model.set_payload(
+            PANDA
+                .hand
+                .flange_load(fci.load_mass_kg, fci.load_com_in_flange_m),
+        );
         // The robot compensates the load in the hand once it is told of it.
         let mut machine = machine;
         machine.set_arm_takes_loads(true);

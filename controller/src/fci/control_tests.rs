@@ -1,20 +1,24 @@
 //! The callback step's view of a robot outside this controller's control session.
 
 use super::*;
-use crate::model::READY_Q;
 use crate::runtime::Queues;
 use crate::state_machine::Command;
+use robot_model::PANDA;
 use shm_types::ControllerMode;
 
 /// The robot at rest at the ready pose in `mode`, at robot time `ms`, its measured torques
 /// only the gravity of the model the step uses.
 fn robot_state(ms: u64, mode: RobotMode, fci: &FciConfig) -> franka::RobotState {
-    let mut model = ArmDynamics::new(panda().unwrap());
-    model.set_payload(flange_load(fci.load_mass_kg, fci.load_com_in_flange_m));
-    let g = model.gravity(&READY_Q);
+    let mut model = ArmDynamics::new(PANDA.chain().unwrap());
+    model.set_payload(
+        PANDA
+            .hand
+            .flange_load(fci.load_mass_kg, fci.load_com_in_flange_m),
+    );
+    let g = model.gravity(&PANDA.ready_q_rad);
     franka::RobotState {
-        q: READY_Q,
-        q_d: READY_Q,
+        q: PANDA.ready_q_rad,
+        q_d: PANDA.ready_q_rad,
         tau_J: core::array::from_fn(|i| g[i]),
         time: franka::Duration::from_millis(ms),
         robot_mode: mode,

@@ -38,8 +38,5 @@ pub use control::{
     check_end_effector, refuse_test_settings, run_fci_control_thread,
 };
 pub use gripper::{FciGripper, HandShared};
-pub use setup::{
-    RobotLoad, TCP_IN_FLANGE_M, connect, flange_load, flange_to_tcp, send_load, set_up,
-    tcp_to_flange,
-};
+pub use setup::{RobotLoad, connect, send_load, set_up};
 pub use state_bridge::{HandReading, arm_state_of};

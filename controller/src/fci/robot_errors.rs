@@ -1,43 +1,10 @@
-//! The robot's 41 error flags (`franka::Errors`, libfranka's wire order) and the controller's
-//! [`error_flags`] bits: one table, read both ways, so the fake robot raises exactly the flag a
-//! real Panda would and the controller names what the robot named.
+//! The robot's error report as franka-rs reads it, named for the fault messages; which error
+//! has a wire flag of its own is [`robot_model::errors`]' table, checked here against the
+//! client's list.
 
 use franka::errors::{ERROR_COUNT, ERROR_NAMES};
-use shm_types::error_flags;
 
-/// Each bit of [`error_flags`] and the index of the robot error it stands for.
-/// [`error_flags::OTHER_ROBOT_ERROR`] stands for every index not listed.
-pub const FLAG_OF_ERROR: [(u32, usize); 7] = [
-    (error_flags::JOINT_POSITION_LIMIT, 0),
-    (error_flags::JOINT_VELOCITY_LIMIT, 3),
-    (error_flags::JOINT_REFLEX, 6),
-    (error_flags::COLLISION, 7),
-    (error_flags::COMMUNICATION_CONSTRAINTS, 25),
-    (error_flags::TORQUE_RATE_LIMIT, 32),
-    (error_flags::TORQUE_LIMIT, 34),
-];
-
-/// The [`error_flags`] bits of the robot errors that are set.
-pub fn flags_of(errors: &[bool; ERROR_COUNT]) -> u32 {
-    let mut flags = 0;
-    for (index, _) in errors.iter().enumerate().filter(|(_, set)| **set) {
-        flags |= FLAG_OF_ERROR
-            .iter()
-            .find(|(_, i)| *i == index)
-            .map_or(error_flags::OTHER_ROBOT_ERROR, |(bit, _)| *bit);
-    }
-    flags
-}
-
-/// The robot errors a fake robot raises for `flags` (the bits that stand for no single robot
-/// error, such as [`error_flags::OTHER_ROBOT_ERROR`], raise none).
-pub fn errors_of(flags: u32) -> [bool; ERROR_COUNT] {
-    let mut errors = [false; ERROR_COUNT];
-    for (bit, index) in FLAG_OF_ERROR {
-        errors[index] = flags & bit != 0;
-    }
-    errors
-}
+const _: () = assert!(ERROR_COUNT == robot_model::errors::ERROR_COUNT);
 
 /// The robot's names of the errors that are set, comma-separated, as `Display`
 /// (allocation-free).
@@ -61,23 +28,15 @@ impl core::fmt::Display for RobotErrorNames<'_> {
 #[cfg(test)]
 mod tests {
     use super::*;
+    use robot_model::errors::{FLAG_OF_ERROR, errors_of, flags_of};
+    use shm_types::error_flags;
 
     #[test]
-    fn every_flag_but_other_round_trips_through_the_robot_errors() {
-        for (bit, name) in error_flags::NAMES {
-            // The bits that stand for no single robot error.
-            if !FLAG_OF_ERROR.iter().any(|(b, _)| *b == bit) {
-                assert_eq!(errors_of(bit), [false; ERROR_COUNT], "{name}");
-                continue;
-            }
-            let errors = errors_of(bit);
-            assert_eq!(flags_of(&errors), bit, "{name}");
-            // The controller's name of the flag is the robot's (and maybe a gloss).
-            let robot = RobotErrorNames(&errors).to_string();
-            assert!(name.starts_with(&robot), "{name} is not {robot}");
+    fn the_table_names_each_error_where_the_client_reports_it() {
+        for e in FLAG_OF_ERROR {
+            assert_eq!(ERROR_NAMES[e.index], e.name);
+            assert_eq!(RobotErrorNames(&errors_of(e.flag)).to_string(), e.name);
         }
-        let all = FLAG_OF_ERROR.iter().fold(0, |f, (b, _)| f | b);
-        assert_eq!(flags_of(&errors_of(all)), all);
     }
 
     #[test]
@@ -97,6 +56,5 @@ mod tests {
             RobotErrorNames(&errors).to_string(),
             "cartesian_reflex, power_limit_violation"
         );
-        assert_eq!(flags_of(&[false; ERROR_COUNT]), 0);
     }
 }

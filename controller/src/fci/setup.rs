@@ -4,39 +4,11 @@
 //! joint impedance and the load, every time a connection is made. The load is the configured
 //! one (a tool beyond the hand) plus the object in the hand, sent again whenever that changes.
 
-use crate::model::Payload;
 use crate::runtime::{CallSlot, RobotCall};
 use franka::{FciVersion, FrankaResult, RealtimeConfig, Robot, RobotOptions, VersionPolicy};
 use igrasp_config::{ControllerConfig, FciConfig};
-use nalgebra::{Rotation3, Vector3};
-
-/// The TCP's origin in the flange frame, m: 0.1034 m along the flange's z axis (the Franka
-/// Hand's F_T_EE), the hand turned -45 degrees about that axis.
-pub const TCP_IN_FLANGE_M: [f64; 3] = [0.0, 0.0, 0.1034];
-
-/// A point of the flange frame in the TCP frame, m.
-pub fn flange_to_tcp(point_in_flange_m: [f64; 3]) -> Vector3<f64> {
-    let [x, y, z] = point_in_flange_m;
-    let from_tcp_origin = Vector3::new(x, y, z) - Vector3::from(TCP_IN_FLANGE_M);
-    Rotation3::from_axis_angle(&Vector3::z_axis(), core::f64::consts::FRAC_PI_4) * from_tcp_origin
-}
-
-/// A load of `mass_kg` whose centre of mass is at `com_in_flange_m` (flange frame, m), as the
-/// model takes it; None when it weighs nothing.
-pub fn flange_load(mass_kg: f64, com_in_flange_m: [f64; 3]) -> Option<Payload> {
-    (mass_kg > 0.0).then(|| Payload {
-        mass: mass_kg,
-        com_in_tcp: flange_to_tcp(com_in_flange_m),
-    })
-}
-
-/// A point of the TCP frame in the flange frame, m.
-pub fn tcp_to_flange(point_in_tcp: &Vector3<f64>) -> [f64; 3] {
-    let p = Rotation3::from_axis_angle(&Vector3::z_axis(), -core::f64::consts::FRAC_PI_4)
-        * point_in_tcp
-        + Vector3::from(TCP_IN_FLANGE_M);
-    [p.x, p.y, p.z]
-}
+use nalgebra::Vector3;
+use robot_model::{PANDA, Payload};
 
 /// The load `set_load` is given: mass, kg, centre of mass in the flange frame, m, and inertia
 /// about it (column-major, kg m^2).
@@ -59,7 +31,7 @@ impl RobotLoad {
         );
         if let Some(p) = held {
             mass += p.mass;
-            moment += Vector3::from(tcp_to_flange(&p.com_in_tcp)) * p.mass;
+            moment += Vector3::from(PANDA.hand.tcp_to_flange(&p.com_in_tcp)) * p.mass;
         }
         let com = if mass > 0.0 {
             moment / mass
@@ -132,13 +104,13 @@ mod tests {
 
     #[test]
     fn the_tcp_is_where_the_hand_puts_it_and_the_two_frames_invert() {
-        assert!(flange_to_tcp(TCP_IN_FLANGE_M).norm() < 1e-15);
+        assert!(PANDA.hand.flange_to_tcp(PANDA.hand.tcp_in_flange_m).norm() < 1e-15);
         // The flange's x axis is the TCP's (1, 1, 0)/sqrt(2) direction: the hand is turned.
-        let x = flange_to_tcp([1.0, 0.0, 0.1034]);
+        let x = PANDA.hand.flange_to_tcp([1.0, 0.0, 0.1034]);
         let h = core::f64::consts::FRAC_1_SQRT_2;
         assert!((x - Vector3::new(h, h, 0.0)).norm() < 1e-12, "{x}");
         let p = Vector3::new(0.01, -0.02, 0.03);
-        let back = flange_to_tcp(tcp_to_flange(&p));
+        let back = PANDA.hand.flange_to_tcp(PANDA.hand.tcp_to_flange(&p));
         assert!((back - p).norm() < 1e-15);
     }
 
@@ -153,7 +125,9 @@ mod tests {
         let alone = RobotLoad::of(&fci, Some(&object));
         assert_eq!(alone.mass_kg, 0.3);
         assert!(
-            (Vector3::from(alone.com_in_flange_m) - Vector3::from(TCP_IN_FLANGE_M)).norm() < 1e-12
+            (Vector3::from(alone.com_in_flange_m) - Vector3::from(PANDA.hand.tcp_in_flange_m))
+                .norm()
+                < 1e-12
         );
         fci.load_mass_kg = 0.1;
         fci.load_com_in_flange_m = [0.0, 0.0, 0.02];

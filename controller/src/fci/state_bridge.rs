@@ -1,10 +1,9 @@
 //! A Panda's [`franka::RobotState`] as the controller's [`ArmState`]: the same contract the fake
 //! arm keeps over shared memory, so one state machine serves both.
 
-use super::robot_errors::flags_of;
-use crate::model::ArmDynamics;
 use franka::RobotMode;
-use igrasp_config::hardware::CONTROL_PERIOD_NS;
+use robot_model::errors::flags_of;
+use robot_model::{ArmDynamics, PANDA};
 use shm_types::{ArmState, error_flags};
 
 /// What the Franka Hand last reported, folded into every arm state.
@@ -58,7 +57,7 @@ pub fn arm_state_of(
     let errors = flags_of(&robot.current_errors.0);
     ArmState {
         seq,
-        robot_time_ns: seq.saturating_mul(CONTROL_PERIOD_NS),
+        robot_time_ns: seq.saturating_mul(PANDA.interface.control_period_ns),
         published_ns: received_ns,
         q: robot.q,
         dq: robot.dq,
@@ -79,11 +78,11 @@ pub fn arm_state_of(
 #[cfg(test)]
 mod tests {
     use super::*;
-    use crate::model::panda;
+    use robot_model::PANDA;
 
     #[test]
     fn the_robots_state_keeps_the_controllers_contract() {
-        let model = ArmDynamics::new(panda().unwrap());
+        let model = ArmDynamics::new(PANDA.chain().unwrap());
         let q = [0.0, -0.785, 0.0, -2.356, 0.0, 1.571, 0.785];
         let g = model.gravity(&q);
         let mut robot = franka::RobotState {

@@ -5,8 +5,8 @@
 //! before the motion starts (the path is slowed down until they hold, or refused).
 
 use super::joint_trajectory::{JointLimits, JointSample, PlanError};
-use crate::model::{ArmChain, DOF, IkConfig};
 use nalgebra::Isometry3;
+use robot_model::{ArmChain, DOF, IkConfig};
 
 /// Cartesian speed limits (REFERENCE.md section 3), scaled by the request's speed fraction.
 #[derive(Debug, Clone, Copy, PartialEq)]

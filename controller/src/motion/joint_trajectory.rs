@@ -7,8 +7,8 @@
 //! `T = max_i max(15/8 |d_i| / dq_i, sqrt(10/sqrt(3) |d_i| / ddq_i), cbrt(60 |d_i| / jerk_i))`
 //! keeps every joint within its limits by construction.
 
-use crate::model::DOF;
 use igrasp_config::RobotConfig;
+use robot_model::DOF;
 
 const S1_MAX: f64 = 15.0 / 8.0;
 const S2_MAX: f64 = 5.773_502_691_896_258; // 10 / sqrt(3)

@@ -16,7 +16,7 @@
 
 use super::braking_curve::BrakingCurve;
 use super::joint_trajectory::{JointLimits, JointSample};
-use crate::model::DOF;
+use robot_model::DOF;
 
 /// The S-curves use this fraction of the jerk limit: the rest absorbs the step between the
 /// acceleration a stop starts from (measured, after a fault) and the one the arm really had.

@@ -10,9 +10,8 @@
 
 use super::cartesian_path::{CartesianLimits, CartesianPath};
 use super::joint_trajectory::{JointLimits, JointSample, JointTrajectory, PlanError};
-use crate::model::{ArmChain, DOF, IkConfig};
-use igrasp_config::hardware::{GRIPPER_MAX_WIDTH_M, GRIPPER_SPEED_M_PER_S};
 use nalgebra::{Isometry3, Translation3, UnitQuaternion, Vector3};
+use robot_model::{ArmChain, DOF, IkConfig, PANDA};
 
 /// Height of the TCP above a pointed-at object, m.
 pub const POINT_HEIGHT_M: f64 = 0.15;
@@ -21,7 +20,7 @@ pub const PRE_GRASP_M: f64 = 0.10;
 /// Lift after the grasp, m.
 pub const LIFT_M: f64 = 0.15;
 /// Time given to the gripper to close: a full stroke at the fingers' speed, plus margin, s.
-pub const GRIPPER_TIME_S: f64 = GRIPPER_MAX_WIDTH_M / GRIPPER_SPEED_M_PER_S + 0.2;
+pub const GRIPPER_TIME_S: f64 = PANDA.hand.max_width_m / PANDA.hand.finger_speed_m_per_s + 0.2;
 /// Clearance the open fingers need beyond the object's width before the approach, m.
 pub const OPEN_CLEARANCE_M: f64 = 0.01;
 /// Largest TCP speed, m/s, and acceleration, m/s^2, of a grasp's approach and lift: near the
@@ -299,7 +298,7 @@ impl TaskPlanner<'_> {
             Segment::Joint(to_pre),
             Segment::AwaitOpen {
                 q: q_pre,
-                min_width_m: (width_m + OPEN_CLEARANCE_M).min(GRIPPER_MAX_WIDTH_M),
+                min_width_m: (width_m + OPEN_CLEARANCE_M).min(PANDA.hand.max_width_m),
             },
             Segment::Weigh {
                 q: q_pre,

@@ -6,7 +6,7 @@ use super::liveness::{CallSlot, Line};
 use crate::fci::connection_cut::{GRIPPER_PORT, ROBOT_PORT, cut_connections_to, peers_of};
 use crate::fci::{FciGripper, HandShared};
 use igrasp_config::{Config, ControllerBackend};
-use shm_types::ipc::{Ipc, IpcError, Publisher};
+use node::ipc::{Ipc, IpcError, Publisher};
 use shm_types::{ArmRecovery, GripperCommand};
 use std::net::SocketAddr;
 use std::sync::Arc;

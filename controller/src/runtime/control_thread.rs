@@ -9,7 +9,8 @@ use super::event_handover::EventHandover;
 use super::liveness::Liveness;
 use crate::state_machine::{Command, ControlStateMachine, Event, Events, Motion, Snapshot};
 use heapless::spsc::{Consumer, Producer, Queue};
-use shm_types::{ArmState, LatencyReport, Rejection, TorqueCommand, monotonic_now_ns};
+use node::LatencyReport;
+use shm_types::{ArmState, Rejection, TorqueCommand, monotonic_now_ns};
 
 /// Capacity of the queue of commands to the control thread.
 pub const COMMAND_QUEUE: usize = 8;

@@ -2,11 +2,10 @@
 //! at most [`RECOVERY_TIMEOUT_NS`].
 
 use super::*;
-use crate::model::READY_Q;
 use crate::runtime::{VITAL_BACKLOG, VITAL_EVENT_SLOTS};
 use crate::state_machine::Refusal;
 use igrasp_config::Config;
-use igrasp_config::hardware::CONTROL_PERIOD_NS;
+use robot_model::PANDA;
 use shm_types::ControllerMode;
 
 /// An arm whose states come, one cycle apart, only while it is `alive`.
@@ -22,7 +21,7 @@ impl ArmLink for SilentArm {
             return Ok(None);
         }
         self.state.seq += 1;
-        self.state.robot_time_ns += CONTROL_PERIOD_NS;
+        self.state.robot_time_ns += PANDA.interface.control_period_ns;
         self.state.published_ns = monotonic_now_ns();
         Ok(Some(self.state))
     }
@@ -155,7 +154,7 @@ fn thread_at_ready(queues: &mut Queues) -> (ControlThread<'_>, IoEnds<'_>, Silen
     let thread = ControlThread::new(ControlStateMachine::new(&config).unwrap(), rt);
     let arm = SilentArm {
         state: ArmState {
-            q: READY_Q,
+            q: PANDA.ready_q_rad,
             control_command_success_rate: 1.0,
             ..Default::default()
         },

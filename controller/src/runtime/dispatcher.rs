@@ -11,12 +11,12 @@
 
 use super::scene::Scene;
 use crate::collision::Obstacle;
-use crate::model::DOF;
 use crate::motion::GRASP_EPSILON_M;
 use crate::planning::{PlanFailure, PlanWorld};
 use crate::state_machine::{
     Command, Event, FaultRecord, LOAD_TAKE_TIMEOUT_S, Motion, Outcome, Refusal, Snapshot,
 };
+use robot_model::DOF;
 use shm_types::{
     ArmRecovery, ControllerMode, FailureReason, GripperAction, GripperCommand, LatencyTrail,
     MotionKind, MotionRequest, MotionState, MotionStatus, Stage, StopRequest, Text,
@@ -795,8 +795,8 @@ impl Dispatcher {
 #[cfg(test)]
 mod tests {
     use super::*;
-    use crate::model::READY_Q;
     use crate::motion::Task;
+    use robot_model::PANDA;
 
     fn request(request_id: u64, kind: MotionKind) -> MotionRequest {
         MotionRequest {
@@ -810,7 +810,7 @@ mod tests {
         let mut d = Dispatcher::new();
         d.on_event(&Event::Recovered {
             request_id: 0,
-            at: READY_Q,
+            at: PANDA.ready_q_rad,
         });
         d
     }
@@ -853,7 +853,7 @@ mod tests {
         assert!(d.on_plan(epoch, Ok(motion(1))).is_empty());
         let out = d.on_event(&Event::Stopped {
             stop_s: 0.0,
-            at: READY_Q,
+            at: PANDA.ready_q_rad,
             settled: true,
         });
         assert_eq!(
@@ -878,7 +878,7 @@ mod tests {
             statuses(&out),
             [(1, Some(MotionState::Failed), Some(FailureReason::Preempted))]
         );
-        let mut rest = READY_Q;
+        let mut rest = PANDA.ready_q_rad;
         rest[0] = 0.2;
         let out = d.on_event(&Event::Stopped {
             stop_s: 0.1,
@@ -898,7 +898,7 @@ mod tests {
         d.on_plan(d.epoch(), Ok(motion(1)));
         d.on_event(&Event::Started { request_id: 1 });
         d.on_request(&request(2, MotionKind::GoHome));
-        let mut rest = READY_Q;
+        let mut rest = PANDA.ready_q_rad;
         rest[1] = -0.5;
         let out = d.on_event(&Event::Stopping { rest });
         assert!(
@@ -955,7 +955,7 @@ mod tests {
         );
         let out = d.on_event(&Event::Stopped {
             stop_s: 0.2,
-            at: READY_Q,
+            at: PANDA.ready_q_rad,
             settled: true,
         });
         assert_eq!(
@@ -980,7 +980,7 @@ mod tests {
         assert_eq!(d.stopped_by(), Some(3));
         let out = d.on_event(&Event::Resumed {
             request_id: 6,
-            at: READY_Q,
+            at: PANDA.ready_q_rad,
         });
         assert_eq!(
             statuses(&out),
@@ -998,7 +998,7 @@ mod tests {
         stop(&mut d, 1);
         d.on_event(&Event::Stopped {
             stop_s: 0.0,
-            at: READY_Q,
+            at: PANDA.ready_q_rad,
             settled: true,
         });
         d.on_request(&request(2, MotionKind::Resume));
@@ -1006,7 +1006,7 @@ mod tests {
         stop(&mut d, 3);
         let out = d.on_event(&Event::Resumed {
             request_id: 2,
-            at: READY_Q,
+            at: PANDA.ready_q_rad,
         });
         let Some(Output::Status(s)) = out.first() else {
             panic!("{out:?}")
@@ -1059,7 +1059,7 @@ mod tests {
         d.on_event(&Event::Finished {
             request_id: 2,
             outcome: Outcome::Done,
-            at: READY_Q,
+            at: PANDA.ready_q_rad,
         });
         let out = d.on_request(&request(3, MotionKind::GoHome));
         let Some(Output::Plan { world, .. }) = out.first() else {
@@ -1086,7 +1086,9 @@ mod tests {
         d.on_snapshot(&hand);
         // Taken over mid-lift: home is planned the moment the stop begins, holding the can.
         d.on_request(&request(2, MotionKind::GoHome));
-        let out = d.on_event(&Event::Stopping { rest: READY_Q });
+        let out = d.on_event(&Event::Stopping {
+            rest: PANDA.ready_q_rad,
+        });
         let Some(Output::Plan { request, world, .. }) = out.first() else {
             panic!("{out:?}")
         };
@@ -1138,7 +1140,7 @@ mod tests {
         d.on_request(&request(3, MotionKind::Recover));
         let out = d.on_event(&Event::Recovered {
             request_id: 3,
-            at: READY_Q,
+            at: PANDA.ready_q_rad,
         });
         let answered: Vec<_> = statuses(&out).iter().map(|s| s.0).collect();
         assert_eq!(answered, [2, 3]);
@@ -1183,7 +1185,7 @@ mod tests {
         // 6 waits for its own answer; a duplicate answer is no answer.
         let recovered = |id| Event::Recovered {
             request_id: id,
-            at: READY_Q,
+            at: PANDA.ready_q_rad,
         };
         assert_eq!(statuses(&d.on_event(&recovered(3))), []);
         assert_eq!(

@@ -1,8 +1,8 @@
 //! The controller's state as published for the planner and operators, from the control thread's
 //! snapshot.
 
-use crate::model::ArmChain;
 use crate::state_machine::{Event, FaultRecord, Snapshot};
+use robot_model::ArmChain;
 use shm_types::{ControllerMode, ControllerState, FaultCode, Text, monotonic_now_ns};
 
 /// The wire form of `snapshot`, with the TCP from `chain`'s forward kinematics; a fault the io

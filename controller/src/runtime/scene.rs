@@ -12,8 +12,8 @@
 use crate::collision::{HeldObject, Obstacle};
 use crate::planning::PlanWorld;
 use crate::state_machine::{Outcome, Snapshot};
-use igrasp_config::hardware::GRIPPER_MAX_WIDTH_M;
 use nalgebra::{Isometry3, Quaternion, Translation3, UnitQuaternion, Vector3};
+use robot_model::PANDA;
 use shm_types::{GroundingResult, MotionKind, MotionRequest, Pose, Stage};
 
 /// The hand counts as having let go once it reports nothing held with its fingers this much
@@ -189,7 +189,8 @@ impl Scene {
     pub fn watch_hand(&mut self, snapshot: &Snapshot) {
         // Wider than the object by RELEASE_WIDTH_M, or as wide as the hand opens.
         let open = |width: f64| {
-            let let_go = (width + RELEASE_WIDTH_M).min(GRIPPER_MAX_WIDTH_M - 0.5 * RELEASE_WIDTH_M);
+            let let_go =
+                (width + RELEASE_WIDTH_M).min(PANDA.hand.max_width_m - 0.5 * RELEASE_WIDTH_M);
             !snapshot.grasped && snapshot.gripper_width_m > let_go
         };
         if self.held.is_some_and(|(_, width)| open(width)) {

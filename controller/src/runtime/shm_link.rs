@@ -2,13 +2,14 @@
 //! must not log) and the torque publisher, the real-time settings, and the poll loop.
 
 use super::control_thread::{ArmLink, ControlCounters, ControlThread, RtEnds};
-use crate::realtime::{self, RealtimeError};
 use crate::state_machine::ControlStateMachine;
 use core::sync::atomic::{AtomicBool, Ordering};
 use core::time::Duration;
 use igrasp_config::Config;
-use shm_types::ipc::{Ipc, IpcError, Poller, Publisher, Subscriber};
-use shm_types::{ArmState, LatencyReport, Rejection, TorqueCommand, monotonic_now_ns};
+use node::LatencyReport;
+use node::ipc::{Ipc, IpcError, Poller, Publisher, Subscriber};
+use node::realtime::{self, RealtimeError};
+use shm_types::{ArmState, Rejection, TorqueCommand, monotonic_now_ns};
 
 /// The arm over shared memory.
 pub struct ShmArm {

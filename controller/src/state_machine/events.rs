@@ -2,9 +2,9 @@
 //! what comes out of it (events, faults). Everything but [`Command::Start`] is `Copy` and small,
 //! so it crosses the preallocated queues between the threads without allocating.
 
-use crate::model::DOF;
 use crate::motion::Task;
 use crate::robot_call::RobotCall;
+use robot_model::DOF;
 use shm_types::{ControllerMode, FaultCode, GripperAction, LatencyTrail, Rejection};
 
 /// A planned motion ready to run.

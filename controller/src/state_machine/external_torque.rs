@@ -8,7 +8,7 @@
 //! hand (once identified, see [`super::HeldLoad`]), and anything beyond that came from outside.
 
 use super::HeldLoad;
-use crate::model::{ArmDynamics, DOF};
+use robot_model::{ArmDynamics, DOF};
 use shm_types::ArmState;
 
 /// Cut-off of the estimate's low-pass, Hz: fast enough for a collision, slower than the noise of

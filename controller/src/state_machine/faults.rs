@@ -3,10 +3,9 @@
 
 use super::events::{Event, Events, FaultRecord, Refusal};
 use super::{ControlStateMachine, Setpoint, gripper_stop, largest};
-use crate::model::DOF;
 use crate::motion::StopProfile;
 use crate::robot_call::RobotCall;
-use igrasp_config::hardware::COMMAND_SUCCESS_WINDOW;
+use robot_model::{DOF, PANDA};
 use shm_types::{ArmState, ControllerMode, FaultCode, Rejection};
 
 impl ControlStateMachine {
@@ -140,7 +139,7 @@ impl ControlStateMachine {
     pub(super) fn command_loss(&mut self, state: &ArmState, events: &mut Events) {
         let min = self.limits.min_command_success_rate;
         if self.setpoint.is_none()
-            || self.commanded_in_a_row < COMMAND_SUCCESS_WINDOW as u64
+            || self.commanded_in_a_row < PANDA.interface.command_success_window as u64
             || state.control_command_success_rate >= min
         {
             return;

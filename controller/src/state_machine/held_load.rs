@@ -18,8 +18,8 @@
 //! fingers), [`Payload::com_in_tcp`] zero; its gravity torques are the ones that hold it
 //! ([`ArmDynamics::payload_gravity`]).
 
-use crate::model::{ArmDynamics, DOF, Payload};
 use nalgebra::Vector3;
+use robot_model::{ArmDynamics, DOF, Payload};
 
 /// Lighter than this, kg, an estimate is no load (sensor noise, friction): nothing changes.
 pub const MIN_LOAD_KG: f64 = 0.02;

@@ -1,8 +1,8 @@
 use super::*;
-use crate::model::{READY_Q, panda};
+use robot_model::PANDA;
 
 fn model() -> ArmDynamics {
-    ArmDynamics::new(panda().unwrap())
+    ArmDynamics::new(PANDA.chain().unwrap())
 }
 
 fn at_tcp(mass: f64) -> Payload {
@@ -58,8 +58,14 @@ fn the_tare_takes_out_what_the_arm_model_gets_wrong() {
 #[test]
 fn a_weighing_that_is_not_a_weight_at_the_tcp_is_unclear() {
     let m = model();
-    let per_kg = m.payload_gravity(&READY_Q, &at_tcp(1.0));
-    let of = |mass: f64| identify(&m, &READY_Q, &core::array::from_fn(|i| mass * per_kg[i]));
+    let per_kg = m.payload_gravity(&PANDA.ready_q_rad, &at_tcp(1.0));
+    let of = |mass: f64| {
+        identify(
+            &m,
+            &PANDA.ready_q_rad,
+            &core::array::from_fn(|i| mass * per_kg[i]),
+        )
+    };
     assert_eq!(
         of(0.5).weighing(true),
         Weighing::Load(Some(at_tcp(of(0.5).mass_kg)))
@@ -83,18 +89,22 @@ fn a_weighing_that_is_not_a_weight_at_the_tcp_is_unclear() {
     // A push no weight at the TCP explains: the hand against something.
     let mut pushed: [f64; DOF] = core::array::from_fn(|i| 0.5 * per_kg[i]);
     pushed[0] += 3.0;
-    let e = identify(&m, &READY_Q, &pushed);
+    let e = identify(&m, &PANDA.ready_q_rad, &pushed);
     assert!(e.residual_nm > MAX_RESIDUAL_NM, "{e:?}");
     assert_eq!(e.weighing(true), Weighing::Unclear);
     let mut moving = WeighingWindow::default();
-    moving.add(&[0.0; DOF], &READY_Q, &[0.0, 0.3, 0.0, 0.0, 0.0, 0.0, 0.0]);
+    moving.add(
+        &[0.0; DOF],
+        &PANDA.ready_q_rad,
+        &[0.0, 0.3, 0.0, 0.0, 0.0, 0.0, 0.0],
+    );
     assert!(!moving.still());
 }
 
 #[test]
 fn an_arm_that_takes_loads_has_each_change_pending_until_it_takes_it() {
     let m = model();
-    let q = READY_Q;
+    let q = PANDA.ready_q_rad;
     let payload = at_tcp(0.3);
     let weight = m.payload_gravity(&q, &payload);
     let mut told = HeldLoad::new(true);

@@ -66,10 +66,9 @@ pub const GRASP_CONTACT_TORQUE_CAP: f64 = 0.8;
 pub const GRASP_CONTACT_JOINTS: usize = 4;
 
 use crate::JointImpedance;
-use crate::model::{ArmDynamics, DOF, ModelError, panda};
 use crate::motion::{JointLimits, JointSample, StopProfile};
 use igrasp_config::Config;
-use igrasp_config::hardware::CONTROL_PERIOD_NS;
+use robot_model::{ArmDynamics, DOF, ModelError, PANDA};
 use running::Running;
 use shm_types::{ArmState, ControllerMode, FaultCode, GripperAction, TorqueCommand};
 
@@ -217,7 +216,7 @@ fn largest(values: impl Iterator<Item = f64>) -> (usize, f64) {
 impl ControlStateMachine {
     /// A state machine with the configured gains and bounds and the project's Panda model.
     pub fn new(config: &Config) -> Result<Self, ModelError> {
-        Ok(Self::with_model(config, ArmDynamics::new(panda()?)))
+        Ok(Self::with_model(config, ArmDynamics::new(PANDA.chain()?)))
     }
 
     /// A state machine with `model`'s dynamics.
@@ -637,7 +636,11 @@ impl ControlStateMachine {
         let feedforward: [f64; DOF] = core::array::from_fn(|i| coriolis[i] + carry[i]);
         // Damping acts on the velocity error, so a moving setpoint is not braked.
         let dq_error: [f64; DOF] = core::array::from_fn(|i| state.dq[i] - d.dq[i]);
-        let step_ns = if dt_ns == 0 { CONTROL_PERIOD_NS } else { dt_ns };
+        let step_ns = if dt_ns == 0 {
+            PANDA.interface.control_period_ns
+        } else {
+            dt_ns
+        };
         let tau = match self.law.process(
             &d.q,
             &state.q,
@@ -680,9 +683,13 @@ impl ControlStateMachine {
         let Some(dt_ns) = self.observed_dt_ns.take() else {
             return;
         };
-        let external =
-            self.observer
-                .update(&self.model, &self.load, state, dt_ns, CONTROL_PERIOD_NS);
+        let external = self.observer.update(
+            &self.model,
+            &self.load,
+            state,
+            dt_ns,
+            PANDA.interface.control_period_ns,
+        );
         if self.fault.is_some() || self.setpoint.is_none() {
             return;
         }

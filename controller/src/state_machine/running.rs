@@ -4,8 +4,8 @@
 
 use super::events::{Event, Events, Motion, Outcome};
 use super::held_load::{HeldLoad, LOAD_TAKE_TIMEOUT_S, Weighing, WeighingWindow};
-use crate::model::{ArmDynamics, DOF};
 use crate::motion::{GripperMove, JointSample, Segment, WeighedHand};
+use robot_model::{ArmDynamics, DOF};
 use shm_types::{ArmState, GripperAction};
 
 /// How close every joint must come to the goal for a motion to count as finished, rad: at the

@@ -6,8 +6,8 @@ use super::{
     ControlStateMachine, REST_CYCLES, REST_TIMEOUT_S, REST_VELOCITY_RAD_PER_S, Setpoint,
     gripper_stop,
 };
-use crate::model::DOF;
 use crate::motion::StopProfile;
+use robot_model::DOF;
 use shm_types::{ArmState, ControllerMode};
 
 impl ControlStateMachine {

@@ -1,13 +1,12 @@
 //! Every transition of the state machine, driven by hand-made arm states.
 
 use super::*;
-use crate::model::READY_Q;
 use crate::motion::{CartesianLimits, JointLimits, TaskPlanner, pointing_down};
-use igrasp_config::hardware::GRIPPER_SPEED_M_PER_S;
 use proptest::prelude::*;
+use robot_model::PANDA;
 use shm_types::{GripperAction, Rejection, error_flags};
 
-const DT_NS: u64 = CONTROL_PERIOD_NS;
+const DT_NS: u64 = PANDA.interface.control_period_ns;
 
 fn config() -> Config {
     Config::defaults().unwrap()
@@ -37,7 +36,7 @@ impl IdealArm {
                 control_command_success_rate: 1.0,
                 ..Default::default()
             },
-            model: ArmDynamics::new(panda().unwrap()),
+            model: ArmDynamics::new(PANDA.chain().unwrap()),
             object_kg: 0.0,
             holding: false,
             push_nm: [0.0; DOF],
@@ -55,7 +54,7 @@ impl IdealArm {
             *t += b;
         }
         if self.holding {
-            let object = crate::model::Payload {
+            let object = robot_model::Payload {
                 mass: self.object_kg,
                 com_in_tcp: nalgebra::Vector3::zeros(),
             };
@@ -80,7 +79,7 @@ impl IdealArm {
     }
 }
 
-fn planner(chain: &crate::model::ArmChain) -> TaskPlanner<'_> {
+fn planner(chain: &robot_model::ArmChain) -> TaskPlanner<'_> {
     let robot = config().robot;
     TaskPlanner {
         chain,
@@ -93,7 +92,7 @@ fn planner(chain: &crate::model::ArmChain) -> TaskPlanner<'_> {
 }
 
 fn move_to(request_id: u64, from: &[f64; DOF], to: &[f64; DOF]) -> Motion {
-    let chain = panda().unwrap();
+    let chain = PANDA.chain().unwrap();
     Motion {
         request_id,
         task: planner(&chain).move_to(from, to).unwrap(),
@@ -102,7 +101,7 @@ fn move_to(request_id: u64, from: &[f64; DOF], to: &[f64; DOF]) -> Motion {
 }
 
 fn goal_from_ready() -> [f64; DOF] {
-    let mut goal = READY_Q;
+    let mut goal = PANDA.ready_q_rad;
     goal[0] += 0.4;
     goal[3] += 0.3;
     goal
@@ -123,7 +122,7 @@ fn run(m: &mut ControlStateMachine, arm: &mut IdealArm, cycles: usize) -> Vec<Ev
 
 fn holding_at_ready() -> (ControlStateMachine, IdealArm) {
     let mut m = ControlStateMachine::new(&config()).unwrap();
-    let mut arm = IdealArm::at(READY_Q);
+    let mut arm = IdealArm::at(PANDA.ready_q_rad);
     let events = run(&mut m, &mut arm, 3);
     assert_eq!(
         events,
@@ -148,7 +147,7 @@ fn faults(events: &[Event]) -> Vec<FaultCode> {
 fn the_first_state_starts_holding_and_every_command_answers_its_state() {
     let mut m = ControlStateMachine::new(&config()).unwrap();
     assert_eq!(m.mode(), ControllerMode::Idle);
-    let arm = IdealArm::at(READY_Q);
+    let arm = IdealArm::at(PANDA.ready_q_rad);
     let (command, events) = m.process(&arm.state);
     assert_eq!(m.mode(), ControllerMode::Holding);
     assert_eq!(
@@ -170,7 +169,7 @@ fn the_first_state_starts_holding_and_every_command_answers_its_state() {
 fn a_motion_runs_to_its_goal_and_the_controller_holds_there() {
     let (mut m, mut arm) = holding_at_ready();
     let goal = goal_from_ready();
-    let events = m.apply(Command::Start(move_to(9, &READY_Q, &goal)));
+    let events = m.apply(Command::Start(move_to(9, &PANDA.ready_q_rad, &goal)));
     assert_eq!(
         events.as_slice(),
         [
@@ -205,7 +204,7 @@ fn a_motion_runs_to_its_goal_and_the_controller_holds_there() {
 #[test]
 fn a_plan_from_elsewhere_and_a_second_plan_while_moving_are_refused() {
     let (mut m, mut arm) = holding_at_ready();
-    let mut elsewhere = READY_Q;
+    let mut elsewhere = PANDA.ready_q_rad;
     elsewhere[2] += 0.05;
     let events = m.apply(Command::Start(move_to(1, &elsewhere, &goal_from_ready())));
     assert!(matches!(
@@ -219,9 +218,17 @@ fn a_plan_from_elsewhere_and_a_second_plan_while_moving_are_refused() {
         m.take_retired().is_some(),
         "the refused plan is handed back to be freed"
     );
-    m.apply(Command::Start(move_to(2, &READY_Q, &goal_from_ready())));
+    m.apply(Command::Start(move_to(
+        2,
+        &PANDA.ready_q_rad,
+        &goal_from_ready(),
+    )));
     run(&mut m, &mut arm, 10);
-    let events = m.apply(Command::Start(move_to(3, &READY_Q, &READY_Q)));
+    let events = m.apply(Command::Start(move_to(
+        3,
+        &PANDA.ready_q_rad,
+        &PANDA.ready_q_rad,
+    )));
     assert_eq!(
         events.as_slice(),
         [Event::Refused {
@@ -235,7 +242,11 @@ fn a_plan_from_elsewhere_and_a_second_plan_while_moving_are_refused() {
 #[test]
 fn stop_decelerates_to_rest_reports_it_and_a_new_plan_starts_from_there() {
     let (mut m, mut arm) = holding_at_ready();
-    m.apply(Command::Start(move_to(4, &READY_Q, &goal_from_ready())));
+    m.apply(Command::Start(move_to(
+        4,
+        &PANDA.ready_q_rad,
+        &goal_from_ready(),
+    )));
     run(&mut m, &mut arm, 400);
     let moving = m.desired();
     assert!(moving.dq.iter().any(|v| v.abs() > 0.05), "mid-motion");
@@ -278,7 +289,7 @@ fn stop_decelerates_to_rest_reports_it_and_a_new_plan_starts_from_there() {
     // The stop travelled forward along the motion, not back.
     assert!(rest[0] > moving.q[0]);
     // The stop stays in force: a plan from the rest is refused until a resume.
-    let events = m.apply(Command::Start(move_to(5, &rest, &READY_Q)));
+    let events = m.apply(Command::Start(move_to(5, &rest, &PANDA.ready_q_rad)));
     assert_eq!(
         events.as_slice(),
         [Event::Refused {
@@ -298,7 +309,7 @@ fn stop_decelerates_to_rest_reports_it_and_a_new_plan_starts_from_there() {
             }
         ]
     );
-    let events = m.apply(Command::Start(move_to(7, &rest, &READY_Q)));
+    let events = m.apply(Command::Start(move_to(7, &rest, &PANDA.ready_q_rad)));
     assert_eq!(events[0], Event::Started { request_id: 7 });
 }
 
@@ -313,7 +324,7 @@ fn stop_while_holding_is_done_at_once() {
             },
             Event::Stopped {
                 stop_s: 0.0,
-                at: READY_Q,
+                at: PANDA.ready_q_rad,
                 settled: true
             }
         ]
@@ -324,7 +335,11 @@ fn stop_while_holding_is_done_at_once() {
 #[test]
 fn an_arm_reflex_latches_stops_commanding_and_only_recovery_clears_it() {
     let (mut m, mut arm) = holding_at_ready();
-    m.apply(Command::Start(move_to(6, &READY_Q, &goal_from_ready())));
+    m.apply(Command::Start(move_to(
+        6,
+        &PANDA.ready_q_rad,
+        &goal_from_ready(),
+    )));
     run(&mut m, &mut arm, 100);
     arm.state.error_flags = error_flags::COLLISION;
     let state = arm.tick();
@@ -337,7 +352,11 @@ fn an_arm_reflex_latches_stops_commanding_and_only_recovery_clears_it() {
             Event::ModeChanged { mode: ControllerMode::Fault }
         ] if fault.code == FaultCode::ArmReflex && fault.arm_flags == error_flags::COLLISION
     ));
-    let refused = m.apply(Command::Start(move_to(7, &READY_Q, &READY_Q)));
+    let refused = m.apply(Command::Start(move_to(
+        7,
+        &PANDA.ready_q_rad,
+        &PANDA.ready_q_rad,
+    )));
     assert_eq!(
         refused.as_slice(),
         [Event::Refused {
@@ -380,7 +399,7 @@ fn an_arm_reflex_latches_stops_commanding_and_only_recovery_clears_it() {
 #[test]
 fn too_few_commands_received_is_a_fault_once_the_robot_window_holds_only_ours() {
     let mut m = ControlStateMachine::new(&config()).unwrap();
-    let mut arm = IdealArm::at(READY_Q);
+    let mut arm = IdealArm::at(PANDA.ready_q_rad);
     // What the robot counted before this controller's first 100 commands says nothing of it.
     arm.state.control_command_success_rate = 0.0;
     assert_eq!(faults(&run(&mut m, &mut arm, 100)), []);
@@ -453,7 +472,7 @@ fn a_minimum_command_success_rate_of_0_checks_nothing() {
     let mut c = config();
     c.controller.min_command_success_rate = 0.0;
     let mut m = ControlStateMachine::new(&c).unwrap();
-    let mut arm = IdealArm::at(READY_Q);
+    let mut arm = IdealArm::at(PANDA.ready_q_rad);
     arm.state.control_command_success_rate = 0.0;
     assert_eq!(faults(&run(&mut m, &mut arm, 300)), []);
     assert_eq!(m.mode(), ControllerMode::Holding);
@@ -548,7 +567,11 @@ fn a_state_whose_dynamics_overflow_faults_and_never_yields_a_non_finite_torque()
 #[test]
 fn an_arm_that_does_not_follow_trips_the_following_error() {
     let (mut m, mut arm) = holding_at_ready();
-    m.apply(Command::Start(move_to(3, &READY_Q, &goal_from_ready())));
+    m.apply(Command::Start(move_to(
+        3,
+        &PANDA.ready_q_rad,
+        &goal_from_ready(),
+    )));
     let mut codes = Vec::new();
     for _ in 0..3000 {
         let (_, events) = m.process(&arm.tick());
@@ -582,12 +605,12 @@ fn grasp_motion(request_id: u64) -> Motion {
 
 /// A grasp of an object `width_m` wide.
 fn grasp_motion_of(request_id: u64, width_m: f64) -> Motion {
-    let chain = panda().unwrap();
+    let chain = PANDA.chain().unwrap();
     let grasp = pointing_down(nalgebra::Vector3::new(0.5, 0.1, 0.03));
     Motion {
         request_id,
         task: planner(&chain)
-            .grasp(&READY_Q, &grasp, width_m, 60.0)
+            .grasp(&PANDA.ready_q_rad, &grasp, width_m, 60.0)
             .unwrap(),
         trail: Default::default(),
     }
@@ -714,7 +737,7 @@ fn grasp_pushed(joint: usize, push_nm: f64, push: Push) -> Vec<Event> {
     let mut state = arm.state;
     // Cycles since the fingers began closing, and since they stopped.
     let (mut closing_for, mut stopped_for): (Option<u32>, Option<u32>) = (None, None);
-    let step_m = GRIPPER_SPEED_M_PER_S * 1e-3;
+    let step_m = PANDA.hand.finger_speed_m_per_s * 1e-3;
     let mut all = Vec::new();
     for _ in 0..30_000 {
         let (command, events) = m.process(&state);
@@ -795,7 +818,11 @@ fn once_the_fingers_have_stopped_the_configured_thresholds_hold_again() {
 #[test]
 fn after_a_contact_fault_the_braked_arm_is_held_compliant_until_recovered() {
     let (mut m, mut arm) = holding_at_ready();
-    m.apply(Command::Start(move_to(1, &READY_Q, &goal_from_ready())));
+    m.apply(Command::Start(move_to(
+        1,
+        &PANDA.ready_q_rad,
+        &goal_from_ready(),
+    )));
     run(&mut m, &mut arm, 300);
     // A push on the moving arm: a collision.
     arm.holding = true;
@@ -896,7 +923,7 @@ proptest! {
     fn every_switch_is_jerk_bounded(stop_after in 1usize..1500, fault in any::<bool>()) {
         let limits = JointLimits::from_config(&config().robot, 1.0);
         let (mut m, mut arm) = holding_at_ready();
-        m.apply(Command::Start(move_to(1, &READY_Q, &goal_from_ready())));
+        m.apply(Command::Start(move_to(1, &PANDA.ready_q_rad, &goal_from_ready())));
         let dt = DT_NS as f64 * 1e-9;
         let mut state = arm.state;
         let mut previous = m.desired();
@@ -932,7 +959,11 @@ proptest! {
 #[test]
 fn recovery_waits_for_the_fault_brake_to_finish() {
     let (mut m, mut arm) = holding_at_ready();
-    m.apply(Command::Start(move_to(1, &READY_Q, &goal_from_ready())));
+    m.apply(Command::Start(move_to(
+        1,
+        &PANDA.ready_q_rad,
+        &goal_from_ready(),
+    )));
     run(&mut m, &mut arm, 400);
     m.on_invalid_state(Rejection::NonFinite {
         field: "arm.q",
@@ -969,7 +1000,11 @@ fn recovery_waits_for_the_fault_brake_to_finish() {
 #[test]
 fn a_stop_under_way_is_answered_when_the_arm_brakes_itself() {
     let (mut m, mut arm) = holding_at_ready();
-    m.apply(Command::Start(move_to(1, &READY_Q, &goal_from_ready())));
+    m.apply(Command::Start(move_to(
+        1,
+        &PANDA.ready_q_rad,
+        &goal_from_ready(),
+    )));
     run(&mut m, &mut arm, 400);
     m.apply(Command::Stop);
     run(&mut m, &mut arm, 5);
@@ -1100,7 +1135,11 @@ fn arm_holds(m: &ControlStateMachine) -> bool {
 #[test]
 fn a_motion_planned_from_the_rest_of_a_preemption_starts_there_without_a_pause() {
     let (mut m, mut arm) = holding_at_ready();
-    m.apply(Command::Start(move_to(1, &READY_Q, &goal_from_ready())));
+    m.apply(Command::Start(move_to(
+        1,
+        &PANDA.ready_q_rad,
+        &goal_from_ready(),
+    )));
     run(&mut m, &mut arm, 400);
     let events = m.apply(Command::Preempt);
     let Some(rest) = events.iter().find_map(|e| match e {
@@ -1111,7 +1150,7 @@ fn a_motion_planned_from_the_rest_of_a_preemption_starts_there_without_a_pause()
     };
     // The next motion, planned from the predicted rest, is queued while the arm decelerates.
     assert!(
-        m.apply(Command::Start(move_to(2, &rest, &READY_Q)))
+        m.apply(Command::Start(move_to(2, &rest, &PANDA.ready_q_rad)))
             .is_empty()
     );
     assert_eq!(m.mode(), ControllerMode::Stopping);
@@ -1142,26 +1181,30 @@ fn a_motion_planned_from_the_rest_of_a_preemption_starts_there_without_a_pause()
         state = arm.follow(&m, command.as_ref());
     }
     assert!(started_at.is_some_and(|k| k < 400), "{started_at:?}");
-    assert_eq!(m.desired().q, READY_Q);
+    assert_eq!(m.desired().q, PANDA.ready_q_rad);
 }
 
 #[test]
 fn a_stop_drops_a_motion_queued_behind_a_preemption() {
     let (mut m, mut arm) = holding_at_ready();
-    m.apply(Command::Start(move_to(1, &READY_Q, &goal_from_ready())));
+    m.apply(Command::Start(move_to(
+        1,
+        &PANDA.ready_q_rad,
+        &goal_from_ready(),
+    )));
     run(&mut m, &mut arm, 400);
     let rest = match m.apply(Command::Preempt).first() {
         Some(Event::Stopping { rest }) => *rest,
         other => panic!("{other:?}"),
     };
-    m.apply(Command::Start(move_to(2, &rest, &READY_Q)));
+    m.apply(Command::Start(move_to(2, &rest, &PANDA.ready_q_rad)));
     let events = m.apply(Command::Stop);
     assert!(
         events.contains(&Event::Preempted { request_id: 2 }),
         "{events:?}"
     );
     // Planned from that rest, it would start there: the stop refuses it too.
-    let refused = m.apply(Command::Start(move_to(3, &rest, &READY_Q)));
+    let refused = m.apply(Command::Start(move_to(3, &rest, &PANDA.ready_q_rad)));
     assert_eq!(
         refused.as_slice(),
         [Event::Refused {
@@ -1178,7 +1221,11 @@ fn a_stop_drops_a_motion_queued_behind_a_preemption() {
 #[test]
 fn a_stop_cancels_a_pending_recovery_and_holds_across_a_later_one() {
     let (mut m, mut arm) = holding_at_ready();
-    m.apply(Command::Start(move_to(1, &READY_Q, &goal_from_ready())));
+    m.apply(Command::Start(move_to(
+        1,
+        &PANDA.ready_q_rad,
+        &goal_from_ready(),
+    )));
     run(&mut m, &mut arm, 400);
     m.on_invalid_state(Rejection::NonFinite {
         field: "arm.q",
@@ -1220,7 +1267,7 @@ fn a_stop_cancels_a_pending_recovery_and_holds_across_a_later_one() {
     );
     assert_eq!(m.mode(), ControllerMode::Stopped);
     let at = m.desired().q;
-    let refused = m.apply(Command::Start(move_to(4, &at, &READY_Q)));
+    let refused = m.apply(Command::Start(move_to(4, &at, &PANDA.ready_q_rad)));
     assert_eq!(
         refused.as_slice(),
         [Event::Refused {
@@ -1230,17 +1277,25 @@ fn a_stop_cancels_a_pending_recovery_and_holds_across_a_later_one() {
     );
     m.apply(Command::Resume { request_id: 5 });
     assert_eq!(m.mode(), ControllerMode::Holding);
-    let events = m.apply(Command::Start(move_to(6, &at, &READY_Q)));
+    let events = m.apply(Command::Start(move_to(6, &at, &PANDA.ready_q_rad)));
     assert_eq!(events.as_slice()[0], Event::Started { request_id: 6 });
 }
 
 #[test]
 fn a_plan_from_elsewhere_than_the_rest_of_a_stop_is_refused_not_queued() {
     let (mut m, mut arm) = holding_at_ready();
-    m.apply(Command::Start(move_to(1, &READY_Q, &goal_from_ready())));
+    m.apply(Command::Start(move_to(
+        1,
+        &PANDA.ready_q_rad,
+        &goal_from_ready(),
+    )));
     run(&mut m, &mut arm, 400);
     m.apply(Command::Preempt);
-    let events = m.apply(Command::Start(move_to(2, &READY_Q, &goal_from_ready())));
+    let events = m.apply(Command::Start(move_to(
+        2,
+        &PANDA.ready_q_rad,
+        &goal_from_ready(),
+    )));
     assert!(
         matches!(
             events.as_slice(),
@@ -1493,7 +1548,7 @@ fn the_tare_takes_a_model_bias_out_and_the_law_carries_the_weighed_load() {
     }
     let weight = arm.model.payload_gravity(
         &state.q,
-        &crate::model::Payload {
+        &robot_model::Payload {
             mass,
             com_in_tcp: nalgebra::Vector3::zeros(),
         },

@@ -3,12 +3,12 @@
 use clap::{Parser, Subcommand};
 use igrasp::episode_play::bench;
 use igrasp_config::Config;
+use node::process::CommonArgs;
 use planner_proc::episode::{Episode, parse_episodes};
 use planner_proc::generator::{Ambiguity, GeneratorConfig, generate, initial_accuracy};
 use planner_proc::policy::Method;
 use planner_proc::{AttrPomdp, PreparedEpisode};
 use serde_json::json;
-use shm_types::process::CommonArgs;
 use sim::SimulatedUser;
 use std::path::{Path, PathBuf};
 use std::process::ExitCode;

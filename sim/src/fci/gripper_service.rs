@@ -5,7 +5,7 @@
 
 use super::framing::{FramingError, Layout, Request, Session};
 use crate::hand::FrankaHand;
-use igrasp_config::hardware::GRIPPER_MAX_WIDTH_M;
+use robot_model::PANDA;
 use shm_types::{GripperAction, GripperCommand};
 use std::net::{TcpListener, UdpSocket};
 
@@ -221,7 +221,7 @@ impl GripperService {
         let mut b = [0u8; 23];
         b[..4].copy_from_slice(&self.next_state_id.to_le_bytes());
         b[4..12].copy_from_slice(&width_m.to_le_bytes());
-        b[12..20].copy_from_slice(&GRIPPER_MAX_WIDTH_M.to_le_bytes());
+        b[12..20].copy_from_slice(&PANDA.hand.max_width_m.to_le_bytes());
         b[20] = u8::from(grasped);
         b[21..23].copy_from_slice(&30u16.to_le_bytes());
         self.next_state_id = self.next_state_id.wrapping_add(1);

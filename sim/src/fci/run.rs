@@ -12,15 +12,13 @@ use super::robot_service::{RobotService, RobotSettings, ServiceCounters};
 use super::wire_state::{STATE_BYTES, encode_state};
 use crate::arm_run::{ArmRun, POSES_EVERY, SIGNAL_EVERY, await_answer, log_reflex, publish_poses};
 use crate::fake_arm::{ArmMode, FakeArm};
-use controller::fci::flange_load;
-use controller::model::{ArmDynamics, DOF, ModelError, panda};
 use core::convert::Infallible;
 use core::time::Duration;
 use igrasp_config::ArmClock;
-use igrasp_config::hardware::CONTROL_PERIOD_NS;
-use shm_types::ipc::Publisher;
-use shm_types::pacer::{Pacer, set_timer_slack_ns};
-use shm_types::process::{Process, ProcessError};
+use node::ipc::Publisher;
+use node::pacer::{Pacer, set_timer_slack_ns};
+use node::process::{Process, ProcessError};
+use robot_model::{ArmDynamics, DOF, ModelError, PANDA};
 use shm_types::{ArmState, GripperCommand, ObjectPoses, TorqueCommand, monotonic_now_ns};
 use zerocopy::IntoBytes;
 
@@ -101,10 +99,10 @@ pub fn run(
     let states: Publisher<ArmState> = p.ipc.publisher()?;
     let torques: Publisher<TorqueCommand> = p.ipc.publisher()?;
     let poses_out: Publisher<ObjectPoses> = p.ipc.publisher()?;
-    let model = ArmDynamics::new(panda().map_err(|e: ModelError| other(e))?);
+    let model = ArmDynamics::new(PANDA.chain().map_err(|e: ModelError| other(e))?);
     set_timer_slack_ns(1_000);
     let mut run = ArmRun::new("state->command at the robot", clock);
-    let mut pacer = Pacer::new(CONTROL_PERIOD_NS);
+    let mut pacer = Pacer::new(PANDA.interface.control_period_ns);
     let mut poses = Vec::new();
     let mut hand_commands: Vec<GripperCommand> = Vec::with_capacity(4);
     let mut disorder = StateDisorder::default();
@@ -221,7 +219,9 @@ pub fn run(
 
 /// The torques (Nm) with which the robot holds the load it was told of, at `q` (rad).
 fn load_gravity(model: &ArmDynamics, settings: &RobotSettings, q: &[f64; DOF]) -> [f64; DOF] {
-    flange_load(settings.load_mass_kg, settings.load_com_in_flange_m)
+    PANDA
+        .hand
+        .flange_load(settings.load_mass_kg, settings.load_com_in_flange_m)
         .map_or([0.0; DOF], |load| model.payload_gravity(q, &load))
 }
 

@@ -3,10 +3,9 @@
 //! speaks, refused at any other size.
 
 use super::robot_service::RobotSettings;
-use controller::fci::robot_errors::errors_of;
-use controller::model::{ArmDynamics, Frames};
 use franka::wire::robot::v5::{RobotCommand, RobotState};
-use igrasp_config::hardware::FRANKA_HAND_MASS_KG;
+use robot_model::errors::errors_of;
+use robot_model::{ArmDynamics, Frames, PANDA};
 use shm_types::{ArmState, N_JOINTS};
 use zerocopy::little_endian::{F64, U64};
 use zerocopy::{FromBytes, FromZeros};
@@ -86,7 +85,7 @@ pub fn encode_state(
     s.F_T_NE = f64s(&f_t_ee);
     s.EE_T_K = f64s(&identity);
     s.NE_T_EE = f64s(&identity);
-    s.m_ee = F64::new(FRANKA_HAND_MASS_KG);
+    s.m_ee = F64::new(PANDA.hand.mass_kg);
     s.m_load = F64::new(load.load_mass_kg);
     s.F_x_Cload = f64s(&load.load_com_in_flange_m);
     s.I_ee = f64s(&[0.001, 0.0, 0.0, 0.0, 0.0025, 0.0, 0.0, 0.0, 0.0017]);
@@ -143,12 +142,12 @@ pub fn decode_command(bytes: &[u8]) -> Option<DecodedCommand> {
 #[cfg(test)]
 mod tests {
     use super::*;
-    use controller::model::panda;
+    use robot_model::PANDA;
     use zerocopy::IntoBytes;
 
     #[test]
     fn a_state_reads_back_through_franka_rs_as_the_arm_was() {
-        let model = ArmDynamics::new(panda().unwrap());
+        let model = ArmDynamics::new(PANDA.chain().unwrap());
         let arm = ArmState {
             seq: 41,
             q: [0.1, -0.7, 0.2, -2.3, 0.1, 1.6, 0.8],
@@ -176,7 +175,7 @@ mod tests {
         let s = franka::RobotState::from_wire_v5(&back);
         assert_eq!(s.time.as_millis(), 42);
         assert_eq!((s.m_load, s.F_x_Cload), (0.2, [0.0, 0.0, 0.1]));
-        assert_eq!(s.m_ee, FRANKA_HAND_MASS_KG);
+        assert_eq!(s.m_ee, PANDA.hand.mass_kg);
         assert_eq!(s.q, arm.q);
         assert_eq!(s.tau_J_d, arm.tau_commanded);
         // The success rate is the robot's only while a control session runs.

@@ -9,8 +9,8 @@ use clap::{Parser, Subcommand};
 use core::time::Duration;
 use igrasp_config::Config;
 use igrasp_tests::fixtures::{self, bytes_of};
+use node::ipc::{Ipc, IpcError};
 use shm_types::Message;
-use shm_types::ipc::{Ipc, IpcError};
 use std::process::ExitCode;
 use std::time::Instant;
 
@@ -106,7 +106,7 @@ fn send() -> Result<ExitCode, Box<dyn std::error::Error>> {
 
 /// Compares the next sample of `M`, if one arrived, with `fixture`.
 fn check<M: Message + PartialEq>(
-    sub: &mut shm_types::ipc::Subscriber<M>,
+    sub: &mut node::ipc::Subscriber<M>,
     fixture: &M,
     seen: &mut bool,
     mismatches: &mut u32,

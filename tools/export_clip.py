@@ -5,7 +5,7 @@
     .venv-clip/bin/python tools/export_clip.py --model openai/clip-vit-base-patch32 --out models/clip
     # then, in a config file: [perception] models_dir = "models/clip"
 
-Writes, per the README's ONNX contract:
+Writes, per the ONNX contract (docs/perception.md):
   image_encoder.onnx  crops (N, 3, 224, 224) f32, CLIP-normalised -> embedding (N, D)
   text_encoder.onnx   tokens (1, 77) i64, padded with 0 after <|endoftext|> -> embedding (1, D)
   vocab.json, merges.txt  the model's BPE tokenizer files

@@ -1,4 +1,4 @@
-"""The grounding backend's manifest.toml (README: the ONNX contract), shared by the scripts that
+"""The grounding backend's manifest.toml (docs/perception.md: the ONNX contract), shared by the scripts that
 make backends: train_grounding_models.py (synthetic), make_tiny_clip.py and export_clip.py (clip).
 """
 
@@ -28,7 +28,7 @@ def write_manifest(out: pathlib.Path, backend: str, categories, sections: dict, 
     """Writes out/manifest.toml. `sections` maps a section name to its keys; a key `file`,
     `vocab` or `merges` names a file in `out`, and its SHA-256 is added beside it."""
     lines = [
-        f"# The {backend} grounding backend (README: the ONNX contract). Every file is checked",
+        f"# The {backend} grounding backend (docs/perception.md: the ONNX contract). Every file is checked",
         "# against its SHA-256 when perception loads it.",
     ]
     if comment:

@@ -1,6 +1,6 @@
 #!/usr/bin/env bash
 # Records the demo with the `rerun` feature, checks the recording with rerun's own tool, and
-# takes the README's screenshot of it in rerun's web viewer (docs/demo/rerun.png).
+# takes docs/dialogue.md's screenshot of it in rerun's web viewer (docs/demo/rerun.png).
 # Needs: rerun-cli 0.36.3 (pip install rerun-sdk==0.36.3, in a venv given as RERUN_VENV),
 # and for the screenshot Xvfb, ImageMagick and Chromium (apt: xvfb imagemagick chromium).
 # Usage: RERUN_VENV=/tmp/rrvenv tools/make_rerun_demo.sh [OUT_DIR]

@@ -1,5 +1,5 @@
 //! What the models see of one object: the colour histogram of its pixels and an image crop, both
-//! exactly as the model contract (README, "ONNX contract") defines them.
+//! exactly as the model contract (docs/perception.md, "The ONNX contract") defines them.
 
 use crate::objectness::Cluster;
 use shm_types::FrameView;

@@ -14,9 +14,9 @@
 //! pointing motion home and lifted its object; a run that failed was starved (at least 10 of
 //! some 100 commands lost) while its controller computed on time (median under 100 us: a slow
 //! controller is no starved one, and a run whose commands are padded 1.5 ms is judged so), had
-//! only the reflexes starvation causes, and the controller latched a fault for it. The figures are measured in the README's
-//! performance table; the same motions, and a link that loses commands on purpose, are checked
-//! exactly on the lockstep clock (`hil.rs`).
+//! only the reflexes starvation causes, and the controller latched a fault for it. The figures are measured in
+//! docs/performance.md ("Hardware-in-the-loop latency"); the same motions, and a link that loses
+//! commands on purpose, are checked exactly on the lockstep clock (`hil.rs`).
 
 use igrasp_tests::harness::{Spawned, shared_machine_config, workspace_bin};
 use serde_json::Value;

@@ -1,4 +1,4 @@
-//! The grounding backend's models, run by ONNX Runtime through `ort` (README: the ONNX contract).
+//! The grounding backend's models, run by ONNX Runtime through `ort` (docs/perception.md: the ONNX contract).
 //!
 //! A backend is a folder with `manifest.toml`: a colour classifier (histogram -> colour
 //! probabilities), an image encoder (object crops -> embeddings), a text encoder (token ids ->

@@ -29,6 +29,14 @@ pub enum CliError {
     /// The configuration.
     #[error(transparent)]
     Config(#[from] igrasp_config::ConfigError),
+    /// A file or folder of the run could not be written.
+    #[error("{}: {source}", path.display())]
+    Write {
+        /// The file or folder.
+        path: PathBuf,
+        /// Why.
+        source: std::io::Error,
+    },
     /// The process binaries are neither in `--bin-dir` nor beside the launcher.
     #[error("cannot locate the process binaries; pass --bin-dir")]
     NoBinaries,
@@ -100,6 +108,7 @@ impl CliError {
             CliError::NoBinaries
             | CliError::Signals(_)
             | CliError::NoLoopbackPort { .. }
+            | CliError::Write { .. }
             | CliError::Launch(_)
             | CliError::ProcessFailed { .. }
             | CliError::Arm(_)

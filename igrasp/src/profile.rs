@@ -13,8 +13,7 @@ pub struct ProcessSpec {
     pub args: &'static [&'static str],
     /// Scheduling niceness (0 normal, up to 19 lowest). The camera and perception burst for
     /// tens of milliseconds a frame; niced, they never starve the 1 kHz pair of a core, as a
-    /// deployment's real-time priorities would ensure (on 2 cores an un-niced render stalled
-    /// the fake arm for 10 ms and the controller latched `arm_lost`).
+    /// deployment's real-time priorities would ensure.
     pub nice: i32,
 }
 

@@ -183,5 +183,19 @@ fn a_person_at_the_terminal_asks_answers_in_their_own_words_and_is_given_the_obj
         !log.contains("[igrasp] user:"),
         "no simulated user runs: {log}"
     );
+    // The screen holds the dialogue; the processes' logs went to files named at the start.
+    let logs = pictures.join("logs");
+    assert!(
+        log.contains(&format!("the processes' logs go to {}/", logs.display())),
+        "{log}"
+    );
+    for process in ["controller", "planner", "perception", "arm"] {
+        assert!(
+            !log.contains(&format!("[{process}]")),
+            "{process} on screen: {log}"
+        );
+    }
+    let controller = std::fs::read_to_string(logs.join("controller.log")).unwrap_or_default();
+    assert!(controller.contains("motion status"), "{controller}");
     let _ = std::fs::remove_dir_all(&pictures);
 }

@@ -1,7 +1,7 @@
 //! The disambiguation model shared by Attr-POMDP and the baselines: actions, answers, rewards,
 //! and the per-episode observation tables built from the grounding of each object.
 //!
-//! Conventions (issue 3, paper section "Attribute-Guided Disambiguation"):
+//! Conventions (paper section "Attribute-Guided Disambiguation"):
 //! - attribute row of object x for attribute alpha: a distribution over alpha's values;
 //!   colour = the 10 colour probabilities normalised (uniform if they sum to 0), location =
 //!   softmax(-lambda d) over the 3x3 image grid;

@@ -24,7 +24,7 @@ pub struct IkConfig {
     pub restarts: u32,
     /// When no attempt meets the tolerances, the best one is still returned if its errors are
     /// within this many times them: a joint at its limit can stall the last digits of the
-    /// descent (a grasp pose was refused at 12 um against a 10 um tolerance).
+    /// descent.
     pub accept_factor: f64,
 }
 

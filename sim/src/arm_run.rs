@@ -27,9 +27,9 @@ use shm_types::{
 pub const POLL_NS: u64 = 10_000;
 /// How long a lockstep arm waits for the answer to its state before counting it lost, ns.
 /// Simulated time stands still while it waits, so a controller that a loaded machine
-/// deschedules (for 100 ms, about once a second, on this project's 2-core VM) pauses the
-/// simulation instead of losing commands (the controller's own watchdog gets a lockstep run's
-/// 500 ms, `eval_run`). A controller that stays silent meets its reflex 21 waits later, 5.25 s.
+/// deschedules pauses the simulation instead of losing commands (docs/hil.md; the controller's
+/// own watchdog gets a lockstep run's 500 ms, `igrasp::run_config`). A controller that stays
+/// silent meets its reflex 21 waits later, 5.25 s.
 pub const LOCKSTEP_PATIENCE_NS: u64 = 250_000_000;
 /// Object poses are published every this many cycles (50 Hz).
 pub(crate) const POSES_EVERY: u64 = 20;
@@ -165,9 +165,8 @@ pub(crate) fn await_answer<C, E>(
             pacer.wait();
             return Ok(newest);
         }
-        // Polling, not sleeping on the socket: a VM's vCPU that halts between commands wakes
-        // late (an FCI robot blocked in ppoll overran its deadline 1533-2188 times in a 10 s
-        // run on the 2-core VM, against 54-85 when it polled).
+        // Polling, not sleeping on the socket: a core that idles between commands wakes late
+        // and overruns the deadline (docs/performance.md).
         sleep_until_ns((now + POLL_NS).min(deadline));
     }
 }

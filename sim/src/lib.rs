@@ -14,7 +14,7 @@
 //!
 //! - [`truth_grasp`]: grasps and obstacles from the ground truth, for runs without perception.
 //!
-//! The `sim` binary runs each as a process: `sim arm` ([`arm_run`]: the robot's 1 kHz clock, real
+//! The `sim` binary runs each as a process ([`roles`]): `sim arm` ([`arm_run`]: the robot's 1 kHz clock, real
 //! time or lockstep, the object poses on `igrasp/sim/poses`), `sim camera` (frames of the objects
 //! where they are, and the ground truth on `igrasp/sim/truth`), `sim user` (reads its target from
 //! the truth), `sim fci-robot` ([`fci`]: the same world behind the Franka Control Interface).
@@ -32,6 +32,7 @@ pub mod rapier_scene;
 pub mod recorded;
 pub mod referring;
 mod renderer;
+pub mod roles;
 mod scene;
 pub mod solid;
 pub mod truth_grasp;
@@ -49,4 +50,4 @@ pub use model_arm::GraspableObject;
 pub use rapier_scene::{ContactForces, ObjectPose};
 pub use renderer::{Renderer, SensorNoise, frame_header, render};
 pub use scene::{DEFAULT_SCENE_TOML, Scene, SceneError, SceneLayout, SceneObject, Table, moved};
-pub use user::{SimulatedUser, TargetTruth};
+pub use user::{NoTarget, SimulatedUser, TargetTruth};

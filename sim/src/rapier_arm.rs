@@ -1,6 +1,6 @@
-//! The Panda as rapier3d simulates it: an independent check of the controller's own dynamics
-//! model (issue 9 builds the fake arm on it). The arm is the URDF loaded by rapier3d-urdf as a
-//! reduced-coordinates multibody with its base fixed, stepped at 1 ms.
+//! The Panda as rapier3d simulates it: the fake arm's default engine, and so an independent
+//! check of the controller's own dynamics model. The arm is the URDF loaded by rapier3d-urdf as
+//! a reduced-coordinates multibody with its base fixed, stepped at 1 ms.
 //!
 //! - Gravity does not act on the arm's links: the real robot compensates it inside, so commanded
 //!   torques exclude it. (Objects, when there are some, keep their weight.)

@@ -9,7 +9,8 @@
 use rand::{RngExt, SeedableRng};
 use rand_chacha::ChaCha8Rng;
 use shm_types::{
-    Attribute, COLORS, DialogueAnswer, DialogueQuestion, QuestionKind, SceneTruth, Text, WireCode,
+    Attribute, COLORS, DialogueAnswer, DialogueQuestion, GroundingResult, MotionKind,
+    MotionRequest, PinholeCamera, QuestionKind, SceneTruth, Text, TrueObject, WireCode, vocabulary,
 };
 
 /// What the user knows about the target.
@@ -91,7 +92,22 @@ pub struct SimulatedUser {
     reliability: f64,
     description_rate: f64,
     rng: ChaCha8Rng,
+    /// The target's centre in the base frame, m, when the user stands in a scene.
+    target_centre_in_base_m: Option<[f64; 3]>,
+    /// Where the arm last pointed, base frame, m: a person looks at the arm, not at indices.
+    pointed_at_in_base_m: Option<[f64; 3]>,
 }
+
+/// A pointing motion aimed within this of the target's centre (x-y, m) points at the target.
+const POINTED_AT_M: f64 = 0.05;
+
+/// A grounded object is the target when its centroid lies within this of the target's centre, m.
+const GROUNDED_AT_M: f64 = 0.1;
+
+/// The scene's truth names no target for the user to mean.
+#[derive(Debug, Clone, Copy, PartialEq, Eq, thiserror::Error)]
+#[error("the scene's truth has no target")]
+pub struct NoTarget;
 
 impl SimulatedUser {
     /// A user meaning the object with `truth`, truthful with probability `reliability`, never
@@ -102,7 +118,61 @@ impl SimulatedUser {
             reliability,
             description_rate: 0.0,
             rng: ChaCha8Rng::seed_from_u64(seed),
+            target_centre_in_base_m: None,
+            pointed_at_in_base_m: None,
         }
+    }
+
+    /// A user in the scene of `truth` meaning its target, as seen through `camera` (whose
+    /// image is `width_px` x `height_px`): its colour, the image cell it lies in, and the fresh
+    /// descriptions the scene allows.
+    pub fn in_scene(
+        truth: &SceneTruth,
+        camera: &PinholeCamera,
+        (width_px, height_px): (u32, u32),
+        reliability: f64,
+        seed: u64,
+    ) -> Result<Self, NoTarget> {
+        let target = truth.target_object().ok_or(NoTarget)?;
+        let centre = centre_of(target);
+        let location = image_cell_of(target, camera, (width_px, height_px));
+        let truth = TargetTruth {
+            color: usize::from(target.colors[0]),
+            location,
+            descriptions: fresh_descriptions(truth),
+        };
+        Ok(Self {
+            target_centre_in_base_m: Some(centre),
+            ..Self::new(truth, reliability, seed)
+        })
+    }
+
+    /// Sees a motion the robot was asked for: a pointing is what "this one" refers to.
+    pub fn see_motion(&mut self, motion: &MotionRequest) {
+        if motion.kind == MotionKind::PointAt as u8 {
+            self.pointed_at_in_base_m = Some(motion.target_in_base.translation_m);
+        }
+    }
+
+    /// Answers `question` about the scene, given the robot's latest `grounding`: a pointing
+    /// question is about where the arm points; any other is about the grounded object at the
+    /// target (none when the robot does not see it there).
+    pub fn respond(
+        &mut self,
+        question: &DialogueQuestion,
+        grounding: Option<&GroundingResult>,
+    ) -> DialogueAnswer {
+        let Some(centre) = self.target_centre_in_base_m else {
+            return self.answer(question, None);
+        };
+        let target_index = match (question.kind(), self.pointed_at_in_base_m) {
+            (Ok(QuestionKind::AskPoint), Some(p)) => {
+                let at_target = (p[0] - centre[0]).hypot(p[1] - centre[1]) < POINTED_AT_M;
+                at_target.then_some(question.pointed_object as usize)
+            }
+            _ => grounding.and_then(|g| nearest_object(g, centre)),
+        };
+        self.answer(question, target_index)
     }
 
     /// The same user, answering with a fresh description with probability `rate` (when it
@@ -245,6 +315,43 @@ pub fn fresh_descriptions(truth: &SceneTruth) -> Vec<String> {
     out
 }
 
+/// The cell of the image ([`shm_types::LOCATIONS`]) in which `camera` (its image `width_px` x
+/// `height_px`) sees the centre of `o`; the centre cell when it does not see it.
+pub fn image_cell_of(
+    o: &TrueObject,
+    camera: &PinholeCamera,
+    (width_px, height_px): (u32, u32),
+) -> usize {
+    camera
+        .project(centre_of(o))
+        .map(|[u, v]| vocabulary::location_cell(u / f64::from(width_px), v / f64::from(height_px)))
+        .unwrap_or(4)
+}
+
+/// The centre of an object's box, base frame, m.
+pub fn centre_of(o: &TrueObject) -> [f64; 3] {
+    let p = o.position_in_base_m;
+    [p[0], p[1], p[2] + o.size_m[2] / 2.0]
+}
+
+/// Index of the grounded object whose centroid is nearest `p_in_base`, within
+/// [`GROUNDED_AT_M`].
+fn nearest_object(g: &GroundingResult, p_in_base: [f64; 3]) -> Option<usize> {
+    let distance = |c: [f64; 3]| {
+        ((c[0] - p_in_base[0]).powi(2)
+            + (c[1] - p_in_base[1]).powi(2)
+            + (c[2] - p_in_base[2]).powi(2))
+        .sqrt()
+    };
+    g.objects()
+        .iter()
+        .enumerate()
+        .map(|(i, o)| (i, distance(o.centroid_in_base_m)))
+        .filter(|(_, d)| *d < GROUNDED_AT_M)
+        .min_by(|a, b| a.1.total_cmp(&b.1))
+        .map(|(i, _)| i)
+}
+
 #[cfg(test)]
 mod tests {
     use super::*;
@@ -336,5 +443,38 @@ mod tests {
         };
         assert_eq!(run(3), run(3));
         assert_ne!(run(3), run(4));
+    }
+
+    #[test]
+    fn a_user_in_the_scene_says_yes_only_where_the_arm_points_at_its_target() {
+        let scene = crate::Scene::from_file_or_seed(None, None).unwrap();
+        let truth = scene.truth();
+        let config = igrasp_config::Config::defaults().unwrap();
+        let camera = PinholeCamera::of(&crate::frame_header(&config.camera));
+        let size = (config.camera.width_px, config.camera.height_px);
+        let mut user = SimulatedUser::in_scene(&truth, &camera, size, 1.0, 3).unwrap();
+        let centre = centre_of(truth.target_object().unwrap());
+        let point = DialogueQuestion {
+            kind: QuestionKind::AskPoint as u8,
+            pointed_object: 2,
+            ..Default::default()
+        };
+        let mut pointing = MotionRequest {
+            kind: MotionKind::PointAt as u8,
+            ..Default::default()
+        };
+        pointing.target_in_base.translation_m = centre;
+        user.see_motion(&pointing);
+        let yes = user.respond(&point, None);
+        assert!(YES.contains(&yes.text.as_str()), "{}", yes.text.as_str());
+        pointing.target_in_base.translation_m = [centre[0] + 0.2, centre[1], centre[2]];
+        user.see_motion(&pointing);
+        let no = user.respond(&point, None);
+        assert!(NO.contains(&no.text.as_str()), "{}", no.text.as_str());
+        let empty = SceneTruth::default();
+        assert_eq!(
+            SimulatedUser::in_scene(&empty, &camera, size, 1.0, 3).err(),
+            Some(NoTarget)
+        );
     }
 }

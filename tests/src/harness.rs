@@ -15,7 +15,7 @@ use std::time::{Duration, Instant};
 /// The log line every process prints once its services are open.
 pub const READY: &str = ": ready process=";
 
-/// Generous bound on process start-up in a debug build on a loaded 2-core machine.
+/// Generous bound on process start-up in a debug build on a loaded machine.
 pub const START_TIMEOUT: Duration = Duration::from_secs(30);
 
 /// Robot cycles from the state that the last applied command answered to the first state that
@@ -297,12 +297,11 @@ pub fn one_system_at_a_time() -> std::sync::MutexGuard<'static, ()> {
 }
 
 /// A configuration for process tests on a shared, non-real-time machine running the whole suite
-/// in parallel: the fake arm can be descheduled for longer than a real robot ever is silent
-/// (100 ms, about once a second under load, on this project's 2-core VM), so the arm-lost
-/// time-out is raised from 10 ms to 500 ms (the tests of that fault set their own); and such
-/// a machine starves the controller below the robot PC's minimum command success rate in runs
-/// the arm survives (a pointing motion of `arm_cli` faulted at 0.57 on this project's VM), so
-/// that check is off (it is tested in lockstep, `hil.rs`, where no scheduler decides).
+/// in parallel (docs/testing.md): the fake arm can be descheduled for longer than a real robot
+/// is ever silent, so the arm-lost time-out is raised from 10 ms to 500 ms (the tests of that
+/// fault set their own); and such a machine starves the controller below the robot PC's minimum
+/// command success rate in runs the arm survives, so that check is off (it is tested in
+/// lockstep, `hil.rs`, where no scheduler decides).
 pub fn shared_machine_config() -> PathBuf {
     temp_file("shared_machine.toml", SHARED_MACHINE_CONTROLLER)
 }
@@ -452,9 +451,8 @@ pub fn describe(state: &ControllerState) -> String {
     )
 }
 
-/// Attempts a real-time process test gets ([`retry_when_starved`]): on this project's VM, whose
-/// host took a vCPU away for 100 ms about once a second on a loaded day, one shared-memory fault
-/// test needed four.
+/// Attempts a real-time process test gets ([`retry_when_starved`]): room to spare for a loaded
+/// host that takes the CPU away from the test's processes now and then (docs/testing.md).
 pub const STARVED_ATTEMPTS: u32 = 8;
 
 /// Runs `scenario`, a real-time test on the host's clock, up to `attempts` (at least 1) times:

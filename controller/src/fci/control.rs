@@ -646,5 +646,4 @@ impl FciLoop<'_, '_> {
 }
 
 #[cfg(test)]
-#[path = "control_tests.rs"]
 mod tests;

@@ -31,8 +31,7 @@ pub const APPROACH_SPEED_M_PER_S: f64 = 0.1;
 pub const APPROACH_ACCELERATION_M_PER_S2: f64 = 0.5;
 /// Grasp tolerances below and above the commanded width, m. Wider than the Franka Hand's 5 mm
 /// defaults: the width comes from perception, whose depth silhouettes measure a round object up
-/// to a centimetre wide (an apple of 59.3 mm was seen as 67.3 mm), and an empty grasp still
-/// closes far outside it.
+/// to a centimetre wide, and an empty grasp still closes far outside it.
 pub const GRASP_EPSILON_M: f64 = 0.015;
 /// How long the arm holds still after the lift before the torques count towards the object's
 /// weight, s: the lift's deceleration and the object's swing die out.

@@ -398,5 +398,4 @@ impl<'q> ControlThread<'q> {
 }
 
 #[cfg(test)]
-#[path = "control_thread_tests.rs"]
 mod tests;

@@ -7,6 +7,7 @@ mod arm_side;
 mod control_thread;
 mod dispatcher;
 pub mod event_handover;
+mod io_side;
 pub mod liveness;
 mod report;
 pub mod scene;
@@ -19,6 +20,10 @@ pub use control_thread::{
 };
 pub use dispatcher::{Dispatcher, IdentifiedLoad, Output, TRAIL_CAPACITY, describe};
 pub use event_handover::{EventHandover, VITAL_BACKLOG, VITAL_EVENT_SLOTS};
+pub use io_side::{
+    EXIT_CUT_GRACE, EXIT_HUNG_CALL, EXIT_STOP_ID, EXIT_STOP_TIMEOUT, EXIT_TIMEOUT, IoSide,
+    IoSideError, STATE_PERIOD_NS,
+};
 pub use liveness::{Alarm, CallSlot, Line, Liveness, Overdue, RobotCall, Verdict, Watchdog};
 pub use report::{controller_state, log_event};
 pub use shm_link::{ControlReport, ControlThreadError, ShmArm, run_control_thread};

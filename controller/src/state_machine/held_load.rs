@@ -275,5 +275,4 @@ pub fn identify(model: &ArmDynamics, q: &[f64; DOF], holding_nm: &[f64; DOF]) ->
 }
 
 #[cfg(test)]
-#[path = "held_load_tests.rs"]
 mod tests;

@@ -52,13 +52,11 @@ pub use running::{
 
 /// While the fingers close on an object, seen moving, the external-torque thresholds of the
 /// shoulder and elbow joints (1 to 4) are this many times the configured ones, at most
-/// [`GRASP_CONTACT_TORQUE_CAP`] of the joint's torque limit: the hand pushes the object and
-/// feels the reaction. They are the configured ones again once the fingers have stopped
-/// ([`running::FINGERS_STILL_S`]), and while the grasp is checked. A TCP a few millimetres off a can's axis turns part of the
-/// grasp force into a push on the hand (38 Nm were seen at joint 2 on the rapier arm with no
-/// other contact). The fake arm's own collision reflex likewise leaves fingers closing on an
-/// object out. The wrist joints (5 to 7, rated 12 Nm) keep their thresholds, and outside this
-/// phase every joint does.
+/// [`GRASP_CONTACT_TORQUE_CAP`] of the joint's torque limit: a TCP a few millimetres off the
+/// object's axis turns part of the grasp force into a push on the hand, which is the object's
+/// reaction, not a collision (docs/safety.md). They are the configured ones again once the
+/// fingers have stopped ([`running::FINGERS_STILL_S`]) and while the grasp is checked; the wrist
+/// joints (5 to 7, rated 12 Nm) keep theirs throughout.
 pub const GRASP_CONTACT_TORQUE_FACTOR: f64 = 2.5;
 /// See [`GRASP_CONTACT_TORQUE_FACTOR`]: a fraction of the joint's torque limit.
 pub const GRASP_CONTACT_TORQUE_CAP: f64 = 0.8;

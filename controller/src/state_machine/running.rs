@@ -9,17 +9,15 @@ use robot_model::{ArmDynamics, DOF};
 use shm_types::{ArmState, GripperAction};
 
 /// How close every joint must come to the goal for a motion to count as finished, rad: at the
-/// Panda's reach a few millimetres at the TCP, so "done" pointing means there (0.01 rad let a
-/// shoulder error put the TCP 7 mm off when the motion was reported done), while the static
+/// Panda's reach a few millimetres at the TCP, so "done" pointing means there, while the static
 /// sag of joint impedance under an unmodelled load of a few hundred grams still counts as
-/// there. Joint 7 turns the hand about the TCP and moves it not at all; its stiffness is a
-/// twelfth of the shoulder's, so the real joint's stiction (about 0.3 Nm) alone can hold it
-/// 6 mrad short.
+/// there. Joint 7 turns the hand about the TCP without moving it; its stiffness is a twelfth of
+/// the shoulder's, so the real joint's stiction (about 0.3 Nm) alone can hold it 6 mrad short.
 pub const SETTLE_TOLERANCE_RAD: [f64; DOF] = [0.003, 0.003, 0.003, 0.003, 0.003, 0.003, 0.01];
 
 /// Settle tolerance per joint at the end of a grasp, rad: the arm carries an object whose
-/// weight the impedance law does not know, so it sags by torque / stiffness (a 0.4 kg box held
-/// at the home pose left joint 4 0.008 rad low); a transport needs no pointing accuracy.
+/// weight the impedance law does not know, so it sags by torque / stiffness; a transport needs
+/// no pointing accuracy.
 pub const SETTLE_TOLERANCE_CARRYING_RAD: [f64; DOF] = [0.02; DOF];
 /// How slow every joint must be for a motion to count as finished, rad/s.
 pub const SETTLE_VELOCITY_RAD_PER_S: f64 = 0.02;

@@ -75,12 +75,24 @@ pub fn run(args: RunArgs) -> Result<Outcome, CliError> {
             backend: args.backend.name(),
             source,
         })?;
+    let person = args.user == User::Terminal;
+    let dir = args.pictures.clone().unwrap_or_else(default_pictures_dir);
+    // A person reads the dialogue: the processes' logs go to files, named before it starts.
+    let log_dir = person.then(|| dir.join("logs"));
+    if let Some(logs) = &log_dir {
+        std::fs::create_dir_all(logs).map_err(|source| CliError::Write {
+            path: logs.clone(),
+            source,
+        })?;
+        eprintln!("[igrasp] the processes' logs go to {}/", logs.display());
+    }
     let supervision = SupervisorConfig {
         duration: args.duration.map(Duration::from_secs_f64),
         extra_args: vec![
             ("arm", backend_args.arm),
             ("controller", backend_args.controller),
         ],
+        log_dir,
         ..SupervisorConfig::new(bin_dir, args.config.clone())
     };
     let processes: Vec<_> = args
@@ -93,12 +105,10 @@ pub fn run(args: RunArgs) -> Result<Outcome, CliError> {
     let report = std::thread::scope(|scope| {
         let run = scope.spawn(|| supervisor::run(&processes, &supervision, &stop));
         let watcher = (args.profile == Profile::Demo).then(|| {
-            let dir = args.pictures.clone().unwrap_or_else(default_pictures_dir);
-            let (config, stop) = (&config, &stop);
-            let person = args.user == User::Terminal;
-            scope.spawn(move || watch(config, stop, &dir, person))
+            let (config, stop, dir) = (&config, &stop, &dir);
+            scope.spawn(move || watch(config, stop, dir, person))
         });
-        if args.user == User::Terminal {
+        if person {
             talk(&config, &stop, &supervision.all_ready, args.speak);
             stop.store(true, Ordering::Relaxed);
         }
@@ -110,7 +120,7 @@ pub fn run(args: RunArgs) -> Result<Outcome, CliError> {
         }
         report
     })?;
-    judge(&report)
+    judge(&report, person)
 }
 
 /// demo_runs/<unix time>/.
@@ -138,15 +148,16 @@ fn watch(config: &Config, stop: &AtomicBool, dir: &Path, person: bool) {
 /// The person at this terminal talks with the robot until the dialogue ends or `stop` is set.
 fn talk(config: &Config, stop: &AtomicBool, ready: &AtomicBool, speak: bool) {
     let talked = node::ipc::Ipc::open("igrasp_terminal", &config.ipc)
-        .and_then(|ipc| crate::terminal_user::run(&ipc, stop, ready, speak));
+        .and_then(|ipc| crate::terminal_user::run(&ipc, config, stop, ready, speak));
     if let Err(e) = talked {
         eprintln!("[igrasp] terminal user: {e}");
     }
 }
 
-/// Says how every process ended; an error when one of them ended the run.
-fn judge(report: &RunReport) -> Result<Outcome, CliError> {
-    for exit in &report.exits {
+/// Says how every process ended (to a person, only those that did not end cleanly); an error
+/// when one of them ended the run.
+fn judge(report: &RunReport, person: bool) -> Result<Outcome, CliError> {
+    for exit in report.exits.iter().filter(|e| !person || !e.clean) {
         eprintln!("[igrasp] {}: {}", exit.name, exit.status);
     }
     match &report.failure {

@@ -8,7 +8,7 @@
 //!   the 1 kHz UDP state stream;
 //! - [`gripper_service`]: the Franka Hand's service, version 3;
 //! - [`wire_state`]: the fake arm's state as the 2373-byte v5 `RobotState`;
-//! - [`framing`]: both services' TCP framing;
+//! - [`framing`]: both services' TCP framing; [`settings`]: what the client set;
 //! - [`run`]: the process loop, loopback only.
 //!
 //! [`FakeArm`]: crate::FakeArm
@@ -17,7 +17,9 @@ pub mod framing;
 pub mod gripper_service;
 pub mod robot_service;
 pub mod run;
+pub mod settings;
 pub mod wire_state;
 
-pub use robot_service::{RobotHang, RobotService, RobotSettings, ServiceCounters};
+pub use robot_service::{RobotHang, RobotService, ServiceCounters};
 pub use run::{FciRobotRun, StateFaults, run};
+pub use settings::RobotSettings;

@@ -5,6 +5,7 @@
 //! the old one, as a restarted controller's does.
 
 use super::framing::{FramingError, Layout, Request, Session};
+use super::settings::RobotSettings;
 use super::wire_state::{DecodedCommand, Modes, RobotMode, decode_command};
 use std::net::{TcpListener, UdpSocket};
 
@@ -111,21 +112,6 @@ fn payload_len(command: u32) -> Option<usize> {
         command::LOAD_MODEL_LIBRARY => 2,
         _ => return None,
     })
-}
-
-/// What the client last set, for the log and the report.
-#[derive(Debug, Clone, Copy, PartialEq, Default)]
-pub struct RobotSettings {
-    /// Upper nominal joint torque thresholds of the collision reflex, Nm.
-    pub reflex_torque_nm: [f64; 7],
-    /// Upper nominal Cartesian force and torque thresholds, N and Nm.
-    pub reflex_wrench: [f64; 6],
-    /// The internal joint impedance, Nm/rad.
-    pub joint_stiffness_nm_per_rad: [f64; 7],
-    /// The load's mass, kg.
-    pub load_mass_kg: f64,
-    /// The load's centre of mass in the flange frame, m.
-    pub load_com_in_flange_m: [f64; 3],
 }
 
 /// What the service counted.
@@ -559,5 +545,4 @@ impl RobotService {
 }
 
 #[cfg(test)]
-#[path = "robot_service_tests.rs"]
 mod tests;

@@ -8,7 +8,8 @@
 //! while an object in the hand keeps its weight: told of it, the robot carries it.
 
 use super::gripper_service::GripperService;
-use super::robot_service::{RobotService, RobotSettings, ServiceCounters};
+use super::robot_service::{RobotService, ServiceCounters};
+use super::settings::RobotSettings;
 use super::wire_state::{STATE_BYTES, encode_state};
 use crate::arm_run::{ArmRun, POSES_EVERY, SIGNAL_EVERY, await_answer, log_reflex, publish_poses};
 use crate::fake_arm::{ArmMode, FakeArm};

@@ -2,7 +2,7 @@
 //! (370 bytes) read back, with franka-rs's packed wire structs: the layouts the real robot
 //! speaks, refused at any other size.
 
-use super::robot_service::RobotSettings;
+use super::settings::RobotSettings;
 use franka::wire::robot::v5::{RobotCommand, RobotState};
 use robot_model::errors::errors_of;
 use robot_model::{ArmDynamics, Frames, PANDA};

@@ -1,64 +1,25 @@
 //! A person at the terminal is the user: they type what they want, read (and with `--speak`
 //! hear, through espeak-ng) the robot's questions, and type their answers in their own words.
-//! The planner parses them; nothing here interprets what is typed.
+//! The planner parses them; nothing here interprets what is typed. The screen shows only the
+//! dialogue and one status line ([`Screen`]); the processes' logs go to files. In simulation,
+//! where the person cannot see the arm, a pointing question says what the arm points at.
+
+mod screen;
+mod voice;
+
+pub use screen::{Screen, pointed_description};
+pub use voice::{Voice, espeak_available, speak};
 
 use crossbeam_channel::{Receiver, unbounded};
+use igrasp_config::Config;
 use node::ipc::{Ipc, IpcError};
 use shm_types::{
-    DialogueAnswer, DialogueEvent, DialogueEventKind, DialogueQuestion, Query, QuestionKind, Stage,
-    Text,
+    ControllerState, DialogueAnswer, DialogueEvent, DialogueEventKind, DialogueQuestion,
+    MotionKind, MotionRequest, PinholeCamera, Query, QuestionKind, SceneTruth, Stage, Text,
 };
-use std::io::{BufRead, Write};
-use std::process::{Command, Stdio};
+use std::io::BufRead;
 use std::sync::atomic::{AtomicBool, Ordering};
 use std::time::Duration;
-
-/// Says `text` through espeak-ng and waits until it has been said; false if espeak-ng cannot
-/// be started or fails.
-pub fn speak(text: &str) -> bool {
-    Command::new("espeak-ng")
-        .arg(text)
-        .stdin(Stdio::null())
-        .stdout(Stdio::null())
-        .stderr(Stdio::null())
-        .status()
-        .is_ok_and(|s| s.success())
-}
-
-/// The robot's voice: a thread of its own says each line in turn, so the dialogue never waits
-/// on speech, one question never talks over the last, and every espeak-ng it starts is waited
-/// for (no zombies). Lines still queued when the process exits are not said.
-pub struct Voice {
-    lines: crossbeam_channel::Sender<String>,
-}
-
-impl Voice {
-    /// Starts the voice's thread.
-    pub fn start() -> Self {
-        let (lines, said) = unbounded::<String>();
-        std::thread::spawn(move || {
-            for text in said {
-                speak(&text);
-            }
-        });
-        Self { lines }
-    }
-
-    /// Queues `text` to be said.
-    pub fn say(&self, text: &str) {
-        let _ = self.lines.send(text.to_owned());
-    }
-}
-
-/// Whether espeak-ng is installed.
-pub fn espeak_available() -> bool {
-    Command::new("espeak-ng")
-        .arg("--version")
-        .stdout(Stdio::null())
-        .stderr(Stdio::null())
-        .status()
-        .is_ok_and(|s| s.success())
-}
 
 /// Lines typed at the terminal, read on their own thread so the dialogue never blocks on them.
 fn typed_lines() -> Receiver<String> {
@@ -73,13 +34,14 @@ fn typed_lines() -> Receiver<String> {
     rx
 }
 
-/// Runs the terminal user on `ipc` until `stop` is set or the dialogue ends; `speak_out` says
-/// the robot's words aloud too. The person is asked for a request once `ready` is set (every
+/// Runs the terminal user on `ipc` (with `config`'s camera) until `stop` is set or the dialogue
+/// ends; `speak_out` says the robot's words aloud too. The person is asked for a request once `ready` is set (every
 /// process up): a request typed before the planner listens would be lost. A dialogue that ends
 /// on an operator's stop does not end the session: what the person types next ("resume") is a
 /// new request, and once the robot resumes it asks for one again.
 pub fn run(
     ipc: &Ipc,
+    config: &Config,
     stop: &AtomicBool,
     ready: &AtomicBool,
     speak_out: bool,
@@ -88,14 +50,22 @@ pub fn run(
     let answers = ipc.publisher::<DialogueAnswer>()?;
     let mut questions = ipc.subscriber::<DialogueQuestion>()?;
     let mut events = ipc.subscriber::<DialogueEvent>()?;
+    let mut states = ipc.subscriber::<ControllerState>()?;
+    let mut motions = ipc.subscriber::<MotionRequest>()?;
+    let mut truths = ipc.subscriber::<SceneTruth>()?;
+    let camera = PinholeCamera::of(&sim::frame_header(&config.camera));
+    let image_px = (config.camera.width_px, config.camera.height_px);
+    let (mut truth, mut pointed_at) = (None::<SceneTruth>, None::<[f64; 3]>);
+    let screen = std::cell::RefCell::new(Screen::new());
     let lines = typed_lines();
     let voice = speak_out.then(Voice::start);
     let say = |text: &str| {
-        let _ = writeln!(std::io::stdout().lock(), "robot: {text}");
+        screen.borrow_mut().line(&format!("robot: {text}"));
         if let Some(v) = &voice {
             v.say(text);
         }
     };
+    let note = |text: &str| screen.borrow_mut().line(text);
     while !ready.load(Ordering::Relaxed) {
         if stop.load(Ordering::Relaxed) || !ipc.wait(Duration::from_millis(10)) {
             return Ok(());
@@ -132,15 +102,30 @@ pub fn run(
                 answers.send(answer)?;
             } else if !line.is_empty() {
                 // Typed while the robot looks or moves: said so, not kept for a later question.
-                let _ = writeln!(
-                    std::io::stdout().lock(),
-                    "(the robot is not asking anything just now; answer its next question)"
-                );
+                note("(the robot is not asking anything just now; answer its next question)");
             }
         }
+        if let Some(t) = truths.receive_latest()? {
+            truth = Some(t);
+        }
+        while let Some(m) = motions.receive()? {
+            if m.kind == MotionKind::PointAt as u8 {
+                pointed_at = Some(m.target_in_base.translation_m);
+            }
+        }
+        if let Some(s) = states.receive_latest()? {
+            screen.borrow_mut().arm(&s);
+        }
         while let Some(q) = questions.receive()? {
-            say(q.text.as_str());
+            let pointed = (q.kind() == Ok(QuestionKind::AskPoint))
+                .then(|| pointed_description(truth.as_ref()?, pointed_at?, &camera, image_px))
+                .flatten();
+            match pointed {
+                Some(what) => say(&format!("{} (the arm points at {what})", q.text.as_str())),
+                None => say(q.text.as_str()),
+            }
             if q.kind() != Ok(QuestionKind::Inform) {
+                screen.borrow_mut().asked();
                 pending = Some(q);
             } else if q.text.as_str() == planner_proc::dialogue_speech::RESUMING {
                 query_id += 1;
@@ -158,19 +143,14 @@ pub fn run(
                 query_id += 1;
                 asked_for_query = true;
                 pending = None;
-                let _ = writeln!(
-                    std::io::stdout().lock(),
-                    "(the arm is stopped: type resume to go on, or press Ctrl-C to end)"
-                );
+                note("(the arm is stopped: type resume to go on, or press Ctrl-C to end)");
             } else if e.kind().is_ok_and(|k| k.ends()) {
-                let _ = writeln!(
-                    std::io::stdout().lock(),
-                    "(the dialogue is over: {:?})",
-                    e.kind()
-                );
+                note(&format!("(the dialogue is over: {:?})", e.kind()));
+                screen.borrow_mut().close();
                 return Ok(());
             }
         }
     }
+    screen.borrow_mut().close();
     Ok(())
 }

@@ -84,7 +84,7 @@ pub enum CliError {
     Model(#[from] crate::model_report::ModelReportError),
     /// `igrasp perception-eval`.
     #[error(transparent)]
-    Perception(#[from] perception_proc::models::ModelError),
+    Perception(#[from] crate::perception_eval::PerceptionEvalError),
     /// A long run's error after a signal asked it to stop: the signal's status wins.
     #[error("{error}")]
     Signalled {

@@ -111,9 +111,27 @@ impl PerceptionScores {
     }
 }
 
+/// Why the perception could not be evaluated.
+#[derive(Debug, thiserror::Error)]
+pub enum PerceptionEvalError {
+    /// The models.
+    #[error(transparent)]
+    Model(#[from] ModelError),
+    /// The built-in catalog of objects.
+    #[error(transparent)]
+    Catalog(#[from] sim::CatalogError),
+    /// A rendered frame broke the camera contract.
+    #[error("a rendered frame: {0}")]
+    Frame(#[from] shm_types::Rejection),
+}
+
 /// Evaluates `scenes` scenes from `seed` with the models of `config`.
-pub fn evaluate(config: &Config, scenes: u64, seed: u64) -> Result<PerceptionScores, ModelError> {
-    let catalog = Catalog::builtin().map_err(|e| ModelError::Runtime(e.to_string()))?;
+pub fn evaluate(
+    config: &Config,
+    scenes: u64,
+    seed: u64,
+) -> Result<PerceptionScores, PerceptionEvalError> {
+    let catalog = Catalog::builtin()?;
     let mut perception = Perception::from_config(config)?;
     let header = sim::frame_header(&config.camera);
     let camera = PinholeCamera::of(&header);
@@ -133,8 +151,7 @@ pub fn evaluate(config: &Config, scenes: u64, seed: u64) -> Result<PerceptionSco
             &mut payload,
             Some(&mut truth),
         );
-        let frame =
-            FrameView::new(&header, &payload).map_err(|e| ModelError::Runtime(e.to_string()))?;
+        let frame = FrameView::new(&header, &payload)?;
         perception.process(&frame, "", &mut g)?;
         scores.latencies_ns.push(perception.times().total_ns());
         scores.scenes += 1;

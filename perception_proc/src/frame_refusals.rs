@@ -4,6 +4,19 @@
 /// Perception stops, naming why, after this many frames in a row refused (3 s at 30 Hz).
 pub const MAX_FRAMES_REFUSED_IN_A_ROW: u32 = 90;
 
+/// A run of refused frames that perception does not outlast.
+#[derive(Debug, Clone, PartialEq, Eq, thiserror::Error)]
+#[error(
+    "{in_a_row} frames in a row refused, the last: {last}: fix [camera] camera_in_base or the \
+     camera's mount"
+)]
+pub struct TooManyRefused {
+    /// Frames refused in a row.
+    pub in_a_row: u32,
+    /// Why the last one was.
+    pub last: String,
+}
+
 /// Frames refused, in all and in a row.
 #[derive(Debug, Default, Clone, Copy, PartialEq, Eq)]
 pub struct FrameRefusals {
@@ -19,15 +32,14 @@ impl FrameRefusals {
 
     /// A frame was refused, `why`: an error naming it once
     /// [`MAX_FRAMES_REFUSED_IN_A_ROW`] were refused in a row.
-    pub fn refused(&mut self, why: &str) -> Result<(), String> {
+    pub fn refused(&mut self, why: &str) -> Result<(), TooManyRefused> {
         self.in_a_row += 1;
         self.total += 1;
         if self.in_a_row >= MAX_FRAMES_REFUSED_IN_A_ROW {
-            return Err(format!(
-                "{} frames in a row refused, the last: {why}: fix [camera] camera_in_base or the \
-                 camera's mount",
-                self.in_a_row
-            ));
+            return Err(TooManyRefused {
+                in_a_row: self.in_a_row,
+                last: why.to_owned(),
+            });
         }
         Ok(())
     }
@@ -52,7 +64,7 @@ mod tests {
         for _ in 1..MAX_FRAMES_REFUSED_IN_A_ROW {
             assert!(r.refused("frame 4: off").is_ok());
         }
-        let why = r.refused("frame 5: 20.0 mm off").unwrap_err();
+        let why = r.refused("frame 5: 20.0 mm off").unwrap_err().to_string();
         assert!(
             why.starts_with("90 frames in a row") && why.contains("frame 5"),
             "{why}"

@@ -67,7 +67,9 @@ fn run(args: &Args) -> Result<(), ProcessError> {
         let Some(view) = newest.view() else { continue };
         if let Some(why) = perception.refuses(view.header) {
             // Placed with the wrong camera pose, its objects would mislead the arm.
-            refused.refused(&why).map_err(ProcessError::Other)?;
+            refused
+                .refused(&why)
+                .map_err(|e| ProcessError::Other(e.to_string()))?;
             if refused.total().is_power_of_two() {
                 tracing::error!(refused = refused.total(), "frame refused: {why}");
             }

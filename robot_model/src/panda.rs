@@ -87,5 +87,12 @@ mod tests {
         // The TCP origin is the flange point 0.1034 m along z.
         assert!(hand.flange_to_tcp([0.0, 0.0, 0.1034]).norm() < 1e-12);
         assert!(hand.flange_load(0.0, p).is_none());
+        // F_T_EE maps a TCP point to the flange frame as tcp_to_flange does.
+        let in_tcp = nalgebra::Point3::new(0.01, 0.02, 0.03);
+        let mapped = hand.tcp_in_flange() * in_tcp;
+        let expected = hand.tcp_to_flange(&in_tcp.coords);
+        for k in 0..3 {
+            assert!((mapped[k] - expected[k]).abs() < 1e-12);
+        }
     }
 }

@@ -5,7 +5,7 @@
 
 use crate::chain::{ArmChain, DOF, ModelError};
 use crate::dynamics::Payload;
-use nalgebra::{Rotation3, Vector3};
+use nalgebra::{Isometry3, Rotation3, Translation3, UnitQuaternion, Vector3};
 
 /// Limits of one arm, per joint 1..7.
 #[derive(Debug, Clone, Copy, PartialEq)]
@@ -61,6 +61,14 @@ pub struct HandSpec {
 }
 
 impl HandSpec {
+    /// The TCP frame's pose in the flange frame (the robot's `F_T_EE`).
+    pub fn tcp_in_flange(&self) -> Isometry3<f64> {
+        Isometry3::from_parts(
+            Translation3::from(Vector3::from(self.tcp_in_flange_m)),
+            UnitQuaternion::from_axis_angle(&Vector3::z_axis(), self.tcp_yaw_in_flange_rad),
+        )
+    }
+
     /// A point of the flange frame in the TCP frame, m.
     pub fn flange_to_tcp(&self, point_in_flange_m: [f64; 3]) -> Vector3<f64> {
         let from_tcp_origin =

@@ -136,10 +136,23 @@ pub struct TcpPush {
     pub force_n: [f64; 3],
 }
 
+/// A `--push` that is not `CYCLE:CYCLES:FX,FY,FZ`.
+#[derive(Debug, Clone, PartialEq, Eq, thiserror::Error)]
+#[error("--push {text:?}: {why} (CYCLE:CYCLES:FX,FY,FZ, N)")]
+pub struct PushError {
+    /// What was given.
+    pub text: String,
+    /// What is wrong with it.
+    pub why: &'static str,
+}
+
 impl TcpPush {
     /// Parses `CYCLE:CYCLES:FX,FY,FZ` (as `--push` takes it; N), or says what is wrong.
-    pub fn parse(text: &str) -> Result<Self, String> {
-        let bad = |why: &str| format!("--push {text:?}: {why} (CYCLE:CYCLES:FX,FY,FZ, N)");
+    pub fn parse(text: &str) -> Result<Self, PushError> {
+        let bad = |why: &'static str| PushError {
+            text: text.to_owned(),
+            why,
+        };
         let [from, cycles, force] = text.split(':').collect::<Vec<_>>()[..] else {
             return Err(bad("three fields separated by ':'"));
         };

@@ -42,7 +42,7 @@ pub use arm_engine::ArmEngine;
 pub use catalog::{Catalog, CatalogEntry, CatalogError};
 pub use fake_arm::{
     ArmCounters, ArmMode, COLLISION_FORCE_N, CommandDrops, DropPatternError, FakeArm, FakeArmError,
-    ReflexRecord, TcpPush,
+    PushError, ReflexRecord, TcpPush,
 };
 pub use file_error::FileError;
 pub use hand::FrankaHand;

@@ -35,6 +35,17 @@ pub enum ArmSide {
     },
 }
 
+/// Why a command did not reach the arm's side.
+#[derive(Debug, thiserror::Error)]
+pub enum SendError {
+    /// The service refused it.
+    #[error(transparent)]
+    Ipc(#[from] node::ipc::IpcError),
+    /// The hand's thread has not taken the last commands yet.
+    #[error("the gripper's queue is full")]
+    GripperQueueFull,
+}
+
 impl ArmSide {
     /// The side for `config`'s backend; an fci hand reports its state into `hand`.
     pub fn open(config: &Config, ipc: &Ipc, hand: &Arc<HandShared>) -> Result<Self, IpcError> {
@@ -70,15 +81,13 @@ impl ArmSide {
     }
 
     /// Hands `command` to the gripper.
-    pub fn gripper(&self, command: GripperCommand) -> Result<(), String> {
+    pub fn gripper(&self, command: GripperCommand) -> Result<(), SendError> {
         match self {
-            ArmSide::Shm { gripper, .. } => {
-                gripper.send(command).map(drop).map_err(|e| e.to_string())
-            }
+            ArmSide::Shm { gripper, .. } => Ok(gripper.send(command).map(drop)?),
             ArmSide::Fci { gripper, .. } => gripper
                 .send(command)
                 .then_some(())
-                .ok_or_else(|| "the gripper's queue is full".to_owned()),
+                .ok_or(SendError::GripperQueueFull),
         }
     }
 
@@ -109,11 +118,9 @@ impl ArmSide {
     }
 
     /// Asks the arm to recover from its reflex.
-    pub fn recover(&self, request: ArmRecovery) -> Result<(), String> {
+    pub fn recover(&self, request: ArmRecovery) -> Result<(), SendError> {
         match self {
-            ArmSide::Shm { recovery, .. } => {
-                recovery.send(request).map(drop).map_err(|e| e.to_string())
-            }
+            ArmSide::Shm { recovery, .. } => Ok(recovery.send(request).map(drop)?),
             ArmSide::Fci { .. } => Ok(()),
         }
     }

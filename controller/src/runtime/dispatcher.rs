@@ -293,7 +293,11 @@ impl Dispatcher {
                     world,
                 }
             }
-            Err(why) => self.fail(request.request_id, FailureReason::StaleScene, &why),
+            Err(why) => self.fail(
+                request.request_id,
+                FailureReason::StaleScene,
+                &why.to_string(),
+            ),
         }
     }
 

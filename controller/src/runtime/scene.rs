@@ -60,6 +60,25 @@ impl Default for Scene {
     }
 }
 
+/// Why no motion is planned in the scene known now.
+#[derive(Debug, Clone, PartialEq, thiserror::Error)]
+pub enum StaleScene {
+    /// The latest grounding was refused, for this reason.
+    #[error("the latest grounding was refused ({0}): waiting for one this host can place")]
+    Refused(String),
+    /// The objects known are older than allowed.
+    #[error(
+        "the objects known are {age_s:.1} s old ([controller] max_scene_age_s = {max_age_s} s): \
+         waiting for a fresh grounding"
+    )]
+    TooOld {
+        /// Their age, s.
+        age_s: f64,
+        /// `[controller] max_scene_age_s`, s.
+        max_age_s: f64,
+    },
+}
+
 impl Scene {
     /// No objects yet; plans refused once the objects are older than `max_age_s`.
     pub fn new(max_age_s: f64) -> Self {
@@ -91,24 +110,24 @@ impl Scene {
         self.held.as_ref().map(|(h, _)| h)
     }
 
-    /// The world to plan `request` in at `now_ns`, or why not (the objects are too old, or
+    /// The world to plan `request` in at `now_ns` (CLOCK_MONOTONIC ns), or why not (the objects are too old, or
     /// the latest grounding was refused). A grasp's object is remembered, to be held if the
     /// grasp closes on it.
-    pub fn world_for(&mut self, request: &MotionRequest, now_ns: u64) -> Result<PlanWorld, String> {
+    pub fn world_for(
+        &mut self,
+        request: &MotionRequest,
+        now_ns: u64,
+    ) -> Result<PlanWorld, StaleScene> {
         if let Some(why) = &self.refused {
-            return Err(format!(
-                "the latest grounding was refused ({why}): waiting for one this host can place"
-            ));
+            return Err(StaleScene::Refused(why.clone()));
         }
         if let Some(seen) = self.seen_ns {
             let age_ns = now_ns.saturating_sub(seen);
             if age_ns > self.max_age_ns {
-                return Err(format!(
-                    "the objects known are {:.1} s old ([controller] max_scene_age_s = {} s): \
-                     waiting for a fresh grounding",
-                    age_ns as f64 * 1e-9,
-                    self.max_age_ns as f64 * 1e-9
-                ));
+                return Err(StaleScene::TooOld {
+                    age_s: age_ns as f64 * 1e-9,
+                    max_age_s: self.max_age_ns as f64 * 1e-9,
+                });
             }
         }
         if request.kind() == Ok(MotionKind::Grasp)
@@ -334,7 +353,7 @@ pub(super) mod tests {
         assert_eq!(scene.world_for(&home, 100 * S).unwrap().obstacles, []);
         scene.see(vec![can()], 100 * S);
         assert_eq!(scene.world_for(&home, 102 * S).unwrap().obstacles, [can()]);
-        let why = scene.world_for(&home, 102 * S + 1).unwrap_err();
+        let why = scene.world_for(&home, 102 * S + 1).unwrap_err().to_string();
         assert!(why.contains("max_scene_age_s = 2 s"), "{why}");
     }
 
@@ -421,7 +440,7 @@ pub(super) mod tests {
         let home = home();
         scene.see(vec![can()], 0);
         scene.refuse("grounding of frame 8: its camera_in_base is 5.0 mm off".into());
-        let why = scene.world_for(&home, 0).unwrap_err();
+        let why = scene.world_for(&home, 0).unwrap_err().to_string();
         assert!(why.contains("refused") && why.contains("frame 8"), "{why}");
         scene.see(vec![can()], S);
         assert_eq!(scene.world_for(&home, S).unwrap().obstacles, [can()]);

@@ -3,6 +3,7 @@
 //! each word's UTF-8 bytes mapped to printable characters, merged by rank, the last symbol of a
 //! word marked `</w>`; the ids framed by `<|startoftext|>` and `<|endoftext|>` and padded with 0.
 
+use super::tokenizer::TokenizerError;
 use std::collections::HashMap;
 
 /// Start and end of text.
@@ -41,15 +42,10 @@ fn byte_chars() -> [char; 256] {
 impl ClipTokenizer {
     /// Parses `vocab.json` (token -> id) and `merges.txt` (a version line, then one "a b" merge
     /// a line, best first).
-    pub fn parse(vocab_json: &str, merges_txt: &str) -> Result<Self, String> {
-        let vocab: HashMap<String, i64> =
-            serde_json::from_str(vocab_json).map_err(|e| format!("vocab.json: {e}"))?;
-        let id = |t: &str| {
-            vocab
-                .get(t)
-                .copied()
-                .ok_or_else(|| format!("vocab.json has no {t:?}"))
-        };
+    pub fn parse(vocab_json: &str, merges_txt: &str) -> Result<Self, TokenizerError> {
+        let vocab: HashMap<String, i64> = serde_json::from_str(vocab_json)
+            .map_err(|e| TokenizerError::VocabJson(e.to_string()))?;
+        let id = |t: &'static str| vocab.get(t).copied().ok_or(TokenizerError::MissingToken(t));
         let (start, end) = (id(START)?, id(END)?);
         let mut ranks = HashMap::new();
         for (k, line) in merges_txt.lines().enumerate() {
@@ -62,7 +58,7 @@ impl ClipTokenizer {
                     let rank = ranks.len();
                     ranks.entry((a.to_owned(), b.to_owned())).or_insert(rank);
                 }
-                _ => return Err(format!("merges.txt line {}: not two symbols", k + 1)),
+                _ => return Err(TokenizerError::Merge(k + 1)),
             }
         }
         Ok(Self {
@@ -216,6 +212,7 @@ mod tests {
         assert!(
             ClipTokenizer::parse("{}", "")
                 .unwrap_err()
+                .to_string()
                 .contains("startoftext")
         );
     }

@@ -124,6 +124,25 @@ pub struct Similarity {
     pub temperature: f64,
 }
 
+/// A manifest entry that breaks the contract: its key, and what is wrong with its value.
+#[derive(Debug, Clone, PartialEq, Eq, thiserror::Error)]
+#[error("`{key}` {why}")]
+pub struct ManifestBreach {
+    /// The key, dotted (`image_encoder.crop_px`).
+    pub key: &'static str,
+    /// What is wrong.
+    pub why: String,
+}
+
+impl ManifestBreach {
+    fn new(key: &'static str, why: impl Into<String>) -> Self {
+        Self {
+            key,
+            why: why.into(),
+        }
+    }
+}
+
 impl Manifest {
     /// Reads and checks `<dir>/manifest.toml`.
     pub fn load(dir: &Path) -> Result<Self, ModelError> {
@@ -136,76 +155,100 @@ impl Manifest {
             file: file.clone(),
             message: e.to_string().trim_end().to_owned(),
         })?;
-        m.check()
-            .map_err(|message| ModelError::Manifest { file, message })?;
+        m.check().map_err(|breach| ModelError::Manifest {
+            file,
+            message: breach.to_string(),
+        })?;
         Ok(m)
     }
 
-    fn check(&self) -> Result<(), String> {
+    fn check(&self) -> Result<(), ManifestBreach> {
         if self.contract != CONTRACT {
-            return Err(format!(
-                "`contract` = {}; this perception implements contract {CONTRACT}",
-                self.contract
+            return Err(ManifestBreach::new(
+                "contract",
+                format!(
+                    "= {}; this perception implements contract {CONTRACT}",
+                    self.contract
+                ),
             ));
         }
         if !["synthetic", "clip"].contains(&self.backend.as_str()) {
-            return Err(format!(
-                "`backend` = {:?}; allowed \"synthetic\", \"clip\"",
-                self.backend
+            return Err(ManifestBreach::new(
+                "backend",
+                format!("= {:?}; allowed \"synthetic\", \"clip\"", self.backend),
             ));
         }
         if self.colors.iter().map(String::as_str).ne(COLORS) {
-            return Err(format!("`colors` must be {COLORS:?}"));
+            return Err(ManifestBreach::new("colors", format!("must be {COLORS:?}")));
         }
         if self.categories.len() > MAX_CATEGORIES
             || (self.backend == "synthetic" && self.categories.is_empty())
         {
-            return Err(format!("`categories` needs 1 to {MAX_CATEGORIES} names"));
+            return Err(ManifestBreach::new(
+                "categories",
+                format!("needs 1 to {MAX_CATEGORIES} names"),
+            ));
         }
         let e = &self.image_encoder;
         if !(8..=512).contains(&e.crop_px) {
-            return Err(format!(
-                "`image_encoder.crop_px` = {}; allowed 8 to 512",
-                e.crop_px
+            return Err(ManifestBreach::new(
+                "image_encoder.crop_px",
+                format!("= {}; allowed 8 to 512", e.crop_px),
             ));
         }
         self.crop_policy()?;
         if !e.std.iter().all(|s| s.is_finite() && *s > 0.0) || !e.mean.iter().all(|m| m.is_finite())
         {
-            return Err("`image_encoder.std` must be positive and `mean` finite".into());
+            return Err(ManifestBreach::new(
+                "image_encoder.std",
+                "must be positive and `mean` finite",
+            ));
         }
         let t = &self.text_encoder;
         if !(1..=77).contains(&t.max_tokens) {
-            return Err(format!(
-                "`text_encoder.max_tokens` = {}; allowed 1 to 77",
-                t.max_tokens
+            return Err(ManifestBreach::new(
+                "text_encoder.max_tokens",
+                format!("= {}; allowed 1 to 77", t.max_tokens),
             ));
         }
         match t.tokenizer.as_str() {
             "words" => {}
             "clip_bpe" if !t.merges.is_empty() => {}
-            "clip_bpe" => return Err("`text_encoder.merges` is needed by clip_bpe".into()),
+            "clip_bpe" => {
+                return Err(ManifestBreach::new(
+                    "text_encoder.merges",
+                    "is needed by clip_bpe",
+                ));
+            }
             k => {
-                return Err(format!(
-                    "`text_encoder.tokenizer` = {k:?}; allowed \"words\", \"clip_bpe\""
+                return Err(ManifestBreach::new(
+                    "text_encoder.tokenizer",
+                    format!("= {k:?}; allowed \"words\", \"clip_bpe\""),
                 ));
             }
         }
         if !t.prompt.contains("{}") {
-            return Err("`text_encoder.prompt` must contain {} for the phrase".into());
+            return Err(ManifestBreach::new(
+                "text_encoder.prompt",
+                "must contain {} for the phrase",
+            ));
         }
         match self.similarity.kind.as_str() {
             "dot" => Ok(()),
             "cosine" if self.similarity.temperature > 0.0 => Ok(()),
-            "cosine" => Err("`similarity.temperature` must be > 0 for cosine".into()),
-            k => Err(format!(
-                "`similarity.kind` = {k:?}; allowed \"dot\", \"cosine\""
+            "cosine" => Err(ManifestBreach::new(
+                "similarity.temperature",
+                "must be > 0 for cosine",
+            )),
+            k => Err(ManifestBreach::new(
+                "similarity.kind",
+                format!("= {k:?}; allowed \"dot\", \"cosine\""),
             )),
         }
     }
 
     /// The crop policy of the image encoder.
-    pub fn crop_policy(&self) -> Result<CropPolicy, String> {
+    pub fn crop_policy(&self) -> Result<CropPolicy, ManifestBreach> {
         let e = &self.image_encoder;
         match e.crop.as_str() {
             "aligned_metric" if e.window_m > 0.0 && e.window_m <= 2.0 => {
@@ -213,11 +256,18 @@ impl Manifest {
                     window_m: e.window_m,
                 })
             }
-            "aligned_metric" => Err("`image_encoder.window_m` must be in (0, 2] m".into()),
+            "aligned_metric" => Err(ManifestBreach::new(
+                "image_encoder.window_m",
+                "must be in (0, 2] m",
+            )),
             "box" if (0.0..=1.0).contains(&e.margin) => Ok(CropPolicy::Box { margin: e.margin }),
-            "box" => Err("`image_encoder.margin` must be in [0, 1]".into()),
-            c => Err(format!(
-                "`image_encoder.crop` = {c:?}; allowed \"aligned_metric\", \"box\""
+            "box" => Err(ManifestBreach::new(
+                "image_encoder.margin",
+                "must be in [0, 1]",
+            )),
+            c => Err(ManifestBreach::new(
+                "image_encoder.crop",
+                format!("= {c:?}; allowed \"aligned_metric\", \"box\""),
             )),
         }
     }

@@ -13,9 +13,11 @@ pub mod runtime;
 mod tokenizer;
 
 pub use clip_tokenizer::ClipTokenizer;
-pub use manifest::{CONTRACT, ImageEncoderSpec, Manifest, ModelFile, Similarity, TextEncoderSpec};
+pub use manifest::{
+    CONTRACT, ImageEncoderSpec, Manifest, ManifestBreach, ModelFile, Similarity, TextEncoderSpec,
+};
 pub use onnx_model::{OnnxModel, TensorSpec, read_checked};
-pub use tokenizer::WordTokenizer;
+pub use tokenizer::{TokenizerError, WordTokenizer};
 
 /// A backend's tokenizer.
 #[derive(Debug, Clone, PartialEq)]
@@ -54,8 +56,8 @@ use std::path::{Path, PathBuf};
 #[derive(Debug, Clone, PartialEq, thiserror::Error)]
 pub enum ModelError {
     /// ONNX Runtime's library is missing or would not load.
-    #[error("{0}")]
-    Runtime(String),
+    #[error(transparent)]
+    Runtime(#[from] runtime::RuntimeError),
     /// A file could not be read.
     #[error("{file}: cannot read: {message}")]
     Read {
@@ -140,9 +142,9 @@ impl ModelSet {
         let manifest = Manifest::load(&dir)?;
         let crop = manifest
             .crop_policy()
-            .map_err(|message| ModelError::Manifest {
+            .map_err(|breach| ModelError::Manifest {
                 file: dir.join("manifest.toml"),
-                message,
+                message: breach.to_string(),
             })?;
         let f32s = |dims: &[Option<i64>]| TensorSpec {
             ty: TensorElementType::Float32,
@@ -276,7 +278,12 @@ fn load_tokenizer(dir: &Path, t: &TextEncoderSpec) -> Result<Tokenizer, ModelErr
         Ok((path, text))
     };
     let (vocab_file, vocab) = text(&t.vocab, &t.vocab_sha256)?;
-    let invalid = |file: PathBuf| move |message: String| ModelError::Manifest { file, message };
+    let invalid = |file: PathBuf| {
+        move |e: TokenizerError| ModelError::Manifest {
+            file,
+            message: e.to_string(),
+        }
+    };
     if t.tokenizer == "clip_bpe" {
         let (merges_file, merges) = text(&t.merges, &t.merges_sha256)?;
         let tokenizer = ClipTokenizer::parse(&vocab, &merges).map_err(invalid(merges_file))?;

@@ -6,6 +6,39 @@ use std::collections::HashMap;
 /// Longest phrase in words.
 const MAX_PHRASE: usize = 3;
 
+/// Why a tokenizer's files cannot be used.
+#[derive(Debug, Clone, PartialEq, Eq, thiserror::Error)]
+pub enum TokenizerError {
+    /// A vocabulary line holds no lower-case token.
+    #[error("line {line}: {token:?} is not a lower-case token")]
+    NotLowerCase {
+        /// The line, 1-based.
+        line: usize,
+        /// What it holds.
+        token: String,
+    },
+    /// A token is listed twice.
+    #[error("line {line}: {token:?} repeats")]
+    Repeats {
+        /// The second line, 1-based.
+        line: usize,
+        /// The token.
+        token: String,
+    },
+    /// The vocabulary lists no token.
+    #[error("no tokens")]
+    Empty,
+    /// `vocab.json` is not a token -> id object.
+    #[error("vocab.json: {0}")]
+    VocabJson(String),
+    /// `vocab.json` lacks a token the tokenizer needs.
+    #[error("vocab.json has no {0:?}")]
+    MissingToken(&'static str),
+    /// A merges line is not two symbols.
+    #[error("merges.txt line {0}: not two symbols")]
+    Merge(usize),
+}
+
 /// A vocabulary: line k of the file is the token with id k; id 0 is unknown and padding.
 #[derive(Debug, Clone, PartialEq)]
 pub struct WordTokenizer {
@@ -14,7 +47,7 @@ pub struct WordTokenizer {
 
 impl WordTokenizer {
     /// Parses a vocabulary file's text.
-    pub fn parse(text: &str) -> Result<Self, String> {
+    pub fn parse(text: &str) -> Result<Self, TokenizerError> {
         let mut ids = HashMap::new();
         for (k, line) in text.lines().enumerate() {
             let token = line.trim();
@@ -22,17 +55,20 @@ impl WordTokenizer {
                 continue;
             }
             if token.is_empty() || token != token.to_lowercase() {
-                return Err(format!(
-                    "line {}: {token:?} is not a lower-case token",
-                    k + 1
-                ));
+                return Err(TokenizerError::NotLowerCase {
+                    line: k + 1,
+                    token: token.to_owned(),
+                });
             }
             if ids.insert(token.to_owned(), k as i64).is_some() {
-                return Err(format!("line {}: {token:?} repeats", k + 1));
+                return Err(TokenizerError::Repeats {
+                    line: k + 1,
+                    token: token.to_owned(),
+                });
             }
         }
         if ids.is_empty() {
-            return Err("no tokens".into());
+            return Err(TokenizerError::Empty);
         }
         Ok(Self { ids })
     }
@@ -102,11 +138,13 @@ mod tests {
         assert!(
             WordTokenizer::parse("[unk]\nCoke\n")
                 .unwrap_err()
+                .to_string()
                 .contains("line 2")
         );
         assert!(
             WordTokenizer::parse("[unk]\na\na\n")
                 .unwrap_err()
+                .to_string()
                 .contains("repeats")
         );
     }

@@ -41,9 +41,6 @@ pub struct Modes {
     pub torque_control: bool,
 }
 
-/// Flange to TCP along the flange's z axis, m.
-const FLANGE_TO_TCP_M: f64 = 0.1034;
-
 fn f64s<const N: usize>(v: &[f64; N]) -> [F64; N] {
     franka::wire::f64s_to_wire(v)
 }
@@ -68,14 +65,7 @@ pub fn encode_state(
     let g = model.gravity(&arm.q);
     let tau_j: [f64; N_JOINTS] = core::array::from_fn(|i| arm.tau_measured[i] + g[i]);
     let o_t_ee = column_major(&frames.tcp);
-    let mut f_t_ee = [0.0; 16];
-    // The hand sits on the flange turned -45 degrees about z.
-    let (c, si) = (
-        (-core::f64::consts::FRAC_PI_4).cos(),
-        (-core::f64::consts::FRAC_PI_4).sin(),
-    );
-    f_t_ee[..12].copy_from_slice(&[c, si, 0.0, 0.0, -si, c, 0.0, 0.0, 0.0, 0.0, 1.0, 0.0]);
-    f_t_ee[12..].copy_from_slice(&[0.0, 0.0, FLANGE_TO_TCP_M, 1.0]);
+    let f_t_ee = column_major(&PANDA.hand.tcp_in_flange());
     let identity: [f64; 16] = core::array::from_fn(|i| if i % 5 == 0 { 1.0 } else { 0.0 });
     s.message_id = U64::new(arm.seq + 1);
     s.O_T_EE = f64s(&o_t_ee);

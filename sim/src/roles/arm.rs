@@ -80,7 +80,7 @@ pub fn start(
         .iter()
         .map(|t| TcpPush::parse(t))
         .collect::<Result<Vec<_>, _>>()
-        .map_err(ProcessError::Other)?;
+        .map_err(other)?;
     let arm = FakeArm::new(&p.config, &urdf, scene)
         .and_then(|a| a.with_drops(drops).with_pushes(pushes))
         .map_err(other)?;

@@ -7,7 +7,15 @@
 //! (jerk-bounded) and is planned from where the arm came to rest; an operator's stop cancels every
 //! queued and in-flight plan (a plan that comes back from an older epoch is discarded) and every
 //! pending recovery, is reported done only at rest, and stays in force: every motion request is
-//! refused until a resume; in a fault every motion request is refused until a recovery.
+//! refused until a resume; in a fault every motion request is refused until a recovery. A
+//! request that comes while a preemption brakes waits for its end; a plan that starts there
+//! makes way for it in turn.
+//!
+//! Where the motions stand is two explicit states ([`phase`]): the motion handed to the
+//! control thread (holding, starting, running, braking) and the request after it (planning,
+//! waiting); the fault and the operator's stop are latches beside them.
+
+mod phase;
 
 use super::scene::Scene;
 use crate::collision::Obstacle;
@@ -16,6 +24,7 @@ use crate::planning::{PlanFailure, PlanWorld};
 use crate::state_machine::{
     Command, Event, FaultRecord, LOAD_TAKE_TIMEOUT_S, Motion, Outcome, Refusal, Snapshot,
 };
+use phase::{ArmMotion, Handed, NextRequest};
 use robot_model::DOF;
 use shm_types::{
     ArmRecovery, ControllerMode, FailureReason, GripperAction, GripperCommand, LatencyTrail,
@@ -59,11 +68,12 @@ pub struct Dispatcher {
     trails: heapless::Vec<(u64, LatencyTrail), TRAIL_CAPACITY>,
     hold_q: Option<[f64; DOF]>,
     fault: Option<FaultRecord>,
-    running: Option<u64>,
+    /// The motion handed to the control thread.
+    motion: ArmMotion,
+    /// The request after it.
+    next: NextRequest,
     /// Whether the latest snapshot's hand reported an object grasped.
     hand_grasped: bool,
-    /// A stop was sent and rest not yet reported.
-    stopping: bool,
     /// The operator's stop in force (until the control thread reports a resume).
     stopped_by: Option<u64>,
     /// Resumes waiting for the control thread, each with the stops sent before it.
@@ -74,14 +84,6 @@ pub struct Dispatcher {
     pending_stops: Vec<u64>,
     /// Recoveries waiting for the arm.
     pending_recoveries: Vec<u64>,
-    /// The request on the planning thread, and its epoch.
-    in_flight: Option<MotionRequest>,
-    /// A request to plan once the arm is at rest.
-    waiting: Option<MotionRequest>,
-    /// The request the running motion will be preempted for.
-    preempting_for: Option<u64>,
-    /// The request whose plan was handed to the control thread, until it starts, and its epoch.
-    starting: Option<(MotionRequest, u64)>,
     /// Faults the control thread has reported (a recovery names how many it knew of).
     faults_seen: u64,
     /// A request re-planned once because the held configuration moved meanwhile.
@@ -250,7 +252,7 @@ impl Dispatcher {
 
     /// The request on the planning thread, if any.
     pub fn in_flight(&self) -> Option<u64> {
-        self.in_flight.map(|r| r.request_id)
+        self.next.planning().map(|r| r.request_id)
     }
 
     /// The cancellation epoch: plans tagged with an older one are discarded.
@@ -285,7 +287,7 @@ impl Dispatcher {
     fn plan(&mut self, request: MotionRequest, from_q: [f64; DOF]) -> Output {
         match self.scene.world_for(&request, monotonic_now_ns()) {
             Ok(world) => {
-                self.in_flight = Some(request);
+                self.next = NextRequest::Planning(request);
                 Output::Plan {
                     request,
                     from_q,
@@ -340,10 +342,7 @@ impl Dispatcher {
     /// Cancels the queued and in-flight requests, reporting them with `detail`.
     fn cancel_queued(&mut self, reason: FailureReason, detail: &str, out: &mut Vec<Output>) {
         self.epoch += 1;
-        for request in [self.in_flight.take(), self.waiting.take()]
-            .into_iter()
-            .flatten()
-        {
+        if let Some(request) = self.next.take() {
             out.push(self.fail(request.request_id, reason, detail));
         }
     }
@@ -405,17 +404,16 @@ impl Dispatcher {
         };
         let superseded = format!("superseded by request {id}");
         self.cancel_queued(FailureReason::Preempted, &superseded, &mut out);
-        let busy = self.running.is_some() || self.starting.is_some();
-        if busy || self.stopping {
-            self.waiting = Some(*request);
-            if busy && !self.stopping {
-                self.preempting_for = Some(id);
-                self.stopping = true;
-                out.push(Output::Control(Command::Preempt));
-            }
+        if !self.motion.busy() {
+            out.push(self.plan(*request, from_q));
             return out;
         }
-        out.push(self.plan(*request, from_q));
+        self.next = NextRequest::Waiting(*request);
+        // What runs or starts makes way; a braking under way goes on, for the first request.
+        if !self.motion.braking() {
+            self.motion = self.motion.braked(Some(id));
+            out.push(Output::Control(Command::Preempt));
+        }
         out
     }
 
@@ -434,9 +432,8 @@ impl Dispatcher {
             &format!("cancelled by stop {id}"),
             &mut out,
         );
-        self.preempting_for = None;
+        self.motion = self.motion.braked(None);
         self.pending_stops.push(id);
-        self.stopping = true;
         self.stopped_by = Some(id);
         self.stops_sent += 1;
         out.push(Output::Control(Command::Stop));
@@ -451,13 +448,27 @@ impl Dispatcher {
             Err(f) => f.request_id,
         };
         // Cancelled meanwhile (and already reported): drop it.
-        if epoch != self.epoch || self.in_flight.map(|r| r.request_id) != Some(id) {
+        if epoch != self.epoch || self.in_flight() != Some(id) {
             return out;
         }
-        let request = self.in_flight.take();
+        let Some(request) = self.next.take() else {
+            return out;
+        };
         match result {
             Ok(motion) => {
-                self.starting = request.map(|r| (r, epoch));
+                let handed = Handed { request, epoch };
+                self.motion = match self.motion {
+                    ArmMotion::Braking {
+                        cut,
+                        preempting_for,
+                        ..
+                    } => ArmMotion::Braking {
+                        cut,
+                        start: Some(handed),
+                        preempting_for,
+                    },
+                    _ => ArmMotion::Starting(handed),
+                };
                 out.push(Output::Control(Command::Start(motion)));
             }
             Err(f) => out.push(self.fail(id, f.reason, &f.detail)),
@@ -465,18 +476,29 @@ impl Dispatcher {
         out
     }
 
+    /// Plans the waiting request once the arm holds at rest with nothing handed on; preempts a
+    /// plan that starts at a braking's end when a later request waits.
     fn plan_waiting(&mut self, out: &mut Vec<Output>) {
-        if self.running.is_some()
-            || self.stopping
-            || self.fault.is_some()
-            || self.stopped_by.is_some()
-        {
+        if !self.next.waiting() || self.fault.is_some() || self.stopped_by.is_some() {
             return;
         }
-        let (Some(request), Some(from_q)) = (self.waiting.take(), self.hold_q) else {
-            return;
-        };
-        out.push(self.plan(request, from_q));
+        match self.motion {
+            ArmMotion::Holding => {
+                if let (Some(request), Some(from_q)) = (self.next.take(), self.hold_q) {
+                    out.push(self.plan(request, from_q));
+                }
+            }
+            ArmMotion::Starting(_) | ArmMotion::Running(_) => {
+                // Planned before the later request came: it makes way as a running one would.
+                let id = match self.next {
+                    NextRequest::Waiting(r) => Some(r.request_id),
+                    _ => None,
+                };
+                self.motion = self.motion.braked(id);
+                out.push(Output::Control(Command::Preempt));
+            }
+            ArmMotion::Braking { .. } => {}
+        }
     }
 
     /// An event of the control thread.
@@ -484,8 +506,7 @@ impl Dispatcher {
         let mut out = Vec::new();
         match *event {
             Event::Started { request_id } => {
-                self.running = Some(request_id);
-                self.starting = None;
+                self.motion = self.motion.started(request_id);
                 let trail = self.trail_of(request_id);
                 out.push(status(
                     request_id,
@@ -537,7 +558,7 @@ impl Dispatcher {
                 outcome,
                 at,
             } => {
-                self.running = None;
+                self.motion = self.motion.ended(request_id);
                 self.hold_q = Some(at);
                 self.scene.finished(request_id, &outcome, self.hand_grasped);
                 if self.answered_by_io == Some(request_id) {
@@ -552,27 +573,39 @@ impl Dispatcher {
             }
             Event::Stopping { rest } => {
                 // What the hand may hold now is in the scene the next plan is made in.
-                if let Some(id) = self.running {
+                if let Some(id) = self.motion.running() {
                     self.scene.cut_short(id, self.hand_grasped);
                 }
                 // A preemption (no operator stop pending): plan the next request from where the
                 // arm comes to rest now, so it starts there without a pause.
-                if self.preempting_for.is_some()
+                let preempting = matches!(
+                    self.motion,
+                    ArmMotion::Braking {
+                        preempting_for: Some(_),
+                        ..
+                    }
+                );
+                if preempting
                     && self.pending_stops.is_empty()
                     && self.fault.is_none()
-                    && let Some(request) = self.waiting.take()
+                    && self.next.waiting()
+                    && let Some(request) = self.next.take()
                 {
                     out.push(self.plan(request, rest));
                 }
             }
             Event::Preempted { request_id } => {
-                self.running = None;
+                let preempting_for = match &mut self.motion {
+                    ArmMotion::Braking { preempting_for, .. } => preempting_for.take(),
+                    _ => None,
+                };
+                self.motion = self.motion.ended(request_id);
                 self.scene.cut_short(request_id, self.hand_grasped);
                 if self.answered_by_io == Some(request_id) {
                     self.answered_by_io = None;
                     return out;
                 }
-                let (reason, detail) = match (self.preempting_for.take(), self.stopped_by) {
+                let (reason, detail) = match (preempting_for, self.stopped_by) {
                     (_, Some(stop)) => (FailureReason::Stopped, format!("stopped by stop {stop}")),
                     (Some(by), None) => (
                         FailureReason::Preempted,
@@ -587,7 +620,7 @@ impl Dispatcher {
                 at,
                 settled,
             } => {
-                self.stopping = false;
+                self.motion = self.motion.at_rest();
                 self.hold_q = Some(at);
                 let ms = stop_s * 1e3;
                 let (state, reason, detail) = if settled {
@@ -643,31 +676,40 @@ impl Dispatcher {
                     out.push(self.fail(id, FailureReason::ControllerFault, &detail));
                 }
             }
-            Event::Refused { request_id, why } => match (why, self.starting.take(), self.hold_q) {
-                (Refusal::StartMismatch { .. }, Some((request, epoch)), Some(from_q))
-                    if request.request_id == request_id
+            Event::Refused { request_id, why } => {
+                let starting = match self.motion {
+                    ArmMotion::Starting(h) => Some(h),
+                    _ => None,
+                };
+                self.motion = self.motion.start_refused(request_id);
+                match (why, starting, self.hold_q) {
+                    (
+                        Refusal::StartMismatch { .. },
+                        Some(Handed { request, epoch }),
+                        Some(from_q),
+                    ) if request.request_id == request_id
                         && self.replanned != Some(request_id)
                         && epoch == self.epoch
-                        && !self.stopping
-                        && self.waiting.is_none() =>
-                {
-                    // The held configuration moved between planning and starting: plan again,
-                    // once, from where the arm is held now.
-                    self.replanned = Some(request_id);
-                    out.push(self.plan(request, from_q));
-                }
-                (other, _, _) => {
-                    let reason = match other {
-                        Refusal::InFault(_) => FailureReason::ControllerFault,
-                        Refusal::Stopped => FailureReason::Stopped,
-                        _ => FailureReason::Rejected,
-                    };
-                    if other == Refusal::StaleRecovery {
-                        self.pending_recoveries.retain(|r| *r != request_id);
+                        && !self.next.waiting() =>
+                    {
+                        // The held configuration moved between planning and starting: plan again,
+                        // once, from where the arm is held now.
+                        self.replanned = Some(request_id);
+                        out.push(self.plan(request, from_q));
                     }
-                    out.push(self.fail(request_id, reason, &refusal_detail(other)));
+                    (other, _, _) => {
+                        let reason = match other {
+                            Refusal::InFault(_) => FailureReason::ControllerFault,
+                            Refusal::Stopped => FailureReason::Stopped,
+                            _ => FailureReason::Rejected,
+                        };
+                        if other == Refusal::StaleRecovery {
+                            self.pending_recoveries.retain(|r| *r != request_id);
+                        }
+                        out.push(self.fail(request_id, reason, &refusal_detail(other)));
+                    }
                 }
-            },
+            }
             Event::Faulted {
                 fault,
                 aborted,
@@ -675,7 +717,9 @@ impl Dispatcher {
             } => {
                 self.faults_seen = self.faults_seen.max(raised);
                 self.fault = Some(fault);
-                self.running = None;
+                if let Some(id) = self.motion.running() {
+                    self.motion = self.motion.ended(id);
+                }
                 if let Some(id) = aborted {
                     self.scene.cut_short(id, self.hand_grasped);
                 }
@@ -765,7 +809,8 @@ impl Dispatcher {
         if self.fault.is_none() {
             self.fault = Some(fault);
             let detail = format!("controller fault: {fault}");
-            if let Some(id) = self.running.take() {
+            if let Some(id) = self.motion.running() {
+                self.motion = self.motion.ended(id);
                 self.answered_by_io = Some(id);
                 out.push(self.fail(id, FailureReason::ControllerFault, &detail));
             }
@@ -787,8 +832,10 @@ impl Dispatcher {
         self.scene.watch_hand(snapshot);
         if snapshot.mode == ControllerMode::Holding
             && snapshot.at_rest
-            && self.running.is_none()
-            && !self.stopping
+            && !matches!(
+                self.motion,
+                ArmMotion::Running(_) | ArmMotion::Braking { .. }
+            )
             && self.hold_q.is_none()
         {
             self.hold_q = Some(snapshot.q_desired);
@@ -797,404 +844,4 @@ impl Dispatcher {
 }
 
 #[cfg(test)]
-mod tests {
-    use super::*;
-    use crate::motion::Task;
-    use robot_model::PANDA;
-
-    fn request(request_id: u64, kind: MotionKind) -> MotionRequest {
-        MotionRequest {
-            request_id,
-            kind: kind as u8,
-            ..Default::default()
-        }
-    }
-
-    fn holding() -> Dispatcher {
-        let mut d = Dispatcher::new();
-        d.on_event(&Event::Recovered {
-            request_id: 0,
-            at: PANDA.ready_q_rad,
-        });
-        d
-    }
-
-    fn motion(request_id: u64) -> Motion {
-        Motion {
-            request_id,
-            task: Task::new(vec![]),
-            trail: LatencyTrail::default(),
-        }
-    }
-
-    fn statuses(out: &[Output]) -> Vec<(u64, Option<MotionState>, Option<FailureReason>)> {
-        out.iter()
-            .filter_map(|o| match o {
-                Output::Status(s) => Some((s.request_id, s.state().ok(), s.reason().ok())),
-                _ => None,
-            })
-            .collect()
-    }
-
-    #[test]
-    fn a_stop_cancels_the_plan_in_flight_and_its_late_result_is_dropped() {
-        let mut d = holding();
-        let out = d.on_request(&request(1, MotionKind::GoHome));
-        let Some(Output::Plan { epoch, .. }) = out.first() else {
-            panic!("{out:?}")
-        };
-        let epoch = *epoch;
-        let out = d.on_stop(&StopRequest {
-            request_id: 2,
-            ..Default::default()
-        });
-        assert_eq!(
-            statuses(&out),
-            [(1, Some(MotionState::Failed), Some(FailureReason::Stopped))]
-        );
-        assert!(matches!(out.last(), Some(Output::Control(Command::Stop))));
-        // The plan comes back from the cancelled epoch: never started.
-        assert!(d.on_plan(epoch, Ok(motion(1))).is_empty());
-        let out = d.on_event(&Event::Stopped {
-            stop_s: 0.0,
-            at: PANDA.ready_q_rad,
-            settled: true,
-        });
-        assert_eq!(
-            statuses(&out),
-            [(2, Some(MotionState::Done), Some(FailureReason::None))]
-        );
-    }
-
-    #[test]
-    fn a_request_during_a_motion_stops_it_and_is_planned_from_the_rest() {
-        let mut d = holding();
-        d.on_request(&request(1, MotionKind::GoHome));
-        d.on_plan(d.epoch(), Ok(motion(1)));
-        d.on_event(&Event::Started { request_id: 1 });
-        let out = d.on_request(&request(3, MotionKind::GoHome));
-        assert!(
-            matches!(out.as_slice(), [Output::Control(Command::Preempt)]),
-            "{out:?}"
-        );
-        let out = d.on_event(&Event::Preempted { request_id: 1 });
-        assert_eq!(
-            statuses(&out),
-            [(1, Some(MotionState::Failed), Some(FailureReason::Preempted))]
-        );
-        let mut rest = PANDA.ready_q_rad;
-        rest[0] = 0.2;
-        let out = d.on_event(&Event::Stopped {
-            stop_s: 0.1,
-            at: rest,
-            settled: true,
-        });
-        assert!(
-            matches!(out.as_slice(), [Output::Plan { request, from_q, .. }] if request.request_id == 3 && *from_q == rest),
-            "{out:?}"
-        );
-    }
-
-    #[test]
-    fn a_preempting_request_is_planned_from_the_predicted_rest_at_once_but_not_after_a_stop() {
-        let mut d = holding();
-        d.on_request(&request(1, MotionKind::GoHome));
-        d.on_plan(d.epoch(), Ok(motion(1)));
-        d.on_event(&Event::Started { request_id: 1 });
-        d.on_request(&request(2, MotionKind::GoHome));
-        let mut rest = PANDA.ready_q_rad;
-        rest[1] = -0.5;
-        let out = d.on_event(&Event::Stopping { rest });
-        assert!(
-            matches!(out.as_slice(), [Output::Plan { request, from_q, .. }] if request.request_id == 2 && *from_q == rest),
-            "{out:?}"
-        );
-        // An operator's stop: nothing is planned behind it until it is answered.
-        let mut d = holding();
-        d.on_request(&request(1, MotionKind::GoHome));
-        d.on_plan(d.epoch(), Ok(motion(1)));
-        d.on_event(&Event::Started { request_id: 1 });
-        d.on_stop(&StopRequest {
-            request_id: 3,
-            ..Default::default()
-        });
-        assert!(d.on_event(&Event::Stopping { rest }).is_empty());
-    }
-
-    fn stop(d: &mut Dispatcher, request_id: u64) -> Vec<Output> {
-        d.on_stop(&StopRequest {
-            request_id,
-            ..Default::default()
-        })
-    }
-
-    #[test]
-    fn a_stop_stays_in_force_until_a_resume_and_drops_what_came_before_it() {
-        let mut d = holding();
-        d.on_request(&request(1, MotionKind::GoHome));
-        d.on_plan(d.epoch(), Ok(motion(1)));
-        d.on_event(&Event::Started { request_id: 1 });
-        // A request preempting the motion is waiting for the rest when the operator stops.
-        d.on_request(&request(2, MotionKind::PointAt));
-        let out = stop(&mut d, 3);
-        assert_eq!(
-            statuses(&out),
-            [(2, Some(MotionState::Failed), Some(FailureReason::Stopped))]
-        );
-        let out = d.on_event(&Event::Preempted { request_id: 1 });
-        assert_eq!(
-            statuses(&out),
-            [(1, Some(MotionState::Failed), Some(FailureReason::Stopped))]
-        );
-        // Sent while the stop brakes, and after it: refused by name, never planned.
-        let refused = (Some(MotionState::Failed), Some(FailureReason::Stopped));
-        let out = d.on_request(&request(4, MotionKind::PointAt));
-        assert_eq!(statuses(&out), [(4, refused.0, refused.1)]);
-        let Some(Output::Status(s)) = out.first() else {
-            panic!("{out:?}")
-        };
-        assert_eq!(
-            s.detail.as_str(),
-            "stopped by stop 3: an operator's stop is in force: resume first (igrasp arm resume)"
-        );
-        let out = d.on_event(&Event::Stopped {
-            stop_s: 0.2,
-            at: PANDA.ready_q_rad,
-            settled: true,
-        });
-        assert_eq!(
-            statuses(&out),
-            [(3, Some(MotionState::Done), Some(FailureReason::None))]
-        );
-        assert!(
-            !out.iter().any(|o| matches!(o, Output::Plan { .. })),
-            "{out:?}"
-        );
-        let out = d.on_request(&request(5, MotionKind::GoHome));
-        assert_eq!(statuses(&out), [(5, refused.0, refused.1)]);
-        // A resume is the control thread's to answer; until then the stop holds.
-        let out = d.on_request(&request(6, MotionKind::Resume));
-        assert!(
-            matches!(
-                out.as_slice(),
-                [Output::Control(Command::Resume { request_id: 6 })]
-            ),
-            "{out:?}"
-        );
-        assert_eq!(d.stopped_by(), Some(3));
-        let out = d.on_event(&Event::Resumed {
-            request_id: 6,
-            at: PANDA.ready_q_rad,
-        });
-        assert_eq!(
-            statuses(&out),
-            [(6, Some(MotionState::Done), Some(FailureReason::None))]
-        );
-        assert!(matches!(
-            d.on_request(&request(7, MotionKind::GoHome)).as_slice(),
-            [Output::Plan { .. }]
-        ));
-    }
-
-    #[test]
-    fn a_stop_sent_after_a_resume_holds_once_the_resume_is_answered() {
-        let mut d = holding();
-        stop(&mut d, 1);
-        d.on_event(&Event::Stopped {
-            stop_s: 0.0,
-            at: PANDA.ready_q_rad,
-            settled: true,
-        });
-        d.on_request(&request(2, MotionKind::Resume));
-        // The operator stops again before the control thread answered the resume.
-        stop(&mut d, 3);
-        let out = d.on_event(&Event::Resumed {
-            request_id: 2,
-            at: PANDA.ready_q_rad,
-        });
-        let Some(Output::Status(s)) = out.first() else {
-            panic!("{out:?}")
-        };
-        assert_eq!(s.detail.as_str(), "resumed, then stopped again by stop 3");
-        assert_eq!(d.stopped_by(), Some(3));
-        let refused = d.on_request(&request(4, MotionKind::GoHome));
-        assert_eq!(
-            statuses(&refused),
-            [(4, Some(MotionState::Failed), Some(FailureReason::Stopped))]
-        );
-    }
-
-    /// Request `request_id`: a grasp of the can.
-    fn grasp_of_can(request_id: u64) -> MotionRequest {
-        MotionRequest {
-            object_id: 7,
-            gripper_width_m: 0.066,
-            ..request(request_id, MotionKind::Grasp)
-        }
-    }
-
-    #[test]
-    fn a_scene_too_old_plans_nothing_and_a_grasp_that_closed_carries_its_object() {
-        let mut d = holding();
-        // Seen 3 s ago: older than the 2 s allowed.
-        d.on_grounding(
-            vec![super::super::scene::tests::CAN],
-            monotonic_now_ns() - 3_000_000_000,
-        );
-        let out = d.on_request(&request(1, MotionKind::GoHome));
-        assert_eq!(
-            statuses(&out),
-            [(
-                1,
-                Some(MotionState::Failed),
-                Some(FailureReason::StaleScene)
-            )]
-        );
-        // Seen now: planned among its objects; the grasp's object is then in the hand.
-        d.on_grounding(vec![super::super::scene::tests::CAN], monotonic_now_ns());
-        let grasp = grasp_of_can(2);
-        let out = d.on_request(&grasp);
-        let Some(Output::Plan { world, .. }) = out.first() else {
-            panic!("{out:?}")
-        };
-        assert_eq!((world.obstacles.len(), world.held), (1, None));
-        d.on_plan(d.epoch(), Ok(motion(2)));
-        d.on_event(&Event::Started { request_id: 2 });
-        d.on_event(&Event::Finished {
-            request_id: 2,
-            outcome: Outcome::Done,
-            at: PANDA.ready_q_rad,
-        });
-        let out = d.on_request(&request(3, MotionKind::GoHome));
-        let Some(Output::Plan { world, .. }) = out.first() else {
-            panic!("{out:?}")
-        };
-        assert_eq!(world.held.map(|h| h.id), Some(7));
-    }
-
-    #[test]
-    fn a_request_preempting_a_grasp_that_closed_is_planned_with_the_object_in_the_hand() {
-        let mut d = holding();
-        d.on_grounding(vec![super::super::scene::tests::CAN], monotonic_now_ns());
-        d.on_request(&grasp_of_can(1));
-        d.on_plan(d.epoch(), Ok(motion(1)));
-        d.on_event(&Event::Started { request_id: 1 });
-        d.on_event(&Event::Gripper {
-            request_id: 1,
-            action: GripperAction::Grasp,
-            width_m: 0.066,
-            force_n: 20.0,
-        });
-        let mut hand = Snapshot::unheard();
-        (hand.grasped, hand.gripper_width_m) = (true, 0.066);
-        d.on_snapshot(&hand);
-        // Taken over mid-lift: home is planned the moment the stop begins, holding the can.
-        d.on_request(&request(2, MotionKind::GoHome));
-        let out = d.on_event(&Event::Stopping {
-            rest: PANDA.ready_q_rad,
-        });
-        let Some(Output::Plan { request, world, .. }) = out.first() else {
-            panic!("{out:?}")
-        };
-        assert_eq!((request.request_id, world.held.map(|h| h.id)), (2, Some(7)));
-    }
-
-    #[test]
-    fn a_recovery_cancelled_by_a_stop_is_answered_as_stopped() {
-        let mut d = holding();
-        d.on_event(&Event::Faulted {
-            fault: FaultRecord::plain(shm_types::FaultCode::ArmReflex),
-            aborted: None,
-            raised: 1,
-        });
-        d.on_request(&request(1, MotionKind::Recover));
-        stop(&mut d, 2);
-        let out = d.on_event(&Event::Refused {
-            request_id: 1,
-            why: Refusal::Stopped,
-        });
-        assert_eq!(
-            statuses(&out),
-            [(1, Some(MotionState::Failed), Some(FailureReason::Stopped))]
-        );
-        let Some(Output::Status(s)) = out.first() else {
-            panic!("{out:?}")
-        };
-        assert_eq!(s.detail.as_str(), "cancelled by stop 2: recover again");
-    }
-
-    #[test]
-    fn in_a_fault_motions_are_refused_and_every_recovery_is_answered() {
-        let mut d = holding();
-        d.on_event(&Event::Faulted {
-            fault: FaultRecord::plain(shm_types::FaultCode::ArmLost),
-            aborted: None,
-            raised: 1,
-        });
-        let out = d.on_request(&request(1, MotionKind::PointAt));
-        assert_eq!(
-            statuses(&out),
-            [(
-                1,
-                Some(MotionState::Failed),
-                Some(FailureReason::ControllerFault)
-            )]
-        );
-        d.on_request(&request(2, MotionKind::Recover));
-        d.on_request(&request(3, MotionKind::Recover));
-        let out = d.on_event(&Event::Recovered {
-            request_id: 3,
-            at: PANDA.ready_q_rad,
-        });
-        let answered: Vec<_> = statuses(&out).iter().map(|s| s.0).collect();
-        assert_eq!(answered, [2, 3]);
-        assert!(matches!(
-            d.on_request(&request(4, MotionKind::GoHome)).as_slice(),
-            [Output::Plan { .. }]
-        ));
-    }
-
-    #[test]
-    fn a_recovery_the_arm_cannot_carry_out_fails_every_recovery_it_spent_saying_why() {
-        let mut d = holding();
-        d.on_event(&Event::Faulted {
-            fault: FaultRecord::plain(shm_types::FaultCode::ArmReflex),
-            aborted: None,
-            raised: 1,
-        });
-        d.on_request(&request(2, MotionKind::Recover));
-        d.on_request(&request(3, MotionKind::Recover));
-        // Asked after 3, still on its way to the control thread when 3 is refused.
-        d.on_request(&request(6, MotionKind::Recover));
-        let why = Refusal::RecoveryImpossible {
-            why: "the robot's user stop is pressed: release it",
-        };
-        let out = d.on_event(&Event::Refused { request_id: 3, why });
-        let fault = (
-            Some(MotionState::Failed),
-            Some(FailureReason::ControllerFault),
-        );
-        assert_eq!(
-            statuses(&out),
-            [(2, fault.0, fault.1), (3, fault.0, fault.1)]
-        );
-        let Some(Output::Status(s)) = out.first() else {
-            panic!("{out:?}")
-        };
-        assert_eq!(
-            s.detail.as_str(),
-            "the arm cannot recover now: the robot's user stop is pressed: release it; \
-             recover again once it can"
-        );
-        // 6 waits for its own answer; a duplicate answer is no answer.
-        let recovered = |id| Event::Recovered {
-            request_id: id,
-            at: PANDA.ready_q_rad,
-        };
-        assert_eq!(statuses(&d.on_event(&recovered(3))), []);
-        assert_eq!(
-            statuses(&d.on_event(&recovered(6))),
-            [(6, Some(MotionState::Done), Some(FailureReason::None))]
-        );
-    }
-}
+mod tests;

@@ -1,6 +1,7 @@
 //! How a subcommand ends, and the one place that turns that into the launcher's exit status:
-//! 0 done, 1 the run, the robot or the machine failed, 2 the input was wrong (arguments,
-//! configuration, files), 128 + the signal's number when SIGINT or SIGTERM ended a long run.
+//! 0 done, 1 the run, the robot or the machine failed (a process, the IPC, a file that cannot be
+//! written), 2 the input was wrong (arguments, configuration, the files read), 128 + the
+//! signal's number when SIGINT or SIGTERM ended a long run.
 
 use crate::interrupt::Interrupt;
 use std::path::PathBuf;

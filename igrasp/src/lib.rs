@@ -4,12 +4,15 @@
 //! (its arguments and what it does), ending in an [`Outcome`] or a [`CliError`] whose exit
 //! status [`cli_error`] chooses. What they do lives beside them:
 //!
-//! - [`supervisor`] starts a [`Profile`]'s processes, prefixes their logs and stops them all;
+//! - [`supervisor`] starts a [`Profile`]'s processes ([`process_profile`]), prefixes their logs
+//!   and stops them all;
 //!   [`run_config`] is what every run shares about their configuration and judgement.
 //! - [`watch`] watches a running system from outside (what it saw, [`watch::seen`]) for the
 //!   verdict, the pictures and the evaluation; [`terminal_user`] is a person at the terminal.
 //! - [`eval`] runs Table III trials through the real processes, [`hil`] the
-//!   hardware-in-the-loop check, [`arm_cli`] the operator's commands to a running controller.
+//!   hardware-in-the-loop check, [`arm_cli`] the operator's commands to a running controller;
+//!   [`latency_profile`] is what `igrasp profile` measures, [`model_report`] and
+//!   [`perception_eval`] what `igrasp model` and `igrasp perception-eval` print.
 
 pub mod arguments;
 pub mod arm_backend;
@@ -24,12 +27,12 @@ pub mod latency_plot;
 pub mod latency_profile;
 pub mod model_report;
 pub mod perception_eval;
-pub mod profile;
+pub mod process_profile;
 pub mod run_config;
 pub mod supervisor;
 pub mod terminal_user;
 pub mod watch;
 
 pub use cli_error::{CliError, Outcome};
-pub use profile::{ProcessSpec, Profile};
+pub use process_profile::{ProcessSpec, Profile};
 pub use supervisor::{LaunchError, ProcessExit, RunReport, SupervisorConfig};

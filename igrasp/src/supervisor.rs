@@ -1,7 +1,7 @@
 //! Starts the processes of a profile, prefixes their log lines with their name, and stops them
 //! all: on request (Ctrl-C, SIGTERM, or the run's duration), or as soon as one of them dies.
 
-use crate::profile::ProcessSpec;
+use crate::process_profile::ProcessSpec;
 use crossbeam_channel::{Receiver, Sender, unbounded};
 use std::io::{BufRead, BufReader, Read, Write};
 use std::os::unix::process::{CommandExt, ExitStatusExt};

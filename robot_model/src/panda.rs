@@ -77,6 +77,25 @@ mod tests {
     }
 
     #[test]
+    fn the_hand_spec_is_the_urdfs_hand() {
+        // The flange is panda_link8: the URDF's TCP seen from it is the spec's F_T_EE.
+        let flange = crate::ArmChain::from_urdf_str(PANDA.urdf, "panda_link8").unwrap();
+        let tcp = PANDA.chain().unwrap();
+        let in_flange = flange.tcp.inverse() * tcp.tcp;
+        let spec = PANDA.hand.tcp_in_flange();
+        assert!((in_flange.translation.vector - spec.translation.vector).norm() < 1e-12);
+        assert!(in_flange.rotation.angle_to(&spec.rotation) < 1e-12);
+        // The hand's x axis is the flange's turned -45 degrees: a flange x point lies at
+        // (+h, +h) in the TCP frame.
+        let p = PANDA.hand.flange_to_tcp([0.1, 0.0, 0.1034]);
+        let h = 0.1 * core::f64::consts::FRAC_1_SQRT_2;
+        assert!(
+            (p - nalgebra::Vector3::new(h, h, 0.0)).norm() < 1e-12,
+            "{p}"
+        );
+    }
+
+    #[test]
     fn flange_and_tcp_points_convert_both_ways() {
         let hand = &PANDA.hand;
         let p = [0.01, -0.02, 0.15];

@@ -96,7 +96,8 @@ impl HandSpec {
 }
 
 /// One robot: everything the controller, the planner of motions and a fake robot need to know
-/// about it. Adding a robot is adding one of these.
+/// about it. A new robot is described by one of these; what else choosing it takes is listed
+/// in docs/extending.md.
 #[derive(Debug, Clone, Copy, PartialEq)]
 pub struct RobotSpec {
     /// Its name in configuration and messages.

@@ -98,8 +98,8 @@ pub struct SimulatedUser {
     pointed_at_in_base_m: Option<[f64; 3]>,
 }
 
-/// A pointing motion aimed within this of the target's centre (x-y, m) points at the target.
-const POINTED_AT_M: f64 = 0.05;
+/// A pointing motion aimed within this of an object's centre (x-y, m) points at that object.
+pub const POINTED_AT_M: f64 = 0.05;
 
 /// A grounded object is the target when its centroid lies within this of the target's centre, m.
 const GROUNDED_AT_M: f64 = 0.1;

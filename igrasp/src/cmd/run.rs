@@ -4,7 +4,7 @@
 
 use crate::arm_backend::ArmBackend;
 use crate::cli_error::{CliError, Outcome};
-use crate::profile::Profile;
+use crate::process_profile::Profile;
 use crate::supervisor::{self, RunReport, SupervisorConfig};
 use igrasp_config::Config;
 use std::path::{Path, PathBuf};
@@ -80,10 +80,7 @@ pub fn run(args: RunArgs) -> Result<Outcome, CliError> {
     // A person reads the dialogue: the processes' logs go to files, named before it starts.
     let log_dir = person.then(|| dir.join("logs"));
     if let Some(logs) = &log_dir {
-        std::fs::create_dir_all(logs).map_err(|source| CliError::Write {
-            path: logs.clone(),
-            source,
-        })?;
+        fresh_log_dir(logs, args.profile.processes_on(args.backend))?;
         eprintln!("[igrasp] the processes' logs go to {}/", logs.display());
     }
     let supervision = SupervisorConfig {
@@ -121,6 +118,21 @@ pub fn run(args: RunArgs) -> Result<Outcome, CliError> {
         report
     })?;
     judge(&report, person)
+}
+
+/// Makes `dir` hold an empty, writable log file for the launcher and each of `processes` (the
+/// supervisor appends to them; a file it could not open would put that log on the screen).
+fn fresh_log_dir(
+    dir: &Path,
+    processes: &[crate::process_profile::ProcessSpec],
+) -> Result<(), CliError> {
+    let failed = |path: PathBuf| move |source| CliError::Write { path, source };
+    std::fs::create_dir_all(dir).map_err(failed(dir.to_path_buf()))?;
+    for name in processes.iter().map(|p| p.name).chain(["igrasp"]) {
+        let file = dir.join(format!("{name}.log"));
+        std::fs::File::create(&file).map_err(failed(file))?;
+    }
+    Ok(())
 }
 
 /// demo_runs/<unix time>/.

@@ -8,7 +8,7 @@ use crate::arm_backend::ArmBackend;
 use crate::eval::configurations::EvalConfiguration;
 use crate::interrupt::Interrupt;
 use crate::latency_profile::TrailCollector;
-use crate::profile::Profile;
+use crate::process_profile::Profile;
 use crate::run_config::write_run_config;
 use crate::supervisor::{self, LaunchError, ProcessExit, SupervisorConfig};
 use crate::watch::RunWatch;

@@ -10,7 +10,7 @@ use crate::arguments::ArgumentError;
 use crate::arm_backend::ArmBackend;
 use crate::hil::driver::{DriveError, Driver};
 use crate::interrupt::Interrupt;
-use crate::profile::Profile;
+use crate::process_profile::Profile;
 use crate::run_config::MIN_LIFT_M;
 use crate::supervisor::{self, LaunchError, SupervisorConfig};
 use igrasp_config::{Config, IPC_PREFIX_ENV};

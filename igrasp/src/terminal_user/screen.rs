@@ -2,10 +2,8 @@
 //! (the arm's mode, the questions asked) redrawn in place when the screen is a terminal.
 
 use shm_types::{ControllerMode, ControllerState, LOCATIONS, PinholeCamera, SceneTruth};
+use sim::user::{POINTED_AT_M, centre_of};
 use std::io::{IsTerminal, Write};
-
-/// A pointing aimed within this of an object's centre (x-y, m) points at it.
-const POINTED_AT_M: f64 = 0.08;
 
 /// The terminal's screen.
 pub struct Screen {
@@ -90,7 +88,7 @@ impl Default for Screen {
 }
 
 /// "the green apple, bottom-left": the object of the world's `truth` that a pointing at
-/// `at_in_base_m` points at, and where `camera` (its image `image_px` wide and high) sees it;
+/// `at_in_base_m` points at (by the simulated user's rule, [`POINTED_AT_M`]), and where `camera` (its image `image_px` wide and high) sees it;
 /// None when it points at none.
 pub fn pointed_description(
     truth: &SceneTruth,
@@ -102,7 +100,7 @@ pub fn pointed_description(
     let object = truth
         .objects()
         .iter()
-        .map(|o| (o, distance(o.position_in_base_m)))
+        .map(|o| (o, distance(centre_of(o))))
         .filter(|(_, d)| *d < POINTED_AT_M)
         .min_by(|a, b| a.1.total_cmp(&b.1))?
         .0;

@@ -717,7 +717,7 @@ impl Dispatcher {
             } => {
                 self.faults_seen = self.faults_seen.max(raised);
                 self.fault = Some(fault);
-                if let Some(id) = self.motion.running() {
+                for id in [self.motion.running(), aborted].into_iter().flatten() {
                     self.motion = self.motion.ended(id);
                 }
                 if let Some(id) = aborted {

@@ -92,10 +92,12 @@ impl ArmMotion {
         }
     }
 
-    /// Motion `request_id` ended (finished, cut short or aborted by a fault).
+    /// Motion `request_id` ended (finished, cut short or aborted by a fault); also when its
+    /// start was never heard (an event lost).
     pub fn ended(self, request_id: u64) -> Self {
         match self {
             ArmMotion::Running(id) if id == request_id => ArmMotion::Holding,
+            ArmMotion::Starting(h) if h.request.request_id == request_id => ArmMotion::Holding,
             ArmMotion::Braking {
                 cut,
                 start,

@@ -200,6 +200,25 @@ fn a_plan_dropped_by_a_stop_before_it_started_leaves_nothing_to_preempt_after_th
     );
 }
 
+#[test]
+fn a_motion_whose_start_was_never_heard_ends_with_its_end() {
+    // The control thread's Started was lost: its Finished still ends the motion, and the next
+    // request is planned at once rather than preempting a motion that is over.
+    let mut d = holding();
+    d.on_request(&request(1, MotionKind::GoHome));
+    d.on_plan(d.epoch(), Ok(motion(1)));
+    d.on_event(&Event::Finished {
+        request_id: 1,
+        outcome: Outcome::Done,
+        at: PANDA.ready_q_rad,
+    });
+    let out = d.on_request(&request(2, MotionKind::GoHome));
+    assert!(
+        matches!(out.as_slice(), [Output::Plan { request, .. }] if request.request_id == 2),
+        "{out:?}"
+    );
+}
+
 fn stop(d: &mut Dispatcher, request_id: u64) -> Vec<Output> {
     d.on_stop(&StopRequest {
         request_id,

@@ -681,7 +681,7 @@ impl Dispatcher {
                     ArmMotion::Starting(h) => Some(h),
                     _ => None,
                 };
-                self.motion = self.motion.start_refused(request_id);
+                self.motion = self.motion.ended(request_id);
                 match (why, starting, self.hold_q) {
                     (
                         Refusal::StartMismatch { .. },

@@ -92,8 +92,8 @@ impl ArmMotion {
         }
     }
 
-    /// Motion `request_id` ended (finished, cut short or aborted by a fault); also when its
-    /// start was never heard (an event lost).
+    /// Motion `request_id` ended (finished, cut short or aborted by a fault), or its start was
+    /// refused; also when its start was never heard (an event lost).
     pub fn ended(self, request_id: u64) -> Self {
         match self {
             ArmMotion::Running(id) if id == request_id => ArmMotion::Holding,
@@ -112,29 +112,11 @@ impl ArmMotion {
         }
     }
 
-    /// The start of `request_id` was refused: the plan is no longer handed on.
-    pub fn start_refused(self, request_id: u64) -> Self {
-        match self {
-            ArmMotion::Starting(h) if h.request.request_id == request_id => ArmMotion::Holding,
-            ArmMotion::Braking {
-                cut,
-                start,
-                preempting_for,
-            } => ArmMotion::Braking {
-                cut,
-                start: start.filter(|h| h.request.request_id != request_id),
-                preempting_for,
-            },
-            other => other,
-        }
-    }
-
-    /// The arm came to rest: what was cut short has ended; a plan queued for the braking's end
-    /// starts now.
+    /// The arm came to rest: what was cut short has ended (its end lost, if not heard); a plan
+    /// queued for the braking's end starts now.
     pub fn at_rest(self) -> Self {
         match self {
             ArmMotion::Braking { start: Some(h), .. } => ArmMotion::Starting(h),
-            ArmMotion::Braking { cut: Some(id), .. } => ArmMotion::Running(id),
             ArmMotion::Braking { .. } => ArmMotion::Holding,
             other => other,
         }

@@ -219,6 +219,33 @@ fn a_motion_whose_start_was_never_heard_ends_with_its_end() {
     );
 }
 
+#[test]
+fn a_braking_whose_cut_motion_was_never_heard_ending_ends_holding() {
+    // 1 runs; the operator stops it; the control thread's Preempted is lost. At rest nothing
+    // runs: after the resume the next request is planned at once, not preempting 1.
+    let mut d = holding();
+    d.on_request(&request(1, MotionKind::GoHome));
+    d.on_plan(d.epoch(), Ok(motion(1)));
+    d.on_event(&Event::Started { request_id: 1 });
+    stop(&mut d, 5);
+    let rest = PANDA.ready_q_rad;
+    d.on_event(&Event::Stopped {
+        stop_s: 0.1,
+        at: rest,
+        settled: true,
+    });
+    d.on_request(&request(6, MotionKind::Resume));
+    d.on_event(&Event::Resumed {
+        request_id: 6,
+        at: rest,
+    });
+    let out = d.on_request(&request(7, MotionKind::GoHome));
+    assert!(
+        matches!(out.as_slice(), [Output::Plan { request, .. }] if request.request_id == 7),
+        "{out:?}"
+    );
+}
+
 fn stop(d: &mut Dispatcher, request_id: u64) -> Vec<Output> {
     d.on_stop(&StopRequest {
         request_id,
